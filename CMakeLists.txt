@@ -1,0 +1,25 @@
+cmake_minimum_required(VERSION 3.25)
+project(notereach VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(NOTEREACH_WERROR "Treat warnings as errors on notereach targets" OFF)
+option(NOTEREACH_NATIVE "Tune for the build machine's CPU (-march=native)" OFF)
+option(NOTEREACH_BUILD_TESTS "Build the tests and benchmarks" ON)
+
+include(cmake/NotereachTarget.cmake)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(Threads REQUIRED)
+
+add_subdirectory(engine)
+add_subdirectory(sim)
+add_subdirectory(server)
+
+if(NOTEREACH_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,13 @@
+# Warnings and tuning shared by every notereach target. Third-party headers
+# are included as SYSTEM so their warnings never fail our build.
+function(notereach_target_options target)
+  target_compile_options(${target} PRIVATE
+    -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wno-missing-field-initializers
+    -Wnon-virtual-dtor -Wold-style-cast -Woverloaded-virtual)
+  if(NOTEREACH_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+  if(NOTEREACH_NATIVE)
+    target_compile_options(${target} PRIVATE -march=native)
+  endif()
+endfunction()

@@ -1,0 +1,10 @@
+# engine/: the learning engine. Eigen only (ARCHITECTURE.md §2).
+file(GLOB engine_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+if(NOT engine_sources)
+  message(FATAL_ERROR "engine/src has no sources")
+endif()
+add_library(engine STATIC ${engine_sources})
+add_library(notereach::engine ALIAS engine)
+target_include_directories(engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(engine PUBLIC Eigen3::Eigen)
+notereach_target_options(engine)

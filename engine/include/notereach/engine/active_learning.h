@@ -1,0 +1,166 @@
+#pragma once
+
+#include <chrono>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "notereach/engine/gaussian_mixture.h"
+#include "notereach/engine/incremental_gmm.h"
+
+namespace notereach::engine {
+
+/// Scores candidate positions by the expected decrease of the predictive entropy bound
+/// H(X|S=G) after a *simulated* update of the instrument model with (x, ŝ(x)) (eq. 14,
+/// Algorithm 1, lines 9–10), without copying the model: only the components the sample would
+/// change are recomputed, from caches built once per decision.
+///
+/// The model's dimensions split into positions X (`x_dims`, strictly ascending) and sounds S (the
+/// rest, ascending); goals are vectors over S.
+///
+/// How a goal set combines: p(X|S=G) is the uniform mixture (1/|G|) Σ_g p(X|S=g) (the
+/// distribution eq. 15 draws candidates from). Eq. (13) applied to that |G|·N-component mixture
+/// gives H(X|S=G) ≤ log|G| + (1/|G|) Σ_g H̄(X|S=g): the mean of the per-goal bounds plus a
+/// constant. Each p(X|S=g) is weighted as `weights` says (§IV-A normalisation by default).
+///
+/// The simulated update follows IncrementalGmm::Update exactly (novelty test, posteriors,
+/// skipping of negligible posteriors, pruning) except that it leaves out the periodic
+/// refactorisation, which changes results only at round-off level unless the variance floor
+/// binds. Not thread-safe (it owns scratch space); use one scorer per thread.
+class EntropyScorer {
+ public:
+  /// Throws std::invalid_argument if the model is empty, x_dims are invalid or not ascending,
+  /// or a goal has the wrong size or non-finite entries. Copies what it needs from `model`.
+  EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::vector<Vector> goals,
+                WeightOptions weights = {});
+
+  /// H̄(X|S=G) of the model as it is.
+  double entropy() const { return entropy_; }
+  /// ŝ(x), eq. (4), over the S dimensions (same rule as PredictOutput).
+  Vector PredictSound(const Vector& x);
+  /// H̄(X|S=G) after a simulated update with the joint sample (x, s).
+  double EntropyAfter(const Vector& x, const Vector& s);
+  /// entropy() − EntropyAfter(x, ŝ(x)): expected decrease of predictive entropy.
+  double Score(const Vector& x);
+
+  int dim_x() const { return dim_x_; }
+  int dim_s() const { return dim_s_; }
+  int num_goals() const { return static_cast<int>(goals_.size()); }
+  /// Components whose exact joint Mahalanobis distance the last call had to compute (the rest
+  /// were ruled out by the bound d² ≥ d²_X + ‖s − E[S|x]‖² / tr(Σ_S|X)).
+  int last_exact_evaluations() const { return last_exact_; }
+  /// Components the last simulated update changed.
+  int last_touched() const { return last_touched_; }
+
+ private:
+  // Everything one component contributes, in the permuted order [X, S].
+  struct Cache {
+    Vector mean;         // μ, permuted
+    Matrix precision;    // Λ, permuted
+    double log_det = 0;  // log|Σ|
+    double support = 0;
+    double log_support = 0;
+    std::int64_t created_at = 0;
+    Matrix sxx_inv;      // (Σ_XX)⁻¹
+    double log_det_sxx = 0;
+    Matrix b;            // Σ_SX Σ_XX⁻¹: conditional mean of S moves by b (x − μ_X)
+    double inv_trace_cond = 0;  // 1 / tr(Σ_S|X): λ_min(Λ_SS) ≥ this
+    Matrix ps;           // (Σ_SS)⁻¹ = Λ_SS − Λ_SX Λ_XX⁻¹ Λ_XS (Schur complement)
+    double log_det_ss = 0;
+    double h = 0;        // ½ (d_X log 2πe + log|Σ_X|S|)
+    Matrix r;            // d_S × |G|: P_S (g − μ_S)
+    Vector q;            // |G|: (g − μ_S)ᵀ P_S (g − μ_S)
+    Vector a;            // |G|: log sp − ½ (d_S log 2π + log|Σ_SS| + q)
+  };
+  void ScreenX(const Vector& x);
+  int BestForSound() const;
+  double EntropyFromTerms(int count);
+
+  Indices x_dims_, s_dims_;
+  int dim_x_ = 0, dim_s_ = 0, dim_ = 0;
+  std::vector<Vector> goals_;
+  WeightOptions weights_;
+  IncrementalGmmOptions options_;
+  double novelty_threshold_ = 0;
+  std::int64_t num_samples_ = 0;
+  std::vector<Cache> caches_;
+  double entropy_ = 0;
+  // New-component constants (diagonal initial covariance, permuted order).
+  Vector init_var_;
+  double new_log_det_ = 0, new_h_ = 0, new_log_det_s_ = 0;
+  // Scratch.
+  std::vector<double> d2x_, upper_, exact_d2_, log_p_, gamma_;
+  std::vector<char> exact_known_;
+  Matrix terms_a_;  // (N+1) × |G|
+  std::vector<double> terms_h_, terms_support_, weights_scratch_, log_w_scratch_;
+  std::vector<int> terms_source_;
+  Vector z_, e_, tmp_, es_, v_;
+  int last_exact_ = 0, last_touched_ = 0;
+};
+
+/// How candidates are drawn (paper §IV-A, Fig. 6).
+enum class Strategy {
+  kRandom,     ///< Baseline: one draw of p(X|S=G), no scoring ("no active learning").
+  kPrior,      ///< Candidates uniform over the workspace box, eq. (16) ("uniform sampling").
+  kPosterior,  ///< Candidates drawn from p(X|S=G), eq. (15) ("conditional sampling").
+};
+/// "random" | "prior" | "posterior"; throws std::invalid_argument otherwise.
+Strategy ParseStrategy(const std::string& name);
+std::string ToString(Strategy strategy);
+
+/// An axis-aligned box of positions (the robot's safe workspace), over the X dimensions.
+struct Box {
+  Vector lower, upper;
+  /// Throws std::invalid_argument unless sizes match, entries are finite and lower < upper.
+  void Validate(int dim) const;
+  bool Contains(const Vector& x) const;
+  Vector Clamp(const Vector& x) const;
+};
+
+/// Budget and selection settings for one decision of Algorithm 1.
+struct SelectionOptions {
+  Strategy strategy = Strategy::kPrior;
+  /// Softmax temperature on scores (nats); smaller is greedier. Default 0.01: a candidate whose
+  /// entropy decrease is 0.05 nats below the best is e⁵ ≈ 150× less likely.
+  double temperature = 0.01;
+  /// At most this many candidates (0: no count limit).
+  int max_candidates = 0;
+  /// Stop scoring at this instant (anytime). At least one of the two budgets must be set.
+  std::optional<std::chrono::steady_clock::time_point> deadline;
+  /// Keep at most this many scored candidates (positions and scores) in the result, for display.
+  int keep_candidates = 0;
+  WeightOptions weights;
+};
+
+struct Selection {
+  Vector position;             ///< The chosen position (inside the box).
+  int candidates_scored = 0;   ///< How many candidates were scored within the budget.
+  double score = 0;            ///< Entropy decrease of the chosen candidate (0 for kRandom).
+  double entropy = 0;          ///< H̄(X|S=G) before the decision (0 for an empty model).
+  std::vector<Vector> candidates;  ///< The first keep_candidates scored candidates.
+  std::vector<double> scores;
+  double elapsed_s = 0;        ///< Wall time spent.
+};
+
+/// Draws a position from p(X|S=G) (uniform over the box while the model is empty). Draws outside
+/// the box are redrawn up to 16 times, then clamped into it.
+class GoalSampler {
+ public:
+  GoalSampler(const IncrementalGmm& model, const Indices& x_dims, const std::vector<Vector>& goals,
+              Box box, const WeightOptions& weights);
+  Vector Draw(std::mt19937_64& rng) const;
+
+ private:
+  Box box_;
+  std::vector<MixtureSampler> samplers_;  // one per goal; empty while the model is empty
+};
+
+/// Algorithm 1: chooses the next position to explore. Scores candidates until the budget runs
+/// out, then picks one by softmax over scores with the given temperature (Gumbel-max, so no
+/// candidate needs to be stored). Throws std::invalid_argument on bad options or inputs.
+Selection SelectNextPosition(const IncrementalGmm& model, const Indices& x_dims,
+                             const std::vector<Vector>& goals, const Box& box,
+                             const SelectionOptions& options, std::mt19937_64& rng);
+
+}  // namespace notereach::engine

@@ -1,0 +1,446 @@
+#include "notereach/engine/active_learning.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include "notereach/engine/check.h"
+
+namespace notereach::engine {
+namespace {
+
+constexpr double kLog2Pi = 1.8378770664093454835606594728112;
+constexpr double kLog2PiE = kLog2Pi + 1.0;
+constexpr double kNegInf = -std::numeric_limits<double>::infinity();
+
+[[noreturn]] void Fail(const std::string& what) { throw std::invalid_argument(what); }
+
+}  // namespace
+
+
+EntropyScorer::EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::vector<Vector> goals,
+                             WeightOptions weights)
+    : x_dims_(std::move(x_dims)),
+      goals_(std::move(goals)),
+      weights_(weights),
+      options_(model.options()),
+      novelty_threshold_(model.novelty_threshold()),
+      num_samples_(model.num_samples()) {
+  if (model.empty()) Fail("EntropyScorer: the model has no components yet");
+  dim_ = model.dim();
+  s_dims_ = Complement(dim_, x_dims_);
+  if (x_dims_.empty() || s_dims_.empty()) Fail("EntropyScorer: both X and S need dimensions");
+  if (!std::is_sorted(x_dims_.begin(), x_dims_.end())) Fail("EntropyScorer: x_dims must ascend");
+  dim_x_ = static_cast<int>(x_dims_.size());
+  dim_s_ = static_cast<int>(s_dims_.size());
+  if (goals_.empty()) Fail("EntropyScorer: no goals");
+  for (std::size_t j = 0; j < goals_.size(); ++j) {
+    if (goals_[j].size() != dim_s_ || !goals_[j].allFinite()) {
+      std::ostringstream msg;
+      msg << "EntropyScorer: goal " << j << " needs " << dim_s_ << " finite entries, has "
+          << goals_[j].size();
+      Fail(msg.str());
+    }
+  }
+  Indices perm = x_dims_;
+  perm.insert(perm.end(), s_dims_.begin(), s_dims_.end());
+  const auto nx = static_cast<Eigen::Index>(dim_x_), ns = static_cast<Eigen::Index>(dim_s_);
+  const auto ng = static_cast<Eigen::Index>(goals_.size());
+
+  for (const ComponentState& cs : model.components()) {
+    const Gaussian& g = cs.gaussian;
+    Cache c;
+    c.mean = g.mean(perm);
+    c.precision = g.precision(perm, perm);
+    c.log_det = g.log_det_covariance;
+    c.support = cs.support;
+    c.log_support = std::log(cs.support);
+    c.created_at = cs.created_at;
+    const Matrix sxx = g.covariance(x_dims_, x_dims_);
+    Eigen::LLT<Matrix> llt_sxx(sxx);
+    if (llt_sxx.info() != Eigen::Success) Fail("EntropyScorer: Σ_XX not positive definite");
+    c.sxx_inv = llt_sxx.solve(Matrix::Identity(nx, nx));
+    c.log_det_sxx = 2.0 * llt_sxx.matrixLLT().diagonal().array().log().sum();
+    c.b = g.covariance(s_dims_, x_dims_) * c.sxx_inv;
+    const double trace_cond =
+        g.covariance(s_dims_, s_dims_).trace() - (c.b * g.covariance(x_dims_, s_dims_)).trace();
+    c.inv_trace_cond = trace_cond > 0 ? 1.0 / trace_cond : 0.0;
+    const Matrix lxx = c.precision.topLeftCorner(nx, nx);
+    Eigen::LLT<Matrix> llt_lxx(lxx);
+    if (llt_lxx.info() != Eigen::Success) Fail("EntropyScorer: Λ_XX not positive definite");
+    const Matrix lxs = c.precision.topRightCorner(nx, ns);
+    c.ps = c.precision.bottomRightCorner(ns, ns) - lxs.transpose() * llt_lxx.solve(lxs);
+    c.ps = 0.5 * (c.ps + c.ps.transpose());
+    const double log_det_lxx = 2.0 * llt_lxx.matrixLLT().diagonal().array().log().sum();
+    c.log_det_ss = c.log_det + log_det_lxx;
+    c.h = 0.5 * (dim_x_ * kLog2PiE - log_det_lxx);
+    c.r.resize(ns, ng);
+    c.q.resize(ng);
+    c.a.resize(ng);
+    for (Eigen::Index j = 0; j < ng; ++j) {
+      const Vector e = goals_[static_cast<std::size_t>(j)] - c.mean.tail(ns);
+      c.r.col(j).noalias() = c.ps * e;
+      c.q[j] = std::max(0.0, e.dot(c.r.col(j)));
+      c.a[j] = c.log_support - 0.5 * (dim_s_ * kLog2Pi + c.log_det_ss + c.q[j]);
+    }
+    caches_.push_back(std::move(c));
+  }
+
+  Vector var = options_.initial_scale.array().square();
+  init_var_ = var(perm);
+  new_log_det_ = init_var_.array().log().sum();
+  new_log_det_s_ = init_var_.tail(ns).array().log().sum();
+  new_h_ = 0.5 * (dim_x_ * kLog2PiE + (new_log_det_ - new_log_det_s_));
+
+  const std::size_t n = caches_.size();
+  d2x_.resize(n);
+  upper_.resize(n);
+  exact_d2_.resize(n);
+  log_p_.resize(n);
+  gamma_.resize(n);
+  exact_known_.resize(n);
+  terms_a_.resize(static_cast<Eigen::Index>(n + 1), ng);
+  terms_h_.resize(n + 1);
+  terms_support_.resize(n + 1);
+  terms_source_.resize(n + 1);
+  weights_scratch_.resize(n + 1);
+  log_w_scratch_.resize(n + 1);
+  z_.resize(dim_);
+  e_.resize(dim_);
+  tmp_.resize(dim_);
+  es_.resize(ns);
+  v_.resize(ns);
+
+  for (std::size_t k = 0; k < n; ++k) {
+    terms_a_.row(static_cast<Eigen::Index>(k)) = caches_[k].a.transpose();
+    terms_h_[k] = caches_[k].h;
+  }
+  entropy_ = EntropyFromTerms(static_cast<int>(n));
+}
+
+double EntropyScorer::EntropyFromTerms(int count) {
+  const std::size_t m = static_cast<std::size_t>(count);
+  std::span<double> log_w(log_w_scratch_.data(), m), w(weights_scratch_.data(), m);
+  double total = 0;
+  for (Eigen::Index j = 0; j < terms_a_.cols(); ++j) {
+    for (std::size_t k = 0; k < m; ++k) log_w[k] = terms_a_(static_cast<Eigen::Index>(k), j);
+    NormalizeLogWeights(log_w, weights_, w);
+    double h = 0;
+    for (std::size_t k = 0; k < m; ++k) {
+      if (w[k] > 0) h += w[k] * (-std::log(w[k]) + terms_h_[k]);
+    }
+    total += h;
+  }
+  return std::log(static_cast<double>(terms_a_.cols())) + total / static_cast<double>(terms_a_.cols());
+}
+
+void EntropyScorer::ScreenX(const Vector& x) {
+  // d²_X (the X-marginal Mahalanobis distance) bounds the joint one from below, so
+  // log sp − ½(log|Σ| + d²_X) bounds each component's unnormalised log posterior from above.
+  for (std::size_t k = 0; k < caches_.size(); ++k) {
+    const Cache& c = caches_[k];
+    const Vector ex = x - c.mean.head(dim_x_);
+    const double d2 = std::max(0.0, ex.dot(c.sxx_inv * ex));
+    d2x_[k] = d2;
+    upper_[k] = c.log_support - 0.5 * (c.log_det + d2);
+  }
+}
+
+int EntropyScorer::BestForSound() const {
+  // The component of highest conditional peak wₖ(x)|Σ_S|X,ₖ|^{−½} is the one of highest
+  // log sp − ½ (d²_X + log|Σ|) = upper_[k] (the log|Σ_XX| terms cancel).
+  return static_cast<int>(std::max_element(upper_.begin(), upper_.end()) - upper_.begin());
+}
+
+Vector EntropyScorer::PredictSound(const Vector& x) {
+  if (x.size() != dim_x_ || !x.allFinite()) Fail("EntropyScorer: position has the wrong size or is not finite");
+  ScreenX(x);
+  const Cache& c = caches_[static_cast<std::size_t>(BestForSound())];
+  return c.mean.tail(dim_s_) + c.b * (x - c.mean.head(dim_x_));
+}
+
+double EntropyScorer::Score(const Vector& x) {
+  const Vector s = PredictSound(x);
+  return entropy_ - EntropyAfter(x, s);
+}
+
+double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
+  if (x.size() != dim_x_ || s.size() != dim_s_ || !x.allFinite() || !s.allFinite()) {
+    Fail("EntropyScorer: sample has the wrong size or is not finite");
+  }
+  const std::size_t n = caches_.size();
+  const auto nx = static_cast<Eigen::Index>(dim_x_), ns = static_cast<Eigen::Index>(dim_s_);
+  z_.head(nx) = x;
+  z_.tail(ns) = s;
+  ScreenX(x);
+
+  // Exact joint distances where the bound cannot rule a component out, for the posteriors and
+  // for the novelty test (novel iff every d² exceeds the χ² quantile).
+  const double log_min_post = options_.min_posterior > 0 ? std::log(options_.min_posterior) : kNegInf;
+  auto exact = [&](std::size_t k) {
+    const Cache& c = caches_[k];
+    e_ = z_ - c.mean;
+    tmp_.noalias() = c.precision * e_;
+    exact_d2_[k] = std::max(0.0, e_.dot(tmp_));
+    exact_known_[k] = 1;
+    log_p_[k] = c.log_support - 0.5 * (c.log_det + exact_d2_[k]);
+    ++last_exact_;
+  };
+  last_exact_ = 0;
+  std::fill(exact_known_.begin(), exact_known_.end(), 0);
+  const auto best = static_cast<std::size_t>(
+      std::max_element(upper_.begin(), upper_.end()) - upper_.begin());
+  exact(best);
+  double ref = log_p_[best];
+  bool novel = exact_d2_[best] > novelty_threshold_;
+  // The joint distance splits as d² = d²_X + (s − mₖ(x))ᵀ Λ_SS (s − mₖ(x)) with mₖ(x) = E[S|x],
+  // and λ_min(Λ_SS) ≥ 1/tr(Σ_S|X): a cheap second lower bound before the O(D²) exact one.
+  auto lower_bound = [&](std::size_t k) {
+    const Cache& c = caches_[k];
+    es_.noalias() = s - c.mean.tail(ns);
+    es_.noalias() -= c.b * (x - c.mean.head(nx));
+    return d2x_[k] + es_.squaredNorm() * c.inv_trace_cond;
+  };
+  for (std::size_t k = 0; k < n; ++k) {
+    if (exact_known_[k]) continue;
+    auto matters = [&](double d2_lower) {
+      const double upper = caches_[k].log_support - 0.5 * (caches_[k].log_det + d2_lower);
+      return upper - ref >= log_min_post - 1e-9 || (novel && d2_lower <= novelty_threshold_);
+    };
+    if (!matters(d2x_[k]) || !matters(lower_bound(k))) continue;
+    exact(k);
+    ref = std::max(ref, log_p_[k]);
+    novel = novel && exact_d2_[k] > novelty_threshold_;
+  }
+
+  // Assemble the per-component terms after the simulated update.
+  const std::int64_t n_after = num_samples_ + 1;
+  std::size_t m = 0;
+  auto put = [&](std::size_t source, double support, double h) {
+    terms_source_[m] = static_cast<int>(source);
+    terms_support_[m] = support;
+    terms_h_[m] = h;
+    ++m;
+  };
+  last_touched_ = 0;
+  if (novel) {
+    for (std::size_t k = 0; k < n; ++k) {
+      put(k, caches_[k].support, caches_[k].h);
+      terms_a_.row(static_cast<Eigen::Index>(m - 1)) = caches_[k].a.transpose();
+    }
+    put(n, 1.0, new_h_);
+    const Vector var_s = init_var_.tail(ns);
+    for (Eigen::Index j = 0; j < terms_a_.cols(); ++j) {
+      const Vector e = goals_[static_cast<std::size_t>(j)] - s;
+      const double d2 = (e.array().square() / var_s.array()).sum();
+      terms_a_(static_cast<Eigen::Index>(m - 1), j) = -0.5 * (dim_s_ * kLog2Pi + new_log_det_s_ + d2);
+    }
+    last_touched_ = 1;
+  } else {
+    double lse = 0;
+    for (std::size_t k = 0; k < n; ++k) {
+      if (exact_known_[k]) lse += std::exp(log_p_[k] - ref);
+    }
+    lse = ref + std::log(lse);
+    for (std::size_t k = 0; k < n; ++k) {
+      const Cache& c = caches_[k];
+      const double gamma = exact_known_[k] ? std::exp(log_p_[k] - lse) : 0.0;
+      if (!(gamma >= options_.min_posterior) || gamma == 0) {
+        put(k, c.support, c.h);
+        terms_a_.row(static_cast<Eigen::Index>(m - 1)) = c.a.transpose();
+        continue;
+      }
+      ++last_touched_;
+      const double support = c.support + gamma;
+      const double omega = gamma / support;
+      const double log1m = std::log1p(-omega);
+      e_ = z_ - c.mean;
+      es_ = e_.tail(ns);
+      v_.noalias() = c.ps * es_;
+      const double qss = std::max(0.0, es_.dot(v_));
+      const double log_det = c.log_det + dim_ * log1m + std::log1p(omega * exact_d2_[k]);
+      const double log_det_ss = c.log_det_ss + dim_s_ * log1m + std::log1p(omega * qss);
+      put(k, support, 0.5 * (dim_x_ * kLog2PiE + (log_det - log_det_ss)));
+      const double cs = omega / (1 + omega * qss);
+      const double log_support = std::log(support);
+      for (Eigen::Index j = 0; j < terms_a_.cols(); ++j) {
+        const double t1 = c.r.col(j).dot(es_);
+        const double quad = c.q[j] - 2 * omega * t1 + omega * omega * qss;
+        const double t = t1 - omega * qss;
+        const double d2 = std::max(0.0, (quad - cs * t * t) / (1 - omega));
+        terms_a_(static_cast<Eigen::Index>(m - 1), j) =
+            log_support - 0.5 * (dim_s_ * kLog2Pi + log_det_ss + d2);
+      }
+    }
+  }
+
+  // Pruning as IncrementalGmm::Prune would do after this sample (the strongest always stays).
+  if (options_.prune_min_age > 0) {
+    std::size_t strongest = 0;
+    for (std::size_t i = 1; i < m; ++i) {
+      if (terms_support_[i] > terms_support_[strongest]) strongest = i;
+    }
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < m; ++i) {
+      const std::size_t src = static_cast<std::size_t>(terms_source_[i]);
+      const std::int64_t created = src < n ? caches_[src].created_at : n_after;
+      const bool spurious = n_after - created > options_.prune_min_age &&
+                            terms_support_[i] < options_.prune_min_support;
+      if (i == strongest || !spurious) {
+        if (kept != i) {
+          terms_a_.row(static_cast<Eigen::Index>(kept)) = terms_a_.row(static_cast<Eigen::Index>(i));
+          terms_h_[kept] = terms_h_[i];
+          terms_support_[kept] = terms_support_[i];
+          terms_source_[kept] = terms_source_[i];
+        }
+        ++kept;
+      }
+    }
+    m = kept;
+  }
+  const double h = EntropyFromTerms(static_cast<int>(m));
+  // Restore the cached terms of the current model for the next call.
+  for (std::size_t k = 0; k < n; ++k) {
+    terms_a_.row(static_cast<Eigen::Index>(k)) = caches_[k].a.transpose();
+    terms_h_[k] = caches_[k].h;
+  }
+  return h;
+}
+
+Strategy ParseStrategy(const std::string& name) {
+  if (name == "random") return Strategy::kRandom;
+  if (name == "prior") return Strategy::kPrior;
+  if (name == "posterior") return Strategy::kPosterior;
+  throw std::invalid_argument("unknown strategy '" + name + "' (known: random, prior, posterior)");
+}
+
+std::string ToString(Strategy strategy) {
+  switch (strategy) {
+    case Strategy::kRandom: return "random";
+    case Strategy::kPrior: return "prior";
+    case Strategy::kPosterior: return "posterior";
+  }
+  return "?";
+}
+
+void Box::Validate(int dim) const {
+  if (lower.size() != dim || upper.size() != dim) {
+    std::ostringstream msg;
+    msg << "workspace box must have " << dim << " dimensions";
+    Fail(msg.str());
+  }
+  if (!lower.allFinite() || !upper.allFinite() || !(lower.array() < upper.array()).all()) {
+    Fail("workspace box needs finite bounds with lower < upper");
+  }
+}
+
+bool Box::Contains(const Vector& x) const {
+  return (x.array() >= lower.array()).all() && (x.array() <= upper.array()).all();
+}
+
+Vector Box::Clamp(const Vector& x) const { return x.cwiseMax(lower).cwiseMin(upper); }
+
+GoalSampler::GoalSampler(const IncrementalGmm& model, const Indices& x_dims,
+                         const std::vector<Vector>& goals, Box box, const WeightOptions& weights)
+    : box_(std::move(box)) {
+  box_.Validate(static_cast<int>(x_dims.size()));
+  if (model.empty()) return;
+  const Indices s_dims = Complement(model.dim(), x_dims);
+  if (!std::is_sorted(x_dims.begin(), x_dims.end())) Fail("GoalSampler: x_dims must ascend");
+  if (goals.empty()) Fail("GoalSampler: no goals");
+  const GaussianMixture joint = model.Mixture();
+  for (const Vector& g : goals) samplers_.emplace_back(Condition(joint, s_dims, g, weights));
+}
+
+Vector GoalSampler::Draw(std::mt19937_64& rng) const {
+  if (samplers_.empty()) {
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    Vector x(box_.lower.size());
+    for (Eigen::Index i = 0; i < x.size(); ++i) {
+      x[i] = box_.lower[i] + u(rng) * (box_.upper[i] - box_.lower[i]);
+    }
+    return x;
+  }
+  std::uniform_int_distribution<std::size_t> pick(0, samplers_.size() - 1);
+  const MixtureSampler& sampler = samplers_[pick(rng)];
+  constexpr int kRedraws = 16;
+  Vector x;
+  for (int i = 0; i < kRedraws; ++i) {
+    x = sampler.Draw(rng);
+    if (box_.Contains(x)) return x;
+  }
+  return box_.Clamp(x);
+}
+
+Selection SelectNextPosition(const IncrementalGmm& model, const Indices& x_dims,
+                             const std::vector<Vector>& goals, const Box& box,
+                             const SelectionOptions& options, std::mt19937_64& rng) {
+  const auto start = std::chrono::steady_clock::now();
+  box.Validate(static_cast<int>(x_dims.size()));
+  if (options.max_candidates < 0) Fail("SelectNextPosition: max_candidates must be >= 0");
+  if (!(options.temperature > 0) || !std::isfinite(options.temperature)) {
+    Fail("SelectNextPosition: temperature must be positive and finite");
+  }
+  if (options.strategy != Strategy::kRandom && options.max_candidates == 0 && !options.deadline) {
+    Fail("SelectNextPosition: give a candidate count, a deadline or both");
+  }
+  Selection out;
+  auto finish = [&] {
+    out.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return out;
+  };
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  auto uniform_in_box = [&] {
+    Vector x(box.lower.size());
+    for (Eigen::Index i = 0; i < x.size(); ++i) {
+      x[i] = box.lower[i] + uniform(rng) * (box.upper[i] - box.lower[i]);
+    }
+    return x;
+  };
+  if (model.empty()) {
+    // No model yet: p(X|S=G) is the flat prior over the workspace.
+    out.position = uniform_in_box();
+    return finish();
+  }
+  if (options.strategy == Strategy::kRandom) {
+    GoalSampler sampler(model, x_dims, goals, box, options.weights);
+    out.position = sampler.Draw(rng);
+    EntropyScorer scorer(model, x_dims, goals, options.weights);
+    out.entropy = scorer.entropy();
+    return finish();
+  }
+  EntropyScorer scorer(model, x_dims, goals, options.weights);
+  out.entropy = scorer.entropy();
+  std::optional<GoalSampler> sampler;
+  if (options.strategy == Strategy::kPosterior) sampler.emplace(model, x_dims, goals, box, options.weights);
+  double best_key = kNegInf;
+  for (;;) {
+    if (options.max_candidates > 0 && out.candidates_scored >= options.max_candidates) break;
+    if (options.deadline && out.candidates_scored > 0 &&
+        std::chrono::steady_clock::now() >= *options.deadline) {
+      break;
+    }
+    const Vector x = sampler ? sampler->Draw(rng) : uniform_in_box();
+    const double score = scorer.Score(x);
+    ++out.candidates_scored;
+    // Gumbel-max: arg max of score/τ + G, G ~ Gumbel(0,1), is a draw of softmax(score/τ).
+    const double u = std::max(uniform(rng), std::numeric_limits<double>::min());
+    const double key = score / options.temperature - std::log(-std::log(u));
+    if (key > best_key) {
+      best_key = key;
+      out.position = x;
+      out.score = score;
+    }
+    if (static_cast<int>(out.candidates.size()) < options.keep_candidates) {
+      out.candidates.push_back(x);
+      out.scores.push_back(score);
+    }
+  }
+  return finish();
+}
+
+}  // namespace notereach::engine

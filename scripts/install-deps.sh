@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Installs every Debian package notereach needs to build, test and run.
+# Idempotent: packages already present are skipped by apt; safe to run again.
+set -euo pipefail
+
+packages=(
+  build-essential cmake ninja-build pkg-config git ca-certificates
+  clang-format
+  libeigen3-dev          # engine/ and sim/ linear algebra
+  libbullet-dev          # sim/ articulated arm (btMultiBody)
+  libfftw3-dev           # sim/ perception (MFCC spectra)
+  libboost1.74-dev       # server/ Boost.Beast / Asio (header-only parts)
+  nlohmann-json3-dev     # server/ JSON codecs
+  libsqlite3-dev sqlite3 # server/ persistence
+  libgtest-dev libgmock-dev googletest
+  libbenchmark-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q 'install ok installed'; then
+    missing+=("$p")
+  fi
+done
+
+if ((${#missing[@]})); then
+  echo "install-deps: installing ${missing[*]}" >&2
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update
+  apt-get install -y --no-install-recommends "${missing[@]}"
+else
+  echo "install-deps: all Debian packages present" >&2
+fi

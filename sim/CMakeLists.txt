@@ -1,0 +1,15 @@
+# sim/: the simulated world. Eigen and Bullet only (ARCHITECTURE.md §2).
+find_package(Bullet REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
+
+file(GLOB sim_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+if(NOT sim_sources)
+  message(FATAL_ERROR "sim/src has no sources")
+endif()
+add_library(sim STATIC ${sim_sources})
+add_library(notereach::sim ALIAS sim)
+target_include_directories(sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(sim SYSTEM PRIVATE ${BULLET_INCLUDE_DIRS})
+target_link_libraries(sim PUBLIC Eigen3::Eigen PRIVATE ${BULLET_LIBRARIES} PkgConfig::FFTW3)
+notereach_target_options(sim)

@@ -1,0 +1,145 @@
+#include "notereach/sim/keyboard.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace notereach::sim {
+namespace {
+
+constexpr double kRowHeightM = 0.04;
+const std::vector<double> kPaperDurations = {0.5, 1.0, 2.0};
+const std::vector<std::string> kOctave = {"A", "B", "C", "D", "E", "F", "G"};
+
+}  // namespace
+
+bool IsValidNote(const std::string& note) {
+  if (note.empty() || note.size() > 2) return false;
+  if (note[0] < 'A' || note[0] > 'G') return false;
+  return note.size() == 1 || note[1] == '#' || note[1] == 'b';
+}
+
+Layout MakeGrid(std::string name, const std::vector<std::string>& columns,
+                const std::vector<double>& row_durations_s, double column_width_m,
+                double row_height_m) {
+  if (columns.empty() || row_durations_s.empty()) {
+    throw std::invalid_argument("layout needs at least one column and one row");
+  }
+  if (!(column_width_m > 0) || !(row_height_m > 0) || !std::isfinite(column_width_m) ||
+      !std::isfinite(row_height_m)) {
+    throw std::invalid_argument("layout key size must be positive and finite");
+  }
+  Layout layout;
+  layout.name = std::move(name);
+  layout.width_m = column_width_m * static_cast<double>(columns.size());
+  layout.height_m = row_height_m * static_cast<double>(row_durations_s.size());
+  for (std::size_t r = 0; r < row_durations_s.size(); ++r) {
+    for (std::size_t c = 0; c < columns.size(); ++c) {
+      Key key{Sound{columns[c], row_durations_s[r]},
+              column_width_m * static_cast<double>(c),
+              row_height_m * static_cast<double>(r),
+              column_width_m * static_cast<double>(c + 1),
+              row_height_m * static_cast<double>(r + 1),
+              static_cast<int>(c),
+              static_cast<int>(r)};
+      layout.keys.push_back(std::move(key));
+    }
+  }
+  ValidateLayout(layout);
+  return layout;
+}
+
+Layout Unimodal() { return MakeGrid("unimodal", kOctave, kPaperDurations, 0.04, kRowHeightM); }
+
+Layout Multimodal() {
+  std::vector<std::string> columns = kOctave;
+  columns.insert(columns.end(), kOctave.begin(), kOctave.end());
+  return MakeGrid("multimodal", columns, kPaperDurations, 0.02, kRowHeightM);
+}
+
+Layout BuiltinLayout(const std::string& name) {
+  if (name == "unimodal") return Unimodal();
+  if (name == "multimodal") return Multimodal();
+  throw std::invalid_argument("unknown layout '" + name + "' (known: unimodal, multimodal)");
+}
+
+void ValidateLayout(const Layout& layout) {
+  auto fail = [&](const std::string& what) {
+    throw std::invalid_argument("layout '" + layout.name + "': " + what);
+  };
+  if (!(layout.width_m > 0) || !(layout.height_m > 0) || !std::isfinite(layout.width_m) ||
+      !std::isfinite(layout.height_m)) {
+    fail("width and height must be positive and finite");
+  }
+  if (layout.width_m > 2.0 || layout.height_m > 2.0) fail("larger than 2 m × 2 m");
+  if (layout.keys.empty()) fail("has no keys");
+  for (std::size_t i = 0; i < layout.keys.size(); ++i) {
+    const Key& k = layout.keys[i];
+    std::ostringstream where;
+    where << "key " << i << " (" << k.sound.note << ":" << k.sound.duration_s << ")";
+    if (!IsValidNote(k.sound.note)) fail(where.str() + " has unknown note '" + k.sound.note + "'");
+    if (!(k.sound.duration_s > 0) || !std::isfinite(k.sound.duration_s) ||
+        k.sound.duration_s > 10.0) {
+      fail(where.str() + " needs a duration in (0, 10] s");
+    }
+    const double eps = 1e-12;
+    if (!(k.x0_m < k.x1_m) || !(k.y0_m < k.y1_m) || k.x0_m < -eps || k.y0_m < -eps ||
+        k.x1_m > layout.width_m + eps || k.y1_m > layout.height_m + eps) {
+      fail(where.str() + " is empty or lies outside the keyboard");
+    }
+    for (std::size_t j = 0; j < i; ++j) {
+      const Key& o = layout.keys[j];
+      const bool overlap =
+          k.x0_m < o.x1_m - eps && o.x0_m < k.x1_m - eps && k.y0_m < o.y1_m - eps &&
+          o.y0_m < k.y1_m - eps;
+      if (overlap) fail(where.str() + " overlaps key " + std::to_string(j));
+    }
+  }
+}
+
+Oracle::Oracle(Layout layout) : layout_(std::move(layout)) { ValidateLayout(layout_); }
+
+Eigen::Vector2d Oracle::Clamp(const Eigen::Vector2d& p_K) const {
+  // Keep the point strictly inside so that the half-open key rectangles cover it.
+  const double kInset = 1e-9;
+  return {std::clamp(p_K.x(), 0.0, layout_.width_m - kInset),
+          std::clamp(p_K.y(), 0.0, layout_.height_m - kInset)};
+}
+
+bool Oracle::OnKeyboard(const Eigen::Vector2d& p_K) const {
+  return p_K.allFinite() && p_K.x() >= 0 && p_K.y() >= 0 && p_K.x() <= layout_.width_m &&
+         p_K.y() <= layout_.height_m;
+}
+
+std::optional<int> Oracle::KeyAt(const Eigen::Vector2d& p_K) const {
+  if (!p_K.allFinite()) return std::nullopt;
+  const Eigen::Vector2d p = Clamp(p_K);
+  for (std::size_t i = 0; i < layout_.keys.size(); ++i) {
+    if (layout_.keys[i].Contains(p)) return static_cast<int>(i);
+  }
+  return std::nullopt;
+}
+
+std::vector<int> Oracle::KeysFor(const Sound& sound) const {
+  std::vector<int> out;
+  for (std::size_t i = 0; i < layout_.keys.size(); ++i) {
+    if (layout_.keys[i].sound == sound) out.push_back(static_cast<int>(i));
+  }
+  return out;
+}
+
+bool Oracle::Produces(const Eigen::Vector2d& p_K, const Sound& sound) const {
+  const auto key = KeyAt(p_K);
+  return key && layout_.keys[static_cast<std::size_t>(*key)].sound == sound;
+}
+
+std::vector<Sound> Oracle::DistinctSounds() const {
+  std::vector<Sound> out;
+  for (const Key& k : layout_.keys) {
+    if (std::find(out.begin(), out.end(), k.sound) == out.end()) out.push_back(k.sound);
+  }
+  return out;
+}
+
+}  // namespace notereach::sim

@@ -1,0 +1,31 @@
+find_package(GTest REQUIRED)
+find_package(benchmark REQUIRED)
+include(GoogleTest)
+
+# One test binary per area; every *_test.cc in the folder belongs to it.
+function(notereach_test_binary name dir)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cc)
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(${name} ${sources})
+  target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main)
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_compile_definitions(${name} PRIVATE
+    NOTEREACH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    NOTEREACH_BINARY="$<TARGET_FILE:notereach>")
+  notereach_target_options(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endfunction()
+
+notereach_test_binary(engine_tests engine engine)
+notereach_test_binary(sim_tests sim sim)
+notereach_test_binary(server_tests server server)
+
+# Google Benchmark binary (timings live here, not in tests).
+file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cc)
+if(bench_sources)
+  add_executable(notereach_benchmarks ${bench_sources})
+  target_link_libraries(notereach_benchmarks PRIVATE server benchmark::benchmark benchmark::benchmark_main)
+  notereach_target_options(notereach_benchmarks)
+endif()

@@ -1,0 +1,231 @@
+#include "notereach/engine/incremental_gmm.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Cholesky>
+#include <cmath>
+
+#include "engine/test_util.h"
+
+namespace notereach::engine {
+namespace {
+
+using testing::RandomSpd;
+using testing::RandomVector;
+
+IncrementalGmmOptions Options(int d, double scale) {
+  IncrementalGmmOptions o;
+  o.initial_scale = Vector::Constant(d, scale);
+  return o;
+}
+
+double PrecisionError(const Gaussian& g) {
+  const auto d = g.dim();
+  return (g.precision * g.covariance - Matrix::Identity(d, d)).norm() / std::sqrt(double(d));
+}
+
+double LogDetError(const Gaussian& g) {
+  Eigen::LLT<Matrix> llt(g.covariance);
+  const double fresh = 2 * llt.matrixLLT().diagonal().array().log().sum();
+  return std::fabs(g.log_det_covariance - fresh) / std::max(1.0, std::fabs(fresh));
+}
+
+// Streams 10 000 samples of one 41-D Gaussian into a single broad component: 10 000 rank-one
+// updates of its precision and log-determinant.
+void RunDriftCheck(int refactor_every, double* precision_error, double* log_det_error) {
+  std::mt19937_64 rng(41);
+  const int d = 41;
+  IncrementalGmmOptions o = Options(d, 30.0);
+  o.refactor_every = refactor_every;
+  o.novelty_quantile = 0.999999;
+  IncrementalGmm model(o);
+  const Matrix cov = RandomSpd(d, rng);
+  const Eigen::LLT<Matrix> llt(cov);
+  for (int i = 0; i < 10000; ++i) model.Update(llt.matrixL() * RandomVector(d, rng));
+  ASSERT_EQ(model.num_components(), 1);
+  *precision_error = PrecisionError(model.components()[0].gaussian);
+  *log_det_error = LogDetError(model.components()[0].gaussian);
+}
+
+TEST(IncrementalGmm, RankOneUpdatesStayExactOver10000Updates) {
+  double pe = 0, le = 0;
+  RunDriftCheck(64, &pe, &le);
+  EXPECT_LT(pe, 1e-8);
+  EXPECT_LT(le, 1e-8);
+  RecordProperty("precision_error_refactor64", std::to_string(pe));
+}
+
+TEST(IncrementalGmm, RankOneUpdatesDriftLittleEvenWithoutRefactorisation) {
+  double pe = 0, le = 0;
+  RunDriftCheck(0, &pe, &le);
+  EXPECT_LT(pe, 1e-8);
+  EXPECT_LT(le, 1e-8);
+}
+
+TEST(IncrementalGmm, SingleComponentEqualsClosedFormMoments) {
+  // With every posterior 1: μₙ = mean of the samples and n Σₙ = Σ₀ + Σᵢ (xᵢ−μₙ)(xᵢ−μₙ)ᵀ.
+  std::mt19937_64 rng(2);
+  const int d = 4;
+  IncrementalGmmOptions o = Options(d, 50.0);
+  o.novelty_quantile = 0.999999;
+  IncrementalGmm model(o);
+  Matrix xs(d, 300);
+  for (int i = 0; i < xs.cols(); ++i) {
+    xs.col(i) = RandomVector(d, rng);
+    model.Update(xs.col(i));
+  }
+  ASSERT_EQ(model.num_components(), 1);
+  const Vector mean = xs.rowwise().mean();
+  const Matrix centered = xs.colwise() - mean;
+  const Matrix expected = (Matrix(Vector::Constant(d, 2500.0).asDiagonal()) + centered * centered.transpose()) / 300.0;
+  const Gaussian& g = model.components()[0].gaussian;
+  EXPECT_LT((g.mean - mean).norm(), 1e-12);
+  EXPECT_LT((g.covariance - expected).norm() / expected.norm(), 1e-12);
+  EXPECT_NEAR(model.components()[0].support, 300.0, 1e-9);
+}
+
+TEST(IncrementalGmm, StaysPositiveDefiniteAndNormalised) {
+  std::mt19937_64 rng(3);
+  const int d = 6;
+  IncrementalGmm model(Options(d, 0.8));
+  std::uniform_real_distribution<double> u(-10, 10);
+  for (int i = 0; i < 3000; ++i) {
+    Vector x = RandomVector(d, rng, 0.3);
+    x[0] += std::round(u(rng) / 4) * 4;  // a few clusters along dimension 0
+    if (i % 97 == 0) x *= 30;             // outliers
+    model.Update(x);
+    if (i % 50 == 0) {
+      double wsum = 0;
+      for (int k = 0; k < model.num_components(); ++k) wsum += model.weight(k);
+      ASSERT_NEAR(wsum, 1.0, 1e-12);
+      for (const ComponentState& c : model.components()) {
+        Eigen::LLT<Matrix> llt(c.gaussian.covariance);
+        ASSERT_EQ(llt.info(), Eigen::Success);
+        ASSERT_TRUE(c.gaussian.precision.allFinite());
+        ASSERT_TRUE(std::isfinite(c.gaussian.log_det_covariance));
+        ASSERT_LT(PrecisionError(c.gaussian), 1e-8);
+      }
+    }
+  }
+}
+
+TEST(IncrementalGmm, FitOfKnownMixtureScoresCloseToTruth) {
+  std::mt19937_64 rng(5);
+  const int d = 5;
+  GaussianMixture truth;
+  truth.weights = {0.5, 0.3, 0.2};
+  for (int k = 0; k < 3; ++k) {
+    Vector mean = Vector::Zero(d);
+    mean[k] = 8.0;
+    mean[(k + 1) % d] = -4.0 * k;
+    truth.components.push_back(Gaussian::FromCovariance(mean, RandomSpd(d, rng, 1.0)));
+  }
+  const MixtureSampler sampler(truth);
+  IncrementalGmmOptions o = Options(d, 1.0);
+  IncrementalGmm model(o);
+  for (int i = 0; i < 4000; ++i) model.Update(sampler.Draw(rng));
+  const GaussianMixture fit = model.Mixture();
+  double ll_fit = 0, ll_true = 0;
+  const int n = 4000;
+  for (int i = 0; i < n; ++i) {
+    const Vector x = sampler.Draw(rng);
+    ll_fit += LogDensity(fit, x);
+    ll_true += LogDensity(truth, x);
+  }
+  ll_fit /= n;
+  ll_true /= n;
+  RecordProperty("components", model.num_components());
+  EXPECT_LT(std::fabs(ll_fit - ll_true), 0.05 * std::fabs(ll_true))
+      << "fit " << ll_fit << " true " << ll_true << " components " << model.num_components();
+}
+
+TEST(IncrementalGmm, NoveltyCreatesAndFamiliarityUpdates) {
+  IncrementalGmm model(Options(2, 1.0));
+  model.Update(Vector::Zero(2));
+  EXPECT_EQ(model.num_components(), 1);
+  model.Update(Vector::Constant(2, 0.5));  // d² = 0.5 < χ²₂(0.95) ≈ 5.99
+  EXPECT_EQ(model.num_components(), 1);
+  model.Update(Vector::Constant(2, 100.0));
+  EXPECT_EQ(model.num_components(), 2);
+  EXPECT_NEAR(model.novelty_threshold(), -2 * std::log(0.05), 1e-9);
+}
+
+TEST(IncrementalGmm, PrunesSpuriousComponents) {
+  IncrementalGmmOptions o = Options(1, 1.0);
+  o.prune_min_age = 10;
+  o.prune_min_support = 1.5;
+  IncrementalGmm model(o);
+  std::mt19937_64 rng(1);
+  model.Update(Vector::Constant(1, 0.0));
+  model.Update(Vector::Constant(1, 50.0));  // a lone outlier
+  EXPECT_EQ(model.num_components(), 2);
+  for (int i = 0; i < 11; ++i) model.Update(RandomVector(1, rng, 0.5));  // age 11 > 10
+  EXPECT_EQ(model.num_components(), 1);
+  EXPECT_LT(std::fabs(model.components()[0].gaussian.mean[0]), 1.0);
+}
+
+TEST(IncrementalGmm, VarianceFloorKeepsConstantDimensionsDefinite) {
+  IncrementalGmmOptions o = Options(3, 1.0);
+  o.min_scale = Vector::Constant(3, 1e-2);
+  o.novelty_quantile = 0.999999;
+  o.refactor_every = 16;
+  IncrementalGmm model(o);
+  std::mt19937_64 rng(4);
+  for (int i = 0; i < 2000; ++i) {
+    Vector x = RandomVector(3, rng, 0.2);
+    x[2] = 0.0;  // a feature that never fires
+    model.Update(x);
+  }
+  ASSERT_EQ(model.num_components(), 1);
+  const Gaussian& g = model.components()[0].gaussian;
+  EXPECT_GE(g.covariance(2, 2), 0.999 * 1e-4 * (1 - 1.0 / 16));
+  EXPECT_TRUE(std::isfinite(g.log_det_covariance));
+  EXPECT_LT(PrecisionError(g), 1e-8);
+}
+
+TEST(IncrementalGmm, StateRoundTripContinuesBitForBit) {
+  std::mt19937_64 rng(6);
+  IncrementalGmm a(Options(3, 0.7));
+  for (int i = 0; i < 200; ++i) a.Update(RandomVector(3, rng, 2.0));
+  IncrementalGmm b = IncrementalGmm::FromState(a.State());
+  EXPECT_EQ(a.Fingerprint(), b.Fingerprint());
+  for (int i = 0; i < 200; ++i) {
+    const Vector x = RandomVector(3, rng, 2.0);
+    a.Update(x);
+    b.Update(x);
+  }
+  EXPECT_EQ(a.Fingerprint(), b.Fingerprint());
+}
+
+TEST(IncrementalGmm, SameSeedSameModel) {
+  auto run = [] {
+    std::mt19937_64 rng(77);
+    IncrementalGmm m(Options(4, 0.5));
+    for (int i = 0; i < 500; ++i) m.Update(RandomVector(4, rng, 2.0));
+    return m.Fingerprint();
+  };
+  EXPECT_EQ(run(), run());
+}
+
+TEST(IncrementalGmm, RejectsBadSamplesAndOptionsWithoutChange) {
+  IncrementalGmm model(Options(2, 1.0));
+  model.Update(Vector::Zero(2));
+  const auto before = model.Fingerprint();
+  EXPECT_THROW(model.Update(Vector::Zero(3)), std::invalid_argument);
+  Vector nan = Vector::Zero(2);
+  nan[1] = std::nan("");
+  EXPECT_THROW(model.Update(nan), std::invalid_argument);
+  Vector inf = Vector::Zero(2);
+  inf[0] = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(model.Update(inf), std::invalid_argument);
+  EXPECT_EQ(model.Fingerprint(), before);
+  EXPECT_THROW(IncrementalGmm(IncrementalGmmOptions{}), std::invalid_argument);
+  IncrementalGmmOptions bad = Options(2, 1.0);
+  bad.novelty_quantile = 1.0;
+  EXPECT_THROW(IncrementalGmm{bad}, std::invalid_argument);
+  bad = Options(2, -1.0);
+  EXPECT_THROW(IncrementalGmm{bad}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace notereach::engine

@@ -1,19 +1,330 @@
 #include "notereach/server/cli.h"
 
+#include <fstream>
+#include <iomanip>
 #include <iostream>
+#include <map>
+#include <memory>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "notereach/engine/active_learning.h"
+#include "notereach/engine/incremental_gmm.h"
+#include "notereach/server/bench.h"
+#include "notereach/server/csv.h"
+#include "notereach/server/json_codec.h"
 
 namespace notereach::server {
+namespace {
 
-int RunCli(const std::vector<std::string>& args, std::istream& in, std::ostream& out,
-           std::ostream& err) {
-  (void)in;
-  (void)out;
-  if (args.empty()) {
-    err << "usage: notereach COMMAND ...\n";
-    return 2;
+using nlohmann::json;
+
+constexpr const char* kUsage = R"(usage: notereach COMMAND [SUBCOMMAND] [OPTIONS]
+
+Engine (JSON in and out; FILE may be '-' for stdin/stdout):
+  gmm fit       --in CSV [--out FILE] [--model FILE] (--scale S1,S2,.. | --scale-all S)
+                [--novelty Q] [--prune-age N] [--prune-support S] [--refactor-every N]
+                stream the CSV's rows through the incremental learner, write the model
+  gmm condition --model FILE --given I,J,.. --values V,W,.. [--mapping posterior|compressed]
+                [--decades K] [--out FILE]     conditional mixture p(rest | given = values)
+  gmm sample    --model FILE [-n N] [--seed S] [--given .. --values ..] [--out FILE]
+                draws as CSV (from the conditional if --given is set)
+  gmm score     --model FILE --in CSV [--out FILE]   log-density of each row, as CSV
+  gmm entropy   --model FILE [--given .. --values ..] | [--x-dims I,J --goals CSV]
+                entropy upper bound (eq. 13) of the mixture, a conditional, or H(X|S=G)
+Benchmarks:
+  bench engine  [--budget-ms 300] [--components 50] [--dim-s 39] [--seed 1] [--out FILE]
+Other:
+  help, --help, --version
+)";
+
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+// --key value / --key=value options, checked against the command's known set.
+class Options {
+ public:
+  Options(const std::vector<std::string>& args, std::size_t first, const std::set<std::string>& known) {
+    for (std::size_t i = first; i < args.size(); ++i) {
+      std::string a = args[i];
+      if (a.rfind("--", 0) != 0 && a != "-n") throw UsageError("unexpected argument '" + a + "'");
+      std::string key = a == "-n" ? "n" : a.substr(2), value;
+      const auto eq = key.find('=');
+      if (eq != std::string::npos) {
+        value = key.substr(eq + 1);
+        key = key.substr(0, eq);
+      } else {
+        if (i + 1 >= args.size()) throw UsageError("option --" + key + " needs a value");
+        value = args[++i];
+      }
+      if (!known.count(key)) throw UsageError("unknown option --" + key);
+      if (values_.count(key)) throw UsageError("option --" + key + " given twice");
+      values_[key] = value;
+    }
   }
-  err << "notereach: error: unknown command '" << args[0] << "'\n";
-  return 2;
+  bool has(const std::string& k) const { return values_.count(k) > 0; }
+  std::string get(const std::string& k) const {
+    const auto it = values_.find(k);
+    if (it == values_.end()) throw UsageError("missing option --" + k);
+    return it->second;
+  }
+  std::string get(const std::string& k, const std::string& fallback) const { return has(k) ? get(k) : fallback; }
+  double number(const std::string& k, double fallback) const {
+    if (!has(k)) return fallback;
+    const auto v = ParseNumberList(get(k), "--" + k);
+    if (v.size() != 1) throw UsageError("--" + k + " takes one number");
+    return v[0];
+  }
+  long integer(const std::string& k, long fallback, long lo, long hi) const {
+    if (!has(k)) return fallback;
+    const double v = number(k, 0);
+    if (v != static_cast<double>(static_cast<long>(v)) || v < static_cast<double>(lo) || v > static_cast<double>(hi)) {
+      throw UsageError("--" + k + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    }
+    return static_cast<long>(v);
+  }
+
+ private:
+  std::map<std::string, std::string> values_;
+};
+
+class Io {
+ public:
+  Io(std::istream& in, std::ostream& out) : in_(in), out_(out) {}
+  std::istream& Input(const std::string& path) {
+    if (path == "-") return in_;
+    auto f = std::make_unique<std::ifstream>(path);
+    if (!*f) throw std::runtime_error("cannot open '" + path + "' for reading");
+    files_in_.push_back(std::move(f));
+    return *files_in_.back();
+  }
+  std::string ReadAll(const std::string& path) {
+    std::istream& s = Input(path);
+    std::ostringstream buf;
+    buf << s.rdbuf();
+    return buf.str();
+  }
+  void Write(const std::string& path, const std::string& text) {
+    if (path == "-") {
+      out_ << text;
+      return;
+    }
+    const std::string tmp = path + ".tmp";
+    {
+      std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
+      if (!f) throw std::runtime_error("cannot open '" + path + "' for writing");
+      f << text;
+      f.flush();
+      if (!f) throw std::runtime_error("failed writing '" + path + "'");
+    }
+    if (std::rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error("cannot replace '" + path + "'");
+  }
+
+ private:
+  std::istream& in_;
+  std::ostream& out_;
+  std::vector<std::unique_ptr<std::ifstream>> files_in_;
+};
+
+std::string Dump(const json& j) { return j.dump(2) + "\n"; }
+
+engine::WeightOptions ParseWeights(const Options& o) {
+  engine::WeightOptions w;
+  const std::string mapping = o.get("mapping", "compressed");
+  if (mapping == "posterior") w.mapping = engine::WeightMapping::kPosterior;
+  else if (mapping != "compressed") throw UsageError("--mapping must be 'posterior' or 'compressed'");
+  w.range_decades = o.number("decades", 10);
+  if (!(w.range_decades > 0)) throw UsageError("--decades must be positive");
+  return w;
+}
+
+engine::GaussianMixture LoadMixture(Io& io, const Options& o) {
+  return DecodeMixture(ParseJson(io.ReadAll(o.get("model"))));
+}
+
+// Applies --given/--values if present; returns the mixture and the dimension labels it covers.
+std::pair<engine::GaussianMixture, engine::Indices> MaybeCondition(const engine::GaussianMixture& gmm,
+                                                                   const Options& o) {
+  engine::Indices all;
+  for (int i = 0; i < gmm.dim(); ++i) all.push_back(i);
+  if (!o.has("given") && !o.has("values")) return {gmm, all};
+  const engine::Indices given = ParseIndexList(o.get("given"), "--given");
+  const std::vector<double> values = ParseNumberList(o.get("values"), "--values");
+  if (given.size() != values.size()) {
+    throw UsageError("--given has " + std::to_string(given.size()) + " indices but --values has " +
+                     std::to_string(values.size()));
+  }
+  for (int i : given) {
+    if (i >= gmm.dim()) throw UsageError("--given index " + std::to_string(i) + " outside the model's " + std::to_string(gmm.dim()) + " dimensions");
+  }
+  const engine::Vector v = Eigen::Map<const engine::Vector>(values.data(), static_cast<Eigen::Index>(values.size()));
+  return {engine::Condition(gmm, given, v, ParseWeights(o)), engine::Complement(gmm.dim(), given)};
+}
+
+int GmmFit(const std::vector<std::string>& args, Io& io, std::ostream& err) {
+  const Options o(args, 2, {"in", "out", "model", "scale", "scale-all", "novelty", "prune-age",
+                            "prune-support", "refactor-every", "min-scale"});
+  std::unique_ptr<engine::IncrementalGmm> model;
+  if (o.has("model")) {
+    if (o.has("scale") || o.has("scale-all")) throw UsageError("--model continues a model: its options stand, drop --scale");
+    model = std::make_unique<engine::IncrementalGmm>(DecodeModel(ParseJson(io.ReadAll(o.get("model")))));
+  }
+  long rows = 0;
+  const std::string source = o.get("in");
+  ForEachCsvRow(io.Input(source), source == "-" ? "stdin" : source, [&](const engine::Vector& x, int line) {
+    if (!model) {
+      engine::IncrementalGmmOptions opts;
+      if (o.has("scale")) {
+        const auto s = ParseNumberList(o.get("scale"), "--scale");
+        if (static_cast<Eigen::Index>(s.size()) != x.size()) {
+          throw std::invalid_argument("--scale has " + std::to_string(s.size()) + " entries but the CSV has " +
+                                      std::to_string(x.size()) + " columns");
+        }
+        opts.initial_scale = Eigen::Map<const engine::Vector>(s.data(), x.size());
+      } else if (o.has("scale-all")) {
+        opts.initial_scale = engine::Vector::Constant(x.size(), o.number("scale-all", 1));
+      } else {
+        throw UsageError("give --scale S1,S2,... (one per column) or --scale-all S");
+      }
+      if (o.has("min-scale")) {
+        const auto s = ParseNumberList(o.get("min-scale"), "--min-scale");
+        if (static_cast<Eigen::Index>(s.size()) != x.size()) throw std::invalid_argument("--min-scale needs one entry per column");
+        opts.min_scale = Eigen::Map<const engine::Vector>(s.data(), x.size());
+      }
+      opts.novelty_quantile = o.number("novelty", opts.novelty_quantile);
+      opts.prune_min_age = o.integer("prune-age", opts.prune_min_age, 0, 1L << 40);
+      opts.prune_min_support = o.number("prune-support", opts.prune_min_support);
+      opts.refactor_every = static_cast<int>(o.integer("refactor-every", opts.refactor_every, 0, 1 << 30));
+      model = std::make_unique<engine::IncrementalGmm>(opts);
+    }
+    if (x.size() != model->dim()) {
+      throw std::invalid_argument((source == "-" ? std::string("stdin") : source) + ":" + std::to_string(line) +
+                                  ": row has " + std::to_string(x.size()) + " columns, the model has " +
+                                  std::to_string(model->dim()) + " dimensions");
+    }
+    model->Update(x);
+    ++rows;
+  });
+  if (!model) throw std::invalid_argument("no data rows in " + source);
+  io.Write(o.get("out", "-"), Dump(EncodeModel(*model)));
+  err << "notereach: fitted " << rows << " rows: " << model->num_components() << " components, "
+      << model->num_samples() << " samples in all\n";
+  return 0;
+}
+
+int GmmCondition(const std::vector<std::string>& args, Io& io) {
+  const Options o(args, 2, {"model", "given", "values", "mapping", "decades", "out"});
+  if (!o.has("given")) throw UsageError("missing option --given");
+  const auto [cond, dims] = MaybeCondition(LoadMixture(io, o), o);
+  io.Write(o.get("out", "-"), Dump(EncodeMixture(cond, dims)));
+  return 0;
+}
+
+int GmmSample(const std::vector<std::string>& args, Io& io) {
+  const Options o(args, 2, {"model", "n", "seed", "given", "values", "mapping", "decades", "out"});
+  const auto [gmm, dims] = MaybeCondition(LoadMixture(io, o), o);
+  const long n = o.integer("n", 100, 0, 10'000'000);
+  std::mt19937_64 rng(static_cast<std::uint64_t>(o.integer("seed", 1, 0, 1L << 62)));
+  const engine::MixtureSampler sampler(gmm);
+  std::ostringstream csv;
+  csv << std::setprecision(17);
+  for (std::size_t i = 0; i < dims.size(); ++i) csv << (i ? "," : "") << "x" << dims[i];
+  csv << "\n";
+  for (long i = 0; i < n; ++i) {
+    const engine::Vector x = sampler.Draw(rng);
+    for (Eigen::Index k = 0; k < x.size(); ++k) csv << (k ? "," : "") << x[k];
+    csv << "\n";
+  }
+  io.Write(o.get("out", "-"), csv.str());
+  return 0;
+}
+
+int GmmScore(const std::vector<std::string>& args, Io& io) {
+  const Options o(args, 2, {"model", "in", "out"});
+  const engine::GaussianMixture gmm = LoadMixture(io, o);
+  const std::string source = o.get("in");
+  std::ostringstream csv;
+  csv << std::setprecision(17) << "log_density\n";
+  ForEachCsvRow(io.Input(source), source == "-" ? "stdin" : source, [&](const engine::Vector& x, int line) {
+    if (x.size() != gmm.dim()) {
+      throw std::invalid_argument(source + ":" + std::to_string(line) + ": row has " + std::to_string(x.size()) +
+                                  " columns, the model has " + std::to_string(gmm.dim()) + " dimensions");
+    }
+    csv << engine::LogDensity(gmm, x) << "\n";
+  });
+  io.Write(o.get("out", "-"), csv.str());
+  return 0;
+}
+
+int GmmEntropy(const std::vector<std::string>& args, Io& io) {
+  const Options o(args, 2, {"model", "given", "values", "mapping", "decades", "x-dims", "goals", "out"});
+  json out;
+  if (o.has("goals") || o.has("x-dims")) {
+    if (o.has("given")) throw UsageError("use either --given/--values or --x-dims/--goals");
+    const json j = ParseJson(io.ReadAll(o.get("model")));
+    const engine::IncrementalGmm model = DecodeModel(j);
+    const engine::Indices x_dims = ParseIndexList(o.get("x-dims"), "--x-dims");
+    const std::string goals_path = o.get("goals");
+    const engine::Matrix goals = ReadCsvMatrix(io.Input(goals_path), goals_path);
+    std::vector<engine::Vector> g;
+    for (Eigen::Index i = 0; i < goals.rows(); ++i) g.push_back(goals.row(i).transpose());
+    const engine::EntropyScorer scorer(model, x_dims, g, ParseWeights(o));
+    out = {{"entropy_upper_bound", scorer.entropy()}, {"goals", goals.rows()}, {"x_dims", x_dims},
+           {"combination", "log|G| + mean over goals of the bound of p(X|S=g)"}};
+  } else {
+    const auto [gmm, dims] = MaybeCondition(LoadMixture(io, o), o);
+    out = {{"entropy_upper_bound", engine::EntropyUpperBound(gmm)}, {"dims", dims}, {"components", gmm.size()}};
+  }
+  io.Write(o.get("out", "-"), Dump(out));
+  return 0;
+}
+
+int Bench(const std::vector<std::string>& args, Io& io, std::ostream& err) {
+  if (args.size() < 2 || args[1] != "engine") throw UsageError("bench needs a target: engine");
+  const Options o(args, 2, {"budget-ms", "components", "dim-s", "seed", "out"});
+  BenchEngineOptions b;
+  b.budget_ms = o.number("budget-ms", b.budget_ms);
+  if (!(b.budget_ms > 0 && b.budget_ms <= 60000)) throw UsageError("--budget-ms must lie in (0, 60000]");
+  b.components = static_cast<int>(o.integer("components", b.components, 1, 1000));
+  b.dim_s = static_cast<int>(o.integer("dim-s", b.dim_s, 1, 500));
+  b.seed = static_cast<std::uint64_t>(o.integer("seed", 1, 0, 1L << 62));
+  io.Write(o.get("out", "-"), Dump(BenchEngine(b, &err)));
+  return 0;
+}
+
+}  // namespace
+
+int RunCli(const std::vector<std::string>& args, std::istream& in, std::ostream& out, std::ostream& err) {
+  Io io(in, out);
+  try {
+    if (args.empty() || args[0] == "help" || args[0] == "--help" || args[0] == "-h") {
+      (args.empty() ? err : out) << kUsage;
+      return args.empty() ? 2 : 0;
+    }
+    if (args[0] == "--version") {
+      out << "notereach 0.1.0\n";
+      return 0;
+    }
+    if (args[0] == "gmm") {
+      const std::string sub = args.size() > 1 ? args[1] : "";
+      if (sub == "fit") return GmmFit(args, io, err);
+      if (sub == "condition") return GmmCondition(args, io);
+      if (sub == "sample") return GmmSample(args, io);
+      if (sub == "score") return GmmScore(args, io);
+      if (sub == "entropy") return GmmEntropy(args, io);
+      throw UsageError("gmm needs a subcommand: fit, condition, sample, score, entropy");
+    }
+    if (args[0] == "bench") return Bench(args, io, err);
+    throw UsageError("unknown command '" + args[0] + "' (try 'notereach help')");
+  } catch (const UsageError& e) {
+    err << "notereach: error: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    err << "notereach: error: " << e.what() << "\n";
+    return 1;
+  }
 }
 
 int RunCli(int argc, char** argv) {

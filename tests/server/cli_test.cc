@@ -1,0 +1,219 @@
+#include "notereach/server/cli.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <random>
+#include <sstream>
+
+#include "notereach/engine/incremental_gmm.h"
+#include "notereach/server/csv.h"
+#include "notereach/server/json_codec.h"
+
+namespace notereach::server {
+namespace {
+
+struct Result {
+  int code;
+  std::string out, err;
+};
+
+Result RunCommand(const std::vector<std::string>& args, const std::string& stdin_text = "") {
+  std::istringstream in(stdin_text);
+  std::ostringstream out, err;
+  const int code = RunCli(args, in, out, err);
+  return {code, out.str(), err.str()};
+}
+
+std::string ThreeClusterCsv(int rows, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> n(0, 0.3);
+  std::ostringstream csv;
+  csv << std::setprecision(17) << "a,b,c\n";
+  for (int i = 0; i < rows; ++i) {
+    const double c = 4.0 * (i % 3);
+    csv << c + n(rng) << "," << -c + n(rng) << "," << n(rng) << "\n";
+  }
+  return csv.str();
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = std::filesystem::temp_directory_path() /
+           ("notereach_cli_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    std::filesystem::create_directories(dir_);
+  }
+  void TearDown() override { std::filesystem::remove_all(dir_); }
+  std::string Write(const std::string& name, const std::string& text) {
+    const auto p = dir_ / name;
+    std::ofstream(p) << text;
+    return p.string();
+  }
+  std::string FitModel() {
+    const Result r = RunCommand({"gmm", "fit", "--in", "-", "--scale-all", "1.0"}, ThreeClusterCsv(300, 1));
+    EXPECT_EQ(r.code, 0) << r.err;
+    return Write("model.json", r.out);
+  }
+  std::filesystem::path dir_;
+};
+
+TEST_F(CliTest, FitStreamsCsvAndMatchesInProcessLearner) {
+  const std::string csv = ThreeClusterCsv(300, 1);
+  const Result r = RunCommand({"gmm", "fit", "--in", "-", "--scale-all", "1.0"}, csv);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const engine::IncrementalGmm decoded = DecodeModel(ParseJson(r.out));
+  engine::IncrementalGmmOptions o;
+  o.initial_scale = engine::Vector::Constant(3, 1.0);
+  engine::IncrementalGmm direct(o);
+  std::istringstream in(csv);
+  ForEachCsvRow(in, "csv", [&](const engine::Vector& x, int) { direct.Update(x); });
+  EXPECT_EQ(decoded.Fingerprint(), direct.Fingerprint());
+  EXPECT_GE(decoded.num_components(), 3);  // one per cluster at least; novelty may add a few
+  EXPECT_LE(decoded.num_components(), 10);
+}
+
+TEST_F(CliTest, FitContinuesAnExistingModel) {
+  const std::string model = FitModel();
+  const Result r = RunCommand({"gmm", "fit", "--in", "-", "--model", model}, ThreeClusterCsv(30, 2));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(DecodeModel(ParseJson(r.out)).num_samples(), 330);
+}
+
+TEST_F(CliTest, ModelJsonRoundTripIsExact) {
+  std::mt19937_64 rng(3);
+  engine::IncrementalGmmOptions o;
+  o.initial_scale = engine::Vector::Constant(4, 0.5);
+  engine::IncrementalGmm m(o);
+  std::normal_distribution<double> n(0, 1);
+  for (int i = 0; i < 400; ++i) m.Update(engine::Vector::NullaryExpr(4, [&] { return 3 * n(rng); }));
+  const engine::IncrementalGmm back = DecodeModel(ParseJson(EncodeModel(m).dump()));
+  EXPECT_EQ(back.Fingerprint(), m.Fingerprint());
+}
+
+TEST_F(CliTest, ConditionScoreSampleEntropyAgreeWithEngine) {
+  const std::string model = FitModel();
+  std::ifstream model_file(model);
+  std::stringstream model_text;
+  model_text << model_file.rdbuf();
+  const engine::GaussianMixture gmm = DecodeMixture(ParseJson(model_text.str()));
+  const Result c = RunCommand({"gmm", "condition", "--model", model, "--given", "2", "--values", "0.1"});
+  ASSERT_EQ(c.code, 0) << c.err;
+  const engine::GaussianMixture cond = DecodeMixture(ParseJson(c.out));
+  const engine::GaussianMixture expect = engine::Condition(gmm, {2}, engine::Vector::Constant(1, 0.1));
+  ASSERT_EQ(cond.size(), expect.size());
+  for (int k = 0; k < cond.size(); ++k) {
+    EXPECT_NEAR(cond.weights[std::size_t(k)], expect.weights[std::size_t(k)], 1e-12);
+    EXPECT_LT((cond.components[std::size_t(k)].mean - expect.components[std::size_t(k)].mean).norm(), 1e-12);
+  }
+  const std::string points = Write("points.csv", "0,0,0\n4,-4,0.2\n");
+  const Result s = RunCommand({"gmm", "score", "--model", model, "--in", points});
+  ASSERT_EQ(s.code, 0) << s.err;
+  std::istringstream lines(s.out);
+  std::string header, v1, v2;
+  std::getline(lines, header);
+  std::getline(lines, v1);
+  std::getline(lines, v2);
+  EXPECT_EQ(header, "log_density");
+  EXPECT_NEAR(std::stod(v1), engine::LogDensity(gmm, engine::Vector::Zero(3)), 1e-9);
+  const Result d = RunCommand({"gmm", "sample", "--model", model, "-n", "25", "--seed", "4"});
+  ASSERT_EQ(d.code, 0) << d.err;
+  EXPECT_EQ(std::count(d.out.begin(), d.out.end(), '\n'), 26);
+  EXPECT_EQ(d.out, RunCommand({"gmm", "sample", "--model", model, "-n", "25", "--seed", "4"}).out);
+  const Result e = RunCommand({"gmm", "entropy", "--model", model});
+  ASSERT_EQ(e.code, 0) << e.err;
+  EXPECT_NEAR(ParseJson(e.out)["entropy_upper_bound"].get<double>(), engine::EntropyUpperBound(gmm), 1e-9);
+  const std::string goals = Write("goals.csv", "0.0\n0.2\n");
+  const Result g = RunCommand({"gmm", "entropy", "--model", model, "--x-dims", "0,1", "--goals", goals});
+  ASSERT_EQ(g.code, 0) << g.err;
+  EXPECT_TRUE(std::isfinite(ParseJson(g.out)["entropy_upper_bound"].get<double>()));
+}
+
+// Every bad input: one error line, a non-zero exit, nothing on stdout.
+TEST_F(CliTest, BadInputGivesOneClearErrorLine) {
+  const std::string model = FitModel();
+  std::string deep(100, '[');
+  deep += std::string(100, ']');
+  const std::string deep_file = Write("deep.json", deep);
+  const std::string broken = Write("broken.json", "{\"format\": \"notereach.igmm\", ");
+  const std::string wrong = Write("wrong.json", "{\"format\": \"notereach.igmm\", \"dim\": \"three\"}");
+  const std::string nan_model = Write("nan.json", R"({"format":"notereach.gmm","dim":1,"components":[{"weight":1,"mean":[0],"covariance":[[-1]]}]})");
+  struct Case {
+    std::vector<std::string> args;
+    std::string in;
+  };
+  const std::vector<Case> cases = {
+      {{"gmm", "fit", "--in", "-", "--scale-all", "1"}, "1,2\n3,4,5\n"},
+      {{"gmm", "fit", "--in", "-", "--scale-all", "1"}, "1,2\n3,x\n"},
+      {{"gmm", "fit", "--in", "-", "--scale-all", "1"}, "1,2\nnan,4\n"},
+      {{"gmm", "fit", "--in", "-", "--scale-all", "1"}, "1,2\n1e999,4\n"},
+      {{"gmm", "fit", "--in", "-", "--scale-all", "1"}, "a,b\n"},
+      {{"gmm", "fit", "--in", "-", "--scale", "1,2,3"}, "1,2\n"},
+      {{"gmm", "fit", "--in", "-", "--scale-all", "-1"}, "1,2\n"},
+      {{"gmm", "fit", "--in", "-"}, "1,2\n"},
+      {{"gmm", "fit", "--in", "/nonexistent/x.csv", "--scale-all", "1"}, ""},
+      {{"gmm", "fit", "--in", "-", "--model", model}, "1,2\n"},
+      {{"gmm", "condition", "--model", model, "--given", "5", "--values", "1"}, ""},
+      {{"gmm", "condition", "--model", model, "--given", "0,1", "--values", "1"}, ""},
+      {{"gmm", "condition", "--model", model, "--given", "0", "--values", "inf"}, ""},
+      {{"gmm", "condition", "--model", model, "--given", "0,1,2", "--values", "1,2,3"}, ""},
+      {{"gmm", "condition", "--model", deep_file, "--given", "0", "--values", "1"}, ""},
+      {{"gmm", "score", "--model", broken, "--in", "-"}, "1,2,3\n"},
+      {{"gmm", "score", "--model", wrong, "--in", "-"}, "1,2,3\n"},
+      {{"gmm", "score", "--model", nan_model, "--in", "-"}, "1\n"},
+      {{"gmm", "score", "--model", model, "--in", "-"}, "1,2\n"},
+      {{"gmm", "sample", "--model", model, "-n", "-3"}, ""},
+      {{"gmm", "sample", "--model", model, "--bogus", "1"}, ""},
+      {{"gmm", "entropy", "--model", model, "--x-dims", "0,1", "--goals", "-"}, "1,2\n"},
+      {{"gmm"}, ""},
+      {{"gmm", "fly"}, ""},
+      {{"launch"}, ""},
+      {{"bench", "engine", "--budget-ms", "0"}, ""},
+  };
+  for (const Case& c : cases) {
+    const Result r = RunCommand(c.args, c.in);
+    std::string joined;
+    for (const auto& a : c.args) joined += a + " ";
+    EXPECT_NE(r.code, 0) << joined;
+    EXPECT_EQ(r.err.rfind("notereach: error: ", 0), 0u) << joined << " -> " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << joined << " -> " << r.err;
+    EXPECT_TRUE(r.out.empty()) << joined;
+  }
+}
+
+TEST_F(CliTest, BinaryExitCodes) {
+  const std::string bin = NOTEREACH_BINARY;
+  EXPECT_EQ(std::system((bin + " --version > /dev/null").c_str()), 0);
+  EXPECT_NE(std::system((bin + " gmm fit --in /nonexistent --scale-all 1 2> /dev/null").c_str()), 0);
+  EXPECT_NE(std::system(("echo '1,2' | " + bin + " gmm fit --in - 2> /dev/null").c_str()), 0);
+}
+
+}  // namespace
+}  // namespace notereach::server
+
+namespace notereach::server {
+namespace {
+
+TEST(BenchCli, EngineBenchReportsBothPathsAndTheirRatio) {
+  std::istringstream in;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunCli({"bench", "engine", "--budget-ms", "5", "--components", "10"}, in, out, err), 0) << err.str();
+  const nlohmann::json j = ParseJson(out.str());
+  ASSERT_EQ(j["cases"].size(), 2u);
+  for (const auto& c : j["cases"]) {
+    EXPECT_GT(c["cached"]["candidates_in_budget"].get<long>(), 0);
+    EXPECT_GT(c["naive"]["candidates_in_budget"].get<long>(), 0);
+    EXPECT_NEAR(c["speedup"].get<double>(),
+                c["naive"]["us_per_candidate"].get<double>() / c["cached"]["us_per_candidate"].get<double>(), 1e-9);
+    EXPECT_GT(c["select_next_position"]["candidates_scored"].get<long>(), 0);
+  }
+  EXPECT_GT(j["log_density"]["ns_per_mixture_evaluation"].get<double>(), 0);
+}
+
+}  // namespace
+}  // namespace notereach::server

@@ -376,6 +376,29 @@ Vector GoalSampler::Draw(std::mt19937_64& rng) const {
   return box_.Clamp(x);
 }
 
+double SoundError(const Vector& a, const Vector& b) {
+  if (a.size() != b.size()) Fail("SoundError: sound vectors of different sizes");
+  return (a - b).norm();
+}
+
+FilteredPositions SampleFilteredPositions(const IncrementalGmm& model, const Indices& x_dims,
+                                          const Vector& sound, int n, double epsilon,
+                                          int max_draws, std::mt19937_64& rng,
+                                          const WeightOptions& weights) {
+  if (n < 0 || max_draws < 0 || !(epsilon >= 0)) {
+    Fail("SampleFilteredPositions: need n >= 0, max_draws >= 0 and epsilon >= 0");
+  }
+  EntropyScorer predictor(model, x_dims, {sound}, weights);
+  const MixtureSampler sampler(Condition(model.Mixture(), Complement(model.dim(), x_dims), sound, weights));
+  FilteredPositions out;
+  while (static_cast<int>(out.positions.size()) < n && out.draws < max_draws) {
+    Vector x = sampler.Draw(rng);
+    ++out.draws;
+    if (SoundError(predictor.PredictSound(x), sound) < epsilon) out.positions.push_back(std::move(x));
+  }
+  return out;
+}
+
 Selection SelectNextPosition(const IncrementalGmm& model, const Indices& x_dims,
                              const std::vector<Vector>& goals, const Box& box,
                              const SelectionOptions& options, std::mt19937_64& rng) {

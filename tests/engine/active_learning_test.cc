@@ -201,3 +201,29 @@ TEST(SelectNextPosition, RandomStrategyAndEmptyModel) {
 
 }  // namespace
 }  // namespace notereach::engine
+
+namespace notereach::engine {
+namespace {
+
+TEST(SampleFilteredPositions, KeepsOnlyPositionsPredictedToSoundRight) {
+  std::mt19937_64 rng(31);
+  const SyntheticInstrument s = MakeSyntheticInstrument({}, rng);
+  const GaussianMixture mix = s.model.Mixture();
+  const Vector goal = s.goals[1];
+  const FilteredPositions all = SampleFilteredPositions(s.model, s.x_dims, goal, 200, 1e300, 1000, rng);
+  EXPECT_EQ(all.positions.size(), 200u);
+  EXPECT_EQ(all.draws, 200);
+  const double eps = 0.5;
+  const FilteredPositions some = SampleFilteredPositions(s.model, s.x_dims, goal, 100, eps, 5000, rng);
+  EXPECT_GT(some.positions.size(), 0u);
+  int accepted_by_reference = 0;
+  for (const Vector& x : some.positions) {
+    accepted_by_reference += SoundError(reference::PredictSound(mix, s.x_dims, x), goal) < eps;
+  }
+  EXPECT_EQ(accepted_by_reference, static_cast<int>(some.positions.size()));
+  EXPECT_THROW(SampleFilteredPositions(s.model, s.x_dims, goal, 1, -1, 10, rng), std::invalid_argument);
+  EXPECT_THROW(SoundError(Vector::Zero(2), Vector::Zero(3)), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace notereach::engine

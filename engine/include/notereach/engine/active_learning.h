@@ -156,6 +156,21 @@ class GoalSampler {
   std::vector<MixtureSampler> samplers_;  // one per goal; empty while the model is empty
 };
 
+/// err(s_a, s_b) = ‖s_a − s_b‖, eq. (6): how far apart two sound vectors are.
+double SoundError(const Vector& a, const Vector& b);
+
+/// X(s) of eq. (5): positions drawn from p(X|S=s) whose predicted sound ŝ(x) (eq. 4) lies within
+/// `epsilon` of s. Draws until `n` are accepted or `max_draws` were made.
+struct FilteredPositions {
+  std::vector<Vector> positions;  ///< Accepted draws, in draw order.
+  int draws = 0;                  ///< Draws made (acceptance rate = positions.size() / draws).
+};
+/// Throws std::invalid_argument on an empty model, bad sizes, n < 0, epsilon < 0 or NaN.
+FilteredPositions SampleFilteredPositions(const IncrementalGmm& model, const Indices& x_dims,
+                                          const Vector& sound, int n, double epsilon,
+                                          int max_draws, std::mt19937_64& rng,
+                                          const WeightOptions& weights = {});
+
 /// Algorithm 1: chooses the next position to explore. Scores candidates until the budget runs
 /// out, then picks one by softmax over scores with the given temperature (Gumbel-max, so no
 /// candidate needs to be stored). Throws std::invalid_argument on bad options or inputs.

@@ -98,6 +98,51 @@ void ValidateLayout(const Layout& layout) {
   }
 }
 
+std::vector<Sound> ParseSequence(const std::string& text) {
+  std::vector<Sound> out;
+  std::string token;
+  std::string normalized = text;
+  std::replace(normalized.begin(), normalized.end(), ',', ' ');
+  std::istringstream words(normalized);
+  while (words >> token) {
+    if (static_cast<int>(out.size()) >= kMaxSequenceLength) {
+      throw std::invalid_argument("sequence longer than " + std::to_string(kMaxSequenceLength) + " notes");
+    }
+    const auto colon = token.find(':');
+    const std::string shown = token.substr(0, 24);
+    if (colon == std::string::npos) {
+      throw std::invalid_argument("sequence token '" + shown + "' must be NOTE:DURATION, e.g. C:0.5");
+    }
+    const std::string note = token.substr(0, colon), dur = token.substr(colon + 1);
+    if (!IsValidNote(note)) {
+      throw std::invalid_argument("sequence token '" + shown + "': unknown note '" + note.substr(0, 8) +
+                                  "' (A..G with optional # or b)");
+    }
+    double d = 0;
+    std::size_t used = 0;
+    try {
+      d = std::stod(dur, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used == 0 || used != dur.size()) {
+      throw std::invalid_argument("sequence token '" + shown + "': duration '" + dur.substr(0, 12) + "' is not a number");
+    }
+    if (!(d > 0) || !std::isfinite(d) || d > 10) {
+      throw std::invalid_argument("sequence token '" + shown + "': duration must lie in (0, 10] s");
+    }
+    out.push_back(Sound{note, d});
+  }
+  if (out.empty()) throw std::invalid_argument("empty sequence: give notes like \"C:0.5 F:0.5 D:0.5 E:1\"");
+  return out;
+}
+
+std::string FormatSequence(const std::vector<Sound>& sounds) {
+  std::ostringstream out;
+  for (std::size_t i = 0; i < sounds.size(); ++i) out << (i ? " " : "") << sounds[i].note << ":" << sounds[i].duration_s;
+  return out.str();
+}
+
 Oracle::Oracle(Layout layout) : layout_(std::move(layout)) { ValidateLayout(layout_); }
 
 Eigen::Vector2d Oracle::Clamp(const Eigen::Vector2d& p_K) const {

@@ -57,6 +57,15 @@ bool IsValidNote(const std::string& note);
 /// positive durations, no two keys overlapping. Throws std::invalid_argument naming the problem.
 void ValidateLayout(const Layout& layout);
 
+/// Parses a note sequence "C:0.5 F:0.5 D:0.5 E:1" (note:duration in seconds, separated by spaces
+/// or commas). Throws std::invalid_argument naming the first bad token (unknown note, missing,
+/// non-positive, non-finite or over-10-s duration), or if the sequence is empty or has more than
+/// kMaxSequenceLength notes.
+inline constexpr int kMaxSequenceLength = 1000;
+std::vector<Sound> ParseSequence(const std::string& text);
+/// The inverse: "C:0.5 F:0.5".
+std::string FormatSequence(const std::vector<Sound>& sounds);
+
 /// Answers questions about a layout with the symbolic labels the robot never sees.
 class Oracle {
  public:

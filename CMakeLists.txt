@@ -17,6 +17,7 @@ find_package(Threads REQUIRED)
 
 add_subdirectory(engine)
 add_subdirectory(sim)
+add_subdirectory(lab)
 add_subdirectory(server)
 
 if(NOTEREACH_BUILD_TESTS)

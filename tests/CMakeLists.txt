@@ -20,6 +20,7 @@ endfunction()
 
 notereach_test_binary(engine_tests engine engine)
 notereach_test_binary(sim_tests sim sim)
+notereach_test_binary(lab_tests lab lab)
 notereach_test_binary(server_tests server server)
 
 # Google Benchmark binary (timings live here, not in tests).

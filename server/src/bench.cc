@@ -9,6 +9,10 @@
 #include "notereach/engine/active_learning.h"
 #include "notereach/engine/reference.h"
 #include "notereach/engine/synthetic.h"
+#include "notereach/lab/bag_of_features.h"
+#include "notereach/sim/arm_world.h"
+#include "notereach/sim/audio_features.h"
+#include "notereach/sim/synth.h"
 
 namespace notereach::server {
 namespace {
@@ -125,6 +129,95 @@ json BenchEngine(const BenchEngineOptions& o, std::ostream* progress) {
                         {"ns_per_component", ns / o.components},
                         {"evaluations", evals},
                         {"checksum", sink}};
+  return out;
+}
+
+json BenchWorld(const BenchWorldOptions& o, std::ostream* progress) {
+  const bool pinned = PinToOneCore();
+  json out;
+  out["benchmark"] = "world";
+  out["config"] = {{"audio_s", o.audio_s}, {"reaches", o.reaches}, {"steps", o.steps}, {"seed", o.seed},
+                   {"threads", 1}, {"pinned_to_cpu0", pinned}};
+  std::mt19937_64 rng(o.seed);
+  const sim::Layout layout = sim::Unimodal();
+  const lab::BagOfFeatures bof = lab::LearnBagOfFeatures(layout, sim::Timbre::kGuitar, 200, o.seed);
+
+  // Perception: a random sequence of about audio_s seconds.
+  std::vector<sim::Sound> seq;
+  for (double t = 0; t < o.audio_s;) {
+    seq.push_back(lab::RandomSequence(layout, 1, rng)[0]);
+    t += seq.back().duration_s;
+  }
+  const sim::Rendering audio = sim::RenderSequence(seq, sim::Timbre::kGuitar, rng);
+  const double audio_s = static_cast<double>(audio.samples.size()) / audio.sample_rate_hz;
+  auto t0 = Clock::now();
+  sim::FeatureExtractor mfcc_only(audio.sample_rate_hz);
+  const Eigen::MatrixXd frames = mfcc_only.Mfcc(audio.samples);
+  const double mfcc_wall = Ms(Clock::now() - t0) / 1e3;
+  t0 = Clock::now();
+  sim::PerceptionStream stream(audio.sample_rate_hz);
+  std::vector<sim::PerceivedEvent> events = stream.Push(audio.samples);
+  double sink = 0;
+  for (const sim::PerceivedEvent& e : events) sink += bof.SoundVector(e).sum();
+  const double perception_wall = Ms(Clock::now() - t0) / 1e3;
+  if (progress) *progress << "bench world: perception done\n";
+  out["perception"] = {{"audio_s", audio_s},
+                       {"events", events.size()},
+                       {"bof_components", bof.size()},
+                       {"mfcc_frames", frames.cols()},
+                       {"mfcc_only_x_realtime", audio_s / mfcc_wall},
+                       {"full_x_realtime", audio_s / perception_wall},
+                       {"full_vs_mfcc_only_cost_ratio", perception_wall / mfcc_wall},
+                       {"checksum", sink}};
+
+  // Arm: random reaches over the keyboard, movement times between the fastest and comfortable.
+  sim::ReachWorld world(sim::ReachWorldOptions{.seed = o.seed});
+  const sim::ControllerOptions& co = world.controller().options();
+  std::uniform_real_distribution<double> ux(0.005, layout.width_m - 0.005), uy(0.005, layout.height_m - 0.005),
+      ut(co.min_movement_time_s, co.comfortable_movement_time_s);
+  const double sim_t0 = world.arm().time_s();
+  t0 = Clock::now();
+  for (int i = 0; i < o.reaches; ++i) world.Reach({ux(rng), uy(rng)}, ut(rng));
+  const double arm_wall = Ms(Clock::now() - t0) / 1e3;
+  const double arm_sim = world.arm().time_s() - sim_t0;
+  if (progress) *progress << "bench world: arm done\n";
+  out["arm"] = {{"reaches", o.reaches}, {"simulated_s", arm_sim}, {"wall_s", arm_wall}, {"x_realtime", arm_sim / arm_wall}};
+
+  // Whole exploration steps: reach within the note, hear it, learn one sample.
+  engine::IncrementalGmmOptions mo;
+  mo.initial_scale = Eigen::VectorXd::Constant(2 + bof.sound_dim(), 0.3);
+  mo.initial_scale.head(2).setConstant(0.04);
+  engine::IncrementalGmm model(mo);
+  sim::SynthStream synth(sim::Timbre::kGuitar);
+  sim::PerceptionStream ears(sim::kSynthSampleRateHz);
+  sim::Oracle oracle(layout);
+  double music_s = 0, step_wall = 0, t_now = 0;
+  sim::ReachResult last = world.Reach({0.14, 0.06}, co.comfortable_movement_time_s);
+  for (int i = 0; i < o.steps; ++i) {
+    t0 = Clock::now();
+    const auto key = oracle.KeyAt(last.p_KO);  // the object decides the note
+    const sim::Sound sound = layout.keys[static_cast<std::size_t>(*key)].sound;
+    synth.Play(sound, t_now, rng);
+    const double reach_t = std::clamp(sound.duration_s - 0.1, co.min_movement_time_s, co.max_movement_time_s);
+    const sim::ReachResult r = world.Reach({ux(rng), uy(rng)}, reach_t);
+    t_now += sound.duration_s;
+    const std::vector<float> chunk = synth.PullUntil(t_now);
+    for (const sim::PerceivedEvent& e : ears.Push(chunk)) {
+      Eigen::VectorXd z(2 + bof.sound_dim());
+      z << last.p_KT, bof.SoundVector(e);  // the robot knows only the touch it felt
+      model.Update(z);
+    }
+    last = r;
+    step_wall += Ms(Clock::now() - t0) / 1e3;
+    music_s += sound.duration_s;
+  }
+  out["exploration_step"] = {{"steps", o.steps},
+                             {"ms_per_step", 1e3 * step_wall / o.steps},
+                             {"music_s_per_step", music_s / o.steps},
+                             {"x_realtime", music_s / step_wall},
+                             {"samples_learnt", model.num_samples()},
+                             {"note", "simulation cost only: reach, synthesis, perception, BoF, model update; "
+                                      "the thinking budget (Algorithm 1) is measured by bench engine"}};
   return out;
 }
 

@@ -14,11 +14,15 @@
 #include "notereach/server/bench.h"
 #include "notereach/server/csv.h"
 #include "notereach/server/json_codec.h"
+#include "cli_common.h"
 
 namespace notereach::server {
 namespace {
 
 using nlohmann::json;
+using cli::Io;
+using cli::Options;
+using cli::UsageError;
 
 constexpr const char* kUsage = R"(usage: notereach COMMAND [SUBCOMMAND] [OPTIONS]
 
@@ -33,100 +37,19 @@ Engine (JSON in and out; FILE may be '-' for stdin/stdout):
   gmm score     --model FILE --in CSV [--out FILE]   log-density of each row, as CSV
   gmm entropy   --model FILE [--given .. --values ..] | [--x-dims I,J --goals CSV]
                 entropy upper bound (eq. 13) of the mixture, a conditional, or H(X|S=G)
+World (the simulated keyboard, synthesizer, perception and arm):
+  world render  --sequence "C:0.5 F:0.5 D:0.5 E:1" [--timbre guitar|banjo] [--seed S] --out FILE.wav
+  world perceive FILE.wav [--timbre T] [--layout L] [--bof-events N] [--bof-seed S] [--out FILE]
+                onsets, IOIs and sound vectors S = [BoF, IOI] of what the robot hears
+  world reach   --from x,y --to x,y [--time T] [--repeat N] [--seed S] [--layout L]
+                commanded vs reached position and time (keyboard frame, metres)
+  L is unimodal, multimodal or a layout FILE.json
 Benchmarks:
   bench engine  [--budget-ms 300] [--components 50] [--dim-s 39] [--seed 1] [--out FILE]
+  bench world   [--audio-s 120] [--reaches 40] [--steps 40] [--seed 1] [--out FILE]
 Other:
   help, --help, --version
 )";
-
-struct UsageError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
-
-// --key value / --key=value options, checked against the command's known set.
-class Options {
- public:
-  Options(const std::vector<std::string>& args, std::size_t first, const std::set<std::string>& known) {
-    for (std::size_t i = first; i < args.size(); ++i) {
-      std::string a = args[i];
-      if (a.rfind("--", 0) != 0 && a != "-n") throw UsageError("unexpected argument '" + a + "'");
-      std::string key = a == "-n" ? "n" : a.substr(2), value;
-      const auto eq = key.find('=');
-      if (eq != std::string::npos) {
-        value = key.substr(eq + 1);
-        key = key.substr(0, eq);
-      } else {
-        if (i + 1 >= args.size()) throw UsageError("option --" + key + " needs a value");
-        value = args[++i];
-      }
-      if (!known.count(key)) throw UsageError("unknown option --" + key);
-      if (values_.count(key)) throw UsageError("option --" + key + " given twice");
-      values_[key] = value;
-    }
-  }
-  bool has(const std::string& k) const { return values_.count(k) > 0; }
-  std::string get(const std::string& k) const {
-    const auto it = values_.find(k);
-    if (it == values_.end()) throw UsageError("missing option --" + k);
-    return it->second;
-  }
-  std::string get(const std::string& k, const std::string& fallback) const { return has(k) ? get(k) : fallback; }
-  double number(const std::string& k, double fallback) const {
-    if (!has(k)) return fallback;
-    const auto v = ParseNumberList(get(k), "--" + k);
-    if (v.size() != 1) throw UsageError("--" + k + " takes one number");
-    return v[0];
-  }
-  long integer(const std::string& k, long fallback, long lo, long hi) const {
-    if (!has(k)) return fallback;
-    const double v = number(k, 0);
-    if (v != static_cast<double>(static_cast<long>(v)) || v < static_cast<double>(lo) || v > static_cast<double>(hi)) {
-      throw UsageError("--" + k + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-    }
-    return static_cast<long>(v);
-  }
-
- private:
-  std::map<std::string, std::string> values_;
-};
-
-class Io {
- public:
-  Io(std::istream& in, std::ostream& out) : in_(in), out_(out) {}
-  std::istream& Input(const std::string& path) {
-    if (path == "-") return in_;
-    auto f = std::make_unique<std::ifstream>(path);
-    if (!*f) throw std::runtime_error("cannot open '" + path + "' for reading");
-    files_in_.push_back(std::move(f));
-    return *files_in_.back();
-  }
-  std::string ReadAll(const std::string& path) {
-    std::istream& s = Input(path);
-    std::ostringstream buf;
-    buf << s.rdbuf();
-    return buf.str();
-  }
-  void Write(const std::string& path, const std::string& text) {
-    if (path == "-") {
-      out_ << text;
-      return;
-    }
-    const std::string tmp = path + ".tmp";
-    {
-      std::ofstream f(tmp, std::ios::binary | std::ios::trunc);
-      if (!f) throw std::runtime_error("cannot open '" + path + "' for writing");
-      f << text;
-      f.flush();
-      if (!f) throw std::runtime_error("failed writing '" + path + "'");
-    }
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) throw std::runtime_error("cannot replace '" + path + "'");
-  }
-
- private:
-  std::istream& in_;
-  std::ostream& out_;
-  std::vector<std::unique_ptr<std::ifstream>> files_in_;
-};
 
 std::string Dump(const json& j) { return j.dump(2) + "\n"; }
 
@@ -282,7 +205,18 @@ int GmmEntropy(const std::vector<std::string>& args, Io& io) {
 }
 
 int Bench(const std::vector<std::string>& args, Io& io, std::ostream& err) {
-  if (args.size() < 2 || args[1] != "engine") throw UsageError("bench needs a target: engine");
+  if (args.size() >= 2 && args[1] == "world") {
+    const Options o(args, 2, {"audio-s", "reaches", "steps", "seed", "out"});
+    BenchWorldOptions w;
+    w.audio_s = o.number("audio-s", w.audio_s);
+    if (!(w.audio_s >= 1 && w.audio_s <= 3600)) throw UsageError("--audio-s must lie in [1, 3600]");
+    w.reaches = static_cast<int>(o.integer("reaches", w.reaches, 1, 100000));
+    w.steps = static_cast<int>(o.integer("steps", w.steps, 1, 100000));
+    w.seed = static_cast<std::uint64_t>(o.integer("seed", 1, 0, 1L << 62));
+    io.Write(o.get("out", "-"), Dump(BenchWorld(w, &err)));
+    return 0;
+  }
+  if (args.size() < 2 || args[1] != "engine") throw UsageError("bench needs a target: engine or world");
   const Options o(args, 2, {"budget-ms", "components", "dim-s", "seed", "out"});
   BenchEngineOptions b;
   b.budget_ms = o.number("budget-ms", b.budget_ms);
@@ -316,6 +250,7 @@ int RunCli(const std::vector<std::string>& args, std::istream& in, std::ostream&
       if (sub == "entropy") return GmmEntropy(args, io);
       throw UsageError("gmm needs a subcommand: fit, condition, sample, score, entropy");
     }
+    if (args[0] == "world") return cli::RunWorld(args, io, err);
     if (args[0] == "bench") return Bench(args, io, err);
     throw UsageError("unknown command '" + args[0] + "' (try 'notereach help')");
   } catch (const UsageError& e) {

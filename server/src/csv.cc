@@ -57,8 +57,8 @@ std::vector<std::string> ForEachCsvRow(std::istream& in, const std::string& sour
     if (first) {
       first = false;
       bool numeric = true;
-      double dummy;
-      for (const std::string& f : fields) numeric = numeric && ParseDouble(f, &dummy);
+      double parsed;
+      for (const std::string& f : fields) numeric = numeric && ParseDouble(f, &parsed);
       if (!numeric) {
         header = fields;
         columns = static_cast<long>(fields.size());

@@ -200,4 +200,61 @@ engine::GaussianMixture DecodeMixture(const json& j) {
   return gmm;
 }
 
+sim::Layout DecodeLayout(const json& j) {
+  if (j.is_string()) return sim::BuiltinLayout(j.get<std::string>());
+  if (!j.is_object()) Fail("layout must be a name or an object");
+  const std::string name = j.contains("name") && j["name"].is_string() ? j["name"].get<std::string>() : "custom";
+  if (name.size() > 64) Fail("layout name longer than 64 characters");
+  auto note_of = [](const json& n, const std::string& what) {
+    if (!n.is_string()) Fail(what + " must be a note name string");
+    const std::string s = n.get<std::string>();
+    if (!sim::IsValidNote(s)) Fail(what + ": unknown note '" + s.substr(0, 8) + "' (A..G with optional # or b)");
+    return s;
+  };
+  if (j.contains("keys")) {
+    const json& keys = j["keys"];
+    if (!keys.is_array() || keys.empty() || keys.size() > kMaxLayoutKeys) {
+      Fail("layout.keys must be an array of 1.." + std::to_string(kMaxLayoutKeys) + " keys");
+    }
+    sim::Layout layout;
+    layout.name = name;
+    layout.width_m = Number(Field(j, "width_m", "layout"), "layout.width_m");
+    layout.height_m = Number(Field(j, "height_m", "layout"), "layout.height_m");
+    for (std::size_t i = 0; i < keys.size(); ++i) {
+      const std::string w = "layout.keys[" + std::to_string(i) + "]";
+      sim::Key k{sim::Sound{note_of(Field(keys[i], "note", w), w + ".note"),
+                            Number(Field(keys[i], "duration_s", w), w + ".duration_s")},
+                 Number(Field(keys[i], "x0_m", w), w + ".x0_m"), Number(Field(keys[i], "y0_m", w), w + ".y0_m"),
+                 Number(Field(keys[i], "x1_m", w), w + ".x1_m"), Number(Field(keys[i], "y1_m", w), w + ".y1_m"),
+                 keys[i].contains("column") ? static_cast<int>(Integer(keys[i]["column"], w + ".column")) : static_cast<int>(i),
+                 keys[i].contains("row") ? static_cast<int>(Integer(keys[i]["row"], w + ".row")) : 0};
+      layout.keys.push_back(std::move(k));
+    }
+    sim::ValidateLayout(layout);
+    return layout;
+  }
+  const json& columns = Field(j, "columns", "layout");
+  const json& durations = Field(j, "durations", "layout");
+  if (!columns.is_array() || !durations.is_array() || columns.empty() || durations.empty() ||
+      columns.size() * durations.size() > kMaxLayoutKeys) {
+    Fail("layout.columns and layout.durations must be non-empty arrays with at most " +
+         std::to_string(kMaxLayoutKeys) + " keys in all");
+  }
+  std::vector<std::string> notes;
+  for (std::size_t i = 0; i < columns.size(); ++i) notes.push_back(note_of(columns[i], "layout.columns[" + std::to_string(i) + "]"));
+  std::vector<double> rows;
+  for (std::size_t i = 0; i < durations.size(); ++i) rows.push_back(Number(durations[i], "layout.durations[" + std::to_string(i) + "]"));
+  return sim::MakeGrid(name, notes, rows, Number(Field(j, "column_width_m", "layout"), "layout.column_width_m"),
+                       Number(Field(j, "row_height_m", "layout"), "layout.row_height_m"));
+}
+
+json EncodeLayout(const sim::Layout& layout) {
+  json keys = json::array();
+  for (const sim::Key& k : layout.keys) {
+    keys.push_back({{"note", k.sound.note}, {"duration_s", k.sound.duration_s}, {"x0_m", k.x0_m}, {"y0_m", k.y0_m},
+                    {"x1_m", k.x1_m}, {"y1_m", k.y1_m}, {"column", k.column}, {"row", k.row}});
+  }
+  return {{"name", layout.name}, {"width_m", layout.width_m}, {"height_m", layout.height_m}, {"keys", std::move(keys)}};
+}
+
 }  // namespace notereach::server

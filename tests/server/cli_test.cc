@@ -217,3 +217,77 @@ TEST(BenchCli, EngineBenchReportsBothPathsAndTheirRatio) {
 
 }  // namespace
 }  // namespace notereach::server
+
+namespace notereach::server {
+namespace {
+
+class WorldCliTest : public CliTest {};
+
+TEST_F(WorldCliTest, RenderPerceiveAndReach) {
+  const std::string wav = (dir_ / "seq.wav").string();
+  const Result r = RunCommand({"world", "render", "--sequence", "C:0.5 F:0.5 D:0.5 E:1", "--timbre", "banjo", "--out", wav});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(ParseJson(r.out)["onsets_s"].size(), 4u);
+  const Result p = RunCommand({"world", "perceive", wav, "--timbre", "banjo", "--bof-events", "60"});
+  ASSERT_EQ(p.code, 0) << p.err;
+  const nlohmann::json j = ParseJson(p.out);
+  ASSERT_EQ(j["events"].size(), 4u);
+  const auto iois = j["iois_s"];
+  ASSERT_EQ(iois.size(), 3u);
+  EXPECT_NEAR(iois[0].get<double>(), 0.5, 0.015);
+  EXPECT_NEAR(iois[2].get<double>(), 0.5, 0.015);
+  EXPECT_EQ(j["events"][0]["sound_vector"].size(), j["bof"]["components"].get<std::size_t>() + 1);
+  const Result a = RunCommand({"world", "reach", "--from", "0.05,0.05", "--to", "0.2,0.08", "--time", "1.0", "--repeat", "2"});
+  ASSERT_EQ(a.code, 0) << a.err;
+  const nlohmann::json reach = ParseJson(a.out);
+  ASSERT_EQ(reach["reaches"].size(), 2u);
+  EXPECT_GT(reach["reaches"][0]["error_mm"].get<double>(), 0.0);
+  EXPECT_LT(reach["reaches"][0]["error_mm"].get<double>(), 60.0);
+  // Same seed, same reaches, bit for bit.
+  EXPECT_EQ(a.out, RunCommand({"world", "reach", "--from", "0.05,0.05", "--to", "0.2,0.08", "--time", "1.0", "--repeat", "2"}).out);
+}
+
+TEST_F(WorldCliTest, BadInputGivesOneClearErrorLine) {
+  const std::string wav = (dir_ / "x.wav").string();
+  const std::string junk = Write("junk.wav", "RIFF\x10\0\0\0WAVEjunk");
+  const std::string layout = Write("layout.json", R"({"columns": ["C", "H"], "durations": [0.5], "column_width_m": 0.04, "row_height_m": 0.04})");
+  const std::vector<std::vector<std::string>> cases = {
+      {"world", "render", "--sequence", "C:0.5 H:0.5", "--out", wav},
+      {"world", "render", "--sequence", "C:-0.5", "--out", wav},
+      {"world", "render", "--sequence", "", "--out", wav},
+      {"world", "render", "--sequence", "C:0.5", "--timbre", "kazoo", "--out", wav},
+      {"world", "render", "--sequence", "C:0.5", "--out", "/nonexistent/dir/x.wav"},
+      {"world", "perceive", "/nonexistent.wav"},
+      {"world", "perceive", junk},
+      {"world", "perceive"},
+      {"world", "reach", "--from", "0.05,0.05", "--to", "0.5,0.05"},
+      {"world", "reach", "--from", "-0.01,0.05", "--to", "0.1,0.05"},
+      {"world", "reach", "--from", "0.05", "--to", "0.1,0.05"},
+      {"world", "reach", "--from", "0.05,0.05", "--to", "0.1,0.05", "--time", "-1"},
+      {"world", "reach", "--from", "0.05,0.05", "--to", "0.1,0.05", "--time", "0.01"},
+      {"world", "reach", "--from", "0.05,0.05", "--to", "0.1,nan"},
+      {"world", "reach", "--from", "0.05,0.05", "--to", "0.1,0.05", "--layout", layout},
+      {"world", "fly"},
+  };
+  for (const auto& args : cases) {
+    const Result r = RunCommand(args);
+    std::string joined;
+    for (const auto& a : args) joined += a + " ";
+    EXPECT_NE(r.code, 0) << joined;
+    EXPECT_EQ(r.err.rfind("notereach: error: ", 0), 0u) << joined << " -> " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << joined << " -> " << r.err;
+  }
+}
+
+TEST(BenchCli, WorldBenchReportsEveryPart) {
+  std::istringstream in;
+  std::ostringstream out, err;
+  ASSERT_EQ(RunCli({"bench", "world", "--audio-s", "5", "--reaches", "2", "--steps", "3"}, in, out, err), 0) << err.str();
+  const nlohmann::json j = ParseJson(out.str());
+  EXPECT_GT(j["perception"]["full_x_realtime"].get<double>(), 0);
+  EXPECT_GT(j["arm"]["x_realtime"].get<double>(), 0);
+  EXPECT_EQ(j["exploration_step"]["steps"].get<int>(), 3);
+}
+
+}  // namespace
+}  // namespace notereach::server

@@ -20,4 +20,17 @@ struct BenchEngineOptions {
 /// Progress lines go to `progress` if given. Returns the figures as JSON.
 nlohmann::json BenchEngine(const BenchEngineOptions& options, std::ostream* progress);
 
+struct BenchWorldOptions {
+  double audio_s = 120;  ///< Length of the random note sequence perceived.
+  int reaches = 40;      ///< Reaches simulated (random goals, random movement times).
+  int steps = 40;        ///< Exploration steps simulated end to end.
+  std::uint64_t seed = 1;
+};
+
+/// Measures the simulated world on one core: perception (MFCC + onsets + BoF) as a multiple of
+/// real time, with the bare MFCC front end in the same run as its baseline; arm simulation as a
+/// multiple of real time; the wall cost of one whole exploration step (reach, synthesis,
+/// perception, BoF, instrument-model update) against the note's duration.
+nlohmann::json BenchWorld(const BenchWorldOptions& options, std::ostream* progress);
+
 }  // namespace notereach::server

@@ -6,6 +6,7 @@
 
 #include "notereach/engine/gaussian_mixture.h"
 #include "notereach/engine/incremental_gmm.h"
+#include "notereach/sim/keyboard.h"
 
 namespace notereach::server {
 
@@ -36,5 +37,15 @@ nlohmann::json EncodeMatrix(const engine::Matrix& m);
 /// (any size if n < 0).
 engine::Vector DecodeVector(const nlohmann::json& j, const std::string& what, int n = -1);
 engine::Matrix DecodeMatrix(const nlohmann::json& j, const std::string& what, int rows, int cols);
+
+/// A keyboard layout from JSON: a built-in name ("unimodal", "multimodal"); a grid
+/// {"name", "columns": ["A",..], "durations": [0.5,..], "column_width_m", "row_height_m"}; or
+/// explicit keys {"name", "width_m", "height_m", "keys": [{"note", "duration_s", "x0_m", "y0_m",
+/// "x1_m", "y1_m"}, ..]}. Throws std::invalid_argument naming the problem (unknown notes,
+/// overlaps, sizes, at most kMaxLayoutKeys keys).
+inline constexpr int kMaxLayoutKeys = 512;
+sim::Layout DecodeLayout(const nlohmann::json& j);
+/// The explicit-keys form, which DecodeLayout reads back.
+nlohmann::json EncodeLayout(const sim::Layout& layout);
 
 }  // namespace notereach::server

@@ -1,0 +1,65 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "notereach/engine/gaussian_mixture.h"
+#include "notereach/engine/incremental_gmm.h"
+#include "notereach/sim/audio_features.h"
+#include "notereach/sim/keyboard.h"
+#include "notereach/sim/synth.h"
+
+namespace notereach::lab {
+
+/// Options of the bag-of-features model learnt over MFCC frames (paper §III-B).
+struct BofOptions {
+  /// A new component's standard deviation per MFCC coefficient, as a multiple of that
+  /// coefficient's standard deviation over the training frames. Smaller makes more components.
+  double scale_factor = 1.0;
+  /// Novelty level of the incremental learner (χ² quantile over the 20 coefficients).
+  double novelty_quantile = 0.99;
+  /// Frames after which a component still below `prune_min_support` is dropped.
+  std::int64_t prune_min_age = 400;
+  double prune_min_support = 4;
+};
+
+/// The bag-of-features projection: each MFCC frame becomes its posterior vector over the
+/// components of a GMM, and an event is the max over its frames (max-pooling). The GMM is learnt
+/// with the engine's incremental learner; the sound vector of an event is S = [BoF, IOI].
+class BagOfFeatures {
+ public:
+  /// Wraps a learnt mixture over MFCC frames. Throws std::invalid_argument if it is invalid.
+  explicit BagOfFeatures(engine::GaussianMixture mixture);
+
+  /// Streams the frames (columns of each matrix, in order) through an IncrementalGmm.
+  /// Throws std::invalid_argument if there are no frames or the sizes differ.
+  static BagOfFeatures Learn(const std::vector<Eigen::MatrixXd>& event_frames, const BofOptions& options = {});
+
+  /// Number of components: the length of a pooled vector.
+  int size() const { return static_cast<int>(log_norm_.size()); }
+  int num_coefficients() const { return dim_; }
+  const engine::GaussianMixture& mixture() const { return mixture_; }
+
+  /// max over frames of the per-frame posteriors γₖ (a vector of size(); zeros with no frames).
+  Eigen::VectorXd Pool(const Eigen::MatrixXd& mfcc) const;
+  /// S = [Pool(event.mfcc), event.ioi_s].
+  Eigen::VectorXd SoundVector(const sim::PerceivedEvent& event) const;
+  /// Length of a sound vector: size() + 1.
+  int sound_dim() const { return size() + 1; }
+
+ private:
+  engine::GaussianMixture mixture_;
+  int dim_ = 0;
+  std::vector<double> log_norm_;  // log πₖ − ½ (D log 2π + log|Σₖ|)
+};
+
+/// A random note sequence (uniform over the layout's distinct sounds) for learning the BoF model.
+std::vector<sim::Sound> RandomSequence(const sim::Layout& layout, int events, std::mt19937_64& rng);
+
+/// Renders `events` random events with `timbre`, perceives the audio as the robot would, and
+/// learns the BoF model from the MFCC frames heard.
+BagOfFeatures LearnBagOfFeatures(const sim::Layout& layout, sim::Timbre timbre, int events,
+                                 std::uint64_t seed, const BofOptions& options = {});
+
+}  // namespace notereach::lab

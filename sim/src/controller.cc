@@ -134,6 +134,11 @@ JointCommand Controller::StopCommand() const {
   return stop;
 }
 
+void Controller::StepArm() {
+  arm_.Step();
+  if (observer_) observer_(arm_.time_s(), arm_.p_RF().head<2>());
+}
+
 double Controller::StopAndSettle() {
   const ControllerOptions& o = options_;
   const double dt = arm_.time_step_s();
@@ -155,7 +160,7 @@ double Controller::StopAndSettle() {
     cmd.velocity_rad_s = v_s * (1.0 - tr / t_stop);
     cmd.position_rad[2] = press_pitch_rad_;
     arm_.SetCommand(cmd);
-    arm_.Step();
+    StepArm();
     t += dt;
     if (t >= t_stop) {
       const JointVector qd = arm_.joint_velocities();
@@ -210,7 +215,7 @@ ReachResult Controller::Reach(const Eigen::Vector2d& p_RG, double T, std::mt1993
     cmd.velocity_rad_s = t < T ? JointVector((b - a) / segment_s) : JointVector::Zero();
     cmd.velocity_rad_s[2] = 0;
     arm_.SetCommand(cmd);
-    arm_.Step();
+    StepArm();
     t += dt;
     if ((EstimateFingertip() - p_RG).norm() <= o.done_tolerance_m) break;
     if (t >= timeout_s) {
@@ -237,7 +242,7 @@ void Controller::Wait(double duration_s) {
   }
   arm_.SetCommand(StopCommand());
   const auto steps = static_cast<long>(std::floor(duration_s / arm_.time_step_s() + 1e-9));
-  for (long i = 0; i < steps; ++i) arm_.Step();
+  for (long i = 0; i < steps; ++i) StepArm();
 }
 
 }  // namespace notereach::sim

@@ -13,6 +13,7 @@
 // braking distance after "done"): faster reaches land farther off and later.
 
 #include <Eigen/Core>
+#include <functional>
 #include <random>
 
 #include "notereach/sim/arm.h"
@@ -146,6 +147,12 @@ class Controller {
   /// always rejected).
   ReachResult Reach(const Eigen::Vector2d& p_RG, double movement_time_s, std::mt19937_64& rng);
 
+  /// Called after every physics step of Reach and Wait with the arm's simulated time and the
+  /// true fingertip on the table plane (R), e.g. to know where the object is when a note starts
+  /// in the middle of a reach. Empty (default) for none.
+  using StepObserver = std::function<void(double time_s, const Eigen::Vector2d& p_RF)>;
+  void set_step_observer(StepObserver observer) { observer_ = std::move(observer); }
+
   /// Keeps the arm still (braking, fingertip pressed) for `duration_s` of simulated time, e.g.
   /// while a note plays. Throws std::invalid_argument on a negative or non-finite duration.
   void Wait(double duration_s);
@@ -156,11 +163,13 @@ class Controller {
   // Ramps the joint velocities to zero at stop_deceleration_m_s2 and waits for rest; returns
   // the simulated time it took.
   double StopAndSettle();
+  void StepArm();
 
   Arm& arm_;
   const Table& table_;
   ControllerOptions options_;
   double press_pitch_rad_;
+  StepObserver observer_;
 };
 
 }  // namespace notereach::sim

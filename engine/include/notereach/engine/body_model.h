@@ -1,0 +1,213 @@
+#pragma once
+
+// The body model of paper §III-E: what the robot knows about its own reaching errors.
+//
+// A reach is commanded as "go from xⁱ to xᵍ in T seconds"; the robot then observes where it
+// actually touched the table, xʳ, and how long it took, t̂. The model learns the joint density
+// of the errors and the command, eq. (7),
+//   M_BODY = p(ΔX, Δt, Xⁱ, Xᵍ, T),   ΔX = xʳ − xᵍ,  Δt = t̂ − T,
+// as an incremental GMM over z = [ΔX (2), Δt (1), Xⁱ (2), Xᵍ (2), T (1)], and answers the
+// questions of §IV-C and §IV-E: where will a command land (eqs. 8, 10), will it be done in time
+// (eqs. 9, 11), and which command lands on a given target (Fig. 13). All positions are in the
+// robot's frame as the robot knows it (its touch sensor), in metres; times in seconds.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <random>
+#include <vector>
+
+#include "notereach/engine/gaussian_mixture.h"
+#include "notereach/engine/incremental_gmm.h"
+
+namespace notereach::engine {
+
+/// One reach, as the robot observed it.
+struct BodySample {
+  Eigen::Vector2d start = Eigen::Vector2d::Zero();  ///< xⁱ: fingertip when the command was sent.
+  Eigen::Vector2d goal = Eigen::Vector2d::Zero();   ///< xᵍ: commanded goal.
+  double movement_time_s = 0;                       ///< T: commanded movement time (> 0).
+  Eigen::Vector2d reached = Eigen::Vector2d::Zero();  ///< xʳ: where the touch sensor saw the tip.
+  double time_s = 0;                                  ///< t̂: actual time from command to done.
+
+  Eigen::Vector2d position_error() const { return reached - goal; }  ///< ΔX = xʳ − xᵍ.
+  double time_error_s() const { return time_s - movement_time_s; }   ///< Δt = t̂ − T.
+};
+
+/// The incremental-GMM options used by default for the 8-D joint z of eq. (7), sized for a
+/// keyboard workspace of about 28 × 12 cm, reaching errors of a few mm to 2 cm, time errors of a
+/// few tenths of a second and movement times of 0.4–2 s:
+///   initial_scale = [ΔX 5 mm, 5 mm | Δt 0.1 s | Xⁱ 4 cm, 4 cm | Xᵍ 4 cm, 4 cm | T 0.3 s];
+///   novelty_quantile 0.95, prune_min_age 100, prune_min_support 1.5 (the IncrementalGmm
+///   defaults). Smaller position scales make the model more local (it follows a faster-varying
+///   error field but needs more reaches to cover the workspace); larger ones generalise sooner.
+IncrementalGmmOptions DefaultBodyGmmOptions();
+
+/// Options of the body model; each default is documented with its trade-off.
+struct BodyModelOptions {
+  /// The learner of the 8-D joint z (its initial_scale must have 8 entries). Default
+  /// DefaultBodyGmmOptions().
+  IncrementalGmmOptions gmm = DefaultBodyGmmOptions();
+  /// Prior of the time error before any reach: Δt ~ 𝒩(mean, stddev²). Default 0.1 s mean and
+  /// 0.2 s standard deviation: controllers are usually a little late, and a broad prior keeps the
+  /// first decisions cautious (P(on time) with a 0.3 s margin ≈ 0.84) without forbidding them.
+  double prior_time_error_mean_s = 0.1;
+  double prior_time_error_stddev_s = 0.2;
+  /// Prior of the position error before any reach: ΔX ~ 𝒩(0, σ² I). Default σ = 1 cm, a typical
+  /// calibrated-arm error; larger makes SampleEndPositions (and ProbabilityOfSuccess) more
+  /// pessimistic on small targets before anything is learnt.
+  double prior_position_error_stddev_m = 0.01;
+  /// CorrectGoal: at most this many damped fixed-point steps. Default 50 (convergence usually
+  /// takes well under 20; the cap only bounds the cost of a query).
+  int correction_max_iterations = 50;
+  /// CorrectGoal stops when a step moves the command by less than this. Default 10 µm, far below
+  /// any reaching noise.
+  double correction_tolerance_m = 1e-5;
+  /// CorrectGoal damping α ∈ (0, 1]: c ← (1−α) c + α (target − E[ΔX | xⁱ, c, T]). The step
+  /// contracts where every (real) eigenvalue λ of the error field's Jacobian ∂E[ΔX]/∂c satisfies
+  /// |1 − α(1+λ)| < 1, i.e. −1 < λ < 2/α − 1. Default 0.5: −1 < λ < 3. α = 1 (undamped) is
+  /// faster on flat fields but oscillates once λ ≥ 1. (λ ≤ −1 means c + ΔX(c) folds over and
+  /// the target has no unique command.)
+  double correction_damping = 0.5;
+  /// CorrectGoal never moves the command farther than this from the target. Default 5 cm,
+  /// beyond any error the model should learn; guards against extrapolation far from the data.
+  double max_correction_m = 0.05;
+};
+
+/// Result of CorrectGoal, with what the iteration did.
+struct GoalCorrection {
+  Eigen::Vector2d command = Eigen::Vector2d::Zero();  ///< c: the goal to command.
+  /// E[ΔX | xⁱ, c, T]: where c is expected to land, relative to c.
+  Eigen::Vector2d expected_error = Eigen::Vector2d::Zero();
+  /// ‖c + E[ΔX | xⁱ, c, T] − target‖: how far the expected landing point is from the target.
+  double residual_m = 0;
+  int iterations = 0;      ///< Fixed-point steps taken.
+  bool converged = false;  ///< A step moved c by less than correction_tolerance_m.
+};
+
+/// The plain, copyable state of a BodyModel. Restoring it gives back a model that continues bit
+/// for bit like the original. `options.gmm` must equal `gmm.options`.
+struct BodyModelState {
+  BodyModelOptions options;
+  IncrementalGmmState gmm;
+};
+
+/// M_BODY of eq. (7), learnt one reach at a time. Copyable; const queries are thread-safe.
+///
+/// Conditionals over the command (Xⁱ, Xᵍ, T) use Bayes weights
+///   P(c_m | xⁱ, xᵍ, T) ∝ π_m 𝒩([xⁱ, xᵍ, T] | μ_m,in, Σ_m,in)
+/// (Condition() with WeightMapping::kPosterior): the command space is only 5-D, so the raw
+/// posteriors are meaningful and no compression (§IV-A) is wanted.
+class BodyModel {
+ public:
+  /// Layout of z, eq. (7): z = [ΔX, Δt, Xⁱ, Xᵍ, T].
+  static constexpr int kPositionError = 0;  ///< ΔX: dims 0, 1.
+  static constexpr int kTimeError = 2;      ///< Δt: dim 2.
+  static constexpr int kStart = 3;          ///< Xⁱ: dims 3, 4.
+  static constexpr int kGoal = 5;           ///< Xᵍ: dims 5, 6.
+  static constexpr int kMovementTime = 7;   ///< T: dim 7.
+  static constexpr int kDim = 8;
+
+  /// Throws std::invalid_argument if the options are inconsistent (gmm.initial_scale not 8-D,
+  /// non-positive prior deviations, damping outside (0, 1], ...).
+  explicit BodyModel(BodyModelOptions options = {});
+  /// Restores a model; throws std::invalid_argument if the state is inconsistent.
+  static BodyModel FromState(BodyModelState state);
+
+  /// z of eq. (7) for one reach.
+  static Vector Joint(const BodySample& sample);
+  /// The command part [xⁱ, xᵍ, T] of z (the dimensions Xⁱ, Xᵍ, T conditioned on).
+  static Vector Command(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
+                        double movement_time_s);
+
+  /// Learns one reach. Throws std::invalid_argument, leaving the model unchanged, if any value
+  /// is non-finite, movement_time_s ≤ 0 or time_s < 0.
+  void Add(const BodySample& sample);
+
+  int num_samples() const { return static_cast<int>(gmm_.num_samples()); }
+  bool empty() const { return gmm_.empty(); }
+  const IncrementalGmm& model() const { return gmm_; }
+  const BodyModelOptions& options() const { return options_; }
+  BodyModelState State() const;
+  /// Fingerprint of the exact state: the GMM's (IncrementalGmm::Fingerprint) mixed with the
+  /// body-model options.
+  std::uint64_t Fingerprint() const;
+
+  // All queries throw std::invalid_argument on non-finite positions, movement_time_s ≤ 0 or
+  // non-finite, or (where applicable) a NaN margin or n < 0.
+
+  /// p(ΔX | Xⁱ = xⁱ, Xᵍ = xᵍ, T = t), eqs. (8) and (10): a 2-D mixture with Bayes weights
+  /// P(c_m | xⁱ, xᵍ, t). Before any reach: 𝒩(0, prior_position_error_stddev_m² I).
+  GaussianMixture PositionError(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
+                                double movement_time_s) const;
+  /// E[ΔX | xⁱ, xᵍ, t] = Σ_m P(c_m | ·) μ_m,ΔX|·; zero before any reach.
+  Eigen::Vector2d ExpectedPositionError(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
+                                        double movement_time_s) const;
+
+  /// p(Δt | Xⁱ = xⁱ, Xᵍ = xᵍ, T = t), eqs. (9) and (11): a 1-D mixture with Bayes weights.
+  /// Before any reach: 𝒩(prior_time_error_mean_s, prior_time_error_stddev_s²).
+  GaussianMixture TimeError(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
+                            double movement_time_s) const;
+  /// E[Δt | xⁱ, xᵍ, t].
+  double ExpectedTimeError(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
+                           double movement_time_s) const;
+  /// P(Δt ≤ margin_s | xⁱ, xᵍ, t) = Σ_m w_m Φ((margin_s − μ_m) / σ_m), the CDF of eq. (11)'s
+  /// mixture (§III-E: a reach commanded with T = 0.7 s before an event due in 1 s is on time
+  /// with probability P(Δt ≤ 0.3 s)). ±∞ margins give 1 and 0.
+  double ProbabilityOnTime(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
+                           double movement_time_s, double margin_s) const;
+
+  /// The feed-forward correction of Fig. 13 (§IV-E): the command c such that
+  /// c + E[ΔX | xⁱ, c, T] ≈ target, by the damped fixed-point iteration
+  ///   c₀ = target,  c ← (1−α) c + α (target − E[ΔX | xⁱ, c, T]),
+  /// stopping when a step is shorter than correction_tolerance_m or after
+  /// correction_max_iterations steps; the iterate with the smallest residual is returned, and
+  /// ‖c − target‖ is capped at max_correction_m. Returns the target itself before any reach.
+  GoalCorrection CorrectGoal(const Eigen::Vector2d& start, const Eigen::Vector2d& target,
+                             double movement_time_s) const;
+  /// CorrectGoal(start, target, movement_time_s).command.
+  Eigen::Vector2d CorrectedGoal(const Eigen::Vector2d& start, const Eigen::Vector2d& target,
+                                double movement_time_s) const;
+
+  /// `n` expected end positions of a command (eq. 8): x̂ = xᵍ + ΔX, ΔX ~ p(ΔX | xⁱ, xᵍ, T)
+  /// (the isotropic prior before any reach).
+  std::vector<Eigen::Vector2d> SampleEndPositions(const Eigen::Vector2d& start,
+                                                  const Eigen::Vector2d& goal,
+                                                  double movement_time_s, int n,
+                                                  std::mt19937_64& rng) const;
+
+ private:
+  // The conditional of the joint on the command: a mixture over [ΔX, Δt] (dims 0, 1, 2).
+  GaussianMixture ErrorGivenCommand(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
+                                    double movement_time_s, const char* what) const;
+  void RefreshMixture();
+
+  BodyModelOptions options_;
+  IncrementalGmm gmm_;
+  std::optional<GaussianMixture> mixture_;  // gmm_.Mixture(), rebuilt on every Add
+};
+
+/// The CDF of a univariate mixture at x: Σₖ wₖ Φ((x − μₖ) / σₖ), clamped to [0, 1]; exactly 0
+/// and 1 at x = −∞ and +∞. Throws std::invalid_argument if the mixture is invalid or not 1-D, or
+/// x is NaN.
+double UnivariateMixtureCdf(const GaussianMixture& mixture, double x);
+
+/// The mixture's mean Σₖ wₖ μₖ. Throws std::invalid_argument on an empty mixture.
+Vector MixtureMean(const GaussianMixture& mixture);
+
+/// §IV-C candidate filtering: the probability that commanding `command` from `start` with
+/// movement time T both finishes in time and lands right,
+///   P(t̂ ≤ time_budget_s) × (1/n) Σⱼ [lands_right(x̂ⱼ)],  x̂ⱼ ~ SampleEndPositions(...),
+/// treating the two as independent. `time_budget_s` is the time from sending the command until
+/// the reach must be done (the next event), so the margin on Δt is time_budget_s − T.
+/// `lands_right` says whether a fingertip position (same frame as `command`) produces the
+/// wanted outcome, e.g. whether the instrument model predicts the goal sound there. Throws
+/// std::invalid_argument if n < 1, lands_right is empty, or on the inputs BodyModel rejects.
+double ProbabilityOfSuccess(const BodyModel& body, const Eigen::Vector2d& start,
+                            const Eigen::Vector2d& command, double movement_time_s,
+                            double time_budget_s,
+                            const std::function<bool(const Eigen::Vector2d&)>& lands_right, int n,
+                            std::mt19937_64& rng);
+
+}  // namespace notereach::engine

@@ -44,6 +44,10 @@ World (the simulated keyboard, synthesizer, perception and arm):
   world reach   --from x,y --to x,y [--time T] [--repeat N] [--seed S] [--layout L]
                 commanded vs reached position and time (keyboard frame, metres)
   L is unimodal, multimodal or a layout FILE.json
+Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html in --out DIR):
+  experiment strategies [--runs 30] [--samples 200] [--seed 1] [--layout L] [--timbre T]
+                [--goals "C:0.5 F:0.5 D:0.5 E:1"] [--budget CANDIDATES] [--jobs 2]
+                [--strategies random,prior,posterior] [--eval-draws 1000] [--out DIR]
 Benchmarks:
   bench engine  [--budget-ms 300] [--components 50] [--dim-s 39] [--seed 1] [--out FILE]
   bench world   [--audio-s 120] [--reaches 40] [--steps 40] [--seed 1] [--out FILE]
@@ -251,6 +255,7 @@ int RunCli(const std::vector<std::string>& args, std::istream& in, std::ostream&
       throw UsageError("gmm needs a subcommand: fit, condition, sample, score, entropy");
     }
     if (args[0] == "world") return cli::RunWorld(args, io, err);
+    if (args[0] == "experiment") return cli::RunExperiment(args, io, err);
     if (args[0] == "bench") return Bench(args, io, err);
     throw UsageError("unknown command '" + args[0] + "' (try 'notereach help')");
   } catch (const UsageError& e) {

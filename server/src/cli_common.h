@@ -112,3 +112,8 @@ namespace notereach::server::cli {
 /// `notereach world render|perceive|reach ...` (cli_world.cc).
 int RunWorld(const std::vector<std::string>& args, Io& io, std::ostream& err);
 }  // namespace notereach::server::cli
+
+namespace notereach::server::cli {
+/// `notereach experiment NAME ...` (cli_experiment.cc).
+int RunExperiment(const std::vector<std::string>& args, Io& io, std::ostream& err);
+}  // namespace notereach::server::cli

@@ -291,3 +291,53 @@ TEST(BenchCli, WorldBenchReportsEveryPart) {
 
 }  // namespace
 }  // namespace notereach::server
+
+namespace notereach::server {
+namespace {
+
+class ExperimentCliTest : public CliTest {};
+
+TEST_F(ExperimentCliTest, StrategiesWritesCsvSummaryAndReport) {
+  const std::string out = (dir_ / "strat").string();
+  const Result r = RunCommand({"experiment", "strategies", "--runs", "2", "--samples", "10", "--eval-draws", "30",
+                               "--budget", "10", "--strategies", "random,prior", "--out", out});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json j = ParseJson(r.out);
+  EXPECT_EQ(j["strategies"].size(), 2u);
+  EXPECT_TRUE(j["tests"].contains("prior_vs_random"));
+  EXPECT_EQ(j["strategies"]["prior"]["mean_curve"].size(), 10u);
+  for (const char* f : {"runs.csv", "curves.csv", "summary.json", "report.html"}) {
+    EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(out) / f)) << f;
+  }
+  std::ifstream runs(std::filesystem::path(out) / "runs.csv");
+  std::string line;
+  int lines = 0;
+  while (std::getline(runs, line)) ++lines;
+  EXPECT_EQ(lines, 1 + 4);
+  EXPECT_NE(r.err.find("100%"), std::string::npos);  // the progress bar reached the end
+}
+
+TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
+  const std::vector<std::vector<std::string>> cases = {
+      {"experiment"},
+      {"experiment", "dance"},
+      {"experiment", "strategies", "--runs", "0"},
+      {"experiment", "strategies", "--goals", "C:0.5 H:1"},
+      {"experiment", "strategies", "--strategies", "greedy"},
+      {"experiment", "strategies", "--layout", "pentatonic"},
+      {"experiment", "strategies", "--timbre", "kazoo"},
+      {"experiment", "strategies", "--jobs", "-1"},
+      {"experiment", "strategies", "--samples", "2.5"},
+  };
+  for (const auto& args : cases) {
+    const Result r = RunCommand(args);
+    std::string joined;
+    for (const auto& a : args) joined += a + " ";
+    EXPECT_NE(r.code, 0) << joined;
+    EXPECT_EQ(r.err.rfind("notereach: error: ", 0), 0u) << joined << " -> " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << joined << " -> " << r.err;
+  }
+}
+
+}  // namespace
+}  // namespace notereach::server

@@ -1,0 +1,97 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <functional>
+#include <optional>
+#include <random>
+#include <vector>
+
+#include "notereach/engine/active_learning.h"
+#include "notereach/engine/incremental_gmm.h"
+#include "notereach/lab/world.h"
+
+namespace notereach::lab {
+
+/// How the instrument model M_INST = p(X, S) is learnt and explored (paper §III-D, §III-F, §IV-A).
+/// X is the touch position in the keyboard frame the table reports (metres); S = [BoF, IOI].
+struct InstrumentOptions {
+  engine::Strategy strategy = engine::Strategy::kPrior;
+  /// Candidates scored per decision (deterministic budget). 0 uses `think_s` of wall time instead
+  /// (anytime, charged to the simulated clock: not reproducible bit for bit).
+  int candidates = 300;
+  /// Simulated seconds charged for a decision in deterministic mode (the robot thinks while the
+  /// note plays; the reach can only start after).
+  double think_s = 0.05;
+  /// Softmax temperature of Algorithm 1 (nats).
+  double temperature = 0.01;
+  engine::WeightOptions weights;
+  /// Initial standard deviations of a new component: position (m), each BoF entry, IOI (s).
+  double scale_x_m = 0.015;
+  double scale_bof = 0.3;
+  double scale_ioi_s = 0.15;
+  double novelty_quantile = 0.95;
+  /// Pruning of the instrument model (IncrementalGmmOptions): a key heard once is knowledge,
+  /// not noise, so the default keeps every component (0 disables pruning).
+  std::int64_t prune_min_age = 0;
+  /// Time kept free at the end of a note when timing a reach (s).
+  double reach_margin_s = 0.05;
+  /// ε of eqs. (5)–(6) as a fraction of the smallest distance between two different goals.
+  double epsilon_fraction = 0.5;
+};
+
+/// The robot's instrument model and the goals it was shown.
+class InstrumentLearner {
+ public:
+  /// `goals` are the perceived sound vectors of the demonstration. Throws on empty goals or
+  /// goals of different sizes.
+  InstrumentLearner(std::vector<Eigen::VectorXd> goals, const sim::Layout& layout, InstrumentOptions options = {});
+
+  void AddSample(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound);
+  /// Algorithm 1 (or the random baseline) for the next position to explore.
+  engine::Selection Choose(std::mt19937_64& rng, std::optional<std::chrono::steady_clock::time_point> deadline = {}) const;
+
+  /// Draws n positions of p(X|S=goal i) (uniform over the keyboard while the model is empty).
+  std::vector<Eigen::Vector2d> SampleGoal(int goal, int n, std::mt19937_64& rng) const;
+  /// §IV-D: share of n draws of p(X|S=gᵢ) whose predicted sound ŝ(x) is within ε of gᵢ.
+  double EstimatedPrecision(int goal, int n, std::mt19937_64& rng) const;
+  /// ŝ(x), eq. (4); nullopt while the model is empty.
+  std::optional<Eigen::VectorXd> PredictSound(const Eigen::Vector2d& x_K) const;
+  /// Index of the goal nearest to `sound` if within ε (paper §IV-C), else nullopt.
+  std::optional<int> IdentifyGoal(const Eigen::VectorXd& sound) const;
+
+  const engine::IncrementalGmm& model() const { return model_; }
+  const std::vector<Eigen::VectorXd>& goals() const { return goals_; }
+  const engine::Box& workspace() const { return box_; }
+  double epsilon() const { return epsilon_; }
+  const InstrumentOptions& options() const { return options_; }
+
+ private:
+  InstrumentOptions options_;
+  std::vector<Eigen::VectorXd> goals_;
+  engine::Box box_;
+  engine::IncrementalGmm model_;
+  double epsilon_ = 0;
+};
+
+/// One sample of the exploration: where the robot touched and what it heard.
+struct ExplorationStep {
+  int sample = 0;                 ///< 1-based count of samples learnt.
+  Eigen::Vector2d x_K;            ///< The touch (the robot's X).
+  Eigen::VectorXd sound;          ///< S heard.
+  sim::Sound truth;               ///< Oracle: what really sounded.
+  engine::Selection selection;    ///< The decision made during this event.
+  Reach reach;                    ///< The reach towards the chosen position.
+};
+
+/// Runs exploration in `world` until `samples` samples are learnt (one per event: the touch at
+/// an event's start, paired with that event's sound once the next one has begun). Calls
+/// `on_sample` after each learnt sample; if it returns false, stops early.
+void Explore(SimWorld& world, InstrumentLearner& learner, int samples,
+             const std::function<bool(const ExplorationStep&)>& on_sample);
+
+/// Oracle-side real precision of goal i (paper §IV-A): the share of n draws of p(X|S=gᵢ) that lie
+/// in a key producing `truth`.
+double RealPrecision(const InstrumentLearner& learner, int goal, const sim::Sound& truth,
+                     const sim::Oracle& oracle, int n, std::mt19937_64& rng);
+
+}  // namespace notereach::lab

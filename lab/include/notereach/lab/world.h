@@ -1,0 +1,116 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <random>
+#include <vector>
+
+#include "notereach/lab/bag_of_features.h"
+#include "notereach/sim/arm_world.h"
+#include "notereach/sim/audio_features.h"
+#include "notereach/sim/event_clock.h"
+#include "notereach/sim/synth.h"
+
+namespace notereach::lab {
+
+/// Everything that makes one simulated world.
+struct WorldOptions {
+  sim::Layout layout = sim::Unimodal();
+  sim::Timbre timbre = sim::Timbre::kGuitar;
+  /// Seeds the arm's miscalibration, the calibration, touch noise and every pluck.
+  std::uint64_t seed = 1;
+  /// Random events heard to learn the bag-of-features model before anything else.
+  int bof_events = 200;
+  BofOptions bof;
+};
+
+/// The BoF model a world with these options learns (what SimWorld(options) builds).
+std::shared_ptr<const BagOfFeatures> LearnWorldBof(const WorldOptions& options);
+
+/// An event the robot heard: its sound vector S = [BoF, IOI], from audio alone.
+struct HeardEvent {
+  int index = 0;            ///< Which event (0-based, in clock order).
+  Eigen::VectorXd sound;    ///< S
+  double onset_s = 0;       ///< Detected onset.
+};
+
+/// One event beginning: what the world did, and what the robot learnt of it.
+struct Beat {
+  sim::Event event;           ///< Oracle side: the key and sound (the robot never reads these).
+  Eigen::Vector2d touch_K;    ///< The touch the table reports at the event's start (≈1 mm noise).
+  std::vector<HeardEvent> heard;  ///< Events whose perception completed by now (event t−1).
+};
+
+/// A reach in the keyboard frame as the robot commands it (through its calibration).
+struct Reach {
+  Eigen::Vector2d start_K;     ///< Touch reported before the reach.
+  Eigen::Vector2d goal_K;      ///< Commanded goal.
+  double movement_time_s = 0;  ///< Commanded T.
+  double start_s = 0;          ///< Clock time the reach began.
+  sim::ReachResult result;     ///< Reached touch (p_KT), t̂, ...
+  double end_s() const { return start_s + result.time_to_done_s; }
+};
+
+/// The simulated world of one run in simulated time: keyboard and event clock, synthesizer,
+/// perception (MFCC → BoF), the arm with its controller and calibration, one seeded generator.
+/// The object follows the fingertip; a note that starts while the arm is still moving sounds
+/// the key under the fingertip at that instant. Not thread-safe; one per run.
+class SimWorld {
+ public:
+  explicit SimWorld(WorldOptions options);
+  /// Shares an already learnt BoF model (learning it is the slowest part of construction).
+  SimWorld(WorldOptions options, std::shared_ptr<const BagOfFeatures> bof);
+  // The controller's step observer points back here: neither copyable nor movable.
+  SimWorld(const SimWorld&) = delete;
+  SimWorld& operator=(const SimWorld&) = delete;
+
+  /// Starts the next event with the object where it is at the clock's event start, plays it,
+  /// and feeds the audio heard up to the moment event t−1's perception completes.
+  Beat BeginEvent();
+  /// Charges `dt_s` of thinking to the clock.
+  void Think(double dt_s) { clock_.Advance(dt_s); }
+  /// Commands a reach to goal_K in T; it starts when the arm is free (never before now_s()).
+  /// The goal is clamped onto the keyboard, T into the controller's allowed range.
+  Reach ReachTo(const Eigen::Vector2d& goal_K, double movement_time_s);
+  /// Blocks (advances simulated time) until the current event ends.
+  void WaitUntilEnd() { clock_.WaitUntilEnd(); }
+
+  /// Renders `sounds`, perceives them and returns their sound vectors (the demonstration).
+  std::vector<HeardEvent> Listen(const std::vector<sim::Sound>& sounds);
+
+  double now_s() const { return clock_.now_s(); }
+  double event_end_s() const;
+  double arm_free_s() const { return arm_free_s_; }
+  /// Latency between an onset and the completion of the previous event's perception.
+  double perception_latency_s() const { return latency_s_; }
+  const sim::Oracle& oracle() const { return clock_.oracle(); }
+  const BagOfFeatures& bof() const { return *bof_; }
+  std::shared_ptr<const BagOfFeatures> shared_bof() const { return bof_; }
+  const sim::ControllerOptions& controller_options() { return reach_world_->controller().options(); }
+  /// The rest touch position now (K).
+  Eigen::Vector2d touch_K() const { return rest_touch_K_; }
+  std::mt19937_64& rng() { return reach_world_->rng(); }
+  const WorldOptions& options() const { return options_; }
+
+ private:
+  Eigen::Vector2d FingertipAt(double t_s) const;  // R, true
+
+  WorldOptions options_;
+  std::shared_ptr<const BagOfFeatures> bof_;
+  std::unique_ptr<sim::ReachWorld> reach_world_;
+  sim::EventClock clock_;
+  sim::SynthStream synth_;
+  sim::PerceptionStream ears_;
+  double latency_s_ = 0;
+  // The last reach's trajectory in clock time, and the rest position after it.
+  std::vector<std::pair<double, Eigen::Vector2d>> trajectory_;
+  Eigen::Vector2d rest_p_RF_;
+  Eigen::Vector2d rest_touch_K_;
+  double arm_free_s_ = 0;
+  double reach_clock_origin_ = 0, reach_arm_origin_ = 0;
+  int heard_count_ = 0;
+};
+
+}  // namespace notereach::lab

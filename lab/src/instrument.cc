@@ -1,0 +1,142 @@
+#include "notereach/lab/instrument.h"
+
+#include <cmath>
+#include <limits>
+#include <map>
+#include <stdexcept>
+
+namespace notereach::lab {
+namespace {
+
+engine::IncrementalGmmOptions ModelOptions(const InstrumentOptions& o, int sound_dim) {
+  engine::IncrementalGmmOptions m;
+  m.initial_scale = Eigen::VectorXd::Constant(2 + sound_dim, o.scale_bof);
+  m.initial_scale.head(2).setConstant(o.scale_x_m);
+  m.initial_scale[1 + sound_dim] = o.scale_ioi_s;
+  m.novelty_quantile = o.novelty_quantile;
+  m.min_scale = 0.02 * m.initial_scale;
+  m.prune_min_age = o.prune_min_age;
+  return m;
+}
+
+const engine::Indices kXDims = {0, 1};
+
+}  // namespace
+
+InstrumentLearner::InstrumentLearner(std::vector<Eigen::VectorXd> goals, const sim::Layout& layout,
+                                     InstrumentOptions options)
+    : options_(std::move(options)),
+      goals_(std::move(goals)),
+      model_(ModelOptions(options_, goals_.empty() ? 1 : static_cast<int>(goals_[0].size()))) {
+  if (goals_.empty()) throw std::invalid_argument("InstrumentLearner: no goals");
+  for (const auto& g : goals_) {
+    if (g.size() != goals_[0].size() || !g.allFinite()) throw std::invalid_argument("InstrumentLearner: goals differ in size or are not finite");
+  }
+  box_.lower = Eigen::Vector2d::Zero();
+  box_.upper = Eigen::Vector2d(layout.width_m, layout.height_m);
+  double nearest = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < goals_.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j) {
+      const double d = (goals_[i] - goals_[j]).norm();
+      if (d > 0.05) nearest = std::min(nearest, d);  // identical notes heard twice are one goal
+    }
+  epsilon_ = std::isfinite(nearest) ? options_.epsilon_fraction * nearest : 0.3;
+}
+
+void InstrumentLearner::AddSample(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound) {
+  Eigen::VectorXd z(2 + sound.size());
+  z << x_K, sound;
+  model_.Update(z);
+}
+
+engine::Selection InstrumentLearner::Choose(std::mt19937_64& rng,
+                                            std::optional<std::chrono::steady_clock::time_point> deadline) const {
+  engine::SelectionOptions s;
+  s.strategy = options_.strategy;
+  s.temperature = options_.temperature;
+  s.weights = options_.weights;
+  s.max_candidates = options_.candidates;
+  s.deadline = deadline;
+  if (s.max_candidates == 0 && !s.deadline) s.max_candidates = 1;
+  return engine::SelectNextPosition(model_, kXDims, goals_, box_, s, rng);
+}
+
+std::vector<Eigen::Vector2d> InstrumentLearner::SampleGoal(int goal, int n, std::mt19937_64& rng) const {
+  const engine::GoalSampler sampler(model_, kXDims, {goals_.at(static_cast<std::size_t>(goal))}, box_, options_.weights);
+  std::vector<Eigen::Vector2d> out;
+  out.reserve(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) out.emplace_back(sampler.Draw(rng));
+  return out;
+}
+
+std::optional<Eigen::VectorXd> InstrumentLearner::PredictSound(const Eigen::Vector2d& x_K) const {
+  if (model_.empty()) return std::nullopt;
+  return engine::PredictOutput(model_.Mixture(), kXDims, x_K);
+}
+
+double InstrumentLearner::EstimatedPrecision(int goal, int n, std::mt19937_64& rng) const {
+  if (model_.empty() || n <= 0) return 0;
+  const Eigen::VectorXd& g = goals_.at(static_cast<std::size_t>(goal));
+  engine::EntropyScorer predictor(model_, kXDims, {g}, options_.weights);
+  int right = 0;
+  for (const Eigen::Vector2d& x : SampleGoal(goal, n, rng)) {
+    right += engine::SoundError(predictor.PredictSound(x), g) < epsilon_;
+  }
+  return static_cast<double>(right) / n;
+}
+
+std::optional<int> InstrumentLearner::IdentifyGoal(const Eigen::VectorXd& sound) const {
+  int best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < goals_.size(); ++i) {
+    const double d = engine::SoundError(sound, goals_[i]);
+    if (d < best_d) {
+      best_d = d;
+      best = static_cast<int>(i);
+    }
+  }
+  if (best >= 0 && best_d < epsilon_) return best;
+  return std::nullopt;
+}
+
+void Explore(SimWorld& world, InstrumentLearner& learner, int samples,
+             const std::function<bool(const ExplorationStep&)>& on_sample) {
+  std::map<int, std::pair<Eigen::Vector2d, sim::Sound>> touched;  // event index → touch, truth
+  int learnt = 0;
+  engine::Selection last_selection;
+  Reach last_reach;
+  while (learnt < samples) {
+    const Beat beat = world.BeginEvent();
+    touched[beat.event.index] = {beat.touch_K, beat.event.sound};
+    for (const HeardEvent& h : beat.heard) {
+      const auto it = touched.find(h.index);
+      if (it == touched.end()) continue;
+      learner.AddSample(it->second.first, h.sound);
+      ++learnt;
+      ExplorationStep step{learnt, it->second.first, h.sound, it->second.second, last_selection, last_reach};
+      touched.erase(it);
+      if (on_sample && !on_sample(step)) return;
+      if (learnt >= samples) return;
+    }
+    // Decide during this note, then reach so as to be there when the next one starts.
+    const auto t0 = std::chrono::steady_clock::now();
+    const InstrumentOptions& o = learner.options();
+    std::optional<std::chrono::steady_clock::time_point> deadline;
+    if (o.candidates == 0) deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(o.think_s));
+    last_selection = learner.Choose(world.rng(), deadline);
+    world.Think(o.candidates == 0 ? last_selection.elapsed_s : o.think_s);
+    const double start = std::max(world.now_s(), world.arm_free_s());
+    last_reach = world.ReachTo(last_selection.position, world.event_end_s() - start - o.reach_margin_s);
+    world.WaitUntilEnd();
+  }
+}
+
+double RealPrecision(const InstrumentLearner& learner, int goal, const sim::Sound& truth,
+                     const sim::Oracle& oracle, int n, std::mt19937_64& rng) {
+  if (n <= 0) return 0;
+  int right = 0;
+  for (const Eigen::Vector2d& x : learner.SampleGoal(goal, n, rng)) right += oracle.Produces(x, truth);
+  return static_cast<double>(right) / n;
+}
+
+}  // namespace notereach::lab

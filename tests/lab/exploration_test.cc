@@ -1,0 +1,136 @@
+#include "notereach/lab/instrument.h"
+
+#include <gtest/gtest.h>
+
+#include <iostream>
+
+#include "notereach/lab/experiments.h"
+
+namespace notereach::lab {
+namespace {
+
+std::shared_ptr<const BagOfFeatures> Bof() {
+  static const auto bof = LearnWorldBof(WorldOptions{});
+  return bof;
+}
+
+TEST(SimWorld, EventsFollowTheObjectAndPerceptionIsOneStepBehind) {
+  SimWorld world(WorldOptions{}, Bof());
+  const Beat first = world.BeginEvent();
+  EXPECT_TRUE(first.heard.empty());  // nothing can be perceived before the second onset
+  const Eigen::Vector2d c_key = world.oracle().layout().keys[2].center_K();  // C:0.5
+  world.ReachTo(c_key, 1.5);
+  // The reach may outlast the note; wait for the arm, then two events: the second one is C.
+  while (world.now_s() < world.arm_free_s()) {
+    world.WaitUntilEnd();
+    world.BeginEvent();
+  }
+  world.WaitUntilEnd();
+  const Beat at_c = world.BeginEvent();
+  EXPECT_TRUE(world.oracle().Produces(at_c.touch_K, sim::Sound{"C", 0.5}) ||
+              (at_c.touch_K - c_key).norm() < 0.03);
+  world.WaitUntilEnd();
+  const Beat after = world.BeginEvent();
+  ASSERT_EQ(after.heard.size(), 1u);
+  EXPECT_EQ(after.heard[0].index, at_c.event.index);
+  EXPECT_NEAR(after.heard[0].sound.tail(1)[0], at_c.event.sound.duration_s, 0.015);  // IOI
+}
+
+TEST(SimWorld, ANoteStartingMidReachSoundsTheKeyUnderTheFinger) {
+  SimWorld world(WorldOptions{}, Bof());
+  world.BeginEvent();
+  // A long slow reach across the keyboard: the next events start while the arm moves.
+  const Eigen::Vector2d start = world.touch_K();
+  world.ReachTo({0.27, start.y()}, 4.0);
+  world.WaitUntilEnd();
+  const Beat mid = world.BeginEvent();
+  EXPECT_LT(mid.event.start_s, world.arm_free_s());
+  EXPECT_GT(mid.touch_K.x(), start.x() + 0.001);
+  EXPECT_LT(mid.touch_K.x(), 0.265);
+  EXPECT_EQ(mid.event.key, world.oracle().KeyAt(mid.event.p_K));
+}
+
+TEST(Exploration, LearnsOneSamplePerEventAndIsDeterministic) {
+  auto run = [] {
+    SimWorld world(WorldOptions{.seed = 3}, Bof());
+    const auto seq = sim::ParseSequence("C:0.5 F:0.5 D:0.5 E:1");
+    std::vector<Eigen::VectorXd> goals;
+    for (const HeardEvent& h : world.Listen(seq)) goals.push_back(h.sound);
+    EXPECT_EQ(goals.size(), 4u);
+    InstrumentLearner learner(goals, world.oracle().layout(), InstrumentOptions{.candidates = 50});
+    std::vector<double> xs;
+    int truth_matches = 0;
+    Explore(world, learner, 25, [&](const ExplorationStep& s) {
+      xs.push_back(s.x_K.x());
+      truth_matches += world.oracle().Produces(s.x_K, s.truth) ? 1 : 0;
+      return true;
+    });
+    EXPECT_EQ(learner.model().num_samples(), 25);
+    EXPECT_GE(truth_matches, 20);  // the touch (1 mm noise) lies in the key that sounded
+    return std::pair{xs, learner.model().Fingerprint()};
+  };
+  const auto a = run(), b = run();
+  EXPECT_EQ(a.first, b.first);
+  EXPECT_EQ(a.second, b.second);
+}
+
+TEST(Exploration, ActiveLearningRaisesPrecisionOverTheRun) {
+  ExperimentOptions o;
+  o.runs = 1;
+  o.samples = 80;
+  o.eval_draws = 300;
+  o.jobs = 1;
+  o.seed = 2;
+  o.instrument.candidates = 100;
+  const PrecisionRun r = RunProgress(o, 0);
+  ASSERT_EQ(r.real_precision.size(), 80u);
+  ASSERT_EQ(r.estimated_precision.size(), 80u);
+  const double early = r.real_precision[4], late = r.real_precision.back();
+  EXPECT_GT(late, early + 0.2) << "early " << early << " late " << late;
+  for (double p : r.real_precision) EXPECT_TRUE(p >= 0 && p <= 1);
+}
+
+TEST(Experiments, StrategiesRunsAreIndependentOfThreadCount) {
+  ExperimentOptions o;
+  o.runs = 2;
+  o.samples = 12;
+  o.eval_draws = 50;
+  o.instrument.candidates = 20;
+  o.jobs = 1;
+  const auto one = RunStrategies(o, {engine::Strategy::kRandom, engine::Strategy::kPrior});
+  o.jobs = 2;
+  const auto two = RunStrategies(o, {engine::Strategy::kRandom, engine::Strategy::kPrior});
+  ASSERT_EQ(one.size(), 4u);
+  for (std::size_t i = 0; i < one.size(); ++i) {
+    EXPECT_EQ(one[i].strategy, two[i].strategy);
+    EXPECT_EQ(one[i].real_precision, two[i].real_precision);
+  }
+}
+
+}  // namespace
+}  // namespace notereach::lab
+
+namespace notereach::lab {
+namespace {
+
+// Short version of `experiment strategies` (Fig. 6): checks the direction only. The full
+// statistics (30 runs × 200 samples) are in the README and the closing note.
+TEST(Experiments, ShortStrategiesPriorLearnsFasterThanRandom) {
+  ExperimentOptions o;
+  o.runs = 4;
+  o.samples = 60;
+  o.eval_draws = 200;
+  o.instrument.candidates = 100;
+  const auto runs = RunStrategies(o, {engine::Strategy::kRandom, engine::Strategy::kPrior});
+  double random = 0, prior = 0;
+  for (const PrecisionRun& r : runs) {
+    double tail = 0;  // mean precision over the last 20 samples
+    for (std::size_t i = r.real_precision.size() - 20; i < r.real_precision.size(); ++i) tail += r.real_precision[i] / 20;
+    (r.strategy == "prior" ? prior : random) += tail / o.runs;
+  }
+  std::cout << "short strategies: mean precision over samples 41-60: prior " << prior << ", random " << random << "\n";
+  EXPECT_GT(prior, random);
+}
+
+}  // namespace
+}  // namespace notereach::lab

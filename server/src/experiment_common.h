@@ -1,0 +1,86 @@
+#pragma once
+// Shared by the experiment commands (experiment_*.cc): progress bar, common options, formatting.
+
+#include <chrono>
+#include <filesystem>
+#include <iomanip>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "cli_common.h"
+#include "notereach/engine/statistics.h"
+#include "notereach/lab/experiments.h"
+#include "notereach/server/json_codec.h"
+#include "notereach/server/report.h"
+
+namespace notereach::server::cli {
+
+// "strategies: 12/90 runs [######      ] 40% ETA 1m05s" on one refreshed stderr line.
+class ProgressBar {
+ public:
+  ProgressBar(std::ostream& err, std::string what) : err_(err), what_(std::move(what)), start_(Clock::now()) {}
+  void operator()(int done, int total) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const double frac = total ? static_cast<double>(done) / total : 1;
+    const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
+    const double eta = done ? elapsed * (total - done) / done : 0;
+    const int width = 24, filled = static_cast<int>(frac * width);
+    err_ << "\r" << what_ << ": " << done << "/" << total << " runs [" << std::string(static_cast<std::size_t>(filled), '#')
+         << std::string(static_cast<std::size_t>(width - filled), ' ') << "] " << static_cast<int>(100 * frac) << "% ETA "
+         << static_cast<int>(eta) / 60 << "m" << std::setw(2) << std::setfill('0') << static_cast<int>(eta) % 60 << "s"
+         << std::setfill(' ') << std::flush;
+    if (done == total) err_ << "\n";
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  std::ostream& err_;
+  std::string what_;
+  Clock::time_point start_;
+  std::mutex mutex_;
+};
+
+/// Options every experiment takes: --runs --samples --seed --layout --timbre --goals --budget
+/// --eval-draws --jobs.
+inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
+  lab::ExperimentOptions e;
+  e.runs = static_cast<int>(o.integer("runs", e.runs, 1, 10000));
+  e.samples = static_cast<int>(o.integer("samples", e.samples, 1, 100000));
+  e.seed = static_cast<std::uint64_t>(o.integer("seed", 1, 0, 1L << 62));
+  const std::string layout = o.get("layout", "unimodal");
+  e.layout = (layout == "unimodal" || layout == "multimodal") ? sim::BuiltinLayout(layout)
+                                                               : DecodeLayout(ParseJson(io.ReadAll(layout)));
+  e.timbre = sim::ParseTimbre(o.get("timbre", "guitar"));
+  e.goals = o.get("goals", e.goals);
+  (void)sim::ParseSequence(e.goals);  // fail early on a bad sequence
+  e.instrument.candidates = static_cast<int>(o.integer("budget", e.instrument.candidates, 1, 1000000));
+  e.eval_draws = static_cast<int>(o.integer("eval-draws", e.eval_draws, 10, 100000));
+  e.jobs = static_cast<int>(o.integer("jobs", 2, 1, 64));
+  return e;
+}
+
+inline std::string Fmt(double v, int precision = 3) {
+  std::ostringstream s;
+  s << std::setprecision(precision) << v;
+  return s.str();
+}
+
+
+/// The command line that reproduces a run, for reports.
+inline std::string CommandLine(const std::vector<std::string>& args) {
+  std::string cmd = "notereach";
+  for (const std::string& a : args) cmd += " " + (a.find(' ') != std::string::npos ? "\"" + a + "\"" : a);
+  return cmd;
+}
+
+/// The option names CommonOptions reads, plus --out.
+inline std::set<std::string> CommonOptionNames() {
+  return {"runs", "samples", "seed", "layout", "timbre", "goals", "budget", "eval-draws", "jobs", "out"};
+}
+
+int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostream& err);
+
+}  // namespace notereach::server::cli

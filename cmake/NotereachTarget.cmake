@@ -4,6 +4,10 @@ function(notereach_target_options target)
   target_compile_options(${target} PRIVATE
     -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion -Wno-missing-field-initializers
     -Wnon-virtual-dtor -Wold-style-cast -Woverloaded-virtual)
+  # GCC 12 reports false -Wrestrict overlaps in std::string concatenation at -O3 (GCC bug 105329).
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    target_compile_options(${target} PRIVATE -Wno-restrict)
+  endif()
   if(NOTEREACH_WERROR)
     target_compile_options(${target} PRIVATE -Werror)
   endif()

@@ -48,6 +48,17 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html i
   experiment strategies [--runs 30] [--samples 200] [--seed 1] [--layout L] [--timbre T]
                 [--goals "C:0.5 F:0.5 D:0.5 E:1"] [--budget CANDIDATES] [--jobs 2]
                 [--strategies random,prior,posterior] [--eval-draws 1000] [--out DIR]
+  experiment snapshots [common options] [--runs 1] [--stages 20,80,200] [--draws 300] [--strategy prior]
+                samples of p(X|S=g) per goal at each stage, estimated vs real precision (Figs. 7/8;
+                --layout multimodal for Fig. 8)
+  experiment progress [common options] [--runs 3] [--strategy prior] [--window 20] [--threshold 0.002]
+                [--patience 20] [--min-samples 40] [--plateau-window W]
+                real vs estimated precision, their derivatives and correlation, plateaus (Fig. 12)
+  experiment body [common options] [--body-reaches 300] [--position-scale 0.03] [--test-reaches 100] [--min-time 1]
+                [--max-time 1.5]       reaching errors without and with the body model (Fig. 9)
+  experiment imitation [common options] [--body-reaches 300] [--attempts 120] [--candidates 16]
+                success per pairwise goal without and with the body model (Fig. 15; multimodal)
+  experiment calibration [same options]   predicted vs observed success (Brier, reliability)
 Benchmarks:
   bench engine  [--budget-ms 300] [--components 50] [--dim-s 39] [--seed 1] [--out FILE]
   bench world   [--audio-s 120] [--reaches 40] [--steps 40] [--seed 1] [--out FILE]

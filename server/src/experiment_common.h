@@ -82,5 +82,10 @@ inline std::set<std::string> CommonOptionNames() {
 }
 
 int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostream& err);
+int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostream& err);
+int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostream& err);
+int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& err);
+int ExperimentImitation(const std::vector<std::string>& args, Io& io, std::ostream& err);
+int ExperimentCalibration(const std::vector<std::string>& args, Io& io, std::ostream& err);
 
 }  // namespace notereach::server::cli

@@ -12,10 +12,14 @@ int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostr
   const Options o(args, 2, names);
   const lab::ExperimentOptions e = CommonOptions(o, io);
   std::vector<engine::Strategy> strategies;
-  for (const std::string& name : {std::string("random"), std::string("prior"), std::string("posterior")}) {
-    if (!o.has("strategies") || ("," + o.get("strategies") + ",").find("," + name + ",") != std::string::npos) {
-      strategies.push_back(engine::ParseStrategy(name));
+  if (o.has("strategies")) {
+    std::istringstream list(o.get("strategies"));
+    for (std::string name; std::getline(list, name, ',');) {
+      const engine::Strategy s = engine::ParseStrategy(name);
+      if (std::find(strategies.begin(), strategies.end(), s) == strategies.end()) strategies.push_back(s);
     }
+  } else {
+    strategies = {engine::Strategy::kRandom, engine::Strategy::kPrior, engine::Strategy::kPosterior};
   }
   if (strategies.empty()) throw UsageError("--strategies must list some of random,prior,posterior");
   const fs::path out = o.get("out", "out/strategies-" + std::to_string(e.seed));

@@ -4,6 +4,7 @@
 
 #include <Eigen/Cholesky>
 #include <cmath>
+#include <iostream>
 
 #include "engine/test_util.h"
 
@@ -135,6 +136,8 @@ TEST(IncrementalGmm, FitOfKnownMixtureScoresCloseToTruth) {
   ll_fit /= n;
   ll_true /= n;
   RecordProperty("components", model.num_components());
+  std::cout << "held-out log-likelihood per sample: fit " << ll_fit << ", truth " << ll_true << " ("
+            << model.num_components() << " components)\n";
   EXPECT_LT(std::fabs(ll_fit - ll_true), 0.05 * std::fabs(ll_true))
       << "fit " << ll_fit << " true " << ll_true << " components " << model.num_components();
 }

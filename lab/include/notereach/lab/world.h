@@ -67,8 +67,10 @@ class SimWorld {
   SimWorld& operator=(const SimWorld&) = delete;
 
   /// Starts the next event with the object where it is at the clock's event start, plays it,
-  /// and feeds the audio heard up to the moment event t−1's perception completes.
-  Beat BeginEvent();
+  /// and (if `hear`) feeds the audio heard up to the moment event t−1's perception completes,
+  /// which advances the clock by the perception latency. Imitation decides from the hand's
+  /// position alone (ŝ(x), §IV-C) and need not wait: hear = false leaves the audio for later.
+  Beat BeginEvent(bool hear = true);
   /// Charges `dt_s` of thinking to the clock.
   void Think(double dt_s) { clock_.Advance(dt_s); }
   /// Commands a reach to goal_K in T; it starts when the arm is free (never before now_s()).

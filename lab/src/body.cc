@@ -1,0 +1,98 @@
+#include "notereach/lab/body.h"
+
+#include <atomic>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+namespace notereach::lab {
+
+engine::BodySample ToBodySample(const Reach& r) {
+  return engine::BodySample{r.start_K, r.goal_K, r.movement_time_s, r.result.p_KT, r.result.time_to_done_s};
+}
+
+engine::BodyModelOptions LabBodyModelOptions() {
+  engine::BodyModelOptions o;
+  o.gmm.initial_scale.segment<4>(engine::BodyModel::kStart).setConstant(0.03);
+  return o;
+}
+
+void LearnBody(SimWorld& world, engine::BodyModel& body, int reaches, double min_time_s, double max_time_s,
+               const std::function<Eigen::Vector2d(std::mt19937_64&)>& target, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> t(min_time_s, max_time_s);
+  for (int i = 0; i < reaches; ++i) {
+    const Eigen::Vector2d goal = world.oracle().Clamp(target(rng));
+    body.Add(ToBodySample(world.ReachTo(goal, t(rng))));
+  }
+}
+
+namespace {
+
+BodyRun OneBodyRun(const BodyExperimentOptions& o, int run) {
+  const ExperimentOptions& c = o.common;
+  WorldOptions w{.layout = c.layout, .timbre = c.timbre, .seed = c.seed + static_cast<std::uint64_t>(run)};
+  SimWorld world(w);
+  const std::vector<sim::Sound> sequence = sim::ParseSequence(c.goals);
+  std::vector<Eigen::VectorXd> goals;
+  for (const HeardEvent& h : world.Listen(sequence)) goals.push_back(h.sound);
+  InstrumentLearner learner(goals, c.layout, c.instrument);
+  Explore(world, learner, c.samples, {});
+  std::mt19937_64 rng(w.seed * 31 + 7);
+  std::uniform_int_distribution<std::size_t> pick(0, goals.size() - 1);
+  auto target = [&](std::mt19937_64& g) { return learner.SampleGoal(static_cast<int>(pick(g)), 1, g)[0]; };
+  engine::BodyModel body(o.body);
+  LearnBody(world, body, o.body_reaches, o.min_time_s, o.max_time_s, target, rng);
+
+  BodyRun out{run, w.seed, {}, {}, {}, {}};
+  std::uniform_real_distribution<double> t(o.min_time_s, o.max_time_s);
+  const double comfortable = world.controller_options().comfortable_movement_time_s;
+  for (int i = 0; i < o.test_reaches; ++i) {
+    const Eigen::Vector2d start = target(rng), goal = target(rng);
+    const double time_s = t(rng);
+    // Without the body model.
+    world.ReachTo(start, comfortable);
+    const Reach plain = world.ReachTo(goal, time_s);
+    out.error_without_mm.push_back(1e3 * (plain.result.p_KT - goal).norm());
+    out.time_error_without_s.push_back(plain.result.time_error_s());
+    // With it: the command that the model expects to land on the goal.
+    const Reach back = world.ReachTo(start, comfortable);
+    const Eigen::Vector2d command = body.CorrectedGoal(back.result.p_KT, goal, time_s);
+    const Reach corrected = world.ReachTo(command, time_s);
+    out.error_with_mm.push_back(1e3 * (corrected.result.p_KT - goal).norm());
+    out.time_error_with_s.push_back(corrected.result.time_error_s());
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<BodyRun> RunBodyExperiment(const BodyExperimentOptions& o, const ProgressFn& progress) {
+  if (o.common.runs < 1 || o.body_reaches < 0 || o.test_reaches < 1 || !(o.min_time_s > 0) ||
+      !(o.max_time_s >= o.min_time_s)) {
+    throw std::invalid_argument("body: need runs >= 1, test reaches >= 1 and 0 < min time <= max time");
+  }
+  std::vector<BodyRun> runs(static_cast<std::size_t>(o.common.runs));
+  std::atomic<int> next{0}, done{0};
+  std::exception_ptr failure;
+  std::mutex m;
+  auto worker = [&] {
+    for (int i = next++; i < o.common.runs; i = next++) {
+      try {
+        runs[static_cast<std::size_t>(i)] = OneBodyRun(o, i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(m);
+        if (!failure) failure = std::current_exception();
+        next = o.common.runs;
+      }
+      if (progress) progress(++done, o.common.runs);
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int j = 1; j < o.common.jobs; ++j) threads.emplace_back(worker);
+  worker();
+  for (std::thread& t : threads) t.join();
+  if (failure) std::rethrow_exception(failure);
+  return runs;
+}
+
+}  // namespace notereach::lab

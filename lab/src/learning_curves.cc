@@ -1,0 +1,195 @@
+#include "notereach/lab/learning_curves.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <limits>
+#include <mutex>
+#include <numeric>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+#include "notereach/engine/statistics.h"
+
+namespace notereach::lab {
+namespace {
+
+// Runs body(i) for i in [0, n) on `jobs` threads (the caller's included); results go into slots the
+// body owns, so the outcome does not depend on the thread count. The first failure is rethrown.
+template <typename Body>
+void ParallelFor(int n, int jobs, const ProgressFn& progress, const Body& body) {
+  std::atomic<int> next{0}, done{0};
+  std::exception_ptr failure;
+  std::mutex failure_mutex;
+  auto worker = [&] {
+    for (int i = next++; i < n; i = next++) {
+      try {
+        body(i);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(failure_mutex);
+        if (!failure) failure = std::current_exception();
+        next = n;
+      }
+      const int d = ++done;
+      if (progress) progress(d, n);
+    }
+  };
+  std::vector<std::thread> threads;
+  for (int j = 1; j < std::min(jobs, n); ++j) threads.emplace_back(worker);
+  worker();
+  for (std::thread& t : threads) t.join();
+  if (failure) std::rethrow_exception(failure);
+}
+
+void CheckRuns(const ExperimentOptions& o, const char* what) {
+  if (o.runs < 1 || o.jobs < 1 || o.eval_draws < 1) {
+    throw std::invalid_argument(
+        std::string(what) +
+        ": runs, jobs and eval_draws must be >= 1 (runs=" + std::to_string(o.runs) +
+        ", jobs=" + std::to_string(o.jobs) + ", eval_draws=" + std::to_string(o.eval_draws) + ")");
+  }
+}
+
+double MeanOf(const std::vector<GoalSnapshot>& goals, double GoalSnapshot::*field) {
+  if (goals.empty()) return 0;
+  double s = 0;
+  for (const GoalSnapshot& g : goals) s += g.*field;
+  return s / static_cast<double>(goals.size());
+}
+
+// NaN where Pearson's r is undefined (a constant series), instead of throwing mid-report.
+double CorrelationOrNaN(std::span<const double> a, std::span<const double> b) {
+  if (a.size() < 2) return std::numeric_limits<double>::quiet_NaN();
+  const auto constant = [](std::span<const double> v) {
+    return std::all_of(v.begin(), v.end(), [&](double x) { return x == v.front(); });
+  };
+  if (constant(a) || constant(b)) return std::numeric_limits<double>::quiet_NaN();
+  return engine::PearsonCorrelation(a, b);
+}
+
+SnapshotRun OneSnapshotRun(const ExperimentOptions& o, const std::vector<int>& stages, int draws,
+                           int run) {
+  WorldOptions w;
+  w.layout = o.layout;
+  w.timbre = o.timbre;
+  w.seed = o.seed + static_cast<std::uint64_t>(run);
+  SimWorld world(w);
+  const std::vector<sim::Sound> sequence = sim::ParseSequence(o.goals);
+  const std::vector<HeardEvent> heard = world.Listen(sequence);
+  if (heard.size() != sequence.size()) {
+    throw std::runtime_error("the demonstration was heard as " + std::to_string(heard.size()) +
+                             " events, not " + std::to_string(sequence.size()));
+  }
+  std::vector<Eigen::VectorXd> goals;
+  for (const HeardEvent& h : heard) goals.push_back(h.sound);
+  InstrumentLearner learner(goals, o.layout, o.instrument);
+  SnapshotRun out;
+  out.run = run;
+  out.seed = w.seed;
+  // Separate streams: what is drawn for the figure never changes the precision estimates.
+  std::mt19937_64 eval(w.seed * 7919 + 17), scatter(w.seed * 104729 + 3);
+  std::size_t next_stage = 0;
+  Explore(world, learner, stages.back(), [&](const ExplorationStep& step) {
+    if (step.sample != stages[next_stage]) return true;
+    Snapshot snap;
+    snap.samples = step.sample;
+    snap.num_components = learner.model().num_components();
+    for (std::size_t g = 0; g < goals.size(); ++g) {
+      GoalSnapshot gs;
+      gs.goal = sequence[g];
+      const int gi = static_cast<int>(g);
+      gs.positions = learner.SampleGoal(gi, draws, scatter);
+      gs.estimated_precision = learner.EstimatedPrecision(gi, o.eval_draws, eval);
+      gs.real_precision =
+          RealPrecision(learner, gi, sequence[g], world.oracle(), o.eval_draws, eval);
+      snap.goals.push_back(std::move(gs));
+    }
+    out.stages.push_back(std::move(snap));
+    ++next_stage;
+    return next_stage < stages.size();
+  });
+  if (out.stages.size() != stages.size()) {
+    throw std::runtime_error("snapshots: exploration stopped after " +
+                             std::to_string(out.stages.size()) + " of " +
+                             std::to_string(stages.size()) + " stages");
+  }
+  return out;
+}
+
+}  // namespace
+
+double Snapshot::mean_estimated() const {
+  return MeanOf(goals, &GoalSnapshot::estimated_precision);
+}
+double Snapshot::mean_real() const { return MeanOf(goals, &GoalSnapshot::real_precision); }
+
+std::vector<SnapshotRun> RunSnapshots(const ExperimentOptions& options, std::vector<int> stages,
+                                      int draws_per_goal, const ProgressFn& progress) {
+  CheckRuns(options, "snapshots");
+  if (stages.empty()) throw std::invalid_argument("snapshots: no stages");
+  std::sort(stages.begin(), stages.end());
+  stages.erase(std::unique(stages.begin(), stages.end()), stages.end());
+  if (stages.front() < 1)
+    throw std::invalid_argument("snapshots: stages must be >= 1, got " +
+                                std::to_string(stages.front()));
+  if (draws_per_goal < 0)
+    throw std::invalid_argument("snapshots: draws_per_goal must be >= 0, got " +
+                                std::to_string(draws_per_goal));
+  std::vector<SnapshotRun> runs(static_cast<std::size_t>(options.runs));
+  ParallelFor(options.runs, options.jobs, progress, [&](int r) {
+    runs[static_cast<std::size_t>(r)] = OneSnapshotRun(options, stages, draws_per_goal, r);
+  });
+  return runs;
+}
+
+void Validate(const ProgressOptions& o) {
+  if (o.window < 2)
+    throw std::invalid_argument("ProgressOptions: window must be >= 2, got " +
+                                std::to_string(o.window));
+  engine::Validate(o.plateau);
+}
+
+ProgressReport MakeProgressReport(const PrecisionRun& run, const ProgressOptions& options) {
+  Validate(options);
+  if (run.estimated_precision.size() != run.real_precision.size()) {
+    throw std::invalid_argument("MakeProgressReport: " + std::to_string(run.real_precision.size()) +
+                                " real and " + std::to_string(run.estimated_precision.size()) +
+                                " estimated precision values");
+  }
+  ProgressReport r;
+  r.run = run.run;
+  r.seed = run.seed;
+  r.samples_to_target = run.samples_to_target;
+  r.real_precision = run.real_precision;
+  r.estimated_precision = run.estimated_precision;
+  r.real_derivative = engine::Derivative(r.real_precision, options.window);
+  r.estimated_derivative = engine::Derivative(r.estimated_precision, options.window);
+  const auto tail = [](const std::vector<double>& v) {
+    return v.size() < 2 ? std::span<const double>() : std::span<const double>(v).subspan(1);
+  };
+  r.derivative_correlation =
+      r.real_derivative.size() < 3
+          ? std::numeric_limits<double>::quiet_NaN()
+          : CorrelationOrNaN(tail(r.real_derivative), tail(r.estimated_derivative));
+  r.precision_correlation = CorrelationOrNaN(r.real_precision, r.estimated_precision);
+  r.estimated_plateau = engine::DetectPlateau(r.estimated_precision, options.plateau);
+  r.real_plateau = engine::DetectPlateau(r.real_precision, options.plateau);
+  return r;
+}
+
+std::vector<ProgressReport> RunProgressReports(const ExperimentOptions& options,
+                                               const ProgressOptions& progress_options,
+                                               const ProgressFn& progress) {
+  CheckRuns(options, "progress");
+  if (options.samples < 1) throw std::invalid_argument("progress: samples must be >= 1");
+  Validate(progress_options);
+  std::vector<ProgressReport> reports(static_cast<std::size_t>(options.runs));
+  ParallelFor(options.runs, options.jobs, progress, [&](int r) {
+    reports[static_cast<std::size_t>(r)] =
+        MakeProgressReport(RunProgress(options, r), progress_options);
+  });
+  return reports;
+}
+
+}  // namespace notereach::lab

@@ -1,0 +1,94 @@
+// `notereach experiment body`: paper Fig. 9, reaching errors without and with the body model.
+#include "experiment_common.h"
+#include "notereach/lab/body.h"
+
+namespace notereach::server::cli {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& err) {
+  std::set<std::string> names = CommonOptionNames();
+  names.insert({"body-reaches", "test-reaches", "min-time", "max-time", "position-scale"});
+  const Options o(args, 2, names);
+  lab::BodyExperimentOptions b;
+  b.common = CommonOptions(o, io);
+  if (!o.has("runs")) b.common.runs = 5;
+  if (!o.has("samples")) b.common.samples = 150;
+  b.body_reaches = static_cast<int>(o.integer("body-reaches", b.body_reaches, 0, 100000));
+  b.test_reaches = static_cast<int>(o.integer("test-reaches", b.test_reaches, 1, 100000));
+  b.min_time_s = o.number("min-time", b.min_time_s);
+  b.max_time_s = o.number("max-time", b.max_time_s);
+  if (o.has("position-scale")) {
+    const double scale = o.number("position-scale", 0.04);
+    if (!(scale > 0 && scale < 1)) throw UsageError("--position-scale must lie in (0, 1) m");
+    b.body.gmm.initial_scale.segment<4>(engine::BodyModel::kStart).setConstant(scale);
+  }
+  const fs::path out = o.get("out", "out/body-" + std::to_string(b.common.seed));
+  fs::create_directories(out);
+  ProgressBar bar(err, "body");
+  const auto t0 = std::chrono::steady_clock::now();
+  const std::vector<lab::BodyRun> runs = lab::RunBodyExperiment(b, std::ref(bar));
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  std::ostringstream csv;
+  csv << "run,seed,reach,error_without_mm,error_with_mm,time_error_without_s,time_error_with_s\n";
+  std::vector<double> without, with;
+  for (const lab::BodyRun& r : runs) {
+    for (std::size_t i = 0; i < r.error_with_mm.size(); ++i) {
+      csv << r.run << "," << r.seed << "," << i << "," << Fmt(r.error_without_mm[i], 5) << "," << Fmt(r.error_with_mm[i], 5)
+          << "," << Fmt(r.time_error_without_s[i], 4) << "," << Fmt(r.time_error_with_s[i], 4) << "\n";
+    }
+    without.insert(without.end(), r.error_without_mm.begin(), r.error_without_mm.end());
+    with.insert(with.end(), r.error_with_mm.begin(), r.error_with_mm.end());
+  }
+  io.Write((out / "reaches.csv").string(), csv.str());
+  auto share = [](const std::vector<double>& v, auto pred) {
+    double n = 0;
+    for (double x : v) n += pred(x) ? 1 : 0;
+    return n / static_cast<double>(v.size());
+  };
+  json summary;
+  summary["experiment"] = "body";
+  summary["config"] = {{"runs", b.common.runs}, {"instrument_samples", b.common.samples}, {"seed", b.common.seed},
+                       {"layout", b.common.layout.name}, {"body_reaches", b.body_reaches}, {"test_reaches", b.test_reaches},
+                       {"movement_time_s", {b.min_time_s, b.max_time_s}}};
+  summary["wall_s"] = wall_s;
+  std::vector<std::vector<std::string>> table;
+  report::Chart hist{.title = "Reaching error", .x_label = "error (mm)", .y_label = "reaches"};
+  const double hi = std::max(30.0, engine::Quantile(without, 0.98));
+  for (const auto& [name, v] : {std::pair{std::string("without body model"), &without}, std::pair{std::string("with body model"), &with}}) {
+    const engine::Summary s = engine::Summarize(*v);
+    const double within5 = share(*v, [](double x) { return x <= 5; });
+    const double over10 = share(*v, [](double x) { return x > 10; });
+    summary[name == "with body model" ? "with" : "without"] = {{"median_mm", s.median}, {"mean_mm", s.mean}, {"q3_mm", s.q3},
+                                                               {"share_within_5mm", within5}, {"share_over_10mm", over10}};
+    table.push_back({name, Fmt(s.median), Fmt(s.q3), Fmt(100 * within5) + " %", Fmt(100 * over10) + " %"});
+    const engine::Histogram h = engine::MakeHistogram(*v, 0, hi, 30);
+    report::Series bars{.name = name, .style = report::Series::Style::kBars};
+    const auto edges = h.edges();
+    for (std::size_t i = 0; i < h.counts.size(); ++i) {
+      bars.x.push_back(0.5 * (edges[i] + edges[i + 1]));
+      bars.y.push_back(h.counts[i]);
+    }
+    hist.series.push_back(std::move(bars));
+  }
+  hist.vlines = {{5.0, "5 mm"}, {10.0, "1 cm"}};
+  report::Document doc("Body model (paper Fig. 9): reaching errors without and with corrections");
+  doc.Paragraph(std::to_string(b.common.runs) + " worlds (seed " + std::to_string(b.common.seed) + "+r), each: " +
+                std::to_string(b.common.samples) + " samples of exploration, " + std::to_string(b.body_reaches) +
+                " imitative reaches to learn the body model, then " + std::to_string(b.test_reaches) +
+                " test targets drawn from p(X|S=g), each reached twice from the same start: as commanded, and corrected by "
+                "the body model. Movement times uniform in [" + Fmt(b.min_time_s) + ", " + Fmt(b.max_time_s) + "] s.");
+  doc.Table({"", "median (mm)", "3rd quartile (mm)", "within 5 mm", "over 1 cm"}, table);
+  doc.Figure(hist, "Distribution of reaching errors (touch reported vs target), all runs");
+  doc.Heading("Reproduce");
+  doc.Preformatted(CommandLine(args) + "\n\nwall time " + Fmt(wall_s) + " s");
+  doc.Write((out / "report.html").string());
+  io.Write((out / "summary.json").string(), summary.dump(2) + "\n");
+  io.Write("-", summary.dump(2) + "\n");
+  err << "body: wrote " << (out / "report.html").string() << ", summary.json, reaches.csv\n";
+  return 0;
+}
+
+}  // namespace notereach::server::cli

@@ -1,0 +1,66 @@
+#include "notereach/lab/imitation.h"
+
+#include <gtest/gtest.h>
+
+#include <iostream>
+
+#include "notereach/engine/statistics.h"
+
+namespace notereach::lab {
+namespace {
+
+// Short version of `experiment body` (Fig. 9): direction only.
+TEST(BodyExperiment, CorrectionsShrinkReachingErrors) {
+  BodyExperimentOptions o;
+  o.common.runs = 1;
+  o.common.samples = 60;
+  o.common.eval_draws = 50;
+  o.common.instrument.candidates = 50;
+  o.body_reaches = 120;
+  o.test_reaches = 30;
+  const std::vector<BodyRun> runs = RunBodyExperiment(o);
+  ASSERT_EQ(runs.size(), 1u);
+  const double without = engine::Median(runs[0].error_without_mm), with = engine::Median(runs[0].error_with_mm);
+  std::cout << "short body: median error without " << without << " mm, with " << with << " mm\n";
+  EXPECT_LT(with, 0.7 * without);
+  EXPECT_GT(without, 5.0);
+}
+
+TEST(Body, ReachesBecomeBodySamples) {
+  SimWorld world(WorldOptions{});
+  const Reach r = world.ReachTo({0.1, 0.05}, 1.0);
+  const engine::BodySample s = ToBodySample(r);
+  EXPECT_EQ(s.goal, r.goal_K);
+  EXPECT_EQ(s.reached, r.result.p_KT);
+  EXPECT_DOUBLE_EQ(s.movement_time_s, 1.0);
+  EXPECT_DOUBLE_EQ(s.time_error_s(), r.result.time_error_s());
+}
+
+// Short version of `experiment imitation`: every attempt is a pair of G^PW, outcomes are
+// oracle-scored, estimates are probabilities.
+TEST(Imitation, AttemptsArePairwiseGoalsWithEstimates) {
+  ImitationExperimentOptions o;
+  o.common.runs = 1;
+  o.common.samples = 80;
+  o.common.instrument.candidates = 50;
+  o.body_reaches = 60;
+  o.imitation.attempts = 12;
+  o.imitation.candidates = 6;
+  const auto runs = RunImitationExperiment(o);
+  ASSERT_EQ(runs.size(), 1u);
+  for (const auto* attempts : {&runs[0].without, &runs[0].with}) {
+    EXPECT_EQ(attempts->size(), 12u);
+    for (const PairAttempt& a : *attempts) {
+      EXPECT_EQ(a.to, (a.from + 1) % 4);
+      EXPECT_GE(a.movement_time_s, 0.4);
+    }
+  }
+  for (const PairAttempt& a : runs[0].with) {
+    EXPECT_GE(a.estimated, 0.0);
+    EXPECT_LE(a.estimated, 1.0);
+  }
+  for (const PairAttempt& a : runs[0].without) EXPECT_LT(a.estimated, 0.0);
+}
+
+}  // namespace
+}  // namespace notereach::lab

@@ -1,9 +1,8 @@
 #include "notereach/lab/body.h"
 
-#include <atomic>
-#include <mutex>
 #include <stdexcept>
-#include <thread>
+
+#include "parallel.h"
 
 namespace notereach::lab {
 
@@ -72,26 +71,7 @@ std::vector<BodyRun> RunBodyExperiment(const BodyExperimentOptions& o, const Pro
     throw std::invalid_argument("body: need runs >= 1, test reaches >= 1 and 0 < min time <= max time");
   }
   std::vector<BodyRun> runs(static_cast<std::size_t>(o.common.runs));
-  std::atomic<int> next{0}, done{0};
-  std::exception_ptr failure;
-  std::mutex m;
-  auto worker = [&] {
-    for (int i = next++; i < o.common.runs; i = next++) {
-      try {
-        runs[static_cast<std::size_t>(i)] = OneBodyRun(o, i);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(m);
-        if (!failure) failure = std::current_exception();
-        next = o.common.runs;
-      }
-      if (progress) progress(++done, o.common.runs);
-    }
-  };
-  std::vector<std::thread> threads;
-  for (int j = 1; j < o.common.jobs; ++j) threads.emplace_back(worker);
-  worker();
-  for (std::thread& t : threads) t.join();
-  if (failure) std::rethrow_exception(failure);
+  ParallelFor(o.common.runs, o.common.jobs, progress, [&](int i) { runs[static_cast<std::size_t>(i)] = OneBodyRun(o, i); });
   return runs;
 }
 

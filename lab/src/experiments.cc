@@ -1,5 +1,7 @@
 #include "notereach/lab/experiments.h"
 
+#include "parallel.h"
+
 #include <atomic>
 #include <map>
 #include <mutex>
@@ -70,31 +72,13 @@ std::vector<PrecisionRun> RunStrategies(const ExperimentOptions& o, const std::v
   }
   const int total = o.runs * static_cast<int>(strategies.size());
   std::vector<PrecisionRun> results(static_cast<std::size_t>(total));
-  std::atomic<int> next{0}, done{0};
-  std::exception_ptr failure;
-  std::mutex failure_mutex;
   BofCache cache;
-  auto worker = [&] {
-    for (int i = next++; i < total; i = next++) {
-      try {
-        // Run-major order so the BoF cache is shared early across strategies.
-        const int run = i / static_cast<int>(strategies.size());
-        const auto s = strategies[static_cast<std::size_t>(i) % strategies.size()];
-        results[static_cast<std::size_t>(i)] = OneRun(o, s, run, false, &cache);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(failure_mutex);
-        if (!failure) failure = std::current_exception();
-        next = total;
-      }
-      const int d = ++done;
-      if (progress) progress(d, total);
-    }
-  };
-  std::vector<std::thread> threads;
-  for (int j = 1; j < o.jobs; ++j) threads.emplace_back(worker);
-  worker();
-  for (std::thread& t : threads) t.join();
-  if (failure) std::rethrow_exception(failure);
+  // Run-major order so the BoF cache is shared early across strategies.
+  ParallelFor(total, o.jobs, progress, [&](int i) {
+    const int run = i / static_cast<int>(strategies.size());
+    const auto s = strategies[static_cast<std::size_t>(i) % strategies.size()];
+    results[static_cast<std::size_t>(i)] = OneRun(o, s, run, false, &cache);
+  });
   return results;
 }
 

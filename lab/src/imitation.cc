@@ -1,10 +1,9 @@
 #include "notereach/lab/imitation.h"
 
 #include <algorithm>
-#include <atomic>
-#include <mutex>
 #include <stdexcept>
-#include <thread>
+
+#include "parallel.h"
 
 namespace notereach::lab {
 namespace {
@@ -126,26 +125,7 @@ ImitationRun OneImitationRun(const ImitationExperimentOptions& o, int run) {
 std::vector<ImitationRun> RunImitationExperiment(const ImitationExperimentOptions& o, const ProgressFn& progress) {
   if (o.common.runs < 1 || o.imitation.attempts < 1) throw std::invalid_argument("imitation: need runs >= 1 and attempts >= 1");
   std::vector<ImitationRun> runs(static_cast<std::size_t>(o.common.runs));
-  std::atomic<int> next{0}, done{0};
-  std::exception_ptr failure;
-  std::mutex m;
-  auto worker = [&] {
-    for (int i = next++; i < o.common.runs; i = next++) {
-      try {
-        runs[static_cast<std::size_t>(i)] = OneImitationRun(o, i);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(m);
-        if (!failure) failure = std::current_exception();
-        next = o.common.runs;
-      }
-      if (progress) progress(++done, o.common.runs);
-    }
-  };
-  std::vector<std::thread> threads;
-  for (int j = 1; j < o.common.jobs; ++j) threads.emplace_back(worker);
-  worker();
-  for (std::thread& t : threads) t.join();
-  if (failure) std::rethrow_exception(failure);
+  ParallelFor(o.common.runs, o.common.jobs, progress, [&](int i) { runs[static_cast<std::size_t>(i)] = OneImitationRun(o, i); });
   return runs;
 }
 

@@ -1,5 +1,7 @@
 #include "notereach/server/cli.h"
 
+#include "server/cli_test_util.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -17,17 +19,9 @@
 namespace notereach::server {
 namespace {
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result RunCommand(const std::vector<std::string>& args, const std::string& stdin_text = "") {
-  std::istringstream in(stdin_text);
-  std::ostringstream out, err;
-  const int code = RunCli(args, in, out, err);
-  return {code, out.str(), err.str()};
-}
+using Result = testing::CliResult;
+using testing::ExpectOneErrorLine;
+using testing::RunCommand;
 
 std::string ThreeClusterCsv(int rows, std::uint64_t seed) {
   std::mt19937_64 rng(seed);
@@ -176,13 +170,8 @@ TEST_F(CliTest, BadInputGivesOneClearErrorLine) {
       {{"bench", "engine", "--budget-ms", "0"}, ""},
   };
   for (const Case& c : cases) {
-    const Result r = RunCommand(c.args, c.in);
-    std::string joined;
-    for (const auto& a : c.args) joined += a + " ";
-    EXPECT_NE(r.code, 0) << joined;
-    EXPECT_EQ(r.err.rfind("notereach: error: ", 0), 0u) << joined << " -> " << r.err;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << joined << " -> " << r.err;
-    EXPECT_TRUE(r.out.empty()) << joined;
+    ExpectOneErrorLine(c.args, c.in);
+    EXPECT_TRUE(RunCommand(c.args, c.in).out.empty());
   }
 }
 
@@ -269,14 +258,7 @@ TEST_F(WorldCliTest, BadInputGivesOneClearErrorLine) {
       {"world", "reach", "--from", "0.05,0.05", "--to", "0.1,0.05", "--layout", layout},
       {"world", "fly"},
   };
-  for (const auto& args : cases) {
-    const Result r = RunCommand(args);
-    std::string joined;
-    for (const auto& a : args) joined += a + " ";
-    EXPECT_NE(r.code, 0) << joined;
-    EXPECT_EQ(r.err.rfind("notereach: error: ", 0), 0u) << joined << " -> " << r.err;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << joined << " -> " << r.err;
-  }
+  for (const auto& args : cases) ExpectOneErrorLine(args);
 }
 
 TEST(BenchCli, WorldBenchReportsEveryPart) {
@@ -329,14 +311,7 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "strategies", "--jobs", "-1"},
       {"experiment", "strategies", "--samples", "2.5"},
   };
-  for (const auto& args : cases) {
-    const Result r = RunCommand(args);
-    std::string joined;
-    for (const auto& a : args) joined += a + " ";
-    EXPECT_NE(r.code, 0) << joined;
-    EXPECT_EQ(r.err.rfind("notereach: error: ", 0), 0u) << joined << " -> " << r.err;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << joined << " -> " << r.err;
-  }
+  for (const auto& args : cases) ExpectOneErrorLine(args);
 }
 
 }  // namespace

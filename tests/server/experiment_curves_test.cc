@@ -8,23 +8,15 @@
 
 #include "notereach/server/cli.h"
 #include "notereach/server/json_codec.h"
+#include "server/cli_test_util.h"
 
 namespace notereach::server {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code;
-  std::string out, err;
-};
-
-Result RunNotereach(const std::vector<std::string>& args) {
-  std::istringstream in;
-  std::ostringstream out, err;
-  const int code = RunCli(args, in, out, err);
-  return {code, out.str(), err.str()};
-}
+using Result = testing::CliResult;
+inline Result RunNotereach(const std::vector<std::string>& args) { return testing::RunCommand(args); }
 
 int CountLines(const fs::path& p) {
   std::ifstream f(p);
@@ -130,14 +122,7 @@ TEST_F(ExperimentCurvesTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "progress", "--goals", "C:0.5 H:1"},
       {"experiment", "progress", "--stages", "20"},
   };
-  for (const auto& args : cases) {
-    const Result r = RunNotereach(args);
-    std::string joined;
-    for (const auto& a : args) joined += a + " ";
-    EXPECT_NE(r.code, 0) << joined;
-    EXPECT_EQ(r.err.rfind("notereach: error: ", 0), 0u) << joined << " -> " << r.err;
-    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << joined << " -> " << r.err;
-  }
+  for (const auto& args : cases) testing::ExpectOneErrorLine(args);
 }
 
 }  // namespace

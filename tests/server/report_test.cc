@@ -704,11 +704,17 @@ TEST(ReportDecimation, MillionPointSeriesDrawExtremesInBoundedSize) {
         ys.push_back(std::stod((*it)[1]) + std::stod((*it)[2]));
       }
     } else {
-      std::smatch m;
-      // The data path (the legend's swatch has no stroke-linejoin).
-      ASSERT_TRUE(
-          std::regex_search(svg, m, std::regex("<path d=\"([^\"]*)\"[^>]*stroke-linejoin")));
-      const std::string d = m[1];
+      // The data path (the legend's swatch has no stroke-linejoin). Found without std::regex,
+      // whose recursive matcher overflows the stack on a path this long under AddressSanitizer.
+      std::string d;
+      for (std::size_t at = svg.find("<path d=\""); at != std::string::npos; at = svg.find("<path d=\"", at + 1)) {
+        const std::size_t begin = at + 9, end = svg.find('"', begin), close = svg.find('>', end);
+        if (svg.substr(end, close - end).find("stroke-linejoin") != std::string::npos) {
+          d = svg.substr(begin, end - begin);
+          break;
+        }
+      }
+      ASSERT_FALSE(d.empty());
       if (style == Series::Style::kSteps) {
         const std::regex v_re("V(-?[0-9.]+)");
         for (auto it = std::sregex_iterator(d.begin(), d.end(), v_re); it != std::sregex_iterator();

@@ -316,3 +316,39 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
 
 }  // namespace
 }  // namespace notereach::server
+
+namespace notereach::server {
+namespace {
+
+TEST(LayoutJson, BuiltinGridAndExplicitKeysRoundTrip) {
+  EXPECT_EQ(DecodeLayout(ParseJson("\"multimodal\"")).keys.size(), 42u);
+  const sim::Layout grid = DecodeLayout(ParseJson(
+      R"({"name": "sharps", "columns": ["C", "C#", "D"], "durations": [0.25, 0.5], "column_width_m": 0.03, "row_height_m": 0.05})"));
+  EXPECT_EQ(grid.keys.size(), 6u);
+  EXPECT_NEAR(grid.width_m, 0.09, 1e-12);
+  const sim::Layout back = DecodeLayout(ParseJson(EncodeLayout(grid).dump()));
+  ASSERT_EQ(back.keys.size(), grid.keys.size());
+  for (std::size_t i = 0; i < back.keys.size(); ++i) {
+    EXPECT_EQ(back.keys[i].sound, grid.keys[i].sound);
+    EXPECT_DOUBLE_EQ(back.keys[i].x1_m, grid.keys[i].x1_m);
+  }
+  const sim::Oracle oracle(back);
+  EXPECT_TRUE(oracle.Produces({0.045, 0.07}, sim::Sound{"C#", 0.5}));
+  for (const char* bad : {R"("pentatonic")", R"({"columns": ["C"], "durations": [0.5]})",
+                          R"({"columns": ["C"], "durations": [-1], "column_width_m": 0.03, "row_height_m": 0.03})",
+                          R"({"keys": [], "width_m": 0.1, "height_m": 0.1})",
+                          R"({"keys": [{"note": "C", "duration_s": 0.5, "x0_m": 0, "y0_m": 0, "x1_m": 0.2, "y1_m": 0.05}], "width_m": 0.1, "height_m": 0.1})",
+                          R"([1, 2])"}) {
+    EXPECT_THROW(DecodeLayout(ParseJson(bad)), std::invalid_argument) << bad;
+  }
+}
+
+TEST_F(WorldCliTest, ReachOnAUserLayoutFromJson) {
+  const std::string layout = Write("grid.json", R"({"name": "wide", "columns": ["A","B","C","D","E","F","G"], "durations": [0.5, 1], "column_width_m": 0.035, "row_height_m": 0.05})");
+  const Result r = RunCommand({"world", "reach", "--from", "0.05,0.02", "--to", "0.2,0.08", "--layout", layout});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(ParseJson(r.out)["layout"], "wide");
+}
+
+}  // namespace
+}  // namespace notereach::server

@@ -46,7 +46,7 @@ World (the simulated keyboard, synthesizer, perception and arm):
   L is unimodal, multimodal or a layout FILE.json
 Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html in --out DIR):
   experiment strategies [--runs 30] [--samples 200] [--seed 1] [--layout L] [--timbre T]
-                [--goals "C:0.5 F:0.5 D:0.5 E:1"] [--budget CANDIDATES] [--jobs 2]
+                [--goals "C:0.5 F:0.5 D:0.5 E:1"] [--budget CANDIDATES | --budget-ms MS] [--jobs 2]
                 [--strategies random,prior,posterior] [--eval-draws 1000] [--out DIR]
   experiment snapshots [common options] [--runs 1] [--stages 20,80,200] [--draws 300] [--strategy prior]
                 samples of p(X|S=g) per goal at each stage, estimated vs real precision (Figs. 7/8;

@@ -44,6 +44,7 @@ class ProgressBar {
 };
 
 /// Options every experiment takes: --runs --samples --seed --layout --timbre --goals --budget
+/// (candidates per decision, deterministic) or --budget-ms (wall time per decision, anytime)
 /// --eval-draws --jobs.
 inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   lab::ExperimentOptions e;
@@ -57,6 +58,14 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   e.goals = o.get("goals", e.goals);
   (void)sim::ParseSequence(e.goals);  // fail early on a bad sequence
   e.instrument.candidates = static_cast<int>(o.integer("budget", e.instrument.candidates, 1, 1000000));
+  if (o.has("budget-ms")) {
+    // Anytime: score for this much wall time per decision, charged to the simulated clock.
+    if (o.has("budget")) throw UsageError("give --budget (candidates) or --budget-ms, not both");
+    const double ms = o.number("budget-ms", 0);
+    if (!(ms > 0 && ms <= 10000)) throw UsageError("--budget-ms must lie in (0, 10000]");
+    e.instrument.candidates = 0;
+    e.instrument.think_s = ms / 1000;
+  }
   e.eval_draws = static_cast<int>(o.integer("eval-draws", e.eval_draws, 10, 100000));
   e.jobs = static_cast<int>(o.integer("jobs", 2, 1, 64));
   return e;
@@ -78,7 +87,7 @@ inline std::string CommandLine(const std::vector<std::string>& args) {
 
 /// The option names CommonOptions reads, plus --out.
 inline std::set<std::string> CommonOptionNames() {
-  return {"runs", "samples", "seed", "layout", "timbre", "goals", "budget", "eval-draws", "jobs", "out"};
+  return {"runs", "samples", "seed", "layout", "timbre", "goals", "budget", "budget-ms", "eval-draws", "jobs", "out"};
 }
 
 int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostream& err);

@@ -299,6 +299,14 @@ TEST_F(ExperimentCliTest, StrategiesWritesCsvSummaryAndReport) {
   EXPECT_NE(r.err.find("100%"), std::string::npos);  // the progress bar reached the end
 }
 
+TEST_F(ExperimentCliTest, AnytimeBudgetScoresWithinWallTime) {
+  const std::string out = (dir_ / "anytime").string();
+  const Result r = RunCommand({"experiment", "strategies", "--runs", "1", "--samples", "8", "--eval-draws", "20",
+                               "--budget-ms", "2", "--strategies", "prior", "--jobs", "1", "--out", out});
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(ParseJson(r.out)["strategies"]["prior"]["mean_curve"].size(), 8u);
+}
+
 TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
   const std::vector<std::vector<std::string>> cases = {
       {"experiment"},
@@ -310,6 +318,8 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "strategies", "--timbre", "kazoo"},
       {"experiment", "strategies", "--jobs", "-1"},
       {"experiment", "strategies", "--samples", "2.5"},
+      {"experiment", "strategies", "--budget-ms", "0"},
+      {"experiment", "strategies", "--budget-ms", "5", "--budget", "10"},
   };
   for (const auto& args : cases) ExpectOneErrorLine(args);
 }

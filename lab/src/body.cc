@@ -29,20 +29,16 @@ namespace {
 
 BodyRun OneBodyRun(const BodyExperimentOptions& o, int run) {
   const ExperimentOptions& c = o.common;
-  WorldOptions w{.layout = c.layout, .timbre = c.timbre, .seed = c.seed + static_cast<std::uint64_t>(run)};
-  SimWorld world(w);
-  const std::vector<sim::Sound> sequence = sim::ParseSequence(c.goals);
-  std::vector<Eigen::VectorXd> goals;
-  for (const HeardEvent& h : world.Listen(sequence)) goals.push_back(h.sound);
-  InstrumentLearner learner(goals, c.layout, c.instrument);
+  RunSetup setup = SetUpRun(c, run, c.instrument.strategy);
+  SimWorld& world = *setup.world;
+  InstrumentLearner& learner = *setup.learner;
   Explore(world, learner, c.samples, {});
-  std::mt19937_64 rng(w.seed * 31 + 7);
-  std::uniform_int_distribution<std::size_t> pick(0, goals.size() - 1);
-  auto target = [&](std::mt19937_64& g) { return learner.SampleGoal(static_cast<int>(pick(g)), 1, g)[0]; };
+  std::mt19937_64 rng(setup.seed * 31 + 7);
+  const auto target = GoalRegionTargets(learner);
   engine::BodyModel body(o.body);
   LearnBody(world, body, o.body_reaches, o.min_time_s, o.max_time_s, target, rng);
 
-  BodyRun out{run, w.seed, {}, {}, {}, {}};
+  BodyRun out{run, setup.seed, {}, {}, {}, {}};
   std::uniform_real_distribution<double> t(o.min_time_s, o.max_time_s);
   const double comfortable = world.controller_options().comfortable_movement_time_s;
   for (int i = 0; i < o.test_reaches; ++i) {

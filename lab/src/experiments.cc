@@ -27,27 +27,16 @@ class BofCache {
 };
 
 PrecisionRun OneRun(const ExperimentOptions& o, engine::Strategy strategy, int run, bool estimate, BofCache* cache) {
-  WorldOptions w;
-  w.layout = o.layout;
-  w.timbre = o.timbre;
-  w.seed = o.seed + static_cast<std::uint64_t>(run);
-  SimWorld world(w, cache ? cache->Get(w) : LearnWorldBof(w));
-  const std::vector<sim::Sound> sequence = sim::ParseSequence(o.goals);
-  const std::vector<HeardEvent> heard = world.Listen(sequence);
-  if (heard.size() != sequence.size()) {
-    throw std::runtime_error("the demonstration was heard as " + std::to_string(heard.size()) + " events, not " +
-                             std::to_string(sequence.size()));
-  }
-  std::vector<Eigen::VectorXd> goals;
-  for (const HeardEvent& h : heard) goals.push_back(h.sound);
-  InstrumentOptions io = o.instrument;
-  io.strategy = strategy;
-  InstrumentLearner learner(goals, o.layout, io);
+  RunSetup setup = SetUpRun(o, run, strategy, cache ? cache->Get(WorldOptions{o.layout, o.timbre, o.seed + static_cast<std::uint64_t>(run)}) : nullptr);
+  SimWorld& world = *setup.world;
+  InstrumentLearner& learner = *setup.learner;
+  const std::vector<sim::Sound>& sequence = setup.sequence;
+  const std::vector<Eigen::VectorXd>& goals = learner.goals();
   PrecisionRun out;
   out.strategy = engine::ToString(strategy);
   out.run = run;
-  out.seed = w.seed;
-  std::mt19937_64 eval(w.seed * 7919 + 17);
+  out.seed = setup.seed;
+  std::mt19937_64 eval(setup.seed * 7919 + 17);
   Explore(world, learner, o.samples, [&](const ExplorationStep& step) {
     double real = 0, est = 0;
     for (std::size_t g = 0; g < goals.size(); ++g) {
@@ -64,6 +53,36 @@ PrecisionRun OneRun(const ExperimentOptions& o, engine::Strategy strategy, int r
 }
 
 }  // namespace
+
+RunSetup SetUpRun(const ExperimentOptions& o, int run, engine::Strategy strategy,
+                  std::shared_ptr<const BagOfFeatures> bof) {
+  RunSetup setup;
+  WorldOptions w;
+  w.layout = o.layout;
+  w.timbre = o.timbre;
+  w.seed = setup.seed = o.seed + static_cast<std::uint64_t>(run);
+  setup.world = std::make_unique<SimWorld>(w, bof ? std::move(bof) : LearnWorldBof(w));
+  setup.sequence = sim::ParseSequence(o.goals);
+  const std::vector<HeardEvent> heard = setup.world->Listen(setup.sequence);
+  if (heard.size() != setup.sequence.size()) {
+    throw std::runtime_error("the demonstration was heard as " + std::to_string(heard.size()) + " events, not " +
+                             std::to_string(setup.sequence.size()));
+  }
+  std::vector<Eigen::VectorXd> goals;
+  for (const HeardEvent& h : heard) goals.push_back(h.sound);
+  InstrumentOptions io = o.instrument;
+  io.strategy = strategy;
+  setup.learner = std::make_unique<InstrumentLearner>(std::move(goals), o.layout, io);
+  return setup;
+}
+
+std::function<Eigen::Vector2d(std::mt19937_64&)> GoalRegionTargets(const InstrumentLearner& learner) {
+  const int n = static_cast<int>(learner.goals().size());
+  return [&learner, n](std::mt19937_64& g) {
+    std::uniform_int_distribution<int> pick(0, n - 1);
+    return learner.SampleGoal(pick(g), 1, g)[0];
+  };
+}
 
 std::vector<PrecisionRun> RunStrategies(const ExperimentOptions& o, const std::vector<engine::Strategy>& strategies,
                                         const ProgressFn& progress) {

@@ -98,19 +98,16 @@ namespace {
 
 ImitationRun OneImitationRun(const ImitationExperimentOptions& o, int run) {
   const ExperimentOptions& c = o.common;
-  WorldOptions w{.layout = c.layout, .timbre = c.timbre, .seed = c.seed + static_cast<std::uint64_t>(run)};
-  SimWorld world(w);
-  const std::vector<sim::Sound> sequence = sim::ParseSequence(c.goals);
-  std::vector<Eigen::VectorXd> goals;
-  for (const HeardEvent& h : world.Listen(sequence)) goals.push_back(h.sound);
-  InstrumentLearner learner(goals, c.layout, c.instrument);
+  RunSetup setup = SetUpRun(c, run, c.instrument.strategy);
+  SimWorld& world = *setup.world;
+  InstrumentLearner& learner = *setup.learner;
+  const std::vector<sim::Sound>& sequence = setup.sequence;
   Explore(world, learner, c.samples, {});
-  std::mt19937_64 rng(w.seed * 131 + 3);
-  std::uniform_int_distribution<std::size_t> pick(0, goals.size() - 1);
-  auto target = [&](std::mt19937_64& g) { return learner.SampleGoal(static_cast<int>(pick(g)), 1, g)[0]; };
+  std::mt19937_64 rng(setup.seed * 131 + 3);
+  const auto target = GoalRegionTargets(learner);
   engine::BodyModel body(o.body);
   LearnBody(world, body, o.body_reaches, 0.4, 1.5, target, rng);
-  ImitationRun out{run, w.seed, {}, {}};
+  ImitationRun out{run, setup.seed, {}, {}};
   ImitationOptions without = o.imitation;
   without.use_body_model = false;
   out.without = Imitate(world, learner, body, sequence, without, rng);

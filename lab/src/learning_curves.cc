@@ -44,25 +44,16 @@ double CorrelationOrNaN(std::span<const double> a, std::span<const double> b) {
 
 SnapshotRun OneSnapshotRun(const ExperimentOptions& o, const std::vector<int>& stages, int draws,
                            int run) {
-  WorldOptions w;
-  w.layout = o.layout;
-  w.timbre = o.timbre;
-  w.seed = o.seed + static_cast<std::uint64_t>(run);
-  SimWorld world(w);
-  const std::vector<sim::Sound> sequence = sim::ParseSequence(o.goals);
-  const std::vector<HeardEvent> heard = world.Listen(sequence);
-  if (heard.size() != sequence.size()) {
-    throw std::runtime_error("the demonstration was heard as " + std::to_string(heard.size()) +
-                             " events, not " + std::to_string(sequence.size()));
-  }
-  std::vector<Eigen::VectorXd> goals;
-  for (const HeardEvent& h : heard) goals.push_back(h.sound);
-  InstrumentLearner learner(goals, o.layout, o.instrument);
+  RunSetup setup = SetUpRun(o, run, o.instrument.strategy);
+  SimWorld& world = *setup.world;
+  InstrumentLearner& learner = *setup.learner;
+  const std::vector<sim::Sound>& sequence = setup.sequence;
+  const std::vector<Eigen::VectorXd>& goals = learner.goals();
   SnapshotRun out;
   out.run = run;
-  out.seed = w.seed;
+  out.seed = setup.seed;
   // Separate streams: what is drawn for the figure never changes the precision estimates.
-  std::mt19937_64 eval(w.seed * 7919 + 17), scatter(w.seed * 104729 + 3);
+  std::mt19937_64 eval(setup.seed * 7919 + 17), scatter(setup.seed * 104729 + 3);
   std::size_t next_stage = 0;
   Explore(world, learner, stages.back(), [&](const ExplorationStep& step) {
     if (step.sample != stages[next_stage]) return true;

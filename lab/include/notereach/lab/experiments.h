@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -38,6 +39,22 @@ struct PrecisionRun {
   std::vector<double> estimated_precision;  ///< same, from the model alone (§IV-D); may be empty
   int samples_to_target = -1;               ///< first sample count with precision ≥ target; −1: never
 };
+
+/// Run r of an experiment before any exploration: its world (seed + r), the demonstration as
+/// heard there, and an instrument learner with those goals and `strategy`. Throws
+/// std::runtime_error if the demonstration is not heard as one event per note.
+struct RunSetup {
+  std::uint64_t seed = 0;
+  std::vector<sim::Sound> sequence;  ///< Oracle: what was demonstrated.
+  std::unique_ptr<SimWorld> world;
+  std::unique_ptr<InstrumentLearner> learner;
+};
+RunSetup SetUpRun(const ExperimentOptions& options, int run, engine::Strategy strategy,
+                  std::shared_ptr<const BagOfFeatures> bof = {});
+
+/// Targets in the goal regions: a draw of p(X|S=g) for a goal g drawn uniformly (the imitative
+/// reaches of body learning, and test targets). `learner` must outlive the function.
+std::function<Eigen::Vector2d(std::mt19937_64&)> GoalRegionTargets(const InstrumentLearner& learner);
 
 /// Fig. 6: every strategy × `runs` runs; run r of every strategy uses world seed seed + r
 /// (same arm, same touch noise stream, same BoF model), so strategies are compared pairwise.

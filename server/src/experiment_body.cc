@@ -82,12 +82,7 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
                 "the body model. Movement times uniform in [" + Fmt(b.min_time_s) + ", " + Fmt(b.max_time_s) + "] s.");
   doc.Table({"", "median (mm)", "3rd quartile (mm)", "within 5 mm", "over 1 cm"}, table);
   doc.Figure(hist, "Distribution of reaching errors (touch reported vs target), all runs");
-  doc.Heading("Reproduce");
-  doc.Preformatted(CommandLine(args) + "\n\nwall time " + Fmt(wall_s) + " s");
-  doc.Write((out / "report.html").string());
-  io.Write((out / "summary.json").string(), summary.dump(2) + "\n");
-  io.Write("-", summary.dump(2) + "\n");
-  err << "body: wrote " << (out / "report.html").string() << ", summary.json, reaches.csv\n";
+  FinishExperiment(doc, args, wall_s, out, summary, "body", "reaches.csv", io, err);
   return 0;
 }
 

@@ -85,6 +85,21 @@ inline std::string CommandLine(const std::vector<std::string>& args) {
   return cmd;
 }
 
+/// The end of every experiment: a "Reproduce" section with the command line and wall time,
+/// report.html and summary.json in `out`, the summary on stdout, and one stderr line naming the
+/// files written (`data_files` lists the experiment's CSV files).
+inline void FinishExperiment(report::Document& doc, const std::vector<std::string>& args, double wall_s,
+                             const std::filesystem::path& out, const nlohmann::json& summary,
+                             const std::string& name, const std::string& data_files, Io& io,
+                             std::ostream& err) {
+  doc.Heading("Reproduce");
+  doc.Preformatted(CommandLine(args) + "\n\nwall time " + Fmt(wall_s) + " s");
+  doc.Write((out / "report.html").string());
+  io.Write((out / "summary.json").string(), summary.dump(2) + "\n");
+  io.Write("-", summary.dump(2) + "\n");
+  err << name << ": wrote " << (out / "report.html").string() << ", summary.json, " << data_files << "\n";
+}
+
 /// The option names CommonOptions reads, plus --out.
 inline std::set<std::string> CommonOptionNames() {
   return {"runs", "samples", "seed", "layout", "timbre", "goals", "budget", "budget-ms", "eval-draws", "jobs", "out"};

@@ -145,12 +145,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
     doc.Table({"estimated", "attempts", "mean estimated", "observed"}, reliability);
   }
   if (calibration_view) doc.Table({"pair", "without", "rate", "with", "rate", "Δ (points)"}, table);
-  doc.Heading("Reproduce");
-  doc.Preformatted(CommandLine(args) + "\n\nwall time " + Fmt(wall_s) + " s");
-  doc.Write((out / "report.html").string());
-  io.Write((out / "summary.json").string(), summary.dump(2) + "\n");
-  io.Write("-", summary.dump(2) + "\n");
-  err << name << ": wrote " << (out / "report.html").string() << ", summary.json, attempts.csv\n";
+  FinishExperiment(doc, args, wall_s, out, summary, name, "attempts.csv", io, err);
   return 0;
 }
 

@@ -137,7 +137,6 @@ int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostrea
                    "", "", "", ""});
   io.Write((out / "curves.csv").string(), curves_csv.str());
   io.Write((out / "runs.csv").string(), runs_csv.str());
-  io.Write((out / "summary.json").string(), summary.dump(2) + "\n");
 
   report::Document doc("Learning progress (paper Fig. 12): real against estimated precision");
   doc.Paragraph("Goals " + e.goals + " on the " + e.layout.name + " layout (" +
@@ -190,12 +189,7 @@ int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostrea
                        SampleText(r.real_plateau) + ")",
                    480, 300);
   }
-  doc.Heading("Reproduce");
-  doc.Preformatted(CommandLine(args) + "\n\nwall time " + Fmt(wall_s) + " s");
-  doc.Write((out / "report.html").string());
-  io.Write("-", summary.dump(2) + "\n");
-  err << "progress: wrote " << (out / "report.html").string()
-      << ", summary.json, runs.csv, curves.csv\n";
+  FinishExperiment(doc, args, wall_s, out, summary, "progress", "runs.csv, curves.csv", io, err);
   return 0;
 }
 

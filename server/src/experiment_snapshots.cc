@@ -183,7 +183,6 @@ int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostre
     stage_table.push_back(std::move(row));
   }
   summary["runs"] = per_run;
-  io.Write((out / "summary.json").string(), summary.dump(2) + "\n");
 
   std::string stage_list;
   for (int s : stages) stage_list += (stage_list.empty() ? "" : ", ") + std::to_string(s);
@@ -228,12 +227,7 @@ int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostre
                        Fmt(s.mean_real(), 2),
                    360, 220);
   }
-  doc.Heading("Reproduce");
-  doc.Preformatted(CommandLine(args) + "\n\nwall time " + Fmt(wall_s) + " s");
-  doc.Write((out / "report.html").string());
-  io.Write("-", summary.dump(2) + "\n");
-  err << "snapshots: wrote " << (out / "report.html").string()
-      << ", summary.json, points.csv, precision.csv\n";
+  FinishExperiment(doc, args, wall_s, out, summary, "snapshots", "points.csv, precision.csv", io, err);
   return 0;
 }
 

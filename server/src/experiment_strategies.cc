@@ -104,7 +104,6 @@ int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostr
                                             {"median_ratio", ratio}};
       tests.push_back({nb + " vs " + na, Fmt(mw.p_value), Fmt(ratio), mw.exact ? "exact" : "normal, tie-corrected"});
     }
-  io.Write((out / "summary.json").string(), summary.dump(2) + "\n");
   doc.Heading("Samples to target");
   doc.Table({"strategy", "median", "quartiles", "reached"}, table);
   doc.FigureGrid(hists, static_cast<int>(hists.size()), "Histograms of samples needed to reach the target (Fig. 6)");
@@ -112,11 +111,7 @@ int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostr
   doc.Figure(curves, "Mean real precision over the four goals against samples learnt");
   doc.Heading("Mann–Whitney U tests (two-sided)");
   doc.Table({"comparison", "p", "median ratio", "method"}, tests);
-  doc.Heading("Reproduce");
-  doc.Preformatted(CommandLine(args) + "\n\nwall time " + Fmt(wall_s) + " s");
-  doc.Write((out / "report.html").string());
-  io.Write("-", summary.dump(2) + "\n");
-  err << "strategies: wrote " << (out / "report.html").string() << ", summary.json, runs.csv, curves.csv\n";
+  FinishExperiment(doc, args, wall_s, out, summary, "strategies", "runs.csv, curves.csv", io, err);
   return 0;
 }
 

@@ -14,6 +14,10 @@ include(cmake/NotereachTarget.cmake)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Threads REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(OpenSSL REQUIRED)     # libcrypto: SHA-256 of session tokens
+find_package(Boost 1.74 REQUIRED)  # header-only Beast + Asio
 
 add_subdirectory(engine)
 add_subdirectory(sim)

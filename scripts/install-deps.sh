@@ -12,6 +12,9 @@ packages=(
   libboost1.74-dev       # server/ Boost.Beast / Asio (header-only parts)
   nlohmann-json3-dev     # server/ JSON codecs
   libsqlite3-dev sqlite3 # server/ persistence
+  libssl-dev             # server/ SHA-256 of session tokens (libcrypto)
+  wrk nginx-light        # server/ load test and the nginx baseline of `bench server`
+  chromium               # web/ end-to-end tests (driven by playwright-core)
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
 )
@@ -22,6 +25,12 @@ for p in "${packages[@]}"; do
     missing+=("$p")
   fi
 done
+
+# web/ build and front-end tests: Node.js and npm, from Debian unless the machine already has them
+# (a nodesource build, say, which ships its own npm).
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  missing+=(nodejs npm)
+fi
 
 if ((${#missing[@]})); then
   echo "install-deps: installing ${missing[*]}" >&2

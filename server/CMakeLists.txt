@@ -1,11 +1,14 @@
-# server/: joins engine and sim; JSON codecs, CLI, (later) HTTP/WebSocket and sqlite.
-find_package(nlohmann_json 3.11 REQUIRED)
-
-file(GLOB server_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
+# server/: joins engine, sim and lab; JSON codecs, CLI, HTTP/WebSocket (Boost.Beast), sqlite store,
+# sessions, jobs, auth. Sources under src/ (any depth) make one library; main.cc is the binary.
+file(GLOB_RECURSE server_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
 add_library(server STATIC ${server_sources})
 add_library(notereach::server ALIAS server)
-target_include_directories(server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(server PUBLIC engine sim lab nlohmann_json::nlohmann_json Threads::Threads)
+target_include_directories(server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+                                  PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(server PUBLIC engine sim lab nlohmann_json::nlohmann_json Threads::Threads
+                             PRIVATE SQLite::SQLite3 OpenSSL::Crypto Boost::headers)
+target_compile_definitions(server PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED
+                                          NOTEREACH_VERSION="${PROJECT_VERSION}")
 notereach_target_options(server)
 
 add_executable(notereach ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)

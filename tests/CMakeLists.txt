@@ -21,7 +21,11 @@ endfunction()
 notereach_test_binary(engine_tests engine engine)
 notereach_test_binary(sim_tests sim sim)
 notereach_test_binary(lab_tests lab lab)
-notereach_test_binary(server_tests server server)
+notereach_test_binary(server_tests server server SQLite::SQLite3 OpenSSL::Crypto Boost::headers)
+if(TARGET server_tests)
+  target_include_directories(server_tests PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
+  target_compile_definitions(server_tests PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
+endif()
 
 # Google Benchmark binary (timings live here, not in tests).
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cc)

@@ -1,0 +1,236 @@
+#include "net/websocket_session.h"
+
+#include <iostream>
+
+namespace notereach::server::net {
+namespace {
+
+constexpr std::size_t kMaxCloseReasonBytes = 123;  // RFC 6455 §5.5: control frame payload ≤ 125
+constexpr std::uint16_t kCloseTryAgainLater = 1013;
+
+}  // namespace
+
+WebSocketSession::WebSocketSession(beast::tcp_stream&& stream, std::shared_ptr<ServerState> state,
+                                   ConnectionSlot slot, Request upgrade, std::uint64_t id)
+    : state_(std::move(state)),
+      slot_(std::move(slot)),
+      id_(id),
+      executor_(stream.get_executor()),
+      ws_(std::move(stream)),
+      close_timer_(executor_),
+      upgrade_(std::move(upgrade)) {}
+
+WebSocketSession::~WebSocketSession() {
+  if (registry_key_ != 0) state_->Unregister(registry_key_);
+}
+
+void WebSocketSession::Run(http::request<http::string_body> upgrade) {
+  registry_key_ = state_->Register(weak_from_this());
+  asio::dispatch(executor_, [self = shared_from_this(), req = std::move(upgrade)]() mutable {
+    self->DoAccept(std::move(req));
+  });
+}
+
+void WebSocketSession::DoAccept(http::request<http::string_body> upgrade) {
+  const Limits& limits = state_->options.limits;
+  // The websocket stream runs its own timers; the TCP stream's must be off.
+  beast::get_lowest_layer(ws_).expires_never();
+  websocket::stream_base::timeout timeouts{};
+  timeouts.handshake_timeout = limits.handshake_timeout;
+  timeouts.idle_timeout = limits.idle_timeout;
+  timeouts.keep_alive_pings = true;
+  ws_.set_option(timeouts);
+  websocket::permessage_deflate deflate;
+  deflate.server_enable = false;
+  deflate.client_enable = false;
+  ws_.set_option(deflate);
+  ws_.read_message_max(limits.max_ws_message_bytes);
+  ws_.auto_fragment(false);
+  ws_.set_option(websocket::stream_base::decorator(
+      [](websocket::response_type& res) { res.set(http::field::server, "notereach"); }));
+  ws_.async_accept(upgrade, beast::bind_front_handler(&WebSocketSession::OnAccept, shared_from_this()));
+}
+
+void WebSocketSession::OnAccept(beast::error_code ec) {
+  if (ec) return Fail(ec, "accept");
+  ServerMetrics& metrics = state_->metrics;
+  metrics.ws_open.fetch_add(1, std::memory_order_relaxed);
+  metrics.ws_total.fetch_add(1, std::memory_order_relaxed);
+  opened_ = true;
+  const auto self = shared_from_this();
+  if (state_->ws.open) {
+    try {
+      state_->ws.open(self, upgrade_);
+    } catch (const std::exception& e) {
+      std::cerr << "notereach: WebSocket open handler failed: " << e.what() << "\n";
+      DoClose(static_cast<std::uint16_t>(websocket::close_code::internal_error), "internal error");
+    }
+  }
+  if (state_->stopping.load()) DoClose(static_cast<std::uint16_t>(websocket::close_code::going_away), "server shutting down");
+  DoRead();
+}
+
+void WebSocketSession::DoRead() {
+  ws_.async_read(buffer_, beast::bind_front_handler(&WebSocketSession::OnRead, shared_from_this()));
+}
+
+void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
+  if (ec) {
+    // Too big a message: the stream has already sent close 1009.
+    Fail(ec, "read");
+    close_timer_.cancel();
+    DiscardQueue();
+    return Finish();
+  }
+  if (!ws_.got_text()) {
+    buffer_.consume(buffer_.size());
+    DoClose(static_cast<std::uint16_t>(websocket::close_code::unknown_data), "binary frames are not supported");
+    return DoRead();  // until the peer answers the close
+  }
+  state_->metrics.ws_messages_in.fetch_add(1, std::memory_order_relaxed);
+  if (!close_started_ && state_->ws.message) {
+    const auto data = buffer_.cdata();
+    try {
+      state_->ws.message(shared_from_this(), std::string_view(static_cast<const char*>(data.data()), data.size()));
+    } catch (const std::exception& e) {
+      std::cerr << "notereach: WebSocket message handler failed: " << e.what() << "\n";
+      DoClose(static_cast<std::uint16_t>(websocket::close_code::internal_error), "internal error");
+    }
+  }
+  buffer_.consume(buffer_.size());
+  DoRead();
+}
+
+bool WebSocketSession::Send(std::shared_ptr<const std::string> text) {
+  if (!text || closing_.load() || finished_.load()) return false;
+  const Limits& limits = state_->options.limits;
+  const std::size_t size = text->size();
+  const std::size_t messages = queued_messages_.fetch_add(1) + 1;
+  const std::size_t bytes = queued_bytes_.fetch_add(size) + size;
+  if (messages > limits.max_ws_queue_messages || bytes > limits.max_ws_queue_bytes) {
+    queued_messages_.fetch_sub(1);
+    queued_bytes_.fetch_sub(size);
+    if (!overflowed_.exchange(true)) {
+      state_->metrics.ws_dropped_slow.fetch_add(1, std::memory_order_relaxed);
+      closing_ = true;
+      asio::post(executor_, [self = shared_from_this()] { self->DoClose(kCloseTryAgainLater, "client too slow"); });
+    }
+    return false;
+  }
+  ServerMetrics& metrics = state_->metrics;
+  metrics.ws_queue_messages.fetch_add(1, std::memory_order_relaxed);
+  metrics.ws_queue_bytes.fetch_add(static_cast<std::int64_t>(size), std::memory_order_relaxed);
+  ServerMetrics::RaisePeak(metrics.ws_queue_peak_messages, messages);
+  ServerMetrics::RaisePeak(metrics.ws_queue_peak_bytes, bytes);
+  asio::post(executor_, [self = shared_from_this(), text = std::move(text)]() mutable { self->OnSend(std::move(text)); });
+  return true;
+}
+
+void WebSocketSession::Close(std::uint16_t code, std::string reason) {
+  if (finished_.load() || closing_.exchange(true)) return;
+  asio::post(executor_, [self = shared_from_this(), code, reason = std::move(reason)]() mutable {
+    self->DoClose(code, std::move(reason));
+  });
+}
+
+void WebSocketSession::Shutdown() {
+  closing_ = true;
+  asio::post(executor_, [self = shared_from_this()] {
+    if (!self->opened_.load()) {
+      beast::get_lowest_layer(self->ws_).close();  // still in the handshake
+      return;
+    }
+    self->DoClose(static_cast<std::uint16_t>(websocket::close_code::going_away), "server shutting down");
+  });
+}
+
+void WebSocketSession::Abandon() { Finish(); }
+
+void WebSocketSession::Release(std::size_t bytes) {
+  queued_messages_.fetch_sub(1);
+  queued_bytes_.fetch_sub(bytes);
+  state_->metrics.ws_queue_messages.fetch_sub(1, std::memory_order_relaxed);
+  state_->metrics.ws_queue_bytes.fetch_sub(static_cast<std::int64_t>(bytes), std::memory_order_relaxed);
+}
+
+void WebSocketSession::OnSend(std::shared_ptr<const std::string> text) {
+  if (close_started_ || finished_.load()) return Release(text->size());
+  queue_.push_back(std::move(text));
+  if (!writing_) DoWrite();
+}
+
+void WebSocketSession::DoWrite() {
+  writing_ = true;
+  ws_.text(true);
+  ws_.async_write(asio::buffer(*queue_.front()),
+                  beast::bind_front_handler(&WebSocketSession::OnWrite, shared_from_this()));
+}
+
+void WebSocketSession::OnWrite(beast::error_code ec, std::size_t /*bytes*/) {
+  writing_ = false;
+  Release(queue_.front()->size());
+  queue_.pop_front();
+  if (ec) {
+    Fail(ec, "write");
+    DiscardQueue();
+    beast::get_lowest_layer(ws_).close();  // ends the read loop, which reports the close
+    return;
+  }
+  state_->metrics.ws_messages_out.fetch_add(1, std::memory_order_relaxed);
+  if (!queue_.empty() && !close_started_) DoWrite();
+}
+
+void WebSocketSession::DiscardQueue() {
+  const std::size_t keep = writing_ ? 1 : 0;
+  while (queue_.size() > keep) {
+    Release(queue_.back()->size());
+    queue_.pop_back();
+  }
+}
+
+void WebSocketSession::DoClose(std::uint16_t code, std::string reason) {
+  if (close_started_ || finished_.load()) return;
+  close_started_ = true;
+  closing_ = true;
+  DiscardQueue();
+  // A client that reads nothing cannot take the close frame either: cut it off after a while.
+  close_timer_.expires_after(state_->options.limits.ws_close_timeout);
+  close_timer_.async_wait(beast::bind_front_handler(&WebSocketSession::OnCloseTimeout, shared_from_this()));
+  if (reason.size() > kMaxCloseReasonBytes) reason.resize(kMaxCloseReasonBytes);
+  ws_.async_close(websocket::close_reason(static_cast<websocket::close_code>(code), reason),
+                  beast::bind_front_handler(&WebSocketSession::OnClose, shared_from_this()));
+}
+
+void WebSocketSession::OnClose(beast::error_code ec) {
+  if (ec) Fail(ec, "close");
+}
+
+void WebSocketSession::OnCloseTimeout(beast::error_code ec) {
+  if (ec || finished_.load()) return;  // cancelled: the connection ended in time
+  beast::get_lowest_layer(ws_).close();
+}
+
+void WebSocketSession::Finish() {
+  closing_ = true;
+  if (!opened_.load() || finished_.exchange(true)) return;
+  state_->metrics.ws_open.fetch_sub(1, std::memory_order_relaxed);
+  if (state_->ws.close) {
+    try {
+      state_->ws.close(id_);
+    } catch (const std::exception& e) {
+      std::cerr << "notereach: WebSocket close handler failed: " << e.what() << "\n";
+    }
+  }
+}
+
+void WebSocketSession::Fail(beast::error_code ec, const char* what) {
+  if (ec == asio::error::operation_aborted || ec == websocket::error::closed || ec == asio::error::eof ||
+      ec == asio::error::connection_reset || ec == asio::error::broken_pipe || ec == beast::error::timeout ||
+      ec == websocket::error::message_too_big || ec == asio::error::bad_descriptor ||
+      ec == asio::error::not_connected) {
+    return;
+  }
+  std::cerr << "notereach: websocket " << what << ": " << ec.message() << "\n";
+}
+
+}  // namespace notereach::server::net

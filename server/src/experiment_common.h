@@ -2,12 +2,14 @@
 // Shared by the experiment commands (experiment_*.cc): progress bar, common options, formatting.
 
 #include <chrono>
+#include <cstdlib>
 #include <filesystem>
 #include <iomanip>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "cli_common.h"
@@ -18,14 +20,23 @@
 
 namespace notereach::server::cli {
 
-// "strategies: 12/90 runs [######      ] 40% ETA 1m05s" on one refreshed stderr line.
+// "strategies: 12/90 runs [######      ] 40% ETA 1m05s" on one refreshed stderr line. With the
+// environment variable NOTEREACH_PROGRESS=json (read once, here), one machine-readable line per
+// update instead: {"progress":{"done":12,"total":90,"elapsed_s":4.2}} (the lab server's job runner
+// reads these from its child's stderr).
 class ProgressBar {
  public:
-  ProgressBar(std::ostream& err, std::string what) : err_(err), what_(std::move(what)), start_(Clock::now()) {}
+  ProgressBar(std::ostream& err, std::string what)
+      : err_(err), what_(std::move(what)), start_(Clock::now()), json_(JsonRequested()) {}
   void operator()(int done, int total) {
     std::lock_guard<std::mutex> lock(mutex_);
     const double frac = total ? static_cast<double>(done) / total : 1;
     const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
+    if (json_) {
+      err_ << nlohmann::json{{"progress", {{"done", done}, {"total", total}, {"elapsed_s", elapsed}}}}.dump() << "\n"
+           << std::flush;
+      return;
+    }
     const double eta = done ? elapsed * (total - done) / done : 0;
     const int width = 24, filled = static_cast<int>(frac * width);
     err_ << "\r" << what_ << ": " << done << "/" << total << " runs [" << std::string(static_cast<std::size_t>(filled), '#')
@@ -37,9 +48,14 @@ class ProgressBar {
 
  private:
   using Clock = std::chrono::steady_clock;
+  static bool JsonRequested() {
+    const char* mode = std::getenv("NOTEREACH_PROGRESS");
+    return mode != nullptr && std::string_view(mode) == "json";
+  }
   std::ostream& err_;
   std::string what_;
   Clock::time_point start_;
+  bool json_;
   std::mutex mutex_;
 };
 

@@ -1,0 +1,409 @@
+// ParseExperimentRequest: a POST /api/v1/experiments body → the CLI arguments of the experiment.
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cstdint>
+#include <map>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "jobs/experiment_jobs.h"
+#include "notereach/lab/body.h"
+#include "notereach/lab/experiments.h"
+#include "notereach/lab/imitation.h"
+#include "notereach/lab/learning_curves.h"
+#include "notereach/sim/keyboard.h"
+
+namespace notereach::server::jobs {
+namespace {
+
+using nlohmann::json;
+
+// The CLI's own limits (experiment_common.h and experiment_*.cc), kept where no cap is tighter.
+constexpr std::int64_t kMaxSeed = std::int64_t{1} << 62;
+constexpr int kMaxBudgetCandidates = 1000000;
+constexpr double kMaxBudgetMs = 10000;
+constexpr int kMinEvalDraws = 10;
+constexpr int kMaxEvalDraws = 100000;
+constexpr int kMaxStages = 12;
+constexpr int kMaxWindow = 10000;
+constexpr int kMaxPatience = 100000;
+constexpr double kMaxThreshold = 1;  // precision per sample cannot change by more
+constexpr int kMaxImitationCandidates = 1000;
+constexpr double kMaxMovementTime_s = 10;
+constexpr std::size_t kShownChars = 40;
+
+// Defaults that live in the experiment_*.cc files rather than in the lab's option structs; keep in
+// step with them.
+constexpr int kSnapshotsRuns = 1;
+constexpr int kProgressRuns = 3;
+constexpr int kBodyRuns = 5;
+constexpr int kBodySamples = 150;
+constexpr int kImitationRuns = 4;
+constexpr int kImitationSamples = 400;
+constexpr int kMaxSelfDraws = 10000;
+constexpr int kSnapshotsDraws = 300;
+constexpr std::int64_t kDefaultSeed = 1;
+constexpr std::array<int, 3> kDefaultStages = {20, 80, 200};
+
+const std::array<std::string, 6> kExperiments = {"strategies", "snapshots", "progress",
+                                                 "body",       "imitation", "calibration"};
+const std::set<std::string> kCommonFields = {"name",      "runs",       "samples", "seed",
+                                             "layout",    "timbre",     "goals",   "budget",
+                                             "budget_ms", "eval_draws", "jobs"};
+const std::map<std::string, std::set<std::string>> kOwnFields = {
+    {"strategies", {"strategies"}},
+    {"snapshots", {"stages", "draws", "strategy"}},
+    {"progress", {"strategy", "window", "plateau_window", "threshold", "patience", "min_samples"}},
+    {"body", {"body_reaches", "test_reaches", "min_time", "max_time", "position_scale"}},
+    {"imitation", {"body_reaches", "attempts", "candidates", "self_draws"}},
+    {"calibration", {"body_reaches", "attempts", "candidates", "self_draws"}},
+};
+
+[[noreturn]] void Fail(const std::string& message) { throw std::invalid_argument(message); }
+
+// A JSON value as shown in a message: its dump (control characters escaped), shortened.
+std::string Shown(const json& v) {
+  std::string s = v.dump();
+  if (s.size() > kShownChars) s = s.substr(0, kShownChars) + "...";
+  return s;
+}
+
+std::string Join(const std::vector<std::string>& items, const char* sep) {
+  std::string out;
+  for (const std::string& s : items) out += (out.empty() ? "" : sep) + s;
+  return out;
+}
+
+// Shortest text that reads back as the same double.
+std::string FormatNumber(double v) {
+  std::array<char, 64> buf{};
+  const auto [end, ec] = std::to_chars(buf.data(), buf.data() + buf.size(), v);
+  if (ec != std::errc()) Fail("cannot format number");
+  return std::string(buf.data(), end);
+}
+
+std::string Range(std::int64_t lo, std::int64_t hi) {
+  return "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+}
+
+std::int64_t IntegerValue(const std::string& field, const json& v, std::int64_t lo,
+                          std::int64_t hi) {
+  const std::string want = field + ": must be an integer in " + Range(lo, hi) + ", got " + Shown(v);
+  if (!v.is_number()) Fail(want);
+  const double d = v.get<double>();
+  if (!std::isfinite(d) || d < static_cast<double>(lo) || d > static_cast<double>(hi)) Fail(want);
+  if (v.is_number_float()) {
+    if (d != std::floor(d)) Fail(want);
+    return static_cast<std::int64_t>(d);
+  }
+  if (v.is_number_unsigned()) {
+    const std::uint64_t u = v.get<std::uint64_t>();
+    if (u > static_cast<std::uint64_t>(hi)) Fail(want);
+    return static_cast<std::int64_t>(u);
+  }
+  const std::int64_t i = v.get<std::int64_t>();
+  if (i < lo || i > hi) Fail(want);
+  return i;
+}
+
+// The body's fields, read by name with defaults; every read names the field in its error.
+class Fields {
+ public:
+  explicit Fields(const json& body) : body_(body) {}
+
+  bool has(const std::string& key) const { return body_.contains(key); }
+
+  std::int64_t Integer(const std::string& key, std::int64_t fallback, std::int64_t lo,
+                       std::int64_t hi) const {
+    return has(key) ? IntegerValue(key, body_.at(key), lo, hi) : fallback;
+  }
+
+  // A finite number in (lo, hi] if lo_open, else [lo, hi].
+  double Number(const std::string& key, double fallback, double lo, double hi, bool lo_open) const {
+    if (!has(key)) return fallback;
+    const json& v = body_.at(key);
+    const std::string want = key + ": must be a number in " + (lo_open ? "(" : "[") +
+                             FormatNumber(lo) + ", " + FormatNumber(hi) + "], got " + Shown(v);
+    if (!v.is_number()) Fail(want);
+    const double d = v.get<double>();
+    if (!std::isfinite(d) || d > hi || d < lo || (lo_open && d == lo)) Fail(want);
+    return d;
+  }
+
+  std::string String(const std::string& key, const std::string& fallback,
+                     std::size_t max_chars) const {
+    if (!has(key)) return fallback;
+    const json& v = body_.at(key);
+    if (!v.is_string()) Fail(key + ": must be a string, got " + Shown(v));
+    const std::string s = v.get<std::string>();
+    if (s.size() > max_chars)
+      Fail(key + ": longer than " + std::to_string(max_chars) + " characters");
+    return s;
+  }
+
+  std::string Choice(const std::string& key, const std::string& fallback,
+                     const std::vector<std::string>& allowed, const char* what) const {
+    if (!has(key)) return fallback;
+    const json& v = body_.at(key);
+    if (!v.is_string() ||
+        std::find(allowed.begin(), allowed.end(), v.get<std::string>()) == allowed.end()) {
+      Fail(key + ": unknown " + what + " " + Shown(v) + " (known: " + Join(allowed, ", ") + ")");
+    }
+    return v.get<std::string>();
+  }
+
+  // A list given as a JSON array or as a comma-separated string; each item passed to `item`.
+  template <typename Item>
+  void List(const std::string& key, const char* what, const Item& item) const {
+    const json& v = body_.at(key);
+    if (v.is_array()) {
+      if (v.empty()) Fail(key + ": must list at least one " + what);
+      for (const json& e : v) item(e);
+    } else if (v.is_string()) {
+      const std::string s = v.get<std::string>();
+      std::istringstream parts(s);
+      int n = 0;
+      for (std::string part; std::getline(parts, part, ',');) {
+        if (part.empty()) Fail(key + ": empty item in " + Shown(v));
+        json e = part;
+        // Items of a numeric list arrive as text here.
+        if (!part.empty() &&
+            (std::isdigit(static_cast<unsigned char>(part[0])) || part[0] == '-')) {
+          const json parsed = json::parse(part, nullptr, false);
+          if (!parsed.is_discarded() && parsed.is_number()) e = parsed;
+        }
+        item(e);
+        ++n;
+      }
+      if (n == 0 || s.back() == ',')
+        Fail(key + ": must list at least one " + what + ", got " + Shown(v));
+    } else {
+      Fail(key + ": must be an array or a comma-separated string, got " + Shown(v));
+    }
+  }
+
+ private:
+  const json& body_;
+};
+
+void CheckKeys(const json& body, const std::string& name) {
+  const std::set<std::string>& own = kOwnFields.at(name);
+  for (const auto& [key, value] : body.items()) {
+    (void)value;
+    if (name == "snapshots" && key == "samples") {
+      Fail("samples: does not apply to snapshots (the last of 'stages' sets the run length)");
+    }
+    if (kCommonFields.count(key) || own.count(key)) continue;
+    for (const auto& [other, fields] : kOwnFields) {
+      if (fields.count(key))
+        Fail(key + ": does not apply to experiment " + name + " (it is an option of " + other +
+             ")");
+    }
+    Fail("unknown field " + Shown(json(key)));
+  }
+}
+
+}  // namespace
+
+std::string ResultsFileName(const std::string& experiment) {
+  if (experiment == "strategies") return "runs.csv";
+  if (experiment == "snapshots") return "precision.csv";
+  if (experiment == "progress") return "curves.csv";
+  if (experiment == "body") return "reaches.csv";
+  if (experiment == "imitation" || experiment == "calibration") return "attempts.csv";
+  throw std::invalid_argument("unknown experiment '" + experiment.substr(0, kShownChars) + "'");
+}
+
+ExperimentSpec ParseExperimentRequest(const json& body) {
+  if (!body.is_object()) Fail("body: must be a JSON object, got " + Shown(body));
+  if (!body.contains("name"))
+    Fail("name: missing (one of " + Join({kExperiments.begin(), kExperiments.end()}, ", ") + ")");
+  const Fields f(body);
+  const std::string name =
+      f.Choice("name", "", {kExperiments.begin(), kExperiments.end()}, "experiment");
+  CheckKeys(body, name);
+
+  ExperimentSpec spec;
+  spec.name = name;
+  json& o = spec.options;
+  o["name"] = name;
+  std::vector<std::string>& args = spec.args;
+  auto arg = [&](const std::string& option, const std::string& value) {
+    args.push_back("--" + option);
+    args.push_back(value);
+  };
+
+  const lab::ExperimentOptions common;
+  const bool body_exp = name == "body",
+             imitation_exp = name == "imitation" || name == "calibration";
+  int default_runs = common.runs;
+  if (name == "snapshots") default_runs = kSnapshotsRuns;
+  if (name == "progress") default_runs = kProgressRuns;
+  if (body_exp) default_runs = kBodyRuns;
+  if (imitation_exp) default_runs = kImitationRuns;
+  const auto runs = f.Integer("runs", default_runs, 1, kMaxRuns);
+  o["runs"] = runs;
+  arg("runs", std::to_string(runs));
+  if (name != "snapshots") {
+    const int default_samples =
+        body_exp ? kBodySamples : (imitation_exp ? kImitationSamples : common.samples);
+    const auto samples = f.Integer("samples", default_samples, 1, kMaxSamples);
+    o["samples"] = samples;
+    arg("samples", std::to_string(samples));
+  }
+  const auto seed = f.Integer("seed", kDefaultSeed, 0, kMaxSeed);
+  o["seed"] = seed;
+  arg("seed", std::to_string(seed));
+
+  if (f.has("layout") && body.at("layout").is_object()) {
+    Fail("layout: custom layout objects are not accepted here; use \"unimodal\" or \"multimodal\"");
+  }
+  const std::string layout = f.Choice("layout", imitation_exp ? "multimodal" : "unimodal",
+                                      {"unimodal", "multimodal"}, "layout");
+  o["layout"] = layout;
+  arg("layout", layout);
+  const std::string timbre = f.Choice("timbre", "guitar", {"guitar", "banjo"}, "timbre");
+  o["timbre"] = timbre;
+  arg("timbre", timbre);
+
+  const std::string goals = f.String("goals", common.goals, kMaxGoalsChars);
+  try {
+    (void)sim::ParseSequence(goals);
+  } catch (const std::invalid_argument& e) {
+    Fail(std::string("goals: ") + e.what());
+  }
+  o["goals"] = goals;
+  arg("goals", goals);
+
+  if (f.has("budget") && f.has("budget_ms")) Fail("budget, budget_ms: give one of them, not both");
+  if (f.has("budget_ms")) {
+    const double ms = f.Number("budget_ms", 0, 0, kMaxBudgetMs, true);
+    o["budget_ms"] = ms;
+    arg("budget-ms", FormatNumber(ms));
+  } else {
+    const auto budget = f.Integer("budget", common.instrument.candidates, 1, kMaxBudgetCandidates);
+    o["budget"] = budget;
+    arg("budget", std::to_string(budget));
+  }
+  const auto eval_draws = f.Integer("eval_draws", common.eval_draws, kMinEvalDraws, kMaxEvalDraws);
+  o["eval_draws"] = eval_draws;
+  arg("eval-draws", std::to_string(eval_draws));
+  const auto jobs = f.Integer("jobs", common.jobs, 1, kMaxJobs);
+  o["jobs"] = jobs;
+  arg("jobs", std::to_string(jobs));
+
+  const std::vector<std::string> strategy_names = {"random", "prior", "posterior"};
+  if (name == "strategies") {
+    std::vector<std::string> chosen;
+    if (f.has("strategies")) {
+      f.List("strategies", "strategy", [&](const json& e) {
+        if (!e.is_string() || std::find(strategy_names.begin(), strategy_names.end(),
+                                        e.get<std::string>()) == strategy_names.end()) {
+          Fail("strategies: unknown strategy " + Shown(e) + " (known: random, prior, posterior)");
+        }
+        const std::string s = e.get<std::string>();
+        if (std::find(chosen.begin(), chosen.end(), s) == chosen.end()) chosen.push_back(s);
+      });
+    } else {
+      chosen = strategy_names;
+    }
+    o["strategies"] = chosen;
+    arg("strategies", Join(chosen, ","));
+  }
+
+  if (name == "snapshots" || name == "progress") {
+    const std::string strategy = f.Choice("strategy", "prior", strategy_names, "strategy");
+    o["strategy"] = strategy;
+    arg("strategy", strategy);
+  }
+
+  if (name == "snapshots") {
+    std::vector<int> stages(kDefaultStages.begin(), kDefaultStages.end());
+    if (f.has("stages")) {
+      stages.clear();
+      f.List("stages", "sample count", [&](const json& e) {
+        if (static_cast<int>(stages.size()) >= kMaxStages) {
+          Fail("stages: at most " + std::to_string(kMaxStages) + " sample counts");
+        }
+        stages.push_back(static_cast<int>(IntegerValue("stages", e, 1, kMaxSamples)));
+      });
+    }
+    std::sort(stages.begin(), stages.end());
+    stages.erase(std::unique(stages.begin(), stages.end()), stages.end());
+    std::vector<std::string> text;
+    for (int s : stages) text.push_back(std::to_string(s));
+    o["stages"] = stages;
+    arg("stages", Join(text, ","));
+    const auto draws = f.Integer("draws", kSnapshotsDraws, 0, kMaxSnapshotDraws);
+    o["draws"] = draws;
+    arg("draws", std::to_string(draws));
+  }
+
+  if (name == "progress") {
+    const lab::ProgressOptions po;
+    const auto window = f.Integer("window", po.window, 2, kMaxWindow);
+    const auto plateau_window = f.Integer("plateau_window", window, 2, kMaxWindow);
+    const double threshold = f.Number("threshold", po.plateau.threshold, 0, kMaxThreshold, false);
+    const auto patience = f.Integer("patience", po.plateau.patience, 1, kMaxPatience);
+    const auto min_samples = f.Integer("min_samples", po.plateau.min_samples, 1, kMaxSamples);
+    o["window"] = window;
+    o["plateau_window"] = plateau_window;
+    o["threshold"] = threshold;
+    o["patience"] = patience;
+    o["min_samples"] = min_samples;
+    arg("window", std::to_string(window));
+    arg("plateau-window", std::to_string(plateau_window));
+    arg("threshold", FormatNumber(threshold));
+    arg("patience", std::to_string(patience));
+    arg("min-samples", std::to_string(min_samples));
+  }
+
+  if (body_exp) {
+    const lab::BodyExperimentOptions b;
+    const auto body_reaches = f.Integer("body_reaches", b.body_reaches, 0, kMaxReaches);
+    const auto test_reaches = f.Integer("test_reaches", b.test_reaches, 1, kMaxReaches);
+    const double min_time = f.Number("min_time", b.min_time_s, 0, kMaxMovementTime_s, true);
+    const double max_time = f.Number("max_time", b.max_time_s, 0, kMaxMovementTime_s, true);
+    if (min_time > max_time) {
+      Fail("min_time: must not exceed max_time (" + FormatNumber(min_time) + " > " +
+           FormatNumber(max_time) + ")");
+    }
+    o["body_reaches"] = body_reaches;
+    o["test_reaches"] = test_reaches;
+    o["min_time"] = min_time;
+    o["max_time"] = max_time;
+    arg("body-reaches", std::to_string(body_reaches));
+    arg("test-reaches", std::to_string(test_reaches));
+    arg("min-time", FormatNumber(min_time));
+    arg("max-time", FormatNumber(max_time));
+    if (f.has("position_scale")) {
+      const double scale = f.Number("position_scale", 0, 0, 1, true);
+      if (scale == 1) Fail("position_scale: must lie in (0, 1) m, got 1");
+      o["position_scale"] = scale;
+      arg("position-scale", FormatNumber(scale));
+    }
+  }
+
+  if (imitation_exp) {
+    const lab::ImitationExperimentOptions e;
+    const auto body_reaches = f.Integer("body_reaches", e.body_reaches, 0, kMaxReaches);
+    const auto attempts = f.Integer("attempts", e.imitation.attempts, 1, kMaxAttempts);
+    const auto candidates =
+        f.Integer("candidates", e.imitation.candidates, 1, kMaxImitationCandidates);
+    o["body_reaches"] = body_reaches;
+    o["attempts"] = attempts;
+    o["candidates"] = candidates;
+    arg("body-reaches", std::to_string(body_reaches));
+    arg("attempts", std::to_string(attempts));
+    arg("candidates", std::to_string(candidates));
+    const auto self_draws = f.Integer("self_draws", e.self_evaluation_draws, 1, kMaxSelfDraws);
+    o["self_draws"] = self_draws;
+    arg("self-draws", std::to_string(self_draws));
+  }
+  return spec;
+}
+
+}  // namespace notereach::server::jobs

@@ -31,6 +31,18 @@ std::string Show(double v) {
   return s.str();
 }
 
+// z^τ = [ΔX^τ (0, 1), Xⁱ (2, 3), Xᵍ (4, 5), T (6), τ (7)]; queries condition on dims 2..7.
+const Indices& DeadlineCommandDims() {
+  static const Indices dims = {2, 3, 4, 5, 6, 7};
+  return dims;
+}
+
+void CheckDeadline(double tau, const char* what) {
+  if (!(tau > 0) || !std::isfinite(tau)) {
+    Fail(std::string(what) + ": deadline_s must be positive and finite, got " + Show(tau));
+  }
+}
+
 // The dimensions of z a query conditions on: Xⁱ, Xᵍ, T.
 const Indices& CommandDims() {
   static const Indices dims = {BodyModel::kStart, BodyModel::kStart + 1, BodyModel::kGoal,
@@ -58,6 +70,11 @@ BodyModelOptions Validated(BodyModelOptions o) {
   if (o.gmm.initial_scale.size() != BodyModel::kDim) {
     Fail("BodyModelOptions: gmm.initial_scale has " + std::to_string(o.gmm.initial_scale.size()) +
          " entries, the body model's joint z has " + std::to_string(BodyModel::kDim));
+  }
+  if (o.deadline_gmm.initial_scale.size() != 8) {
+    Fail("BodyModelOptions: deadline_gmm.initial_scale has " +
+         std::to_string(o.deadline_gmm.initial_scale.size()) +
+         " entries, the deadline joint z^τ has 8");
   }
   if (!std::isfinite(o.prior_time_error_mean_s)) {
     Fail("BodyModelOptions: prior_time_error_mean_s must be finite, got " +
@@ -111,15 +128,27 @@ IncrementalGmmOptions DefaultBodyGmmOptions() {
   return o;
 }
 
+IncrementalGmmOptions DefaultDeadlineGmmOptions() {
+  IncrementalGmmOptions o;
+  o.initial_scale.resize(8);
+  // [ΔX^τ (m), Xⁱ (m), Xᵍ (m), T (s), τ (s)].
+  o.initial_scale << 0.008, 0.008, 0.04, 0.04, 0.04, 0.04, 0.3, 0.3;
+  return o;
+}
+
 BodyModel::BodyModel(BodyModelOptions options)
-    : options_(Validated(std::move(options))), gmm_(options_.gmm) {}
+    : options_(Validated(std::move(options))), gmm_(options_.gmm), deadline_gmm_(options_.deadline_gmm) {}
 
 BodyModel BodyModel::FromState(BodyModelState state) {
   if (!SameGmmOptions(state.options.gmm, state.gmm.options)) {
     Fail("BodyModel state: options.gmm differs from gmm.options");
   }
+  if (!SameGmmOptions(state.options.deadline_gmm, state.deadline_gmm.options)) {
+    Fail("BodyModel state: options.deadline_gmm differs from deadline_gmm.options");
+  }
   BodyModel body(std::move(state.options));
   body.gmm_ = IncrementalGmm::FromState(std::move(state.gmm));
+  body.deadline_gmm_ = IncrementalGmm::FromState(std::move(state.deadline_gmm));
   body.RefreshMixture();
   return body;
 }
@@ -158,11 +187,38 @@ void BodyModel::Add(const BodySample& sample) {
   RefreshMixture();
 }
 
+void BodyModel::AddAtDeadline(const DeadlineSample& sample) {
+  constexpr const char* kWhat = "BodyModel::AddAtDeadline";
+  CheckPosition(sample.start, "start", kWhat);
+  CheckPosition(sample.goal, "goal", kWhat);
+  CheckPosition(sample.touch, "touch", kWhat);
+  CheckMovementTime(sample.movement_time_s, kWhat);
+  CheckDeadline(sample.deadline_s, kWhat);
+  const Eigen::Vector2d error = sample.position_error();
+  Vector z(8);
+  z(0) = error.x();
+  z(1) = error.y();
+  z(2) = sample.start.x();
+  z(3) = sample.start.y();
+  z(4) = sample.goal.x();
+  z(5) = sample.goal.y();
+  z(6) = sample.movement_time_s;
+  z(7) = sample.deadline_s;
+  if (!z.allFinite()) Fail(std::string(kWhat) + ": errors of the sample overflow");
+  deadline_gmm_.Update(z);
+  RefreshMixture();
+}
+
 void BodyModel::RefreshMixture() {
   if (gmm_.empty()) {
     mixture_.reset();
   } else {
     mixture_ = gmm_.Mixture();
+  }
+  if (deadline_gmm_.empty()) {
+    deadline_mixture_.reset();
+  } else {
+    deadline_mixture_ = deadline_gmm_.Mixture();
   }
 }
 
@@ -170,6 +226,7 @@ BodyModelState BodyModel::State() const {
   BodyModelState s;
   s.options = options_;
   s.gmm = gmm_.State();
+  s.deadline_gmm = deadline_gmm_.State();
   return s;
 }
 
@@ -183,6 +240,7 @@ std::uint64_t BodyModel::Fingerprint() const {
   };
   auto mix_double = [&](double v) { mix(std::bit_cast<std::uint64_t>(v)); };
   mix(gmm_.Fingerprint());
+  mix(deadline_gmm_.Fingerprint());
   mix_double(options_.prior_time_error_mean_s);
   mix_double(options_.prior_time_error_stddev_s);
   mix_double(options_.prior_position_error_stddev_m);
@@ -260,24 +318,17 @@ double BodyModel::ProbabilityOnTime(const Eigen::Vector2d& start, const Eigen::V
   return UnivariateMixtureCdf(TimeError(start, goal, movement_time_s), margin_s);
 }
 
-GoalCorrection BodyModel::CorrectGoal(const Eigen::Vector2d& start, const Eigen::Vector2d& target,
-                                      double movement_time_s) const {
-  constexpr const char* kWhat = "BodyModel::CorrectGoal";
-  CheckPosition(start, "start", kWhat);
-  CheckPosition(target, "target", kWhat);
-  CheckMovementTime(movement_time_s, kWhat);
+GoalCorrection BodyModel::Correct(
+    const Eigen::Vector2d& target,
+    const std::function<Eigen::Vector2d(const Eigen::Vector2d&)>& expected_error) const {
   GoalCorrection best;
   best.command = target;
-  if (empty()) {
-    best.converged = true;
-    return best;
-  }
   const double alpha = options_.correction_damping;
   const double cap = options_.max_correction_m;
   best.residual_m = std::numeric_limits<double>::infinity();
   Eigen::Vector2d c = target;
   for (int iteration = 0;; ++iteration) {
-    const Eigen::Vector2d e = ExpectedPositionError(start, c, movement_time_s);
+    const Eigen::Vector2d e = expected_error(c);
     const double residual = (c + e - target).norm();
     if (residual < best.residual_m) {
       best.command = c;
@@ -295,7 +346,7 @@ GoalCorrection BodyModel::CorrectGoal(const Eigen::Vector2d& start, const Eigen:
     if (step < options_.correction_tolerance_m) {
       best.converged = true;
       // Score the final iterate too; it is the fixed point the loop was heading for.
-      const Eigen::Vector2d e_final = ExpectedPositionError(start, c, movement_time_s);
+      const Eigen::Vector2d e_final = expected_error(c);
       const double r_final = (c + e_final - target).norm();
       if (r_final <= best.residual_m) {
         best.command = c;
@@ -306,6 +357,78 @@ GoalCorrection BodyModel::CorrectGoal(const Eigen::Vector2d& start, const Eigen:
     }
   }
   return best;
+}
+
+GoalCorrection BodyModel::CorrectGoal(const Eigen::Vector2d& start, const Eigen::Vector2d& target,
+                                      double movement_time_s) const {
+  constexpr const char* kWhat = "BodyModel::CorrectGoal";
+  CheckPosition(start, "start", kWhat);
+  CheckPosition(target, "target", kWhat);
+  CheckMovementTime(movement_time_s, kWhat);
+  if (empty()) {
+    GoalCorrection none;
+    none.command = target;
+    none.converged = true;
+    return none;
+  }
+  return Correct(target, [&](const Eigen::Vector2d& c) {
+    return ExpectedPositionError(start, c, movement_time_s);
+  });
+}
+
+GaussianMixture BodyModel::PositionErrorAtDeadline(const Eigen::Vector2d& start,
+                                                   const Eigen::Vector2d& goal,
+                                                   double movement_time_s,
+                                                   double deadline_s) const {
+  constexpr const char* kWhat = "BodyModel::PositionErrorAtDeadline";
+  CheckDeadline(deadline_s, kWhat);
+  if (!deadline_mixture_) return PositionError(start, goal, movement_time_s);
+  CheckPosition(start, "start", kWhat);
+  CheckPosition(goal, "goal", kWhat);
+  CheckMovementTime(movement_time_s, kWhat);
+  Vector given(6);
+  given(0) = start.x();
+  given(1) = start.y();
+  given(2) = goal.x();
+  given(3) = goal.y();
+  given(4) = movement_time_s;
+  given(5) = deadline_s;
+  return Condition(*deadline_mixture_, DeadlineCommandDims(), given,
+                   WeightOptions{.mapping = WeightMapping::kPosterior});
+}
+
+Eigen::Vector2d BodyModel::ExpectedPositionErrorAtDeadline(const Eigen::Vector2d& start,
+                                                           const Eigen::Vector2d& goal,
+                                                           double movement_time_s,
+                                                           double deadline_s) const {
+  const Vector mean = MixtureMean(PositionErrorAtDeadline(start, goal, movement_time_s, deadline_s));
+  return mean.head<2>();
+}
+
+GoalCorrection BodyModel::CorrectGoalAtDeadline(const Eigen::Vector2d& start,
+                                                const Eigen::Vector2d& target,
+                                                double movement_time_s, double deadline_s) const {
+  constexpr const char* kWhat = "BodyModel::CorrectGoalAtDeadline";
+  CheckPosition(start, "start", kWhat);
+  CheckPosition(target, "target", kWhat);
+  CheckMovementTime(movement_time_s, kWhat);
+  CheckDeadline(deadline_s, kWhat);
+  if (!deadline_mixture_) return CorrectGoal(start, target, movement_time_s);
+  return Correct(target, [&](const Eigen::Vector2d& c) {
+    return ExpectedPositionErrorAtDeadline(start, c, movement_time_s, deadline_s);
+  });
+}
+
+std::vector<Eigen::Vector2d> BodyModel::SamplePositionsAtDeadline(
+    const Eigen::Vector2d& start, const Eigen::Vector2d& goal, double movement_time_s,
+    double deadline_s, int n, std::mt19937_64& rng) const {
+  if (n < 0) Fail("BodyModel::SamplePositionsAtDeadline: n must be >= 0, got " + std::to_string(n));
+  const MixtureSampler sampler(PositionErrorAtDeadline(start, goal, movement_time_s, deadline_s));
+  const Matrix draws = sampler.Draw(n, rng);
+  std::vector<Eigen::Vector2d> out;
+  out.reserve(static_cast<std::size_t>(n));
+  for (int j = 0; j < n; ++j) out.emplace_back(goal + draws.col(j));
+  return out;
 }
 
 Eigen::Vector2d BodyModel::CorrectedGoal(const Eigen::Vector2d& start,

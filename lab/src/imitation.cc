@@ -1,6 +1,8 @@
 #include "notereach/lab/imitation.h"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "parallel.h"
@@ -10,88 +12,286 @@ namespace {
 
 const engine::Indices kXDims = {0, 1};
 
-struct Plan {
-  Eigen::Vector2d command;
-  double movement_time_s = 0;
-  double estimated = -1;
-};
-
 }  // namespace
 
-std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instrument, const engine::BodyModel& body,
-                                 const std::vector<sim::Sound>& truth, const ImitationOptions& o, std::mt19937_64& rng) {
+ReachPlanner::ReachPlanner(const InstrumentLearner& instrument, const engine::BodyModel& body,
+                           double min_movement_time_s, ImitationOptions options)
+    : instrument_(instrument),
+      body_(body),
+      t_min_(min_movement_time_s),
+      options_(std::move(options)),
+      predictor_(instrument.model().empty() ? throw std::invalid_argument("ReachPlanner: the instrument model is empty")
+                                            : instrument.model(),
+                 kXDims, instrument.goals(), instrument.options().weights) {
+  if (options_.candidates < 1 || options_.end_samples < 1 || options_.estimate_samples < 1 ||
+      options_.movement_times.empty()) {
+    throw std::invalid_argument("ReachPlanner: candidates, end_samples, estimate_samples and movement_times needed");
+  }
+  const engine::GaussianMixture mixture = instrument.model().Mixture();
+  for (int k = 0; k < mixture.size(); ++k) {
+    const engine::Gaussian& g = mixture.components[static_cast<std::size_t>(k)];
+    const int ds = g.dim() - 2;
+    Component c;
+    const Eigen::Matrix2d sxx = g.covariance.topLeftCorner<2, 2>();
+    c.precision_x = sxx.inverse();
+    c.mean_x = g.mean.head<2>();
+    c.log_weight = std::log(std::max(mixture.weights[static_cast<std::size_t>(k)], 1e-300)) - 0.5 * std::log(sxx.determinant());
+    c.mean_s = g.mean.tail(ds);
+    c.slope = g.covariance.bottomLeftCorner(ds, 2) * c.precision_x;
+    c.cov_s = g.covariance.bottomRightCorner(ds, ds) - c.slope * g.covariance.topRightCorner(2, ds);
+    c.trace = c.cov_s.trace();
+    c.trace2 = (c.cov_s.array() * c.cov_s.array()).sum();
+    components_.push_back(std::move(c));
+  }
+}
+
+double ReachPlanner::GoalProbability(const Eigen::Vector2d& x, int goal) const {
+  const Eigen::VectorXd& g = instrument_.goals()[static_cast<std::size_t>(goal)];
+  std::vector<double> log_w(components_.size());
+  double top = -std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < components_.size(); ++k) {
+    const Eigen::Vector2d d = x - components_[k].mean_x;
+    log_w[k] = components_[k].log_weight - 0.5 * d.dot(components_[k].precision_x * d);
+    top = std::max(top, log_w[k]);
+  }
+  double total = 0, right = 0;
+  for (std::size_t k = 0; k < components_.size(); ++k) {
+    const double w = std::exp(log_w[k] - top);
+    total += w;
+    if (w < 1e-4) continue;
+    const Component& c = components_[k];
+    const Eigen::VectorXd delta = c.mean_s + c.slope * (x - c.mean_x) - g;
+    const double eps2 = instrument_.epsilon() * instrument_.epsilon();
+    if (!options_.sound_spread) {
+      if (delta.squaredNorm() < eps2) right += w;
+      continue;
+    }
+    // ‖S − g‖² with S ~ 𝒩(μ, Σ): mean ‖δ‖² + tr Σ, variance 2 tr Σ² + 4 δᵀΣδ.
+    const double mean = delta.squaredNorm() + c.trace;
+    const double var = 2 * c.trace2 + 4 * delta.dot(c.cov_s * delta);
+    right += w * 0.5 * std::erfc(-(eps2 - mean) / std::sqrt(2 * std::max(var, 1e-30)));
+  }
+  return total > 0 ? right / total : 0.0;
+}
+
+bool ReachPlanner::SoundsLike(const Eigen::Vector2d& x, int goal) {
+  return engine::SoundError(predictor_.PredictSound(x), instrument_.goals()[static_cast<std::size_t>(goal)]) <
+         instrument_.epsilon();
+}
+
+std::vector<Eigen::Vector2d> ReachPlanner::Candidates(int goal, int n, std::mt19937_64& rng) {
+  const auto found = engine::SampleFilteredPositions(instrument_.model(), kXDims,
+                                                     instrument_.goals()[static_cast<std::size_t>(goal)], 2 * n,
+                                                     instrument_.epsilon(), std::max(80 * n, 400), rng, instrument_.options().weights);
+  const engine::Box& box = instrument_.workspace();
+  const double m = options_.edge_margin_m;
+  std::vector<Eigen::Vector2d> out;
+  for (const engine::Vector& x : found.positions) {
+    if (static_cast<int>(out.size()) == n) break;
+    if ((x.array() >= box.lower.array() + m).all() && (x.array() <= box.upper.array() - m).all()) out.emplace_back(x);
+  }
+  return out;
+}
+
+double ReachPlanner::EstimateSuccess(const Eigen::Vector2d& start, const Eigen::Vector2d& command,
+                                     double movement_time_s, double deadline_s, int goal, int n,
+                                     std::mt19937_64& rng) {
+  double sum = 0;
+  const engine::Box& box = instrument_.workspace();
+  for (const Eigen::Vector2d& x : body_.SamplePositionsAtDeadline(start, command, movement_time_s, deadline_s, n, rng)) {
+    // The fingertip cannot leave the keyboard.
+    sum += GoalProbability(x.cwiseMax(box.lower).cwiseMin(box.upper), goal);
+  }
+  return sum / n;
+}
+
+ReachPlan ReachPlanner::Plan(const Eigen::Vector2d& start, int goal, double deadline_s, bool use_body_model,
+                             std::mt19937_64& rng) {
+  const double tau = std::max(deadline_s, 0.05);
+  std::vector<Eigen::Vector2d> positions = Candidates(goal, use_body_model ? options_.candidates : 1, rng);
+  ReachPlan plan;
+  plan.deadline_s = tau;
+  plan.candidates = static_cast<int>(positions.size());
+  if (positions.empty()) positions = instrument_.SampleGoal(goal, 1, rng);
+  plan.target = plan.command = positions[0];
+  plan.movement_time_s = t_min_;
+  if (!use_body_model) return plan;
+  double best = -1;
+  for (const Eigen::Vector2d& x : positions) {
+    for (double T : options_.movement_times) {
+      if (T < t_min_ || (T > tau && T != options_.movement_times.front())) continue;
+      // Fig. 13 for the deadline: the command whose touch at the next onset is expected on x.
+      const Eigen::Vector2d c = body_.CorrectGoalAtDeadline(start, x, T, tau).command;
+      const double p = EstimateSuccess(start, c, T, tau, goal, options_.end_samples, rng);
+      // Ties (common: many candidates land right every time) go to the slower, surer reach.
+      if (p > best || (p == best && T > plan.movement_time_s)) {
+        best = p;
+        plan.target = x;
+        plan.command = c;
+        plan.movement_time_s = T;
+      }
+    }
+  }
+  plan.success = EstimateSuccess(start, plan.command, plan.movement_time_s, tau, goal, options_.estimate_samples, rng);
+  plan.on_time = body_.ProbabilityOnTime(start, plan.command, plan.movement_time_s, tau - plan.movement_time_s);
+  return plan;
+}
+
+namespace {
+
+enum class Mode { kWithout, kWith, kPractice };
+
+struct Decision {
+  std::optional<int> here;  // the goal the robot believes it is on
+  int next = 0;
+  ReachPlan plan;
+  Reach reach;
+};
+
+// The sequence played in the event clock (§IV-C), one decision per note. `on_beat` sees every
+// note as it begins (before any decision); `on_decision` every decision (nullopt: the arm was
+// still busy after the note, nothing was decided). Stops when either returns false, or after
+// max_events notes.
+void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, ReachPlanner& planner, Mode mode,
+                  int max_events, double perturbation_m, std::mt19937_64& rng,
+                  const std::function<bool(const Beat&)>& on_beat,
+                  const std::function<bool(const Beat&, const std::optional<Decision>&)>& on_decision) {
   const auto& goals = instrument.goals();
   const int n = static_cast<int>(goals.size());
-  if (static_cast<int>(truth.size()) != n) throw std::invalid_argument("Imitate: one true sound per goal needed");
-  if (instrument.model().empty()) throw std::invalid_argument("Imitate: the instrument model is empty");
-  engine::EntropyScorer predictor(instrument.model(), kXDims, goals, instrument.options().weights);
-  const double t_min = world.controller_options().min_movement_time_s;
-  const double eps = instrument.epsilon();
-  auto sounds_like = [&](const Eigen::Vector2d& x, int g) {
-    return engine::SoundError(predictor.PredictSound(x), goals[static_cast<std::size_t>(g)]) < eps;
-  };
-
-  std::vector<PairAttempt> attempts;
-  std::optional<PairAttempt> pending;  // an attempt whose outcome the next note tells
+  const ImitationOptions& o = planner.options();
+  const double t_min = planner.min_movement_time_s();
   // Start on the first goal.
-  const auto first = engine::SampleFilteredPositions(instrument.model(), kXDims, goals[0], 1, eps, 200, rng,
-                                                     instrument.options().weights);
-  const Eigen::Vector2d first_K = first.positions.empty() ? instrument.SampleGoal(0, 1, rng)[0]
-                                                         : Eigen::Vector2d(first.positions[0]);
-  world.ReachTo(first_K, world.controller_options().comfortable_movement_time_s);
-  const int max_events = 20 * o.attempts + 100;
-  for (int event = 0; event < max_events && static_cast<int>(attempts.size()) < o.attempts; ++event) {
+  const std::vector<Eigen::Vector2d> first = planner.Candidates(0, 1, rng);
+  world.ReachTo(first.empty() ? instrument.SampleGoal(0, 1, rng)[0] : first[0],
+                world.controller_options().comfortable_movement_time_s);
+  for (int event = 0; event < max_events; ++event) {
     const Beat beat = world.BeginEvent(/*hear=*/false);
-    if (pending) {
-      pending->success = !beat.event.silent() && beat.event.sound == truth[static_cast<std::size_t>(pending->to)];
-      attempts.push_back(*pending);
-      pending.reset();
-    }
+    if (!on_beat(beat)) return;
     if (world.arm_free_s() > beat.event.end_s) {  // still moving: nothing to decide this note
+      if (!on_decision(beat, std::nullopt)) return;
       world.WaitUntilEnd();
       continue;
     }
     // Where am I? ŝ at the hand, the nearest goal within ε (§IV-C), else back to the first goal.
-    const Eigen::VectorXd s_hat = predictor.PredictSound(beat.touch_K);
-    const std::optional<int> here = instrument.IdentifyGoal(s_hat);
-    const int next = here ? (*here + 1) % n : 0;
+    const std::optional<Eigen::VectorXd> s_hat = instrument.PredictSound(beat.touch_K);
+    Decision d;
+    d.here = instrument.IdentifyGoal(*s_hat);
+    d.next = d.here ? (*d.here + 1) % n : 0;
     // The note's predicted length: the identified goal's IOI, else ŝ's.
-    const double duration = here ? goals[static_cast<std::size_t>(*here)].tail(1)[0] : s_hat.tail(1)[0];
+    const double duration = d.here ? goals[static_cast<std::size_t>(*d.here)].tail(1)[0] : s_hat->tail(1)[0];
     world.Think(o.think_s);
     const double start_s = std::max(world.now_s(), world.arm_free_s());
     const double available = beat.event.start_s + std::max(duration, t_min) - start_s;
     const Eigen::Vector2d start_K = world.touch_K();
-
-    const auto cands = engine::SampleFilteredPositions(instrument.model(), kXDims, goals[static_cast<std::size_t>(next)],
-                                                       o.use_body_model ? o.candidates : 1, eps, 40 * o.candidates, rng,
-                                                       instrument.options().weights);
-    std::vector<Eigen::Vector2d> positions(cands.positions.begin(), cands.positions.end());
-    if (positions.empty()) positions = instrument.SampleGoal(next, 1, rng);
-    Plan plan{positions[0], t_min, -1};
-    if (o.use_body_model) {
-      plan.estimated = -1;
-      for (const Eigen::Vector2d& x : positions) {
-        for (double T : o.movement_times) {
-          if (T > available && T != o.movement_times.front()) continue;
-          // The correction moves the command so that the reach *ends* on the goal; a reach that
-          // will probably not end before the next note is judged mid-flight, where shifting the
-          // command only makes it lag further behind: then the goal itself is commanded.
-          Eigen::Vector2d c = body.CorrectedGoal(start_K, x, T);
-          if (body.ProbabilityOnTime(start_K, c, T, available - T) < 0.5) c = x;
-          const double p = engine::ProbabilityOfSuccess(
-              body, start_K, c, T, available, [&](const Eigen::Vector2d& e) { return sounds_like(e, next); },
-              o.end_samples, rng);
-          if (p > plan.estimated) plan = Plan{c, T, p};
-        }
-      }
+    if (mode == Mode::kPractice) {
+      const std::vector<Eigen::Vector2d> c = planner.Candidates(d.next, 1, rng);
+      d.plan.target = c.empty() ? instrument.SampleGoal(d.next, 1, rng)[0] : c[0];
+      std::uniform_real_distribution<double> unit(-1.0, 1.0);
+      Eigen::Vector2d offset;
+      do offset = Eigen::Vector2d(unit(rng), unit(rng));
+      while (offset.squaredNorm() > 1);
+      d.plan.command = d.plan.target + perturbation_m * offset;
+      std::vector<double> times;
+      for (double T : o.movement_times)
+        if (T >= t_min && (T <= available || T == o.movement_times.front())) times.push_back(T);
+      d.plan.movement_time_s = times[std::uniform_int_distribution<std::size_t>(0, times.size() - 1)(rng)];
+      d.plan.deadline_s = available;
+    } else {
+      d.plan = planner.Plan(start_K, d.next, available, mode == Mode::kWith, rng);
     }
-    const Reach r = world.ReachTo(plan.command, plan.movement_time_s);
-    (void)r;
-    const bool truly_here = here && !beat.event.silent() && beat.event.sound == truth[static_cast<std::size_t>(*here)];
-    if (truly_here) pending = PairAttempt{*here, next, plan.estimated, false, plan.movement_time_s, available};
+    d.reach = world.ReachTo(d.plan.command, d.plan.movement_time_s);
+    if (!on_decision(beat, d)) return;
     world.WaitUntilEnd();
   }
-  return attempts;
+}
+
+}  // namespace
+
+std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instrument, const engine::BodyModel& body,
+                                 const std::vector<sim::Sound>& truth, const ImitationOptions& o, std::mt19937_64& rng,
+                                 std::vector<SequenceAttempt>* sequences) {
+  const int n = static_cast<int>(instrument.goals().size());
+  if (static_cast<int>(truth.size()) != n) throw std::invalid_argument("Imitate: one true sound per goal needed");
+  if (instrument.model().empty()) throw std::invalid_argument("Imitate: the instrument model is empty");
+  ReachPlanner planner(instrument, body, world.controller_options().min_movement_time_s, o);
+  struct {
+    std::vector<PairAttempt> attempts;
+    std::vector<SequenceAttempt> sequences;
+  } out;
+  std::optional<PairAttempt> pending;     // an attempt whose outcome the next note tells
+  std::optional<SequenceAttempt> repetition;  // the repetition under way
+  int expected_from = 0;                   // the goal the repetition's next attempt must start on
+  auto end_repetition = [&](bool success) {
+    repetition->success = success;
+    out.sequences.push_back(*repetition);
+    repetition.reset();
+  };
+  const auto on_beat = [&](const Beat& beat) {
+    if (pending) {
+      pending->success = !beat.event.silent() && beat.event.sound == truth[static_cast<std::size_t>(pending->to)];
+      pending->touch_K = beat.touch_K;
+      out.attempts.push_back(*pending);
+      if (repetition) {
+        if (!pending->success) {
+          end_repetition(false);
+        } else if (++repetition->pairs_succeeded == n) {
+          end_repetition(true);
+        } else {
+          expected_from = pending->to;
+        }
+      }
+      pending.reset();
+    }
+    return static_cast<int>(out.attempts.size()) < o.attempts;
+  };
+  const auto on_decision = [&](const Beat& beat, const std::optional<Decision>& d) {
+    const bool truly_here = d && d->here && !beat.event.silent() &&
+                            beat.event.sound == truth[static_cast<std::size_t>(*d->here)];
+    if (truly_here) {
+      pending = PairAttempt{*d->here,         d->next, d->plan.success, d->plan.on_time, false, d->plan.movement_time_s,
+                            d->plan.deadline_s, d->reach.start_K, d->plan.target, d->reach.goal_K, Eigen::Vector2d::Zero()};
+    }
+    // A repetition goes on only with an attempt from the goal it reached.
+    if (repetition && !(pending && pending->from == expected_from)) end_repetition(false);
+    if (!repetition && pending && pending->from == 0) {
+      repetition = SequenceAttempt{};
+      expected_from = 0;
+    }
+    return true;
+  };
+  PlaySequence(world, instrument, planner, o.use_body_model ? Mode::kWith : Mode::kWithout, 20 * o.attempts + 100, 0,
+               rng, on_beat, on_decision);
+  if (sequences) *sequences = std::move(out.sequences);
+  return std::move(out.attempts);
+}
+
+void PracticeBody(SimWorld& world, const InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
+                  const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m,
+                  const PracticeObserver& on_sample) {
+  if (reaches <= 0) return;
+  ReachPlanner planner(instrument, body, world.controller_options().min_movement_time_s, options);
+  std::optional<Reach> last;  // the last reach, whose touch at the next onset is still to come
+  int learnt = 0;
+  const auto on_beat = [&](const Beat& beat) {
+    bool go_on = true;
+    if (last) {
+      const engine::BodySample rest = ToBodySample(*last);
+      const engine::DeadlineSample at_deadline{last->start_K, last->goal_K, last->movement_time_s,
+                                               std::max(beat.event.start_s - last->start_s, 1e-3), beat.touch_K};
+      body.Add(rest);
+      body.AddAtDeadline(at_deadline);
+      last.reset();
+      ++learnt;
+      if (on_sample) go_on = on_sample(rest, at_deadline);
+    }
+    return go_on && learnt < reaches;
+  };
+  const auto on_decision = [&](const Beat&, const std::optional<Decision>& d) {
+    if (d) last = d->reach;
+    return true;
+  };
+  PlaySequence(world, instrument, planner, Mode::kPractice, 4 * reaches + 100, perturbation_m, rng, on_beat,
+               on_decision);
 }
 
 namespace {
@@ -104,16 +304,22 @@ ImitationRun OneImitationRun(const ImitationExperimentOptions& o, int run) {
   const std::vector<sim::Sound>& sequence = setup.sequence;
   Explore(world, learner, c.samples, {});
   std::mt19937_64 rng(setup.seed * 131 + 3);
-  const auto target = GoalRegionTargets(learner);
   engine::BodyModel body(o.body);
-  LearnBody(world, body, o.body_reaches, 0.4, 1.5, target, rng);
-  ImitationRun out{run, setup.seed, {}, {}};
+  PracticeBody(world, learner, body, o.body_reaches, o.imitation, rng);
+  ImitationRun out;
+  out.run = run;
+  out.seed = setup.seed;
+  if (o.self_evaluation_draws > 0) {
+    std::mt19937_64 self_rng(setup.seed * 977 + 5);
+    out.self = EvaluateSelf(learner, body, GoalDurations(learner), world.controller_options(), self_rng,
+                            o.self_evaluation_draws, o.imitation);
+  }
   ImitationOptions without = o.imitation;
   without.use_body_model = false;
-  out.without = Imitate(world, learner, body, sequence, without, rng);
+  out.without = Imitate(world, learner, body, sequence, without, rng, &out.sequences_without);
   ImitationOptions with = o.imitation;
   with.use_body_model = true;
-  out.with = Imitate(world, learner, body, sequence, with, rng);
+  out.with = Imitate(world, learner, body, sequence, with, rng, &out.sequences_with);
   return out;
 }
 

@@ -49,6 +49,14 @@ void InstrumentLearner::AddSample(const Eigen::Vector2d& x_K, const Eigen::Vecto
   model_.Update(z);
 }
 
+void InstrumentLearner::RestoreModel(engine::IncrementalGmm model) {
+  if (model.dim() != 2 + goals_[0].size()) {
+    throw std::invalid_argument("InstrumentLearner::RestoreModel: model dimension " + std::to_string(model.dim()) +
+                                ", expected " + std::to_string(2 + goals_[0].size()));
+  }
+  model_ = std::move(model);
+}
+
 engine::Selection InstrumentLearner::Choose(std::mt19937_64& rng,
                                             std::optional<std::chrono::steady_clock::time_point> deadline) const {
   engine::SelectionOptions s;
@@ -57,6 +65,7 @@ engine::Selection InstrumentLearner::Choose(std::mt19937_64& rng,
   s.weights = options_.weights;
   s.max_candidates = options_.candidates;
   s.deadline = deadline;
+  s.keep_candidates = options_.keep_candidates;
   if (s.max_candidates == 0 && !s.deadline) s.max_candidates = 1;
   return engine::SelectNextPosition(model_, kXDims, goals_, box_, s, rng);
 }
@@ -99,10 +108,17 @@ std::optional<int> InstrumentLearner::IdentifyGoal(const Eigen::VectorXd& sound)
   return std::nullopt;
 }
 
-void Explore(SimWorld& world, InstrumentLearner& learner, int samples,
-             const std::function<bool(const ExplorationStep&)>& on_sample) {
+int Explore(SimWorld& world, InstrumentLearner& learner, int samples,
+            const std::function<bool(const ExplorationStep&)>& on_sample) {
   std::map<int, std::pair<Eigen::Vector2d, sim::Sound>> touched;  // event index → touch, truth
   int learnt = 0;
+  const bool watch = learner.options().stop_on_plateau;
+  std::optional<engine::PlateauDetector> detector;
+  std::mt19937_64 eval_rng;
+  if (watch) {
+    detector.emplace(learner.options().plateau);
+    eval_rng.seed(world.rng()());
+  }
   engine::Selection last_selection;
   Reach last_reach;
   while (learnt < samples) {
@@ -115,8 +131,15 @@ void Explore(SimWorld& world, InstrumentLearner& learner, int samples,
       ++learnt;
       ExplorationStep step{learnt, it->second.first, h.sound, it->second.second, last_selection, last_reach};
       touched.erase(it);
-      if (on_sample && !on_sample(step)) return;
-      if (learnt >= samples) return;
+      if (watch) {
+        double mean = 0;
+        const int n = static_cast<int>(learner.goals().size());
+        for (int g = 0; g < n; ++g) mean += learner.EstimatedPrecision(g, learner.options().plateau_draws, eval_rng);
+        step.estimated_precision = mean / n;
+        step.plateau = detector->Add(step.estimated_precision);
+      }
+      if (on_sample && !on_sample(step)) return learnt;
+      if (learnt >= samples || step.plateau) return learnt;
     }
     // Decide during this note, then reach so as to be there when the next one starts.
     const auto t0 = std::chrono::steady_clock::now();
@@ -129,6 +152,7 @@ void Explore(SimWorld& world, InstrumentLearner& learner, int samples,
     last_reach = world.ReachTo(last_selection.position, world.event_end_s() - start - o.reach_margin_s);
     world.WaitUntilEnd();
   }
+  return learnt;
 }
 
 double RealPrecision(const InstrumentLearner& learner, int goal, const sim::Sound& truth,

@@ -81,8 +81,8 @@ Reach SimWorld::ReachTo(const Eigen::Vector2d& goal_K, double movement_time_s) {
   return r;
 }
 
-std::vector<HeardEvent> SimWorld::Listen(const std::vector<sim::Sound>& sounds) {
-  const sim::Rendering audio = sim::RenderSequence(sounds, options_.timbre, reach_world_->rng());
+std::vector<HeardEvent> SimWorld::Listen(const std::vector<sim::Sound>& sounds, sim::Rendering* audio_out) {
+  sim::Rendering audio = sim::RenderSequence(sounds, options_.timbre, reach_world_->rng());
   sim::PerceptionStream ears(audio.sample_rate_hz);
   std::vector<sim::PerceivedEvent> events = ears.Push(audio.samples);
   for (sim::PerceivedEvent& e : ears.Finish()) events.push_back(std::move(e));
@@ -90,6 +90,7 @@ std::vector<HeardEvent> SimWorld::Listen(const std::vector<sim::Sound>& sounds) 
   for (std::size_t i = 0; i < events.size(); ++i) {
     out.push_back(HeardEvent{static_cast<int>(i), bof_->SoundVector(events[i]), events[i].onset_s});
   }
+  if (audio_out) *audio_out = std::move(audio);
   return out;
 }
 

@@ -16,57 +16,70 @@ struct PairStats {
   double rate() const { return attempts ? static_cast<double>(successes) / attempts : 0.0; }
 };
 
-json Calibration(const std::vector<lab::PairAttempt>& attempts, std::vector<std::vector<std::string>>* table) {
+// One prediction and what happened.
+struct Forecast {
+  double p = 0;
+  bool outcome = false;
+};
+
+// Brier score, the constant predictor at the observed mean, and a reliability table.
+json Calibration(const std::vector<Forecast>& forecasts, std::vector<std::vector<std::string>>* table) {
+  const int n = static_cast<int>(forecasts.size());
+  if (n == 0) return {{"predictions", 0}};
   double brier = 0, mean = 0;
-  int n = 0;
-  for (const auto& a : attempts) {
-    if (a.estimated < 0) continue;
-    brier += (a.estimated - a.success) * (a.estimated - a.success);
-    mean += a.success;
-    ++n;
+  for (const Forecast& f : forecasts) {
+    brier += (f.p - f.outcome) * (f.p - f.outcome);
+    mean += f.outcome;
   }
-  if (n == 0) return {{"attempts", 0}};
   brier /= n;
   mean /= n;
   double constant = 0;
-  for (const auto& a : attempts) {
-    if (a.estimated >= 0) constant += (mean - a.success) * (mean - a.success);
-  }
+  for (const Forecast& f : forecasts) constant += (mean - f.outcome) * (mean - f.outcome);
   constant /= n;
   json bins = json::array();
   for (int b = 0; b < 5; ++b) {
     const double lo = 0.2 * b, hi = 0.2 * (b + 1);
     int count = 0, ok = 0;
     double est = 0;
-    for (const auto& a : attempts) {
-      if (a.estimated < 0 || a.estimated < lo || (a.estimated >= hi && b < 4)) continue;
+    for (const Forecast& f : forecasts) {
+      if (f.p < lo || (f.p >= hi && b < 4)) continue;
       ++count;
-      ok += a.success;
-      est += a.estimated;
+      ok += f.outcome;
+      est += f.p;
     }
-    bins.push_back({{"estimated_from", lo}, {"estimated_to", hi}, {"attempts", count},
+    bins.push_back({{"estimated_from", lo}, {"estimated_to", hi}, {"predictions", count},
                     {"mean_estimated", count ? est / count : 0.0}, {"observed", count ? static_cast<double>(ok) / count : 0.0}});
     if (table) {
       table->push_back({Fmt(lo, 2) + "–" + Fmt(hi, 2), std::to_string(count), count ? Fmt(est / count) : "–",
                         count ? Fmt(static_cast<double>(ok) / count) : "–"});
     }
   }
-  return {{"attempts", n}, {"brier", brier}, {"brier_constant_predictor", constant}, {"observed_mean", mean},
+  return {{"predictions", n},
+          {"brier", brier},
+          {"brier_constant_predictor", constant},
+          {"observed_mean", mean},
+          {"passes", brier <= 0.2 && brier < constant},
           {"reliability", bins}};
 }
+
+std::string Point(const Eigen::Vector2d& v) { return Fmt(v.x(), 4) + "," + Fmt(v.y(), 4); }
 
 int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool calibration_view) {
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
-  names.insert({"body-reaches", "attempts", "candidates"});
+  names.insert({"body-reaches", "attempts", "candidates", "self-draws"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
   if (!o.has("layout")) e.common.layout = sim::Multimodal();
   if (!o.has("runs")) e.common.runs = 4;
+  // §IV-E: imitation is tested once the instrument model has converged; on the multimodal layout
+  // 200 samples often leave a goal's region wrong, which no body model can make up for.
+  if (!o.has("samples")) e.common.samples = 400;
   e.body_reaches = static_cast<int>(o.integer("body-reaches", e.body_reaches, 0, 100000));
   e.imitation.attempts = static_cast<int>(o.integer("attempts", e.imitation.attempts, 1, 100000));
   e.imitation.candidates = static_cast<int>(o.integer("candidates", e.imitation.candidates, 1, 1000));
+  e.self_evaluation_draws = static_cast<int>(o.integer("self-draws", e.self_evaluation_draws, 1, 100000));
   const fs::path out = o.get("out", "out/" + name + "-" + std::to_string(e.common.seed));
   fs::create_directories(out);
   ProgressBar bar(err, name);
@@ -76,19 +89,42 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
 
   const int n = static_cast<int>(sim::ParseSequence(e.common.goals).size());
   std::vector<PairStats> without(static_cast<std::size_t>(n)), with(static_cast<std::size_t>(n));
-  std::vector<lab::PairAttempt> all_with;
+  std::vector<Forecast> per_attempt, self_pairwise, self_sequence;
+  int sequences_without = 0, sequences_without_ok = 0, sequences_with = 0, sequences_with_ok = 0;
   std::ostringstream csv;
-  csv << "run,seed,body_model,from,to,estimated,success,movement_time_s,time_available_s\n";
+  csv << "run,seed,body_model,from,to,estimated,estimated_on_time,self_estimate,success,movement_time_s,time_available_s,"
+         "start_x,start_y,target_x,target_y,command_x,command_y,touch_x,touch_y\n";
+  std::vector<std::vector<std::string>> self_table;
   for (const lab::ImitationRun& r : runs) {
     for (const auto& [flag, list, stats] : {std::tuple{0, &r.without, &without}, std::tuple{1, &r.with, &with}}) {
       for (const lab::PairAttempt& a : *list) {
+        const double self = r.self.pairs.empty() ? -1 : r.self.pairs[static_cast<std::size_t>(a.from)].success;
         csv << r.run << "," << r.seed << "," << flag << "," << a.from + 1 << "," << a.to + 1 << "," << Fmt(a.estimated, 4)
-            << "," << a.success << "," << a.movement_time_s << "," << Fmt(a.time_available_s, 4) << "\n";
+            << "," << Fmt(a.on_time, 4) << "," << Fmt(self, 4) << "," << a.success << "," << a.movement_time_s << ","
+            << Fmt(a.time_available_s, 4) << "," << Point(a.start_K) << "," << Point(a.target_K) << ","
+            << Point(a.command_K) << "," << Point(a.touch_K) << "\n";
         (*stats)[static_cast<std::size_t>(a.from)].attempts++;
         (*stats)[static_cast<std::size_t>(a.from)].successes += a.success;
+        if (flag == 1 && a.estimated >= 0) per_attempt.push_back({a.estimated, a.success});
+        if (flag == 1 && self >= 0) self_pairwise.push_back({self, a.success});
       }
     }
-    all_with.insert(all_with.end(), r.with.begin(), r.with.end());
+    for (const lab::SequenceAttempt& q : r.sequences_without) {
+      ++sequences_without;
+      sequences_without_ok += q.success;
+    }
+    for (const lab::SequenceAttempt& q : r.sequences_with) {
+      ++sequences_with;
+      sequences_with_ok += q.success;
+      if (!r.self.pairs.empty()) self_sequence.push_back({r.self.sequence_success, q.success});
+    }
+    int run_ok = 0;
+    for (const lab::SequenceAttempt& q : r.sequences_with) run_ok += q.success;
+    std::vector<std::string> row{std::to_string(r.run)};
+    for (const lab::PairEstimate& p : r.self.pairs) row.push_back(p.text);
+    row.push_back(r.self.sequence_text + " — observed " + std::to_string(run_ok) + "/" +
+                  std::to_string(r.sequences_with.size()));
+    self_table.push_back(std::move(row));
   }
   io.Write((out / "attempts.csv").string(), csv.str());
 
@@ -96,17 +132,19 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   summary["experiment"] = name;
   summary["config"] = {{"runs", e.common.runs}, {"instrument_samples", e.common.samples}, {"seed", e.common.seed},
                        {"layout", e.common.layout.name}, {"goals", e.common.goals}, {"body_reaches", e.body_reaches},
-                       {"attempts_per_mode", e.imitation.attempts}};
+                       {"attempts_per_mode", e.imitation.attempts}, {"self_evaluation_draws", e.self_evaluation_draws}};
   summary["wall_s"] = wall_s;
   std::vector<std::vector<std::string>> table;
   report::Series bars_without{.name = "without body model", .style = report::Series::Style::kBars};
   report::Series bars_with{.name = "with body model", .style = report::Series::Style::kBars};
   report::Chart chart{.title = "Success rate per pairwise goal", .x_label = "pair", .y_label = "success rate"};
   chart.y_range = std::pair{0.0, 1.0};
+  int improved = 0;
   for (int i = 0; i < n; ++i) {
     const std::string pair = std::to_string(i + 1) + "-" + std::to_string((i + 1) % n + 1);
     const PairStats& a = without[static_cast<std::size_t>(i)];
     const PairStats& b = with[static_cast<std::size_t>(i)];
+    improved += 100 * (b.rate() - a.rate()) >= 15;
     summary["pairs"][pair] = {{"without", {{"attempts", a.attempts}, {"successes", a.successes}, {"rate", a.rate()}}},
                               {"with", {{"attempts", b.attempts}, {"successes", b.successes}, {"rate", b.rate()}}},
                               {"improvement_points", 100 * (b.rate() - a.rate())}};
@@ -119,31 +157,50 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
     bars_with.y.push_back(b.rate());
     chart.x_tick_labels.push_back({i + 1, pair});
   }
+  summary["pairs_improved_by_15_points"] = improved;
+  summary["sequences"] = {{"without", {{"repetitions", sequences_without}, {"successes", sequences_without_ok}}},
+                          {"with", {{"repetitions", sequences_with}, {"successes", sequences_with_ok}}}};
   chart.series = {bars_without, bars_with};
-  std::vector<std::vector<std::string>> reliability;
-  summary["calibration_pairwise"] = Calibration(all_with, &reliability);
+  std::vector<std::vector<std::string>> rel_attempt, rel_pairwise, rel_sequence;
+  summary["calibration_per_attempt"] = Calibration(per_attempt, &rel_attempt);
+  summary["calibration_pairwise"] = Calibration(self_pairwise, &rel_pairwise);
+  summary["calibration_sequence"] = Calibration(self_sequence, &rel_sequence);
 
   report::Document doc(calibration_view ? "Self-evaluation: predicted success against observed success"
                                         : "Imitation (paper Fig. 15): success per pairwise goal without and with the body model");
   doc.Paragraph(std::to_string(e.common.runs) + " worlds on the " + e.common.layout.name + " layout, goals " +
                 e.common.goals + ": " + std::to_string(e.common.samples) + " samples of exploration, " +
-                std::to_string(e.body_reaches) + " body-learning reaches, then " + std::to_string(e.imitation.attempts) +
+                std::to_string(e.body_reaches) + " practice reaches of the sequence (body learning: where each reach "
+                "ended and where it was when the next note started), then " + std::to_string(e.imitation.attempts) +
                 " pairwise attempts without the body model (first position of X(g), fastest reach) and as many with it "
-                "(candidates of X(g) corrected by the body model, movement time chosen by the time-error CDF, the most "
-                "likely to succeed). An attempt counts when the robot truly stood on the pair's first goal; it succeeds "
-                "when the next note is the pair's second goal.");
+                "(candidates of X(g) corrected so that the touch at the next onset lands on them, each movement time "
+                "scored by the probability that this touch produces the goal). An attempt counts when the robot truly "
+                "stood on the pair's first goal; it succeeds when the next note is the pair's second goal. A repetition "
+                "of the whole sequence starts with an attempt from goal 1 and succeeds when every pair does in turn.");
   if (!calibration_view) {
     doc.Table({"pair", "without", "rate", "with", "rate", "Δ (points)"}, table);
     doc.Figure(chart, "Success rate per pairwise goal (Fig. 15)");
+    doc.Paragraph("Whole repetitions: " + std::to_string(sequences_without_ok) + "/" + std::to_string(sequences_without) +
+                  " without the body model, " + std::to_string(sequences_with_ok) + "/" + std::to_string(sequences_with) +
+                  " with it.");
   }
-  doc.Heading("Calibration of the estimated success (with the body model)");
-  const json& c = summary["calibration_pairwise"];
-  if (c.value("attempts", 0) > 0) {
-    doc.Paragraph("Brier score " + Fmt(c["brier"].get<double>()) + " over " + std::to_string(c["attempts"].get<int>()) +
-                  " attempts; a constant predictor at the observed mean (" + Fmt(c["observed_mean"].get<double>()) +
-                  ") scores " + Fmt(c["brier_constant_predictor"].get<double>()) + ".");
-    doc.Table({"estimated", "attempts", "mean estimated", "observed"}, reliability);
-  }
+  doc.Heading("Calibration of the robot's estimated success (with the body model)");
+  auto describe = [&](const char* key, const std::string& what, const std::vector<std::vector<std::string>>& rel) {
+    const json& c = summary[key];
+    if (c.value("predictions", 0) == 0) return;
+    doc.Paragraph(what + ": Brier score " + Fmt(c["brier"].get<double>()) + " over " +
+                  std::to_string(c["predictions"].get<int>()) + " predictions; a constant predictor at the observed mean (" +
+                  Fmt(c["observed_mean"].get<double>()) + ") scores " + Fmt(c["brier_constant_predictor"].get<double>()) + ".");
+    doc.Table({"estimated", "predictions", "mean estimated", "observed"}, rel);
+  };
+  describe("calibration_sequence", "Whole sequence (the self-evaluation's estimate for one repetition, per run, against each repetition)", rel_sequence);
+  describe("calibration_pairwise", "Pairwise (the self-evaluation's estimate for the pair, per run, against each attempt)", rel_pairwise);
+  describe("calibration_per_attempt", "Per attempt (the estimate of the plan chosen, at decision time)", rel_attempt);
+  std::vector<std::string> header{"run"};
+  for (int i = 0; i < n; ++i) header.push_back(std::to_string(i + 1) + "→" + std::to_string((i + 1) % n + 1));
+  header.push_back("whole sequence");
+  doc.Heading("What the robot said before imitating (self-evaluation, models alone)");
+  doc.Table(header, self_table);
   if (calibration_view) doc.Table({"pair", "without", "rate", "with", "rate", "Δ (points)"}, table);
   FinishExperiment(doc, args, wall_s, out, summary, name, "attempts.csv", io, err);
   return 0;

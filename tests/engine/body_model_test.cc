@@ -672,5 +672,94 @@ TEST(BodyModel, BadOptionsThrow) {
   EXPECT_NO_THROW(BodyModel(with([](BodyModelOptions& o) { o.max_correction_m = kInf; })));
 }
 
+// ---------------------------------------------------------------------------------------------
+// The deadline model: where a reach is when the next note starts.
+
+namespace deadline {
+
+// A reach that covers a share min(1, τ / (T + 0.3)) of its way to the goal by the deadline τ
+// and lands 8 mm to the right of the goal: ΔX^τ = (share − 1)(xᵍ − xⁱ) + (8 mm, 0) · share.
+DeadlineSample Reach(const Eigen::Vector2d& start, const Eigen::Vector2d& goal, double t, double tau,
+                     std::mt19937_64& rng) {
+  std::normal_distribution<double> n(0.0, 0.0005);
+  const double share = std::min(1.0, tau / (t + 0.3));
+  DeadlineSample s;
+  s.start = start;
+  s.goal = goal;
+  s.movement_time_s = t;
+  s.deadline_s = tau;
+  const double nx = n(rng);
+  const double ny = n(rng);
+  s.touch = start + share * (goal - start) + share * Eigen::Vector2d(0.008, 0) + Eigen::Vector2d(nx, ny);
+  return s;
+}
+
+}  // namespace deadline
+
+TEST(BodyModelDeadline, FallsBackOnTheRestModelBeforeAnyDeadlineSample) {
+  SyntheticArm arm;
+  std::mt19937_64 rng(5);
+  const BodyModel body = Learn(arm.Reaches(80, rng));
+  EXPECT_EQ(body.num_deadline_samples(), 0);
+  const Eigen::Vector2d start(0.0, 0.25), goal(0.05, 0.27);
+  EXPECT_EQ(body.ExpectedPositionErrorAtDeadline(start, goal, 0.8, 0.3),
+            body.ExpectedPositionError(start, goal, 0.8));
+  EXPECT_EQ(body.CorrectGoalAtDeadline(start, goal, 0.8, 0.3).command, body.CorrectedGoal(start, goal, 0.8));
+}
+
+TEST(BodyModelDeadline, LearnsWhereTheReachIsAtTheDeadlineAndAimsPastTheTarget) {
+  std::mt19937_64 rng(11);
+  BodyModel body;
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  // Reaches of 2–6 cm to the right, T in [0.4, 0.6], deadlines in [0.3, 1.2].
+  for (int i = 0; i < 1500; ++i) {
+    const Eigen::Vector2d start(0.05 + 0.1 * u(rng), 0.02 + 0.08 * u(rng));
+    const Eigen::Vector2d goal = start + Eigen::Vector2d(0.02 + 0.04 * u(rng), 0.0);
+    body.AddAtDeadline(deadline::Reach(start, goal, 0.4 + 0.2 * u(rng), 0.3 + 0.9 * u(rng), rng));
+  }
+  EXPECT_EQ(body.num_deadline_samples(), 1500);
+  const Eigen::Vector2d start(0.10, 0.06), target(0.14, 0.06);
+  // A late deadline: the reach is done and 8 mm to the right, so the command is to the left (the
+  // mixture's local-linear fit around the kink at share = 1 leaves it a few mm off 8 mm).
+  const GoalCorrection late = body.CorrectGoalAtDeadline(start, target, 0.5, 1.1);
+  EXPECT_LT(late.command.x(), target.x() - 0.004);
+  EXPECT_GT(late.command.x(), target.x() - 0.016);
+  // An early one (share 0.5 at τ = 0.4, T = 0.5): to be on the target then, aim beyond it.
+  const GoalCorrection early = body.CorrectGoalAtDeadline(start, target, 0.5, 0.4);
+  EXPECT_GT(early.command.x(), target.x() + 0.01);
+  EXPECT_LT(early.residual_m, 0.003);
+  // The landing distribution at the deadline is centred on the target for the corrected command.
+  std::vector<Eigen::Vector2d> ends = body.SamplePositionsAtDeadline(start, early.command, 0.5, 0.4, 400, rng);
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const auto& e : ends) mean += e / 400.0;
+  EXPECT_LT((mean - target).norm(), 0.004);
+}
+
+TEST(BodyModelDeadline, RejectsBadSamplesAndKeepsThemInTheState) {
+  BodyModel body;
+  DeadlineSample s;
+  s.start = {0.1, 0.05};
+  s.goal = {0.12, 0.05};
+  s.movement_time_s = 0.5;
+  s.deadline_s = 0;
+  s.touch = {0.11, 0.05};
+  EXPECT_THROW(body.AddAtDeadline(s), std::invalid_argument);
+  s.deadline_s = 0.4;
+  s.touch.x() = kNaN;
+  EXPECT_THROW(body.AddAtDeadline(s), std::invalid_argument);
+  EXPECT_EQ(body.num_deadline_samples(), 0);
+  EXPECT_THROW(body.PositionErrorAtDeadline(s.start, s.goal, 0.5, -1.0), std::invalid_argument);
+  s.touch.x() = 0.11;
+  const std::uint64_t before = body.Fingerprint();
+  body.AddAtDeadline(s);
+  EXPECT_NE(body.Fingerprint(), before);
+  const BodyModel restored = BodyModel::FromState(body.State());
+  EXPECT_EQ(restored.Fingerprint(), body.Fingerprint());
+  EXPECT_EQ(restored.num_deadline_samples(), 1);
+  BodyModelState bad = body.State();
+  bad.options.deadline_gmm.novelty_quantile = 0.5;
+  EXPECT_THROW(BodyModel::FromState(bad), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace notereach::engine

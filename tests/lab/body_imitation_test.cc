@@ -46,6 +46,7 @@ TEST(Imitation, AttemptsArePairwiseGoalsWithEstimates) {
   o.body_reaches = 60;
   o.imitation.attempts = 12;
   o.imitation.candidates = 6;
+  o.self_evaluation_draws = 4;
   const auto runs = RunImitationExperiment(o);
   ASSERT_EQ(runs.size(), 1u);
   for (const auto* attempts : {&runs[0].without, &runs[0].with}) {
@@ -60,6 +61,33 @@ TEST(Imitation, AttemptsArePairwiseGoalsWithEstimates) {
     EXPECT_LE(a.estimated, 1.0);
   }
   for (const PairAttempt& a : runs[0].without) EXPECT_LT(a.estimated, 0.0);
+  for (const auto* sequences : {&runs[0].sequences_without, &runs[0].sequences_with}) {
+    for (const SequenceAttempt& q : *sequences) {
+      EXPECT_LE(q.pairs_succeeded, 4);
+      EXPECT_EQ(q.success, q.pairs_succeeded == 4);
+    }
+  }
+  // The self-evaluation, from the models alone, covers every goal and pair.
+  EXPECT_EQ(runs[0].self.estimated_precision.size(), 4u);
+  ASSERT_EQ(runs[0].self.pairs.size(), 4u);
+  for (const PairEstimate& p : runs[0].self.pairs) {
+    EXPECT_GE(p.success, 0.0);
+    EXPECT_LE(p.success, 1.0);
+  }
+}
+
+// Body learning by practice teaches both parts of the body model, one sample per reach.
+TEST(Body, PracticeTeachesWhereReachesEndAndWhereTheyAreAtTheNextNote) {
+  ExperimentOptions c;
+  c.samples = 40;
+  c.instrument.candidates = 30;
+  RunSetup setup = SetUpRun(c, 0, c.instrument.strategy);
+  Explore(*setup.world, *setup.learner, c.samples, {});
+  engine::BodyModel body(LabBodyModelOptions());
+  std::mt19937_64 rng(5);
+  PracticeBody(*setup.world, *setup.learner, body, 25, ImitationOptions{}, rng);
+  EXPECT_EQ(body.num_samples(), 25);
+  EXPECT_EQ(body.num_deadline_samples(), 25);
 }
 
 }  // namespace

@@ -35,6 +35,18 @@ struct BodySample {
   double time_error_s() const { return time_s - movement_time_s; }   ///< Δt = t̂ − T.
 };
 
+/// Where a reach had brought the fingertip when a deadline came (the next note's onset, when the
+/// key under the fingertip sounds), whether the arm was at rest by then or still moving.
+struct DeadlineSample {
+  Eigen::Vector2d start = Eigen::Vector2d::Zero();  ///< xⁱ: fingertip when the command was sent.
+  Eigen::Vector2d goal = Eigen::Vector2d::Zero();   ///< xᵍ: commanded goal.
+  double movement_time_s = 0;                       ///< T: commanded movement time (> 0).
+  double deadline_s = 0;  ///< τ: from sending the command until the deadline (> 0).
+  Eigen::Vector2d touch = Eigen::Vector2d::Zero();  ///< x^τ: the touch reported at the deadline.
+
+  Eigen::Vector2d position_error() const { return touch - goal; }  ///< ΔX^τ = x^τ − xᵍ.
+};
+
 /// The incremental-GMM options used by default for the 8-D joint z of eq. (7), sized for a
 /// keyboard workspace of about 28 × 12 cm, reaching errors of a few mm to 2 cm, time errors of a
 /// few tenths of a second and movement times of 0.4–2 s:
@@ -44,11 +56,20 @@ struct BodySample {
 ///   error field but needs more reaches to cover the workspace); larger ones generalise sooner.
 IncrementalGmmOptions DefaultBodyGmmOptions();
 
+/// The incremental-GMM options used by default for the 8-D deadline joint
+/// z^τ = [ΔX^τ (2), Xⁱ (2), Xᵍ (2), T (1), τ (1)]:
+///   initial_scale = [ΔX^τ 8 mm, 8 mm | Xⁱ 4 cm, 4 cm | Xᵍ 4 cm, 4 cm | T 0.3 s | τ 0.3 s].
+/// ΔX^τ is broader than the rest error ΔX: a reach still under way at its deadline is centimetres
+/// short of its goal, by an amount that grows with the distance and shrinks with τ.
+IncrementalGmmOptions DefaultDeadlineGmmOptions();
+
 /// Options of the body model; each default is documented with its trade-off.
 struct BodyModelOptions {
   /// The learner of the 8-D joint z (its initial_scale must have 8 entries). Default
   /// DefaultBodyGmmOptions().
   IncrementalGmmOptions gmm = DefaultBodyGmmOptions();
+  /// The learner of the deadline joint z^τ (8 entries). Default DefaultDeadlineGmmOptions().
+  IncrementalGmmOptions deadline_gmm = DefaultDeadlineGmmOptions();
   /// Prior of the time error before any reach: Δt ~ 𝒩(mean, stddev²). Default 0.1 s mean and
   /// 0.2 s standard deviation: controllers are usually a little late, and a broad prior keeps the
   /// first decisions cautious (P(on time) with a 0.3 s margin ≈ 0.84) without forbidding them.
@@ -91,9 +112,20 @@ struct GoalCorrection {
 struct BodyModelState {
   BodyModelOptions options;
   IncrementalGmmState gmm;
+  /// The deadline model's learner; `options.deadline_gmm` must equal `deadline_gmm.options`.
+  IncrementalGmmState deadline_gmm;
 };
 
 /// M_BODY of eq. (7), learnt one reach at a time. Copyable; const queries are thread-safe.
+///
+/// Besides eq. (7) it learns, from the reaches that had a deadline (a note that starts whether
+/// or not the arm is done), where the fingertip was at that deadline:
+///   M_BODY^τ = p(ΔX^τ, Xⁱ, Xᵍ, T, τ),  ΔX^τ = x^τ − xᵍ,
+/// with τ the time from the command to the deadline. When the arm is done before τ, x^τ is the
+/// rest position and ΔX^τ = ΔX; when it is not, x^τ is wherever it was on its way. This is what
+/// a note hears, and what a robot whose reaches overrun the note must plan with (§IV-C's time
+/// filter folded into the landing distribution). Before any deadline sample, the deadline
+/// queries fall back on eq. (7): ΔX^τ ~ p(ΔX | Xⁱ, Xᵍ, T).
 ///
 /// Conditionals over the command (Xⁱ, Xᵍ, T) use Bayes weights
 ///   P(c_m | xⁱ, xᵍ, T) ∝ π_m 𝒩([xⁱ, xᵍ, T] | μ_m,in, Σ_m,in)
@@ -125,9 +157,15 @@ class BodyModel {
   /// is non-finite, movement_time_s ≤ 0 or time_s < 0.
   void Add(const BodySample& sample);
 
+  /// Learns where one reach was at its deadline. Throws std::invalid_argument, leaving the model
+  /// unchanged, if any value is non-finite or movement_time_s or deadline_s is ≤ 0.
+  void AddAtDeadline(const DeadlineSample& sample);
+
   int num_samples() const { return static_cast<int>(gmm_.num_samples()); }
+  int num_deadline_samples() const { return static_cast<int>(deadline_gmm_.num_samples()); }
   bool empty() const { return gmm_.empty(); }
   const IncrementalGmm& model() const { return gmm_; }
+  const IncrementalGmm& deadline_model() const { return deadline_gmm_; }
   const BodyModelOptions& options() const { return options_; }
   BodyModelState State() const;
   /// Fingerprint of the exact state: the GMM's (IncrementalGmm::Fingerprint) mixed with the
@@ -170,6 +208,26 @@ class BodyModel {
   Eigen::Vector2d CorrectedGoal(const Eigen::Vector2d& start, const Eigen::Vector2d& target,
                                 double movement_time_s) const;
 
+  /// p(ΔX^τ | Xⁱ = xⁱ, Xᵍ = xᵍ, T = t, τ): where the fingertip is, relative to the commanded
+  /// goal, `deadline_s` after the command. Before any deadline sample: PositionError(xⁱ, xᵍ, t).
+  /// Also throws std::invalid_argument if deadline_s ≤ 0 or is not finite.
+  GaussianMixture PositionErrorAtDeadline(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
+                                          double movement_time_s, double deadline_s) const;
+  /// E[ΔX^τ | xⁱ, xᵍ, t, τ].
+  Eigen::Vector2d ExpectedPositionErrorAtDeadline(const Eigen::Vector2d& start,
+                                                  const Eigen::Vector2d& goal,
+                                                  double movement_time_s, double deadline_s) const;
+  /// CorrectGoal for the deadline: the command c with c + E[ΔX^τ | xⁱ, c, T, τ] ≈ target, by the
+  /// same damped iteration, stopping rule and cap. For a reach that will still be moving at τ the
+  /// command lies beyond the target (the arm is aimed past it so as to be on it at τ).
+  GoalCorrection CorrectGoalAtDeadline(const Eigen::Vector2d& start, const Eigen::Vector2d& target,
+                                       double movement_time_s, double deadline_s) const;
+  /// `n` fingertip positions at the deadline: x^τ = xᵍ + ΔX^τ, ΔX^τ ~ PositionErrorAtDeadline.
+  std::vector<Eigen::Vector2d> SamplePositionsAtDeadline(const Eigen::Vector2d& start,
+                                                         const Eigen::Vector2d& goal,
+                                                         double movement_time_s, double deadline_s,
+                                                         int n, std::mt19937_64& rng) const;
+
   /// `n` expected end positions of a command (eq. 8): x̂ = xᵍ + ΔX, ΔX ~ p(ΔX | xⁱ, xᵍ, T)
   /// (the isotropic prior before any reach).
   std::vector<Eigen::Vector2d> SampleEndPositions(const Eigen::Vector2d& start,
@@ -182,10 +240,15 @@ class BodyModel {
   GaussianMixture ErrorGivenCommand(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
                                     double movement_time_s, const char* what) const;
   void RefreshMixture();
+  // The damped fixed-point correction of Fig. 13 for an expected-error function.
+  GoalCorrection Correct(const Eigen::Vector2d& target,
+                         const std::function<Eigen::Vector2d(const Eigen::Vector2d&)>& expected_error) const;
 
   BodyModelOptions options_;
   IncrementalGmm gmm_;
   std::optional<GaussianMixture> mixture_;  // gmm_.Mixture(), rebuilt on every Add
+  IncrementalGmm deadline_gmm_;
+  std::optional<GaussianMixture> deadline_mixture_;  // deadline_gmm_.Mixture()
 };
 
 /// The CDF of a univariate mixture at x: Σₖ wₖ Φ((x − μₖ) / σₖ), clamped to [0, 1]; exactly 0

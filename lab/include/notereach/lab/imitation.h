@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <optional>
 #include <random>
 #include <vector>
@@ -8,6 +9,7 @@
 #include "notereach/engine/body_model.h"
 #include "notereach/lab/body.h"
 #include "notereach/lab/instrument.h"
+#include "notereach/lab/self_evaluation.h"
 
 namespace notereach::lab {
 
@@ -15,34 +17,133 @@ namespace notereach::lab {
 struct ImitationOptions {
   /// Pairwise attempts to make (a→b with the robot truly at a when it starts).
   int attempts = 120;
-  /// With the body model: candidates are corrected and filtered by the time-error CDF, and the
-  /// movement time is chosen; without: the first position of X(g) at the fastest speed.
+  /// With the body model: candidates of X(g) are corrected by the body model so that the touch
+  /// *when the next note starts* lands on them, each (candidate, movement time) is scored by the
+  /// probability that this touch produces the goal, and the best is played; without: the first
+  /// position of X(g) at the fastest speed.
   bool use_body_model = true;
   /// Positions of X(g) (eq. 5) considered per decision.
   int candidates = 16;
-  /// Movement times tried (s); only those that fit before the next note are kept.
+  /// Movement times tried (s); only those that fit before the next note are kept (the fastest
+  /// always is).
   std::vector<double> movement_times = {0.4, 0.5, 0.6, 0.7, 0.85, 1.0, 1.2, 1.5};
-  /// End positions drawn from the body model per (candidate, time) to estimate landing.
+  /// Landing positions drawn from the body model per (candidate, time) to compare them.
   int end_samples = 24;
+  /// Fresh landing draws for the chosen plan's estimated success (the comparison draws would
+  /// make the winner look better than it is).
+  int estimate_samples = 96;
   /// Simulated thinking time charged per decision (s).
   double think_s = 0.05;
+  /// Candidates closer than this to the keyboard's edge are not considered (m).
+  double edge_margin_m = 0.004;
+  /// GoalProbability counts each component by the probability that its sound, S ~ p(S | x, c_m),
+  /// lies within ε of the goal (normal approximation of ‖S − g‖²), not only its mean: a region
+  /// heard once, whose component is still broad, is less sure than one heard many times. Off by
+  /// default: it did not change the failures it was meant for (a goal region the instrument model
+  /// has wrong yet well supported) in the one world where it was tried.
+  bool sound_spread = false;
+};
+
+/// One reach planned towards a goal for the deadline of the next note.
+struct ReachPlan {
+  Eigen::Vector2d target = Eigen::Vector2d::Zero();   ///< The position of X(g) aimed at.
+  Eigen::Vector2d command = Eigen::Vector2d::Zero();  ///< The goal commanded (corrected).
+  double movement_time_s = 0;
+  double deadline_s = 0;   ///< τ: time from the command to the next note.
+  double success = -1;     ///< Estimated P(the touch at τ produces the goal); −1: not estimated.
+  double on_time = -1;     ///< P(the reach is done by τ), CDF of eq. (11); −1: not estimated.
+  int candidates = 0;      ///< Positions of X(g) found (0: the goal's region is unknown).
+};
+
+/// Plans reaches from the models alone (§IV-C). Holds references to both models, which must
+/// outlive it. Not thread-safe (ŝ(x) uses scratch space); one per thread.
+class ReachPlanner {
+ public:
+  /// Throws std::invalid_argument if the instrument model is empty.
+  ReachPlanner(const InstrumentLearner& instrument, const engine::BodyModel& body, double min_movement_time_s,
+               ImitationOptions options);
+  /// Whether the instrument model predicts goal `goal` at x: err(ŝ(x), g) < ε.
+  bool SoundsLike(const Eigen::Vector2d& x, int goal);
+  /// The instrument model's probability that a touch at x produces goal `goal`: the share of the
+  /// mixture at x (Bayes weights P(c_m | x)) whose component predicts a sound within ε of g,
+  /// Σ_m P(c_m | x) P(‖S − g‖ < ε | x, c_m) (with sound_spread; else [‖E[S | x, c_m] − g‖ < ε]).
+  /// Unlike err(ŝ(x), g) < ε it is not all or
+  /// nothing where components overlap (key edges, regions the model is unsure of).
+  double GoalProbability(const Eigen::Vector2d& x, int goal) const;
+  /// Positions of X(g) (up to `n`) on the keyboard (at least `edge_margin_m` inside the
+  /// workspace); empty if none of the draws is predicted to sound like g.
+  std::vector<Eigen::Vector2d> Candidates(int goal, int n, std::mt19937_64& rng);
+  /// With the body model: the (candidate, movement time) most likely to be touching goal `goal`
+  /// `deadline_s` after the command, its command corrected for the deadline, its success
+  /// estimated with fresh draws. Without: the first candidate at the fastest movement time.
+  ReachPlan Plan(const Eigen::Vector2d& start, int goal, double deadline_s, bool use_body_model,
+                 std::mt19937_64& rng);
+  /// Estimated P(success) of a given command: the mean GoalProbability over `n` draws of the
+  /// touch at the deadline (body model).
+  double EstimateSuccess(const Eigen::Vector2d& start, const Eigen::Vector2d& command, double movement_time_s,
+                         double deadline_s, int goal, int n, std::mt19937_64& rng);
+
+  const ImitationOptions& options() const { return options_; }
+  double min_movement_time_s() const { return t_min_; }
+
+ private:
+  const InstrumentLearner& instrument_;
+  const engine::BodyModel& body_;
+  double t_min_;
+  ImitationOptions options_;
+  engine::EntropyScorer predictor_;
+  // Per instrument component: log πₖ − ½ log|Σ_XX|, μ_X, Σ_XX⁻¹, μ_S and B = Σ_SX Σ_XX⁻¹.
+  struct Component {
+    double log_weight = 0;
+    Eigen::Vector2d mean_x;
+    Eigen::Matrix2d precision_x;
+    Eigen::VectorXd mean_s;
+    Eigen::MatrixXd slope;
+    Eigen::MatrixXd cov_s;  // Σ_S|X
+    double trace = 0, trace2 = 0;  // tr Σ_S|X, tr Σ_S|X²
+  };
+  std::vector<Component> components_;
 };
 
 /// One pairwise attempt.
 struct PairAttempt {
   int from = 0, to = 0;     ///< Goal indices (pair from→to of G^PW).
   double estimated = -1;    ///< The robot's estimated probability of success (−1: not estimated).
+  double on_time = -1;      ///< Its estimated probability of being done before the next note.
   bool success = false;     ///< Oracle: the next note was the goal's sound.
   double movement_time_s = 0;
   double time_available_s = 0;
+  Eigen::Vector2d start_K = Eigen::Vector2d::Zero();    ///< The touch the reach started from.
+  Eigen::Vector2d target_K = Eigen::Vector2d::Zero();   ///< The position of X(g) aimed at.
+  Eigen::Vector2d command_K = Eigen::Vector2d::Zero();  ///< The goal commanded.
+  Eigen::Vector2d touch_K = Eigen::Vector2d::Zero();    ///< The touch when the next note started.
+};
+
+/// One repetition of the whole sequence: from the robot truly on the first goal, every pair in
+/// turn until one fails (or the robot cannot go on) or the sequence is back on the first goal.
+struct SequenceAttempt {
+  int pairs_succeeded = 0;
+  bool success = false;  ///< All pairs succeeded.
 };
 
 /// Plays the sequence over and over in `world` until `options.attempts` pairwise attempts were
 /// made. `truth` is the demonstrated sequence (oracle only, to score attempts). The models are
-/// not changed.
+/// not changed. If `sequences` is given, it receives the repetitions of the whole sequence.
 std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instrument, const engine::BodyModel& body,
                                  const std::vector<sim::Sound>& truth, const ImitationOptions& options,
-                                 std::mt19937_64& rng);
+                                 std::mt19937_64& rng, std::vector<SequenceAttempt>* sequences = nullptr);
+
+/// Body learning by practice (paper §IV-B: "reaching movements associated with the goals that it
+/// needed to imitate"): `reaches` reaches of the sequence in the event clock, each from where the
+/// robot is to a position of X(next goal), perturbed by up to `perturbation_m` (so the model
+/// knows the commands a correction will send) with a movement time drawn from those that fit.
+/// Each reach teaches both parts of the body model: where and when it ended (eq. 7) and where it
+/// was when the next note started. `on_sample`, if given, is called after each reach was learnt
+/// (with both samples); returning false stops the practice.
+using PracticeObserver = std::function<bool(const engine::BodySample&, const engine::DeadlineSample&)>;
+void PracticeBody(SimWorld& world, const InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
+                  const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m = 0.025,
+                  const PracticeObserver& on_sample = {});
 
 /// Fig. 15: per run, explore, learn the body model, then imitate without and with it.
 struct ImitationExperimentOptions {
@@ -50,12 +151,17 @@ struct ImitationExperimentOptions {
   int body_reaches = 300;
   engine::BodyModelOptions body = LabBodyModelOptions();
   ImitationOptions imitation;
+  /// Draws per pair of the self-evaluation (0: none).
+  int self_evaluation_draws = 40;
 };
 
 struct ImitationRun {
   int run = 0;
   std::uint64_t seed = 0;
   std::vector<PairAttempt> without, with;
+  std::vector<SequenceAttempt> sequences_without, sequences_with;
+  /// The robot's self-evaluation (models alone) just before imitating with the body model.
+  SelfEvaluation self;
 };
 
 std::vector<ImitationRun> RunImitationExperiment(const ImitationExperimentOptions& options, const ProgressFn& progress = {});

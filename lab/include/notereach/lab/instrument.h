@@ -8,6 +8,7 @@
 
 #include "notereach/engine/active_learning.h"
 #include "notereach/engine/incremental_gmm.h"
+#include "notereach/engine/progress.h"
 #include "notereach/lab/world.h"
 
 namespace notereach::lab {
@@ -37,6 +38,14 @@ struct InstrumentOptions {
   double reach_margin_s = 0.05;
   /// ε of eqs. (5)–(6) as a fraction of the smallest distance between two different goals.
   double epsilon_fraction = 0.5;
+  /// Ends exploration by itself once learning has converged (paper §IV-D, Fig. 12): after every
+  /// sample the mean estimated precision over the goals (`plateau_draws` draws per goal) is fed
+  /// to an engine::PlateauDetector, and Explore stops at its plateau (or at the sample cap).
+  bool stop_on_plateau = false;
+  engine::PlateauOptions plateau;
+  int plateau_draws = 100;
+  /// Scored candidates kept in each Selection (positions and scores), for display; 0 keeps none.
+  int keep_candidates = 0;
 };
 
 /// The robot's instrument model and the goals it was shown.
@@ -47,6 +56,9 @@ class InstrumentLearner {
   InstrumentLearner(std::vector<Eigen::VectorXd> goals, const sim::Layout& layout, InstrumentOptions options = {});
 
   void AddSample(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound);
+  /// Replaces the model by a restored one (a snapshot); throws std::invalid_argument if its
+  /// dimension is not 2 + the goals' size.
+  void RestoreModel(engine::IncrementalGmm model);
   /// Algorithm 1 (or the random baseline) for the next position to explore.
   engine::Selection Choose(std::mt19937_64& rng, std::optional<std::chrono::steady_clock::time_point> deadline = {}) const;
 
@@ -81,12 +93,17 @@ struct ExplorationStep {
   sim::Sound truth;               ///< Oracle: what really sounded.
   engine::Selection selection;    ///< The decision made during this event.
   Reach reach;                    ///< The reach towards the chosen position.
+  /// With stop_on_plateau: the mean estimated precision after this sample, and whether the
+  /// plateau detector has fired (exploration ends after this sample). −1 / false otherwise.
+  double estimated_precision = -1;
+  bool plateau = false;
 };
 
 /// Runs exploration in `world` until `samples` samples are learnt (one per event: the touch at
-/// an event's start, paired with that event's sound once the next one has begun). Calls
-/// `on_sample` after each learnt sample; if it returns false, stops early.
-void Explore(SimWorld& world, InstrumentLearner& learner, int samples,
+/// an event's start, paired with that event's sound once the next one has begun), or, with
+/// `stop_on_plateau`, until the learning progress has died down. Calls `on_sample` after each
+/// learnt sample; if it returns false, stops early. Returns the samples learnt.
+int Explore(SimWorld& world, InstrumentLearner& learner, int samples,
              const std::function<bool(const ExplorationStep&)>& on_sample);
 
 /// Oracle-side real precision of goal i (paper §IV-A): the share of n draws of p(X|S=gᵢ) that lie

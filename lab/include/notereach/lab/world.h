@@ -80,7 +80,8 @@ class SimWorld {
   void WaitUntilEnd() { clock_.WaitUntilEnd(); }
 
   /// Renders `sounds`, perceives them and returns their sound vectors (the demonstration).
-  std::vector<HeardEvent> Listen(const std::vector<sim::Sound>& sounds);
+  /// If `audio` is given, it receives the rendering that was heard.
+  std::vector<HeardEvent> Listen(const std::vector<sim::Sound>& sounds, sim::Rendering* audio = nullptr);
 
   double now_s() const { return clock_.now_s(); }
   double event_end_s() const;
@@ -94,6 +95,8 @@ class SimWorld {
   /// The rest touch position now (K).
   Eigen::Vector2d touch_K() const { return rest_touch_K_; }
   std::mt19937_64& rng() { return reach_world_->rng(); }
+  /// The arm, controller and calibration (for display: joint readings, the calibration map).
+  sim::ReachWorld& reach_world() { return *reach_world_; }
   const WorldOptions& options() const { return options_; }
 
  private:

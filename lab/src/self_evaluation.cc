@@ -1,0 +1,111 @@
+#include "notereach/lab/self_evaluation.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <stdexcept>
+
+#include "notereach/lab/imitation.h"
+
+namespace notereach::lab {
+
+std::string DescribeLikelihood(double p) {
+  char number[16];
+  std::snprintf(number, sizeof number, "%.2f", p);
+  const char* word = p >= 0.7 ? "likely" : p >= 0.4 ? "uncertain" : "unlikely";
+  return std::string(word) + " (" + number + ")";
+}
+
+std::vector<double> GoalDurations(const InstrumentLearner& instrument) {
+  std::vector<double> out;
+  for (const Eigen::VectorXd& g : instrument.goals()) out.push_back(g.tail(1)[0]);
+  return out;
+}
+
+SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::BodyModel& body,
+                            const std::vector<double>& goal_durations_s, const sim::ControllerOptions& controller,
+                            std::mt19937_64& rng, int draws) {
+  return EvaluateSelf(instrument, body, goal_durations_s, controller, rng, draws, ImitationOptions{});
+}
+
+SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::BodyModel& body,
+                            const std::vector<double>& goal_durations_s, const sim::ControllerOptions& controller,
+                            std::mt19937_64& rng, int draws, const ImitationOptions& imitation) {
+  const int n = static_cast<int>(instrument.goals().size());
+  if (instrument.model().empty()) throw std::invalid_argument("EvaluateSelf: the instrument model is empty");
+  if (static_cast<int>(goal_durations_s.size()) != n) {
+    throw std::invalid_argument("EvaluateSelf: " + std::to_string(goal_durations_s.size()) + " durations for " +
+                                std::to_string(n) + " goals");
+  }
+  if (draws < 1) throw std::invalid_argument("EvaluateSelf: draws must be >= 1");
+  const double t_min = controller.min_movement_time_s;
+  ReachPlanner planner(instrument, body, t_min, imitation);
+  SelfEvaluation out;
+  std::vector<bool> found(static_cast<std::size_t>(n));
+  for (int g = 0; g < n; ++g) {
+    out.estimated_precision.push_back(instrument.EstimatedPrecision(g, std::max(draws, 100), rng));
+    found[static_cast<std::size_t>(g)] = !planner.Candidates(g, 4, rng).empty();
+  }
+  // The time a decision has after a note's onset when the arm is free: the note less the
+  // thinking; the arm may still be busy with the reach into the note, which shortens it more.
+  auto after_think = [&](int g) { return std::max(goal_durations_s[static_cast<std::size_t>(g)], t_min) - imitation.think_s; };
+  out.sequence_success = 1;
+  for (int a = 0; a < n; ++a) {
+    const int b = (a + 1) % n, prev = (a + n - 1) % n;
+    PairEstimate e{a, b, 0, ""};
+    double success = 0, on_time = 0;
+    int planned = 0;
+    if (found[static_cast<std::size_t>(a)] && found[static_cast<std::size_t>(b)]) {
+      for (int d = 0; d < draws; ++d) {
+        // The reach into a, from where the robot stood on a's predecessor.
+        Eigen::Vector2d start = Eigen::Vector2d::Zero();
+        double lateness = 0;
+        for (int attempt = 0; attempt < 5; ++attempt) {
+          const std::vector<Eigen::Vector2d> from = planner.Candidates(prev, 1, rng);
+          const Eigen::Vector2d origin = from.empty() ? instrument.SampleGoal(prev, 1, rng)[0] : from[0];
+          const double tau_prev = after_think(prev);
+          const ReachPlan into = planner.Plan(origin, a, tau_prev, imitation.use_body_model, rng);
+          start = body.SampleEndPositions(origin, into.command, into.movement_time_s, 1, rng)[0];
+          const engine::GaussianMixture dt = body.TimeError(origin, into.command, into.movement_time_s);
+          const double time_error = engine::MixtureSampler(dt).Draw(1, rng)(0, 0);
+          lateness = into.movement_time_s + time_error - tau_prev;
+          if (planner.SoundsLike(start, a)) break;
+        }
+        const double tau = after_think(a) - std::max(0.0, lateness - imitation.think_s);
+        if (tau <= 0.05) continue;  // the arm is still busy after a's note: the pair fails
+        const ReachPlan plan = planner.Plan(start, b, tau, imitation.use_body_model, rng);
+        success += imitation.use_body_model
+                       ? plan.success
+                       : planner.EstimateSuccess(start, plan.command, plan.movement_time_s, tau, b,
+                                                 imitation.estimate_samples, rng);
+        on_time += body.ProbabilityOnTime(start, plan.command, plan.movement_time_s, tau - plan.movement_time_s);
+        ++planned;
+      }
+      e.success = success / draws;
+    }
+    e.text = DescribeLikelihood(e.success);
+    if (e.success < 0.4) {
+      const std::string pair = std::to_string(a + 1) + "→" + std::to_string(b + 1);
+      if (!found[static_cast<std::size_t>(b)]) {
+        e.text += ": I have not found where goal " + std::to_string(b + 1) + " sounds yet";
+      } else if (!found[static_cast<std::size_t>(a)]) {
+        e.text += ": I have not found where goal " + std::to_string(a + 1) + " sounds yet";
+      } else if (planned < draws / 2 || on_time < 0.5 * planned) {
+        e.text += ": " + pair + " needs a faster reach than I can make";
+      } else {
+        e.text += ": my reaches for " + pair + " often end off goal " + std::to_string(b + 1);
+      }
+    }
+    out.sequence_success *= e.success;
+    out.pairs.push_back(std::move(e));
+  }
+  out.sequence_text = DescribeLikelihood(out.sequence_success);
+  if (out.sequence_success < 0.4 && !out.pairs.empty()) {
+    const auto hardest = std::min_element(out.pairs.begin(), out.pairs.end(),
+                                          [](const PairEstimate& x, const PairEstimate& y) { return x.success < y.success; });
+    out.sequence_text += ": the hardest step is " + std::to_string(hardest->from + 1) + "→" +
+                         std::to_string(hardest->to + 1);
+  }
+  return out;
+}
+
+}  // namespace notereach::lab

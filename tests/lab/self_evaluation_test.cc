@@ -1,0 +1,129 @@
+#include "notereach/lab/self_evaluation.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "notereach/lab/experiments.h"
+#include "notereach/lab/imitation.h"
+
+namespace notereach::lab {
+namespace {
+
+// A hand-made instrument model: goal 1 sounds around (5, 2) cm, goal 2 around (11, 2) cm, and
+// goal 3 was never heard. Sounds are 2-D: [one feature, IOI].
+InstrumentLearner HandMadeInstrument() {
+  std::vector<Eigen::VectorXd> goals = {Eigen::Vector2d(0.0, 0.5), Eigen::Vector2d(1.0, 0.5), Eigen::Vector2d(2.0, 1.0)};
+  InstrumentOptions o;
+  o.scale_bof = 0.2;
+  InstrumentLearner learner(goals, sim::Unimodal(), o);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (int i = 0; i < 60; ++i) {
+    const int g = i % 2;
+    const Eigen::Vector2d centre = g == 0 ? Eigen::Vector2d(0.05, 0.02) : Eigen::Vector2d(0.11, 0.02);
+    const double dx = 0.006 * n(rng), dy = 0.006 * n(rng), ds = 0.02 * n(rng);
+    learner.AddSample(centre + Eigen::Vector2d(dx, dy), goals[static_cast<std::size_t>(g)] + Eigen::Vector2d(ds, 0.0));
+  }
+  return learner;
+}
+
+TEST(ReachPlanner, GoalProbabilityFollowsTheInstrumentModel) {
+  const InstrumentLearner instrument = HandMadeInstrument();
+  const engine::BodyModel body;
+  ReachPlanner planner(instrument, body, 0.4, ImitationOptions{});
+  EXPECT_GT(planner.GoalProbability({0.05, 0.02}, 0), 0.95);
+  EXPECT_LT(planner.GoalProbability({0.05, 0.02}, 1), 0.05);
+  EXPECT_GT(planner.GoalProbability({0.11, 0.02}, 1), 0.95);
+  EXPECT_LT(planner.GoalProbability({0.11, 0.02}, 2), 0.05);
+  std::mt19937_64 rng(1);
+  EXPECT_TRUE(planner.Candidates(2, 4, rng).empty());
+  const std::vector<Eigen::Vector2d> c = planner.Candidates(1, 4, rng);
+  ASSERT_EQ(c.size(), 4u);
+  for (const auto& x : c) EXPECT_LT((x - Eigen::Vector2d(0.11, 0.02)).norm(), 0.03);
+}
+
+TEST(SelfEvaluation, SaysWhatItHasNotFoundAndMultipliesThePairs) {
+  const InstrumentLearner instrument = HandMadeInstrument();
+  const engine::BodyModel body;  // no reach yet: the priors
+  std::mt19937_64 rng(7);
+  const SelfEvaluation self = EvaluateSelf(instrument, body, GoalDurations(instrument), sim::ControllerOptions{}, rng, 20);
+  ASSERT_EQ(self.estimated_precision.size(), 3u);
+  EXPECT_GT(self.estimated_precision[0], 0.5);
+  ASSERT_EQ(self.pairs.size(), 3u);
+  double product = 1;
+  for (int i = 0; i < 3; ++i) {
+    const PairEstimate& p = self.pairs[static_cast<std::size_t>(i)];
+    EXPECT_EQ(p.from, i);
+    EXPECT_EQ(p.to, (i + 1) % 3);
+    EXPECT_GE(p.success, 0.0);
+    EXPECT_LE(p.success, 1.0);
+    EXPECT_FALSE(p.text.empty());
+    product *= p.success;
+  }
+  EXPECT_DOUBLE_EQ(self.sequence_success, product);
+  // 2→3 and 3→1 involve goal 3, which the robot never heard.
+  EXPECT_EQ(self.pairs[1].success, 0.0);
+  EXPECT_NE(self.pairs[1].text.find("I have not found where goal 3 sounds yet"), std::string::npos) << self.pairs[1].text;
+  EXPECT_NE(self.pairs[2].text.find("goal 3"), std::string::npos) << self.pairs[2].text;
+  EXPECT_NE(self.sequence_text.find("unlikely"), std::string::npos);
+  // 6 cm in 0.5 s with a 1 cm prior error on 4 cm keys: possible, not sure.
+  EXPECT_GT(self.pairs[0].success, 0.0);
+  std::vector<double> wrong = {0.5};
+  EXPECT_THROW(EvaluateSelf(instrument, body, wrong, sim::ControllerOptions{}, rng, 10), std::invalid_argument);
+}
+
+TEST(SelfEvaluation, DescribesLikelihoodsInWords) {
+  EXPECT_EQ(DescribeLikelihood(0.82), "likely (0.82)");
+  EXPECT_EQ(DescribeLikelihood(0.55), "uncertain (0.55)");
+  EXPECT_EQ(DescribeLikelihood(0.21), "unlikely (0.21)");
+}
+
+std::shared_ptr<const BagOfFeatures> Bof() {
+  static const auto bof = LearnWorldBof(WorldOptions{});
+  return bof;
+}
+
+RunSetup SetUpWith(const InstrumentOptions& io) {
+  ExperimentOptions o;
+  o.instrument = io;
+  return SetUpRun(o, 0, io.strategy, Bof());
+}
+
+TEST(Explore, StopsByItselfAtTheLearningPlateau) {
+  InstrumentOptions io;
+  io.candidates = 20;
+  io.stop_on_plateau = true;
+  io.plateau_draws = 30;
+  // A generous threshold: every sample is "flat", so the plateau comes at max(min_samples, patience + 1).
+  io.plateau = engine::PlateauOptions{.window = 5, .threshold = 1.0, .patience = 5, .min_samples = 12};
+  RunSetup s = SetUpWith(io);
+  int last = 0;
+  bool plateau = false;
+  const int learnt = Explore(*s.world, *s.learner, 200, [&](const ExplorationStep& step) {
+    last = step.sample;
+    plateau = step.plateau;
+    EXPECT_GE(step.estimated_precision, 0.0);
+    return true;
+  });
+  EXPECT_EQ(learnt, 12);
+  EXPECT_EQ(last, 12);
+  EXPECT_TRUE(plateau);
+  EXPECT_EQ(s.learner->model().num_samples(), 12);
+}
+
+TEST(Explore, WithoutPlateauDetectionRunsToTheCap) {
+  InstrumentOptions io;
+  io.candidates = 20;
+  io.plateau = engine::PlateauOptions{.window = 5, .threshold = 1.0, .patience = 5, .min_samples = 12};
+  RunSetup s = SetUpWith(io);  // stop_on_plateau = false
+  const int learnt = Explore(*s.world, *s.learner, 20, [&](const ExplorationStep& step) {
+    EXPECT_FALSE(step.plateau);
+    EXPECT_LT(step.estimated_precision, 0.0);
+    return true;
+  });
+  EXPECT_EQ(learnt, 20);
+}
+
+}  // namespace
+}  // namespace notereach::lab

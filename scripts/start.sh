@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds the release binary and runs the main program.
-# Until the lab server lands this runs the engine benchmark (notereach bench engine).
+# Installs what is missing, builds the release binary and the web UI, and starts the lab server
+# on http://localhost:8080 with the embedded sqlite database notereach.db (the README's first
+# quick-start command). Extra arguments go to `notereach serve` (e.g. --port 9000).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
 bash scripts/build.sh release
-exec ./build/release/server/notereach bench engine "$@"
+bash scripts/build-web.sh
+exec ./build/release/server/notereach serve --port 8080 --db notereach.db --web web/dist "$@"

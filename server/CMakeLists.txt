@@ -1,7 +1,11 @@
 # server/: joins engine, sim and lab; JSON codecs, CLI, HTTP/WebSocket (Boost.Beast), sqlite store,
 # sessions, jobs, auth. Sources under src/ (any depth) make one library; main.cc is the binary.
 file(GLOB_RECURSE server_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cc)
-add_library(server STATIC ${server_sources})
+# The OpenAPI description (server/api/openapi.json) is embedded in the binary.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/api/openapi.json NOTEREACH_OPENAPI_JSON)
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/api/openapi_embed.cc.in ${CMAKE_CURRENT_BINARY_DIR}/openapi_embed.cc @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/api/openapi.json)
+add_library(server STATIC ${server_sources} ${CMAKE_CURRENT_BINARY_DIR}/openapi_embed.cc)
 add_library(notereach::server ALIAS server)
 target_include_directories(server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                   PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)

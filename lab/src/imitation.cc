@@ -209,7 +209,7 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, ReachPla
 
 std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instrument, const engine::BodyModel& body,
                                  const std::vector<sim::Sound>& truth, const ImitationOptions& o, std::mt19937_64& rng,
-                                 std::vector<SequenceAttempt>* sequences) {
+                                 std::vector<SequenceAttempt>* sequences, const std::function<void(const Beat&)>& on_note) {
   const int n = static_cast<int>(instrument.goals().size());
   if (static_cast<int>(truth.size()) != n) throw std::invalid_argument("Imitate: one true sound per goal needed");
   if (instrument.model().empty()) throw std::invalid_argument("Imitate: the instrument model is empty");
@@ -227,6 +227,7 @@ std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instr
     repetition.reset();
   };
   const auto on_beat = [&](const Beat& beat) {
+    if (on_note) on_note(beat);
     if (pending) {
       pending->success = !beat.event.silent() && beat.event.sound == truth[static_cast<std::size_t>(pending->to)];
       pending->touch_K = beat.touch_K;

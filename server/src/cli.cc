@@ -62,6 +62,11 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html i
 Benchmarks:
   bench engine  [--budget-ms 300] [--components 50] [--dim-s 39] [--seed 1] [--out FILE]
   bench world   [--audio-s 120] [--reaches 40] [--steps 40] [--seed 1] [--out FILE]
+Server (docs/api.md; stops cleanly on SIGINT/SIGTERM):
+  serve         [--port 8080] [--bind 127.0.0.1] [--db notereach.db] [--web web/dist]
+                [--log-level info] [--admin-token T] [--threads 2] [--max-sessions 100]
+                [--allowed-origins URL,..] [--rate-per-s 50] [--rate-burst 100]
+  healthcheck   [--port 8080] [--host 127.0.0.1]   exit 0 if GET /api/v1/health answers 200
 Other:
   help, --help, --version
 )";
@@ -268,6 +273,8 @@ int RunCli(const std::vector<std::string>& args, std::istream& in, std::ostream&
     if (args[0] == "world") return cli::RunWorld(args, io, err);
     if (args[0] == "experiment") return cli::RunExperiment(args, io, err);
     if (args[0] == "bench") return Bench(args, io, err);
+    if (args[0] == "serve") return cli::RunServe(args, io, err);
+    if (args[0] == "healthcheck") return cli::RunHealthcheck(args, io, err);
     throw UsageError("unknown command '" + args[0] + "' (try 'notereach help')");
   } catch (const UsageError& e) {
     err << "notereach: error: " << e.what() << "\n";

@@ -117,3 +117,9 @@ namespace notereach::server::cli {
 /// `notereach experiment NAME ...` (cli_experiment.cc).
 int RunExperiment(const std::vector<std::string>& args, Io& io, std::ostream& err);
 }  // namespace notereach::server::cli
+
+namespace notereach::server::cli {
+/// `notereach serve ...` and `notereach healthcheck ...` (cli_serve.cc).
+int RunServe(const std::vector<std::string>& args, Io& io, std::ostream& err);
+int RunHealthcheck(const std::vector<std::string>& args, Io& io, std::ostream& err);
+}  // namespace notereach::server::cli

@@ -12,7 +12,8 @@ constexpr std::size_t kDrainChunkBytes = 16 * 1024;    // lingering close: disca
 constexpr std::size_t kMaxDrainBytes = 1 << 20;        // ... but no more than this
 constexpr std::string_view kServerName = "notereach";
 constexpr std::string_view kContentSecurityPolicy =
-    "default-src 'self'; connect-src 'self' ws: wss:; img-src 'self' data: blob:; media-src 'self' blob:";
+    "default-src 'self'; connect-src 'self' ws: wss:; img-src 'self' data: blob:; media-src 'self' blob:; "
+    "frame-ancestors 'self'";
 
 bool IEquals(std::string_view a, std::string_view b) { return beast::iequals(a, b); }
 
@@ -242,7 +243,7 @@ void HttpSession::DoWrite(Response response, bool head, bool close) {
   response_.set("X-Content-Type-Options", "nosniff");
   response_.set("Content-Security-Policy", kContentSecurityPolicy);
   response_.set("Referrer-Policy", "no-referrer");
-  response_.set(http::field::x_frame_options, "DENY");
+  response_.set(http::field::x_frame_options, "SAMEORIGIN");  // the experiments page frames its reports
   bool has_cache_control = false;
   for (const auto& [name, value] : response.headers) {
     if (IEquals(name, "Cache-Control")) has_cache_control = true;
@@ -250,7 +251,7 @@ void HttpSession::DoWrite(Response response, bool head, bool close) {
   if (!has_cache_control) response_.set(http::field::cache_control, "no-store");
   for (const auto& [name, value] : response.headers) {
     const std::string clean_name = Clean(name);
-    if (!clean_name.empty()) response_.insert(clean_name, Clean(value));
+    if (!clean_name.empty()) response_.set(clean_name, Clean(value));  // a handler's header replaces a default
   }
   if (!no_body) response_.body() = std::move(response.body);
   response_.keep_alive(!close);

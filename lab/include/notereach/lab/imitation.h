@@ -129,9 +129,11 @@ struct SequenceAttempt {
 /// Plays the sequence over and over in `world` until `options.attempts` pairwise attempts were
 /// made. `truth` is the demonstrated sequence (oracle only, to score attempts). The models are
 /// not changed. If `sequences` is given, it receives the repetitions of the whole sequence.
+/// `on_note`, if given, sees every note as it begins (what the robot plays, attempt or not).
 std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instrument, const engine::BodyModel& body,
                                  const std::vector<sim::Sound>& truth, const ImitationOptions& options,
-                                 std::mt19937_64& rng, std::vector<SequenceAttempt>* sequences = nullptr);
+                                 std::mt19937_64& rng, std::vector<SequenceAttempt>* sequences = nullptr,
+                                 const std::function<void(const Beat&)>& on_note = {});
 
 /// Body learning by practice (paper §IV-B: "reaching movements associated with the goals that it
 /// needed to imitate"): `reaches` reaches of the sequence in the event clock, each from where the

@@ -1,0 +1,94 @@
+#pragma once
+// The lab server: REST + WebSocket routes of docs/api.md over net::HttpServer, teaching sessions,
+// experiment jobs, auth, and the sqlite store. `notereach serve` runs one.
+
+#include <atomic>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <string>
+
+#include "app/teaching_session.h"
+#include "jobs/experiment_jobs.h"
+#include "net/http_server.h"
+#include "net/router.h"
+#include "store/store.h"
+
+namespace notereach::server::app {
+
+struct LabServerOptions {
+  net::ServerOptions http;
+  std::filesystem::path db = "notereach.db";
+  /// If set, creating (and listing all) sessions needs `Authorization: Bearer ADMIN`; the admin
+  /// may also act as the instructor of any session.
+  std::string admin_token;
+  int max_sessions = 100;
+  /// WebSocket clients following one session.
+  int max_followers_per_session = 256;
+  /// Experiments: the binary run as a child (default: this process's executable), and its caps.
+  std::filesystem::path experiment_binary;
+  std::filesystem::path experiment_dir;  ///< Default: next to the database, "<db>.experiments".
+  int max_running_experiments = 1;
+  int max_queued_experiments = 16;
+  SessionLimits session_limits;
+};
+
+/// The OpenAPI description served at /api/v1/openapi.json (server/openapi.json, embedded).
+const std::string& OpenApiText();
+
+class LabServer {
+ public:
+  explicit LabServer(LabServerOptions options);
+  ~LabServer();
+  LabServer(const LabServer&) = delete;
+  LabServer& operator=(const LabServer&) = delete;
+
+  /// Opens the store, restores every session, starts listening; returns the bound port.
+  std::uint16_t Start();
+  /// Stops jobs at a consistent point (everything acknowledged is stored), closes clients.
+  void Stop();
+  const std::string& instance_id() const { return instance_; }
+  /// (method, pattern) of every REST route (for the OpenAPI test).
+  std::vector<std::pair<std::string, std::string>> routes() const { return router_routes_; }
+
+ private:
+  enum class Role { kNone, kObserver, kInstructor };
+  struct Follower {
+    std::shared_ptr<net::WsConnection> connection;
+    std::string session;
+    bool authed = false;
+    Role role = Role::kNone;
+  };
+
+  net::Router BuildRouter();
+  net::WsHandlers BuildWs();
+  std::shared_ptr<TeachingSession> Find(const std::string& id);
+  /// The session of `request.params["id"]` if the bearer token opens it with at least `need`.
+  /// 401 without a valid token, 404 for another session's token or an unknown id, 403 for an
+  /// observer on a mutating route.
+  std::pair<std::shared_ptr<TeachingSession>, Role> Authorize(const net::Request& request, Role need);
+  Role RoleFor(const std::string& session_id, const std::string& token);
+  void Broadcast(const std::string& session_id, const nlohmann::json& message);
+  nlohmann::json Hello(const std::shared_ptr<TeachingSession>& session, Role role) const;
+  void OnExperimentUpdate(const jobs::JobUpdate& update);
+  nlohmann::json DescribeExperiment(const store::ExperimentRow& row) const;
+
+  LabServerOptions options_;
+  std::string instance_;
+  std::unique_ptr<store::Store> store_;
+  std::unique_ptr<jobs::ExperimentRunner> runner_;
+  std::unique_ptr<net::HttpServer> http_;
+  std::vector<std::pair<std::string, std::string>> router_routes_;
+
+  mutable std::mutex mutex_;  // sessions_, tokens_, followers_
+  std::map<std::string, std::shared_ptr<TeachingSession>> sessions_;
+  std::map<std::string, std::pair<std::string, Role>> tokens_;  // token hash → (session, role)
+  std::map<std::uint64_t, Follower> followers_;
+  std::map<std::string, double> experiment_eta_;  // experiment id → eta (s)
+  std::atomic<bool> stopped_{false};
+};
+
+}  // namespace notereach::server::app

@@ -1,0 +1,158 @@
+#pragma once
+// One teaching session of the lab server: its simulated world, the robot's models, the job that
+// runs (exploration, body learning, imitation) on the session's own worker thread, and its
+// persistence. Every sample is committed to the store before it is published to clients.
+
+#include <Eigen/Core>
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <random>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "notereach/engine/body_model.h"
+#include "notereach/lab/instrument.h"
+#include "notereach/lab/world.h"
+#include "store/store.h"
+
+namespace notereach::server::app {
+
+/// What a session is made of; fixed at creation.
+struct SessionConfig {
+  std::string layout_name;  ///< "unimodal", "multimodal" or the custom layout's name.
+  sim::Layout layout;
+  sim::Timbre timbre = sim::Timbre::kGuitar;
+  std::uint64_t seed = 1;
+  /// Paces the simulation against the wall clock (music at its real speed); false runs as fast
+  /// as it can (simulated time only).
+  bool realtime = true;
+  bool custom_layout = false;
+};
+nlohmann::json EncodeConfig(const SessionConfig& config);
+/// Throws std::invalid_argument naming the bad field.
+SessionConfig DecodeConfig(const nlohmann::json& j);
+
+/// A client request the session cannot honour in its current state (→ 409).
+struct Conflict : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+struct ExploreRequest {
+  engine::Strategy strategy = engine::Strategy::kPrior;
+  int samples = 200;
+  /// Candidates per decision (deterministic) if > 0, else `budget_ms` of wall time (anytime).
+  int candidates = 0;
+  double budget_ms = 300;
+  bool stop_on_plateau = false;
+};
+
+/// Limits of one session's work (named, configurable by the server).
+struct SessionLimits {
+  int max_samples_per_job = 5000;
+  int max_reaches_per_job = 2000;
+  int max_repetitions_per_job = 200;
+  int max_demonstration_notes = 32;
+  double max_demonstration_s = 30;
+  int snapshot_every = 50;       ///< Samples between model snapshots.
+  int eval_draws_real = 1000;    ///< Draws of p(X|S=g) for the real precision (paper: 1000).
+  int eval_draws_estimated = 200;
+  double state_rate_hz = 30;     ///< At most this many `state` messages per second.
+};
+
+class TeachingSession {
+ public:
+  using Emit = std::function<void(const nlohmann::json& message)>;
+
+  /// A new session (nothing stored yet: the caller stores its row first).
+  TeachingSession(std::string id, SessionConfig config, store::Store& store, Emit emit, SessionLimits limits = {});
+  ~TeachingSession();
+  TeachingSession(const TeachingSession&) = delete;
+  TeachingSession& operator=(const TeachingSession&) = delete;
+
+  /// Rebuilds the models from the store (latest snapshot + replay of later samples). A job that
+  /// was running when the server stopped is not restarted; the phase becomes "idle".
+  void Restore();
+
+  const std::string& id() const { return id_; }
+  const SessionConfig& config() const { return config_; }
+
+  /// The Session object of docs/api.md (role filled by the caller).
+  nlohmann::json Describe() const;
+  /// Perceives the demonstration, stores it, makes the goals. Throws Conflict while a job runs,
+  /// std::invalid_argument on a bad sequence, std::runtime_error if not heard as one event per note.
+  nlohmann::json Demonstrate(const std::vector<sim::Sound>& notes);
+  nlohmann::json DescribeDemonstration() const;  ///< Throws Conflict if there is none.
+  std::string DemonstrationWav() const;          ///< The WAV bytes heard; throws Conflict if none.
+
+  void StartExplore(const ExploreRequest& request);
+  void StartBody(int reaches);
+  void StartImitate(int repetitions, bool use_body_model);
+  /// Asks the running job to stop at its next event; returns at once. No-op if idle.
+  void Stop();
+  /// Stops the job and joins the worker (server shutdown: the state is consistent and stored).
+  void Shutdown();
+
+  nlohmann::json Evaluation();
+  nlohmann::json Curves() const;
+  /// n draws of p(X|S=g_goal) from the current instrument model.
+  nlohmann::json GoalSamples(int goal, int n);
+  std::uint64_t instrument_fingerprint() const;
+  std::uint64_t body_fingerprint() const;
+  bool busy() const { return running_.load(); }
+
+ private:
+  struct Published;  // immutable view of the models, swapped after each sample
+  void EnsureWorld();  // builds world_ (slow: learns the BoF model); worker or caller thread
+  void Launch(std::string kind, int total, std::function<void()> body);
+  void RunExplore(const ExploreRequest& request);
+  void RunBody(int reaches);
+  void RunImitate(int repetitions, bool use_body_model);
+  void Publish();  // copies the live models into a new Published (mutex_)
+  void Progress(int done, int total, bool finished = false);
+  void PaceUntil(double sim_t_s, const Eigen::Vector2d& from_K, const Eigen::Vector2d& to_K, double move_start_s,
+                 double move_end_s);
+  nlohmann::json StateMessage(double t_s, const Eigen::Vector2d& tip_K) const;
+  std::vector<double> RealPrecisions(const lab::InstrumentLearner& learner, std::mt19937_64& rng) const;
+  void SetPhase(const std::string& phase);
+
+  const std::string id_;
+  const SessionConfig config_;
+  store::Store& store_;
+  const Emit emit_;
+  const SessionLimits limits_;
+
+  // Worker-owned while a job runs (the caller thread owns them when idle, under job_mutex_).
+  std::mutex job_mutex_;
+  std::unique_ptr<lab::SimWorld> world_;
+  std::unique_ptr<lab::InstrumentLearner> learner_;
+  std::unique_ptr<engine::BodyModel> body_;
+  std::vector<sim::Sound> demonstration_;  // oracle
+  std::vector<double> goal_durations_s_;
+  std::int64_t instrument_seq_ = 0, body_seq_ = 0, trial_seq_ = 0;
+  std::mt19937_64 eval_rng_;
+  std::thread worker_;
+  std::atomic<bool> running_{false};
+  std::atomic<bool> stop_{false};
+  std::chrono::steady_clock::time_point pace_origin_wall_;
+  double pace_origin_sim_s_ = 0;
+  std::chrono::steady_clock::time_point last_state_sent_{};
+
+  // Shared with readers.
+  mutable std::mutex mutex_;
+  std::shared_ptr<const Published> published_;
+  std::string phase_ = "created";
+  std::string job_kind_;
+  int job_done_ = 0, job_total_ = 0;
+  bool interrupted_ = false;
+  std::vector<nlohmann::json> curve_;  // {"sample","real","estimated"} per instrument sample
+  std::optional<int> plateau_at_;
+};
+
+}  // namespace notereach::server::app

@@ -1,0 +1,112 @@
+// `notereach serve` (the lab server) and `notereach healthcheck` (for Docker's HEALTHCHECK).
+#include <signal.h>
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <chrono>
+#include <csignal>
+#include <iostream>
+#include <thread>
+
+#include "app/lab_server.h"
+#include "cli_common.h"
+
+namespace notereach::server::cli {
+namespace {
+
+namespace beast = boost::beast;
+namespace http = beast::http;
+using tcp = boost::asio::ip::tcp;
+
+std::filesystem::path DefaultWebRoot() {
+  // Next to the source tree when run from a build directory, else the installed location.
+  for (const char* candidate : {"web/dist", "../web/dist", "../../web/dist", "/opt/notereach/web"}) {
+    if (std::filesystem::exists(std::filesystem::path(candidate) / "index.html")) return candidate;
+  }
+  return "web/dist";
+}
+
+}  // namespace
+
+int RunServe(const std::vector<std::string>& args, Io&, std::ostream& err) {
+  const Options o(args, 1, {"port", "bind", "db", "web", "log-level", "admin-token", "threads", "max-sessions",
+                            "allowed-origins", "rate-per-s", "rate-burst", "read-timeout-ms", "idle-timeout-ms"});
+  app::LabServerOptions options;
+  options.http.port = static_cast<std::uint16_t>(o.integer("port", 8080, 0, 65535));
+  options.http.bind = o.get("bind", "127.0.0.1");
+  options.http.threads = static_cast<int>(o.integer("threads", 2, 1, 64));
+  options.http.web_root = o.has("web") ? std::filesystem::path(o.get("web")) : DefaultWebRoot();
+  options.http.limits.rate_per_s = o.number("rate-per-s", options.http.limits.rate_per_s);
+  options.http.limits.rate_burst = o.number("rate-burst", options.http.limits.rate_burst);
+  options.http.limits.read_timeout = std::chrono::milliseconds(o.integer("read-timeout-ms", options.http.limits.read_timeout.count(), 100, 3600000));
+  options.http.limits.idle_timeout = std::chrono::milliseconds(o.integer("idle-timeout-ms", options.http.limits.idle_timeout.count(), 100, 3600000));
+  if (o.has("allowed-origins")) {
+    std::string list = o.get("allowed-origins");
+    for (std::size_t start = 0; start <= list.size();) {
+      const std::size_t comma = std::min(list.find(',', start), list.size());
+      if (comma > start) options.http.allowed_origins.push_back(list.substr(start, comma - start));
+      start = comma + 1;
+    }
+  }
+  options.db = o.get("db", "notereach.db");
+  options.admin_token = o.get("admin-token", "");
+  options.max_sessions = static_cast<int>(o.integer("max-sessions", options.max_sessions, 1, 100000));
+  const std::string level = o.get("log-level", "info");
+  if (level != "debug" && level != "info" && level != "warn" && level != "error") {
+    throw UsageError("--log-level must be debug, info, warn or error");
+  }
+
+  // SIGINT/SIGTERM: stop at a consistent point. Blocked here (inherited by every thread), waited
+  // for below with sigwait, so no handler runs inside the server's threads.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGINT);
+  sigaddset(&signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  std::signal(SIGPIPE, SIG_IGN);
+
+  app::LabServer server(options);
+  const std::uint16_t port = server.Start();
+  // One structured line for people and scripts (tests read the port from it).
+  err << "{\"level\":\"info\",\"msg\":\"listening\",\"url\":\"http://" << options.http.bind << ":" << port
+      << "/\",\"port\":" << port << ",\"db\":\"" << options.db.string() << "\",\"web\":\""
+      << options.http.web_root.string() << "\",\"instance\":\"" << server.instance_id() << "\"}" << std::endl;
+  int sig = 0;
+  sigwait(&signals, &sig);
+  err << "{\"level\":\"info\",\"msg\":\"stopping\",\"signal\":" << sig << "}" << std::endl;
+  server.Stop();
+  err << "{\"level\":\"info\",\"msg\":\"stopped\"}" << std::endl;
+  return 0;
+}
+
+int RunHealthcheck(const std::vector<std::string>& args, Io& io, std::ostream& err) {
+  const Options o(args, 1, {"port", "host", "timeout-ms"});
+  const std::string host = o.get("host", "127.0.0.1");
+  const std::string port = std::to_string(o.integer("port", 8080, 1, 65535));
+  const auto timeout = std::chrono::milliseconds(o.integer("timeout-ms", 3000, 10, 600000));
+  boost::asio::io_context ioc;
+  tcp::resolver resolver(ioc);
+  beast::tcp_stream stream(ioc);
+  stream.expires_after(timeout);
+  beast::error_code ec;
+  const auto endpoints = resolver.resolve(host, port, ec);
+  if (!ec) stream.connect(endpoints, ec);
+  http::request<http::empty_body> req{http::verb::get, "/api/v1/health", 11};
+  req.set(http::field::host, host);
+  if (!ec) http::write(stream, req, ec);
+  beast::flat_buffer buffer;
+  http::response<http::string_body> res;
+  if (!ec) http::read(stream, buffer, res, ec);
+  if (ec) throw std::runtime_error("healthcheck: http://" + host + ":" + port + "/api/v1/health: " + ec.message());
+  if (res.result_int() != 200) {
+    throw std::runtime_error("healthcheck: status " + std::to_string(res.result_int()));
+  }
+  io.Write("-", res.body() + "\n");
+  (void)err;
+  return 0;
+}
+
+}  // namespace notereach::server::cli

@@ -1,14 +1,35 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds, and runs every test: the dev preset (warnings as errors)
-# and the asan-ubsan preset. This is the README's second quick-start command and what CI runs.
+# Installs what is missing, builds, and runs every test (the README's second quick-start command
+# and what CI runs):
+#   dev        warnings as errors; the whole suite (engine, sim, lab, server incl. crash and load)
+#   asan-ubsan the whole suite but the timing-bound load tests, under Address/UB sanitizers
+#   tsan       the server's concurrency tests under ThreadSanitizer
+#   web        the browser lab: unit tests, Dockerfile check, end-to-end in Debian's chromium
+# NOTEREACH_TEST_PRESETS="dev web" runs a subset.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-presets=(dev asan-ubsan)
+presets=(dev asan-ubsan tsan web)
 [[ -n "${NOTEREACH_TEST_PRESETS:-}" ]] && read -r -a presets <<<"$NOTEREACH_TEST_PRESETS"
+start=$SECONDS
 for preset in "${presets[@]}"; do
-  echo "== build ($preset)" >&2
-  bash scripts/build.sh "$preset"
-  echo "== test ($preset)" >&2
-  ctest --preset "$preset"
+  echo "== $preset (at $((SECONDS - start)) s)" >&2
+  case "$preset" in
+    dev)
+      bash scripts/build.sh dev
+      ctest --preset dev --output-on-failure ;;
+    asan-ubsan)
+      bash scripts/build.sh asan-ubsan
+      ctest --preset asan-ubsan --output-on-failure -E 'LabLoad' ;;
+    tsan)
+      cmake --preset tsan >/dev/null
+      cmake --build --preset tsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target server_tests
+      TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" build/tsan/tests/server_tests \
+        --gtest_filter='*Concurren*:StoreConcurrencyTest.*:NetWebSocketTest.*:NetServerTest.*:LabServerTest.FullTeachingFlow*:LabServerTest.ConflictsAreReportedNotQueued:ExperimentRunner.CancelKillsARunningChild' ;;
+    web)
+      [[ -x build/dev/server/notereach ]] || bash scripts/build.sh dev
+      bash scripts/test-web.sh build/dev/server/notereach ;;
+    *) echo "test.sh: unknown preset '$preset'" >&2; exit 2 ;;
+  esac
 done
+echo "== all tests passed in $((SECONDS - start)) s" >&2

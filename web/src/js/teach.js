@@ -1,0 +1,462 @@
+// The teaching page: wires the session forms, the WebSocket stream, the REST calls and the views.
+// All state lives in one store (lib/store.js); views redraw from it once per animation frame.
+import { api, fetchAll, ApiError } from './api.js';
+import { Stream } from './stream.js';
+import { KeyboardView, ScatterView } from './keyboard.js';
+import { CurvesChart, drawErrorHistogram } from './charts.js';
+import { ThreeView } from './three-view.js';
+import { playWav, pluck } from './audio.js';
+import { initialState, reduce, canControl, successByPair } from '../lib/store.js';
+import { parseSequence, formatSequence, SequenceError } from '../lib/sequence.js';
+import { parseHash, formatHash, observerLink, streamUrl } from '../lib/url.js';
+import { armPolyline } from '../lib/layout.js';
+import { percent, median, fractionAbove, progressFraction } from '../lib/stats.js';
+
+const $ = (id) => document.getElementById(id);
+const kScatterEverySamples = 5;
+const kScatterN = 300;
+const kStoreKey = 'notereach.sessions';
+
+let state = initialState();
+let session = null; // {id, token, observer_token?}
+let stream = null;
+let frame = 0;
+let drawn = {};
+const scatterData = new Map();
+
+const keyboard = new KeyboardView($('kbd'), { onKey: addKey });
+const scatter = new ScatterView($('scatter'));
+const curves = new CurvesChart($('curves'));
+const three = new ThreeView($('three'));
+
+function dispatch(msg) {
+  const next = reduce(state, msg);
+  if (next === state) return;
+  state = next;
+  if (!frame) frame = requestAnimationFrame(render);
+}
+
+// ---------- errors ----------
+function showError(err) {
+  const text = err instanceof ApiError || err instanceof SequenceError ? err.message : String(err?.message ?? err);
+  const div = document.createElement('div');
+  div.className = 'error';
+  div.textContent = text;
+  if (err instanceof ApiError && err.status === 0) div.dataset.network = '1';
+  const close = document.createElement('button');
+  close.type = 'button';
+  close.textContent = '×';
+  close.setAttribute('aria-label', 'dismiss error');
+  close.addEventListener('click', () => div.remove());
+  div.append(close);
+  $('errors').append(div);
+  while ($('errors').children.length > 4) $('errors').firstChild.remove();
+}
+async function guarded(fn) {
+  try {
+    return await fn();
+  } catch (e) {
+    showError(e);
+    return undefined;
+  }
+}
+
+// ---------- sessions ----------
+function remember(id, tokens) {
+  const all = JSON.parse(localStorage.getItem(kStoreKey) ?? '{}');
+  all[id] = { ...(all[id] ?? {}), ...tokens, at: Date.now() };
+  localStorage.setItem(kStoreKey, JSON.stringify(all));
+  localStorage.setItem(`${kStoreKey}.last`, id);
+}
+function recall(id) {
+  return JSON.parse(localStorage.getItem(kStoreKey) ?? '{}')[id] ?? null;
+}
+
+async function createSession(ev) {
+  ev.preventDefault();
+  await guarded(async () => {
+    const seed = Number($('seed').value);
+    const body = { layout: $('layout').value, timbre: $('timbre').value, seed: Number.isInteger(seed) ? seed : 1, realtime: !$('fast').checked };
+    const r = await api('POST', '/api/v1/sessions', { body });
+    remember(r.id, { token: r.token, observer_token: r.observer_token });
+    openSession(r.id, r.token);
+  });
+}
+
+function openSession(id, token) {
+  if (stream) stream.close();
+  const known = recall(id);
+  session = { id, token, observer_token: known && known.token === token ? known.observer_token : null };
+  if (!known) remember(id, { token });
+  history.replaceState(null, '', formatHash({ session: id, token }));
+  state = reduce(initialState(), { type: 'connection', status: 'connecting' });
+  scatterData.clear();
+  drawn = {};
+  $('session-info').hidden = false;
+  $('session-id').textContent = id;
+  $('open-id').value = id;
+  $('open-token').value = token;
+  stream = new Stream({
+    url: () => streamUrl(location, id, token),
+    onMessage: onStreamMessage,
+    onStatus: (status, attempts, why) => {
+      dispatch({ type: 'connection', status, attempts });
+      if (why) showError(why);
+    },
+  });
+  stream.connect();
+  guarded(resync);
+}
+
+// Everything the page shows, fetched again from the server (after connect and every reconnect).
+async function resync() {
+  if (!session) return;
+  const { id, token } = session;
+  const s = await api('GET', `/api/v1/sessions/${id}`, { token });
+  dispatch({ type: 'session', session: s });
+  const tasks = [
+    api('GET', `/api/v1/sessions/${id}/curves`, { token }).then((c) => dispatch({ type: 'curves', curves: c })),
+    fetchAll(`/api/v1/sessions/${id}/body-samples`, 'samples', token).then((b) => dispatch({ type: 'body-samples', samples: b, reset: true })),
+    fetchAll(`/api/v1/sessions/${id}/trials`, 'trials', token).then((t) => dispatch({ type: 'trials', trials: t, reset: true })),
+  ];
+  if (s.phase !== 'created') {
+    tasks.push(api('GET', `/api/v1/sessions/${id}/demonstration`, { token }).then((d) => {
+      dispatch({ type: 'demonstration', demonstration: d });
+      return Promise.all([refreshScatter(true), refreshEvaluation(true)]);
+    }).catch((e) => { if (!(e instanceof ApiError && e.status === 404)) throw e; }));
+  }
+  await Promise.all(tasks);
+}
+
+function onStreamMessage(msg) {
+  dispatch(msg);
+  switch (msg.type) {
+    case 'hello':
+      if (state.reconnected || state.serverRestarted) {
+        for (const el of document.querySelectorAll('#errors [data-network]')) el.remove(); // stale: the server is back
+        guarded(resync);
+      }
+      break;
+    case 'metrics':
+      throttle('curves', 1000, refreshCurves);
+      throttle('evaluation', 2000, () => refreshEvaluation());
+      if (state.samplesSinceScatter >= kScatterEverySamples) throttle('scatter', 1000, () => refreshScatter());
+      break;
+    case 'sample':
+      if (msg.kind === 'instrument' && state.samplesSinceScatter >= kScatterEverySamples) throttle('scatter', 1000, () => refreshScatter());
+      if (msg.kind === 'trial') throttle('evaluation', 2000, () => refreshEvaluation());
+      break;
+    case 'progress':
+      if (msg.finished) {
+        guarded(async () => {
+          await refreshCurves();
+          await refreshEvaluation(true);
+          await refreshScatter(true);
+          const s = await api('GET', `/api/v1/sessions/${session.id}`, { token: session.token });
+          dispatch({ type: 'session', session: s });
+        });
+      }
+      break;
+    case 'error':
+      showError(`${msg.title}: ${msg.detail}`);
+      break;
+    default:
+  }
+}
+
+const throttles = new Map();
+function throttle(name, ms, fn) {
+  const t = throttles.get(name) ?? { last: 0, timer: null };
+  throttles.set(name, t);
+  if (t.timer) return;
+  const wait = Math.max(0, t.last + ms - Date.now());
+  t.timer = setTimeout(() => {
+    t.timer = null;
+    t.last = Date.now();
+    guarded(fn);
+  }, wait);
+}
+
+async function refreshCurves() {
+  const c = await api('GET', `/api/v1/sessions/${session.id}/curves`, { token: session.token });
+  dispatch({ type: 'curves', curves: c });
+}
+async function refreshEvaluation(force) {
+  if (!state.demonstration && !force) return;
+  const e = await api('GET', `/api/v1/sessions/${session.id}/evaluation`, { token: session.token });
+  dispatch({ type: 'evaluation', evaluation: e });
+}
+let scatterBusy = false;
+let scatterVersion = 0;
+async function refreshScatter(force) {
+  const d = state.demonstration;
+  if (!d || scatterBusy || state.instrumentSamples === 0) return; // no model to sample yet
+  scatterBusy = true;
+  try {
+    dispatch({ type: 'scatter-refreshed' });
+    const replies = await Promise.all(d.goals.map((g, i) => api('GET', `/api/v1/sessions/${session.id}/model/instrument/samples?goal=${g.index ?? i}&n=${kScatterN}`, { token: session.token })));
+    replies.forEach((r, i) => scatterData.set(i, r.positions ?? []));
+    scatterVersion += 1;
+    if (!frame) frame = requestAnimationFrame(render);
+  } finally {
+    scatterBusy = false;
+  }
+}
+
+// ---------- controls ----------
+function addKey(i) {
+  const k = state.layout?.keys[i];
+  if (!k) return;
+  const input = $('sequence');
+  const cur = input.value.trim();
+  input.value = `${cur ? `${cur} ` : ''}${formatSequence([{ note: k.note, duration: k.duration_s }])}`;
+  validateSequence();
+  try {
+    pluck(k.note, k.duration_s);
+  } catch {
+    /* no audio: fine */
+  }
+}
+function validateSequence() {
+  const msg = $('seq-msg');
+  try {
+    const notes = parseSequence($('sequence').value);
+    msg.textContent = `${notes.length} notes, ${notes.reduce((a, n) => a + n.duration, 0).toFixed(2)} s`;
+    msg.classList.remove('bad');
+    return notes;
+  } catch (e) {
+    msg.textContent = e.message;
+    msg.classList.add('bad');
+    return null;
+  }
+}
+
+async function demonstrate(ev) {
+  ev.preventDefault();
+  const notes = validateSequence();
+  if (!notes) return;
+  await guarded(async () => {
+    const d = await api('POST', `/api/v1/sessions/${session.id}/demonstration`, { token: session.token, body: { sequence: formatSequence(notes) } });
+    dispatch({ type: 'demonstration', demonstration: d });
+    scatterData.clear();
+    const s = await api('GET', `/api/v1/sessions/${session.id}`, { token: session.token });
+    dispatch({ type: 'session', session: s });
+    await refreshEvaluation(true);
+  });
+}
+
+async function play() {
+  await guarded(async () => {
+    const res = await api('GET', `/api/v1/sessions/${session.id}/demonstration.wav`, { token: session.token, raw: true });
+    const secs = await playWav(await res.arrayBuffer());
+    $('play').dataset.played = secs.toFixed(2);
+  });
+}
+
+async function post(path, body) {
+  return guarded(() => api('POST', `/api/v1/sessions/${session.id}/${path}`, { token: session.token, body }));
+}
+
+function wire() {
+  $('create-form').addEventListener('submit', createSession);
+  $('open-form').addEventListener('submit', (ev) => {
+    ev.preventDefault();
+    const id = $('open-id').value.trim();
+    const token = $('open-token').value.trim();
+    if (id && token) openSession(id, token);
+    else showError('give a session id and its token');
+  });
+  $('copy-link').addEventListener('click', async () => {
+    $('observer-link').select();
+    try {
+      await navigator.clipboard.writeText($('observer-link').value);
+    } catch {
+      document.execCommand?.('copy');
+    }
+  });
+  $('demo-form').addEventListener('submit', demonstrate);
+  $('sequence').addEventListener('input', validateSequence);
+  $('clear-seq').addEventListener('click', () => {
+    $('sequence').value = '';
+    validateSequence();
+  });
+  $('play').addEventListener('click', play);
+  $('explore-form').addEventListener('submit', (ev) => {
+    ev.preventDefault();
+    post('explore', { strategy: $('strategy').value, samples: Number($('samples').value), budget_ms: Number($('budget').value) });
+  });
+  $('stop').addEventListener('click', () => post('stop'));
+  $('body-form').addEventListener('submit', (ev) => {
+    ev.preventDefault();
+    post('body', { reaches: Number($('reaches').value) });
+  });
+  $('imitate-form').addEventListener('submit', (ev) => {
+    ev.preventDefault();
+    post('imitate', { repetitions: Number($('repetitions').value), use_body_model: $('use-body').checked });
+  });
+  window.addEventListener('hashchange', () => {
+    const h = parseHash(location.hash);
+    if (h.session && h.token && (h.session !== session?.id || h.token !== session?.token)) openSession(h.session, h.token);
+  });
+}
+
+// ---------- render (once per animation frame) ----------
+function render() {
+  frame = 0;
+  const s = state;
+  // connection badge and banner
+  const conn = $('conn');
+  conn.textContent = { idle: 'not connected', connecting: 'connecting…', open: 'live', reconnecting: `reconnecting… (try ${s.attempts})`, closed: 'disconnected' }[s.connection] ?? s.connection;
+  conn.dataset.status = s.connection;
+  const banner = $('banner');
+  if (s.connection === 'reconnecting') {
+    banner.hidden = false;
+    banner.className = 'banner warn';
+    banner.textContent = 'Connection to the server lost — reconnecting…';
+  } else if (s.reconnected) {
+    banner.hidden = false;
+    banner.className = 'banner ok';
+    banner.textContent = s.serverRestarted ? 'Reconnected — the server restarted; the page resynchronised from its state.' : 'Reconnected — the page resynchronised from the server.';
+    clearTimeout(render.bannerTimer);
+    render.bannerTimer = setTimeout(() => dispatch({ type: 'dismiss-reconnected' }), 8000);
+  } else {
+    banner.hidden = true;
+  }
+  if (!s.session) return;
+  // session info and role
+  const ctl = canControl(s);
+  if (drawn.role !== s.role) {
+    drawn.role = s.role;
+    $('role').textContent = s.role === 'observer' ? 'observer (read only)' : s.role ?? '';
+    $('role').dataset.role = s.role ?? '';
+    document.body.classList.toggle('observer', s.role === 'observer');
+    for (const el of document.querySelectorAll('.ctl')) el.disabled = !ctl;
+    keyboard.setEnabled(ctl);
+    const link = s.role === 'observer' ? location.href : session.observer_token ? observerLink(location.href, session.id, session.observer_token) : '';
+    $('observer-link').value = link || '(the observer token is known only to the page that created the session)';
+  }
+  const busy = Boolean(s.job);
+  $('phase').textContent = s.phase ?? '–';
+  const c = s.session.counts ?? {};
+  $('counts').textContent = `${s.instrumentSamples} instrument samples · ${Math.max(c.body_samples ?? 0, s.bodyErrors.length)} reaches · ${Math.max(c.trials ?? 0, s.trials.length)} trials`;
+  if (ctl) {
+    $('explore').disabled = busy || !s.demonstration;
+    $('imitate').disabled = busy || !s.demonstration;
+    $('learn-body').disabled = busy;
+    $('demonstrate').disabled = busy;
+    $('stop').disabled = !busy;
+  }
+  $('play').disabled = !s.demonstration;
+  // job progress
+  const prog = $('job-progress');
+  prog.value = progressFraction(s.job);
+  $('job-text').textContent = s.job ? `${s.job.kind}: ${s.job.done} / ${s.job.total}` : 'idle';
+  // keyboard + arm
+  if (s.layout) {
+    keyboard.setLayout(s.layout, s.arm?.links?.[0]);
+    keyboard.draw({ arm: s.arm, candidates: s.candidates, lit: s.lit });
+    three.setLayout(s.layout);
+    three.update({ arm: s.arm, lit: s.lit, poly: armPolyline(s.layout, s.arm) });
+  }
+  const cand = s.candidates;
+  $('cand-info').textContent = cand
+    ? `${cand.scored} candidates scored in the time left (${(cand.time_left_s ?? 0).toFixed(2)} s to the next note); ${cand.positions.length} shown`
+    : s.job ? `${s.job.kind}…` : 'no candidates (not exploring)';
+  // demonstration and goals
+  if (drawn.demo !== s.demonstration) {
+    drawn.demo = s.demonstration;
+    const ol = $('goals');
+    ol.replaceChildren();
+    if (s.demonstration) {
+      if (ctl && document.activeElement !== $('sequence')) $('sequence').value = s.demonstration.sequence;
+      s.demonstration.goals.forEach((g) => {
+        const li = document.createElement('li');
+        li.textContent = `goal ${g.index + 1}: IOI ${Number(g.ioi_s).toFixed(3)} s — heard as ${g.heard_as ?? '?'}`;
+        ol.append(li);
+      });
+    } else {
+      ol.innerHTML = '<li class="muted">no demonstration yet</li>';
+    }
+  }
+  scatter.setGoals(s.layout, s.demonstration?.goals ?? null, s.demonstration?.notes ?? []);
+  if (drawn.scatterVersion !== scatterVersion || drawn.scatterGoals !== s.demonstration) {
+    drawn.scatterGoals = s.demonstration;
+    drawn.scatterVersion = scatterVersion;
+    for (const [g, pts] of scatterData) scatter.setSamples(g, pts);
+  }
+  // curves
+  if (drawn.curves !== s.curves) {
+    drawn.curves = s.curves;
+    curves.setData(s.curves.points, s.curves.plateau_at);
+    const last = s.curves.points.at(-1);
+    $('curve-info').textContent = last
+      ? `after ${last.sample} samples: real ${percent(last.real)}, estimated ${percent(last.estimated)}${s.curves.plateau_at !== null ? ` · plateau at ${s.curves.plateau_at} samples` : ''}`
+      : 'no samples yet';
+  }
+  if (drawn.metrics !== s.metrics && s.metrics) {
+    drawn.metrics = s.metrics;
+    const tb = $('goal-precision').tBodies[0];
+    tb.replaceChildren(...s.metrics.goals.map((g) => row([`goal ${g.index + 1}`, percent(g.estimated_precision), percent(g.real_precision)])));
+  }
+  // body model
+  if (drawn.body !== s.bodyErrors || drawn.trials !== s.trials) {
+    drawn.body = s.bodyErrors;
+    const withCorr = s.trials.filter((t) => t.use_body_model && typeof t.error_mm === 'number').map((t) => t.error_mm);
+    const without = s.bodyErrors.concat(s.trials.filter((t) => t.use_body_model === false && typeof t.error_mm === 'number').map((t) => t.error_mm));
+    drawErrorHistogram($('body-hist'), without, withCorr);
+    const withTr = s.trials.filter((t) => t.use_body_model);
+    const noTr = s.trials.filter((t) => t.use_body_model === false);
+    const rate = (l) => (l.length ? l.filter((t) => t.success).length / l.length : null);
+    $('body-info').textContent = s.bodyErrors.length
+      ? `${s.bodyErrors.length} reaches: median error ${median(s.bodyErrors).toFixed(1)} mm, ${percent(fractionAbove(s.bodyErrors, 10))} miss by more than 1 cm. Imitation success with the body model ${percent(rate(withTr))} (${withTr.length} trials), without ${percent(rate(noTr))} (${noTr.length}).`
+      : 'no reaches yet: learn the body model';
+  }
+  // evaluation
+  if (drawn.evaluation !== s.evaluation && s.evaluation) {
+    drawn.evaluation = s.evaluation;
+    const e = s.evaluation;
+    const tb = $('eval').tBodies[0];
+    tb.replaceChildren(...e.pairs.map((p) => row([`${p.from + 1} → ${p.to + 1}`, percent(p.estimated_success), p.observed_success === null ? `– (${p.attempts} tries)` : `${percent(p.observed_success)} (${p.attempts})`, p.text], p.estimated_success >= 0.5 ? 'likely' : 'unlikely')));
+    if (!e.pairs.length) tb.replaceChildren(row(['–', '–', '–', 'demonstrate a sequence first']));
+    $('eval-seq').textContent = e.sequence ? `Whole sequence: ${e.sequence.text}${e.sequence.observed_success !== null && e.sequence.observed_success !== undefined ? ` · observed ${percent(e.sequence.observed_success)}` : ''} · after ${e.samples} samples${e.plateau_at !== null ? `, plateau at ${e.plateau_at}` : ''}` : '';
+  }
+  // imitation: heard notes and success per pair
+  if (drawn.lastEvent !== s.lastEvent && s.lastEvent) {
+    drawn.lastEvent = s.lastEvent;
+    const ev = s.lastEvent;
+    $('heard').textContent = `♪ ${ev.note ?? 'silence'} (${ev.duration_s} s) — ${ev.phase ?? ''} note ${ev.index + 1}`;
+  }
+  if (drawn.trials !== s.trials) {
+    drawn.trials = s.trials;
+    const tb = $('pairs').tBodies[0];
+    tb.replaceChildren(...successByPair(s.trials).map((p) => row([`${p.from + 1} → ${p.to + 1}`, p.use_body_model ? 'with' : 'without', percent(p.rate), String(p.attempts)])));
+  }
+}
+
+function row(cells, cls) {
+  const tr = document.createElement('tr');
+  if (cls) tr.className = cls;
+  for (const c of cells) {
+    const td = document.createElement('td');
+    td.textContent = c;
+    tr.append(td);
+  }
+  return tr;
+}
+
+// ---------- start ----------
+wire();
+validateSequence();
+for (const el of document.querySelectorAll('.ctl')) el.disabled = true;
+const h = parseHash(location.hash);
+if (h.session && h.token) {
+  openSession(h.session, h.token);
+} else {
+  const last = localStorage.getItem(`${kStoreKey}.last`);
+  const known = last ? recall(last) : null;
+  if (known?.token) {
+    $('open-id').value = last;
+    $('open-token').value = known.token;
+  }
+}
+window.notereach = { get state() { return state; } }; // for the end-to-end test and the curious

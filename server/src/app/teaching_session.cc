@@ -798,6 +798,7 @@ void TeachingSession::RunExplore(const ExploreRequest& r) {
            {"t_s", world_->now_s()},
            {"note", step.truth.note.empty() ? json(nullptr) : json(step.truth.note)},
            {"duration_s", step.truth.duration_s},
+           {"key", key ? json(*key) : json(nullptr)},
            {"phase", "exploring"}});
     emit_(shown);
     json cands = json::array();
@@ -907,6 +908,9 @@ void TeachingSession::RunImitate(int repetitions, bool use_body_model) {
                             {"use_body_model", o.use_body_model},
                             {"movement_time_s", a.movement_time_s},
                             {"time_available_s", a.time_available_s},
+                            {"target", Point(a.target_K)},
+                            {"reached", Point(a.touch_K)},
+                            {"error_mm", 1000 * (a.touch_K - a.target_K).norm()},
                             {"repetition", first_repetition + rep}};
       store_.AppendSample(store::SampleRow{id_, "trial", seq, payload.dump(), NowMs()});
       trial_seq_ = seq;

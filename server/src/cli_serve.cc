@@ -39,6 +39,12 @@ int RunServe(const std::vector<std::string>& args, Io&, std::ostream& err) {
   options.http.bind = o.get("bind", "127.0.0.1");
   options.http.threads = static_cast<int>(o.integer("threads", 2, 1, 64));
   options.http.web_root = o.has("web") ? std::filesystem::path(o.get("web")) : DefaultWebRoot();
+  if (!o.has("web") && !std::filesystem::is_directory(options.http.web_root)) {
+    // No browser lab built (scripts/build-web.sh): the API still serves.
+    err << "{\"level\":\"warn\",\"msg\":\"no web UI: " << options.http.web_root.string()
+        << " is missing (run scripts/build-web.sh); serving the API only\"}" << std::endl;
+    options.http.web_root.clear();
+  }
   options.http.limits.rate_per_s = o.number("rate-per-s", options.http.limits.rate_per_s);
   options.http.limits.rate_burst = o.number("rate-burst", options.http.limits.rate_burst);
   options.http.limits.read_timeout = std::chrono::milliseconds(o.integer("read-timeout-ms", options.http.limits.read_timeout.count(), 100, 3600000));

@@ -74,7 +74,8 @@ TEST(NetServerTest, SecurityHeadersOnEveryResponse) {
     const auto r = HttpRequest(running.port, "GET", target);
     EXPECT_EQ(r.header("x-content-type-options"), "nosniff") << target;
     EXPECT_EQ(r.header("content-security-policy"),
-              "default-src 'self'; connect-src 'self' ws: wss:; img-src 'self' data: blob:; media-src 'self' blob:")
+              "default-src 'self'; connect-src 'self' ws: wss:; img-src 'self' data: blob:; media-src 'self' blob:; "
+              "frame-ancestors 'self'")
         << target;
     EXPECT_EQ(r.header("cache-control"), "no-store") << target;
   }

@@ -367,6 +367,7 @@ TEST_F(LabServerTest, MalformedRequestCorpusIsRefusedAndChangesNothing) {
     cases.push_back({"GET", t, "", 0, {}});  // 400 or 404
   }
   ASSERT_GE(cases.size(), 100u);
+  std::cout << cases.size() << " malformed requests\n";
   for (const Case& k : cases) {
     HttpClient fresh(port());
     const HttpResult r = fresh.Request(k.method, k.target, k.body, k.headers);

@@ -437,6 +437,9 @@ json TeachingSession::Evaluation() {
     std::lock_guard<std::mutex> lock(mutex_);
     p = published_;
     plateau = plateau_at_;
+    if (evaluation_ && evaluation_key_ == std::make_tuple(p->instrument_samples, p->body_samples, p->trials)) {
+      return *evaluation_;
+    }
   }
   if (!p->learner) throw Conflict("no demonstration yet: nothing to evaluate");
   const lab::InstrumentLearner& learner = *p->learner;
@@ -506,6 +509,11 @@ json TeachingSession::Evaluation() {
                 {"repetitions", whole},
                 {"text", self.sequence_text}}},
               {"plateau_at", plateau ? json(*plateau) : json(nullptr)}};
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    evaluation_ = out;
+    evaluation_key_ = std::make_tuple(p->instrument_samples, p->body_samples, p->trials);
+  }
   return out;
 }
 

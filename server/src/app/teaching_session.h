@@ -15,6 +15,7 @@
 #include <random>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "notereach/engine/body_model.h"
@@ -153,6 +154,10 @@ class TeachingSession {
   bool interrupted_ = false;
   std::vector<nlohmann::json> curve_;  // {"sample","real","estimated"} per instrument sample
   std::optional<int> plateau_at_;
+  // The last evaluation and the model counts it was computed at (self-evaluation simulates the
+  // planner: costly, so computed once per model state, normally by the worker at a job's end).
+  std::optional<nlohmann::json> evaluation_;
+  std::tuple<std::int64_t, std::int64_t, std::int64_t> evaluation_key_{-1, -1, -1};
 };
 
 }  // namespace notereach::server::app

@@ -480,7 +480,8 @@ json TeachingSession::Evaluation() {
     }
     self.sequence_text = "unknown: I have not explored the keyboard yet";
   } else {
-    self = lab::EvaluateSelf(learner, *p->body, p->goal_durations_s, p->controller, rng, 200);
+    // 40 draws per pair, as the experiments (self_evaluation_draws), with the session's planner.
+    self = lab::EvaluateSelf(learner, *p->body, p->goal_durations_s, p->controller, rng, 40, SessionImitationOptions());
   }
   json pairs = json::array();
   for (const lab::PairEstimate& e : self.pairs) {

@@ -2,7 +2,8 @@
 # Installs what is missing, builds, and runs every test (the README's second quick-start command
 # and what CI runs):
 #   dev        warnings as errors; the whole suite (engine, sim, lab, server incl. crash and load)
-#   asan-ubsan the whole suite but the timing-bound load tests, under Address/UB sanitizers
+#   asan-ubsan the whole suite but the timing-bound load tests and the snapshot/restore test (its
+#              practice + self-evaluation jobs ran past ctest's 600 s under ASan), under ASan/UBSan
 #   tsan       the server's concurrency tests under ThreadSanitizer
 #   web        the browser lab: unit tests, Dockerfile check, end-to-end in Debian's chromium
 # NOTEREACH_TEST_PRESETS="dev web" runs a subset.
@@ -20,7 +21,7 @@ for preset in "${presets[@]}"; do
       ctest --preset dev --output-on-failure ;;
     asan-ubsan)
       bash scripts/build.sh asan-ubsan
-      ctest --preset asan-ubsan --output-on-failure -E 'LabLoad' ;;
+      ctest --preset asan-ubsan --output-on-failure -E 'LabLoad|LabServerTest.RestartRestores' ;;
     tsan)
       cmake --preset tsan >/dev/null
       cmake --build --preset tsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target server_tests

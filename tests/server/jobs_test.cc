@@ -472,18 +472,18 @@ TEST(ExperimentRunner, ACancelledChildIgnoringSigtermIsKilledAfterTheGrace) {
                          "while :; do sleep 0.05; done\n");
   Recorder rec;
   ExperimentRunner runner(o, rec.Callback());
-  runner.Submit("stubborn", TinySpec());
+  runner.Submit("ignores-sigterm", TinySpec());
   std::optional<JobUpdate> started;
   for (int i = 0; i < 100 && !started; ++i) {  // the trap is set once the progress line came
-    for (const JobUpdate& u : rec.Of("stubborn")) {
+    for (const JobUpdate& u : rec.Of("ignores-sigterm")) {
       if (u.total == 1) started = u;
     }
     std::this_thread::sleep_for(50ms);
   }
   ASSERT_TRUE(started);
   const auto t0 = std::chrono::steady_clock::now();
-  EXPECT_TRUE(runner.Cancel("stubborn"));
-  const auto u = rec.WaitFor("stubborn", "final", 3500ms);
+  EXPECT_TRUE(runner.Cancel("ignores-sigterm"));
+  const auto u = rec.WaitFor("ignores-sigterm", "final", 3500ms);
   ASSERT_TRUE(u);
   const auto took = std::chrono::steady_clock::now() - t0;
   EXPECT_GE(took, 1900ms);  // SIGTERM was ignored: SIGKILL after the 2 s grace

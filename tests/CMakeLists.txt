@@ -24,6 +24,8 @@ notereach_test_binary(lab_tests lab lab)
 notereach_test_binary(server_tests server server SQLite::SQLite3 OpenSSL::Crypto Boost::headers)
 if(TARGET server_tests)
   add_dependencies(server_tests notereach)  # the tests run the binary (NOTEREACH_BINARY)
+  # The test client's Beast code, compiled once (the *_test.cc files include only its header).
+  target_sources(server_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/server/net_test_client.cc)
   target_include_directories(server_tests PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
   target_compile_definitions(server_tests PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
 endif()

@@ -264,7 +264,7 @@ TEST_F(NetWebSocketTest, PingsKeepAQuietClientAlive) {
   EXPECT_EQ(running_.server->Metrics()["websockets"]["open"], 1);
   const auto r = read.get();
   EXPECT_FALSE(r.ok);
-  EXPECT_EQ(r.ec, boost::asio::error::timed_out);
+  EXPECT_TRUE(r.timed_out);
   EXPECT_EQ(client.close_code(), 0);
 }
 

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
+#include <memory>
 #include <stdexcept>
 
 #include "parallel.h"
@@ -152,21 +154,25 @@ struct Decision {
 // note as it begins (before any decision); `on_decision` every decision (nullopt: the arm was
 // still busy after the note, nothing was decided). Stops when either returns false, or after
 // max_events notes.
-void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, ReachPlanner& planner, Mode mode,
-                  int max_events, double perturbation_m, std::mt19937_64& rng,
+// `planner` returns the planner for the instrument model as it is now (practice that learns the
+// instrument model rebuilds it when the model has changed). `hear`: perceive every event (the
+// clock then waits for perception at each onset; imitation decides from the hand alone).
+void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const std::function<ReachPlanner&()>& current,
+                  Mode mode, int max_events, double perturbation_m, bool hear, std::mt19937_64& rng,
                   const std::function<bool(const Beat&)>& on_beat,
                   const std::function<bool(const Beat&, const std::optional<Decision>&)>& on_decision) {
   const auto& goals = instrument.goals();
   const int n = static_cast<int>(goals.size());
-  const ImitationOptions& o = planner.options();
-  const double t_min = planner.min_movement_time_s();
   // Start on the first goal.
-  const std::vector<Eigen::Vector2d> first = planner.Candidates(0, 1, rng);
+  const std::vector<Eigen::Vector2d> first = current().Candidates(0, 1, rng);
   world.ReachTo(first.empty() ? instrument.SampleGoal(0, 1, rng)[0] : first[0],
                 world.controller_options().comfortable_movement_time_s);
   for (int event = 0; event < max_events; ++event) {
-    const Beat beat = world.BeginEvent(/*hear=*/false);
+    const Beat beat = world.BeginEvent(hear);
     if (!on_beat(beat)) return;
+    ReachPlanner& planner = current();
+    const ImitationOptions& o = planner.options();
+    const double t_min = planner.min_movement_time_s();
     if (world.arm_free_s() > beat.event.end_s) {  // still moving: nothing to decide this note
       if (!on_decision(beat, std::nullopt)) return;
       world.WaitUntilEnd();
@@ -260,20 +266,43 @@ std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instr
     }
     return true;
   };
-  PlaySequence(world, instrument, planner, o.use_body_model ? Mode::kWith : Mode::kWithout, 20 * o.attempts + 100, 0,
-               rng, on_beat, on_decision);
+  PlaySequence(world, instrument, [&]() -> ReachPlanner& { return planner; },
+               o.use_body_model ? Mode::kWith : Mode::kWithout, 20 * o.attempts + 100, 0, /*hear=*/false, rng, on_beat,
+               on_decision);
   if (sequences) *sequences = std::move(out.sequences);
   return std::move(out.attempts);
 }
 
-void PracticeBody(SimWorld& world, const InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
-                  const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m,
-                  const PracticeObserver& on_sample) {
+namespace {
+
+// Practice; with `learn` (the same learner as `instrument`), every event heard also becomes an
+// instrument sample (the touch at its onset, its sound), as in exploration.
+void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLearner* learn, engine::BodyModel& body,
+              int reaches, const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m,
+              const PracticeObserver& on_sample) {
   if (reaches <= 0) return;
-  ReachPlanner planner(instrument, body, world.controller_options().min_movement_time_s, options);
+  std::unique_ptr<ReachPlanner> planner;
+  std::int64_t planned_at = -1;  // the instrument model's sample count the planner was built for
+  const auto current = [&]() -> ReachPlanner& {
+    if (!planner || instrument.model().num_samples() != planned_at) {
+      planner = std::make_unique<ReachPlanner>(instrument, body, world.controller_options().min_movement_time_s, options);
+      planned_at = instrument.model().num_samples();
+    }
+    return *planner;
+  };
+  std::map<int, Eigen::Vector2d> touched;  // event index → touch at its onset, until it is heard
   std::optional<Reach> last;  // the last reach, whose touch at the next onset is still to come
   int learnt = 0;
   const auto on_beat = [&](const Beat& beat) {
+    if (learn != nullptr) {
+      touched[beat.event.index] = beat.touch_K;
+      for (const HeardEvent& h : beat.heard) {
+        const auto it = touched.find(h.index);
+        if (it == touched.end()) continue;
+        learn->AddSample(it->second, h.sound);
+        touched.erase(it);
+      }
+    }
     bool go_on = true;
     if (last) {
       const engine::BodySample rest = ToBodySample(*last);
@@ -291,8 +320,22 @@ void PracticeBody(SimWorld& world, const InstrumentLearner& instrument, engine::
     if (d) last = d->reach;
     return true;
   };
-  PlaySequence(world, instrument, planner, Mode::kPractice, 4 * reaches + 100, perturbation_m, rng, on_beat,
-               on_decision);
+  PlaySequence(world, instrument, current, Mode::kPractice, 4 * reaches + 100, perturbation_m, learn != nullptr, rng,
+               on_beat, on_decision);
+}
+
+}  // namespace
+
+void PracticeBody(SimWorld& world, const InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
+                  const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m,
+                  const PracticeObserver& on_sample) {
+  Practice(world, instrument, nullptr, body, reaches, options, rng, perturbation_m, on_sample);
+}
+
+void PracticeBodyAndInstrument(SimWorld& world, InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
+                               const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m,
+                               const PracticeObserver& on_sample) {
+  Practice(world, instrument, &instrument, body, reaches, options, rng, perturbation_m, on_sample);
 }
 
 namespace {
@@ -306,7 +349,11 @@ ImitationRun OneImitationRun(const ImitationExperimentOptions& o, int run) {
   Explore(world, learner, c.samples, {});
   std::mt19937_64 rng(setup.seed * 131 + 3);
   engine::BodyModel body(o.body);
-  PracticeBody(world, learner, body, o.body_reaches, o.imitation, rng);
+  if (o.practice_learns_instrument) {
+    PracticeBodyAndInstrument(world, learner, body, o.body_reaches, o.imitation, rng);
+  } else {
+    PracticeBody(world, learner, body, o.body_reaches, o.imitation, rng);
+  }
   ImitationRun out;
   out.run = run;
   out.seed = setup.seed;

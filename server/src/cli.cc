@@ -1,5 +1,6 @@
 #include "notereach/server/cli.h"
 
+#include <algorithm>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
@@ -57,6 +58,7 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html i
   experiment body [common options] [--body-reaches 300] [--position-scale 0.03] [--test-reaches 100] [--min-time 1]
                 [--max-time 1.5]       reaching errors without and with the body model (Fig. 9)
   experiment imitation [common options] [--body-reaches 300] [--attempts 120] [--candidates 16]
+                [--self-draws 40] [--practice-learns 1]
                 success per pairwise goal without and with the body model (Fig. 15; multimodal)
   experiment calibration [same options]   predicted vs observed success (Brier, reliability)
 Benchmarks:
@@ -248,6 +250,28 @@ int Bench(const std::vector<std::string>& args, Io& io, std::ostream& err) {
   return 0;
 }
 
+// The usage entries of one command ("experiment calibration", "serve", "gmm"...): each entry is
+// a line indented by two spaces and the more deeply indented lines that follow it. Everything if
+// no entry matches.
+std::string UsageOf(const std::vector<std::string>& args) {
+  std::string prefix = "  " + args[0];
+  if (args.size() > 1 && args[1].rfind("-", 0) != 0) prefix += " " + args[1];
+  std::istringstream lines(kUsage);
+  std::string line, picked;
+  bool in_entry = false;
+  while (std::getline(lines, line)) {
+    const bool entry = line.size() > 2 && line.compare(0, 2, "  ") == 0 && line[2] != ' ';
+    if (entry) {
+      in_entry = line.compare(0, prefix.size(), prefix) == 0 &&
+                 (line.size() == prefix.size() || line[prefix.size()] == ' ');
+    } else if (line.rfind("   ", 0) != 0) {
+      in_entry = false;
+    }
+    if (in_entry) picked += line + "\n";
+  }
+  return picked.empty() ? std::string(kUsage) : "usage: notereach " + prefix.substr(2) + " [OPTIONS]\n" + picked;
+}
+
 }  // namespace
 
 int RunCli(const std::vector<std::string>& args, std::istream& in, std::ostream& out, std::ostream& err) {
@@ -256,6 +280,12 @@ int RunCli(const std::vector<std::string>& args, std::istream& in, std::ostream&
     if (args.empty() || args[0] == "help" || args[0] == "--help" || args[0] == "-h") {
       (args.empty() ? err : out) << kUsage;
       return args.empty() ? 2 : 0;
+    }
+    // `notereach COMMAND ... --help` describes that command.
+    if (std::find_if(args.begin(), args.end(), [](const std::string& a) { return a == "--help" || a == "-h"; }) !=
+        args.end()) {
+      out << UsageOf(args);
+      return 0;
     }
     if (args[0] == "--version") {
       out << "notereach 0.1.0\n";

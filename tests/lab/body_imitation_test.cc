@@ -90,5 +90,34 @@ TEST(Body, PracticeTeachesWhereReachesEndAndWhereTheyAreAtTheNextNote) {
   EXPECT_EQ(body.num_deadline_samples(), 25);
 }
 
+// Practice that also learns the instrument model: every event heard becomes an instrument
+// sample (the touch at its onset, its sound), the body model learns as before, and the same seed
+// gives the same models.
+TEST(Body, PracticeThatListensAlsoTeachesTheInstrumentModel) {
+  auto practise = [] {
+    ExperimentOptions c;
+    c.samples = 40;
+    c.instrument.candidates = 30;
+    RunSetup setup = SetUpRun(c, 0, c.instrument.strategy);
+    Explore(*setup.world, *setup.learner, c.samples, {});
+    engine::BodyModel body(LabBodyModelOptions());
+    std::mt19937_64 rng(5);
+    int reaches = 0;
+    PracticeBodyAndInstrument(*setup.world, *setup.learner, body, 25, ImitationOptions{}, rng, 0.025,
+                              [&](const engine::BodySample&, const engine::DeadlineSample&) { return ++reaches < 25; });
+    EXPECT_EQ(reaches, 25);
+    EXPECT_EQ(body.num_samples(), 25);
+    // Every event is heard, also those during which the arm was still moving (no reach decided):
+    // at least one per reach, at most the practice's event cap.
+    const std::int64_t learnt = setup.learner->model().num_samples() - c.samples;
+    EXPECT_GE(learnt, 25);
+    EXPECT_LE(learnt, 4 * 25 + 100);
+    return std::pair{setup.learner->model().Mixture().components.front().mean, learnt};
+  };
+  const auto a = practise(), b = practise();
+  EXPECT_EQ(a.second, b.second);
+  EXPECT_EQ(a.first, b.first);
+}
+
 }  // namespace
 }  // namespace notereach::lab

@@ -330,6 +330,30 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
 namespace notereach::server {
 namespace {
 
+TEST(CliHelp, HelpAfterACommandDescribesThatCommand) {
+  const Result calibration = RunCommand({"experiment", "calibration", "--help"});
+  EXPECT_EQ(calibration.code, 0);
+  EXPECT_EQ(calibration.err, "");
+  EXPECT_EQ(calibration.out.rfind("usage: notereach experiment calibration", 0), 0u) << calibration.out;
+  EXPECT_NE(calibration.out.find("predicted vs observed success"), std::string::npos);
+  EXPECT_EQ(calibration.out.find("experiment strategies"), std::string::npos) << calibration.out;
+
+  const Result serve = RunCommand({"serve", "--port", "1", "-h"});
+  EXPECT_EQ(serve.code, 0);
+  EXPECT_NE(serve.out.find("--max-sessions"), std::string::npos) << serve.out;  // a continuation line
+  EXPECT_EQ(serve.out.find("healthcheck"), std::string::npos) << serve.out;
+
+  const Result gmm = RunCommand({"gmm", "--help"});
+  EXPECT_NE(gmm.out.find("gmm fit"), std::string::npos);
+  EXPECT_NE(gmm.out.find("gmm entropy"), std::string::npos);
+  EXPECT_EQ(gmm.out.find("world render"), std::string::npos) << gmm.out;
+
+  // An unknown command's help is the whole usage.
+  const Result unknown = RunCommand({"frobnicate", "--help"});
+  EXPECT_EQ(unknown.code, 0);
+  EXPECT_NE(unknown.out.find("Experiments"), std::string::npos);
+}
+
 TEST(LayoutJson, BuiltinGridAndExplicitKeysRoundTrip) {
   EXPECT_EQ(DecodeLayout(ParseJson("\"multimodal\"")).keys.size(), 42u);
   const sim::Layout grid = DecodeLayout(ParseJson(

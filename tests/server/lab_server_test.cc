@@ -260,6 +260,9 @@ TEST_F(LabServerTest, RestartRestoresEveryModelFromSnapshotAndReplay) {
   const json before = WaitIdle(c, id, token);
   ASSERT_EQ(before["counts"]["instrument_samples"], 27);
   ASSERT_EQ(before["counts"]["body_samples"], 13);
+  const HttpResult evaluation_before = c.Request("GET", base + "/evaluation", "", Auth(token, false));
+  ASSERT_EQ(evaluation_before.status, 200) << evaluation_before.body;
+  EXPECT_EQ(Body(evaluation_before)["trials"], 0);
 
   server_->Stop();
   server_ = std::make_unique<InProcessServer>(dir_, options);  // same database
@@ -268,6 +271,8 @@ TEST_F(LabServerTest, RestartRestoresEveryModelFromSnapshotAndReplay) {
   EXPECT_EQ(after["fingerprint"], before["fingerprint"]);
   EXPECT_EQ(after["counts"], before["counts"]);
   EXPECT_EQ(Body(c2.Request("GET", base + "/curves", "", Auth(token, false)))["points"].size(), 27u);
+  // The evaluation stored at the body job's end is served again (the models are the same).
+  EXPECT_EQ(Body(c2.Request("GET", base + "/evaluation", "", Auth(token, false))), Body(evaluation_before));
 
   // The same fingerprint from the stored samples alone, without any snapshot.
   auto store = store::Store::Open(dir_ / "lab.db");

@@ -324,6 +324,18 @@ void TeachingSession::Restore() {
     plateau_at_ = plateau_at;
   }
   Publish();
+  // The evaluation stored at the end of the last job, if the models have not changed since (a
+  // restart need not recompute it on the first request).
+  if (const auto stored = store_.LatestEvaluation(id_)) {
+    const json e = json::parse(stored->json, nullptr, /*allow_exceptions=*/false);
+    std::lock_guard<std::mutex> lock(mutex_);
+    const auto key = std::make_tuple(published_->instrument_samples, published_->body_samples, published_->trials);
+    if (e.is_object() && e.value("samples", std::int64_t{-1}) == std::get<0>(key) &&
+        e.value("body_samples", std::int64_t{-1}) == std::get<1>(key) && e.value("trials", std::int64_t{-1}) == std::get<2>(key)) {
+      evaluation_ = e;
+      evaluation_key_ = key;
+    }
+  }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -502,6 +514,7 @@ json TeachingSession::Evaluation() {
   }
   json out = {{"samples", p->instrument_samples},
               {"body_samples", p->body_samples},
+              {"trials", p->trials},
               {"goals", std::move(goals)},
               {"pairs", std::move(pairs)},
               {"sequence",

@@ -146,6 +146,14 @@ using PracticeObserver = std::function<bool(const engine::BodySample&, const eng
 void PracticeBody(SimWorld& world, const InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
                   const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m = 0.025,
                   const PracticeObserver& on_sample = {});
+/// The same, and the robot keeps learning its instrument model from what it hears while it
+/// practises: every event becomes a sample (the touch at its onset, its perceived sound), as in
+/// exploration, and the planner follows the model as it changes. The practice reaches aim at the
+/// goals' regions, so a region the model has wrong (a key that does not produce the goal) is
+/// heard for what it is and corrected. The clock waits for perception at each onset.
+void PracticeBodyAndInstrument(SimWorld& world, InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
+                               const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m = 0.025,
+                               const PracticeObserver& on_sample = {});
 
 /// Fig. 15: per run, explore, learn the body model, then imitate without and with it.
 struct ImitationExperimentOptions {
@@ -155,6 +163,8 @@ struct ImitationExperimentOptions {
   ImitationOptions imitation;
   /// Draws per pair of the self-evaluation (0: none).
   int self_evaluation_draws = 40;
+  /// Body practice also teaches the instrument model (PracticeBodyAndInstrument).
+  bool practice_learns_instrument = true;
 };
 
 struct ImitationRun {

@@ -9,6 +9,10 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(NOTEREACH_WERROR "Treat warnings as errors on notereach targets" OFF)
 option(NOTEREACH_NATIVE "Tune for the build machine's CPU (-march=native)" OFF)
 option(NOTEREACH_BUILD_TESTS "Build the tests and benchmarks" ON)
+# Off by default: GCC 12 at -O2 reports -Warray-bounds inside libstdc++ once its headers come
+# from a precompiled header (they are no longer treated as system headers); the sanitizer presets
+# (-O1) turn it on.
+option(NOTEREACH_PCH "Precompile heavy headers (Eigen, nlohmann-json, GoogleTest)" OFF)
 
 include(cmake/NotereachTarget.cmake)
 

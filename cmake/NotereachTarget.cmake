@@ -15,3 +15,13 @@ function(notereach_target_options target)
     target_compile_options(${target} PRIVATE -march=native)
   endif()
 endfunction()
+
+# Precompiles the heavy third-party and standard headers a target's files include (Eigen,
+# nlohmann-json, GoogleTest...): each file of the target then skips parsing them. Only headers
+# the target already uses are listed (the folder rules of ARCHITECTURE.md still hold); the files
+# keep their own #includes. NOTEREACH_PCH=OFF turns it off.
+function(notereach_precompile target)
+  if(NOTEREACH_PCH)
+    target_precompile_headers(${target} PRIVATE ${ARGN})
+  endif()
+endfunction()

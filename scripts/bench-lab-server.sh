@@ -3,8 +3,10 @@
 # then in the same run
 #   1. requests/s on GET /api/v1/health with wrk pinned to CPU 0, next to nginx serving a small
 #      static file under the same pinning (scripts/bench-server.sh);
-#   2. the latency of a session read (GET /api/v1/sessions/{id}, authorised, one connection)
-#      while wrk keeps 50 connections busy on /api/v1/health.
+#      and, during each load, the latency of a read at 200/s, open loop (scripts/latency-probe.mjs):
+#      GET /api/v1/sessions/{id} (authorised) on notereach, the static file on nginx;
+#   2. the same session read closed loop (wrk -c1) while wrk keeps 50 connections busy on
+#      /api/v1/health (its tail is mostly CPU 0's scheduling: the two wrk share it).
 # Usage: scripts/bench-lab-server.sh [BINARY]   (default build/release/server/notereach)
 # Environment: DURATION (10s), CONNECTIONS (50), PORT (18600).
 set -euo pipefail
@@ -38,10 +40,12 @@ for _ in $(seq 200); do
   sleep 0.1
 done
 
-echo "== 1. GET /api/v1/health: notereach (1 I/O thread, CPU 1) vs nginx (1 worker, CPU 1), wrk on CPU 0"
-PORT="$port" SERVER_PID="$server_pid" DURATION="$duration" CONNECTIONS="$connections" bash scripts/bench-server.sh /api/v1/health
+echo "== 1. GET /api/v1/health: notereach (1 I/O thread, CPU 1) vs nginx (1 worker, CPU 1), wrk on CPU 0;"
+echo "      a session read (GET /api/v1/sessions/{id}, authorised) under that load (nginx: its static file)"
+PORT="$port" SERVER_PID="$server_pid" DURATION="$duration" CONNECTIONS="$connections" \
+  PROBE_PATH="/api/v1/sessions/$id" PROBE_HEADER="Authorization: Bearer $token" bash scripts/bench-server.sh /api/v1/health
 
-echo "== 2. session read latency under load ($connections connections on /api/v1/health)"
+echo "== 2. the same read, closed loop (wrk -c1 as fast as it can, sharing CPU 0 with the load)"
 taskset -c 0 wrk -t1 -c"$connections" -d"$duration" "http://127.0.0.1:$port/api/v1/health" >"$tmp/load.txt" &
 load=$!
 sleep 1

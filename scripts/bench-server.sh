@@ -9,6 +9,10 @@
 #   NGINX_PORT=18080   the baseline nginx (started and stopped here, as a non-daemon, temp dir)
 #   SERVER_CPU=1 WRK_CPU=0 DURATION=10s CONNECTIONS=50 WRK_THREADS=1
 #   NGINX_ONLY=1       skip the server under test (to check the baseline alone)
+#   PROBE_PATH=        if set, a read's latency under each load: scripts/latency-probe.mjs reads
+#                      PROBE_PATH on the server under test (nginx: its static file) at PROBE_RATE=200/s
+#                      over one keep-alive connection, from 1 s into the load to 1 s
+#                      before its end (PROBE_HEADER="Authorization: Bearer ..." is sent with it)
 # Needs /usr/sbin/nginx (nginx-light), /usr/bin/wrk and taskset; works as root or not, no systemd.
 set -euo pipefail
 
@@ -91,10 +95,18 @@ if [[ -n "${SERVER_PID:-}" ]]; then
   taskset -acp "$server_cpu" "$SERVER_PID" >/dev/null
 fi
 
-# run_wrk NAME URL → prints "NAME req_per_s p99_ms non2xx errors"
+# run_wrk NAME URL [PROBE_URL] → prints "NAME req_per_s p99_ms non2xx errors"; with PROBE_URL the
+# probe's line goes to $tmp/probe-NAME.txt
 run_wrk() {
-  local name="$1" url="$2" out
+  local name="$1" url="$2" probe_url="${3:-}" out probe_pid=""
+  if [[ -n "$probe_url" ]]; then
+    local seconds="${duration%s}"
+    (sleep 1; taskset -c "$wrk_cpu" node "$(dirname "$0")/latency-probe.mjs" "$probe_url" "$((seconds - 2))" \
+      "${PROBE_RATE:-200}" ${PROBE_HEADER:+"$PROBE_HEADER"} >"$tmp/probe-$name.txt" 2>&1) &
+    probe_pid=$!
+  fi
   out="$(taskset -c "$wrk_cpu" "$wrk_bin" -t "$wrk_threads" -c "$connections" -d "$duration" --latency "$url")"
+  [[ -n "$probe_pid" ]] && { wait "$probe_pid" || true; }
   printf '%s\n' "$out" >"$tmp/wrk-$name.txt"
   awk -v name="$name" '
     function ms(v) {
@@ -114,9 +126,9 @@ run_wrk() {
 echo "bench-server: wrk -t$wrk_threads -c$connections -d$duration (CPU $wrk_cpu) vs servers on CPU $server_cpu" >&2
 results=()
 if [[ "${NGINX_ONLY:-0}" != 1 ]]; then
-  results+=("$(run_wrk notereach "http://127.0.0.1:$port$path")")
+  results+=("$(run_wrk notereach "http://127.0.0.1:$port$path" "${PROBE_PATH:+http://127.0.0.1:$port$PROBE_PATH}")")
 fi
-results+=("$(run_wrk nginx "http://127.0.0.1:$nginx_port$path")")
+results+=("$(run_wrk nginx "http://127.0.0.1:$nginx_port$path" "${PROBE_PATH:+http://127.0.0.1:$nginx_port/health.json}")")
 
 printf '%-10s %12s %10s %8s  %s\n' target "req/s" "p99_ms" "non2xx" "socket_errors"
 for line in "${results[@]}"; do
@@ -127,4 +139,10 @@ if [[ ${#results[@]} == 2 ]]; then
   read -r _ ours _ <<<"${results[0]}"
   read -r _ theirs _ <<<"${results[1]}"
   awk -v a="$ours" -v b="$theirs" 'BEGIN { if (b > 0) printf "ratio notereach/nginx req/s: %.2f\n", a / b }'
+fi
+if [[ -n "${PROBE_PATH:-}" ]]; then
+  echo "reads under that load (open loop, ${PROBE_RATE:-200}/s, one keep-alive connection, on CPU $wrk_cpu next to wrk):"
+  for name in notereach nginx; do
+    [[ -f "$tmp/probe-$name.txt" ]] && printf '%-10s %s\n' "$name" "$(cat "$tmp/probe-$name.txt")"
+  done
 fi

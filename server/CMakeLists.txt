@@ -14,6 +14,7 @@ target_link_libraries(server PUBLIC engine sim lab nlohmann_json::nlohmann_json 
 target_compile_definitions(server PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED
                                           NOTEREACH_VERSION="${PROJECT_VERSION}")
 notereach_target_options(server)
+notereach_precompile(server <Eigen/Dense> <nlohmann/json.hpp> <filesystem> <iostream> <algorithm> <functional> <map> <memory> <optional> <random> <sstream> <string> <vector>)
 
 add_executable(notereach ${CMAKE_CURRENT_SOURCE_DIR}/main.cc)
 target_link_libraries(notereach PRIVATE server)

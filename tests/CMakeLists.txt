@@ -15,6 +15,7 @@ function(notereach_test_binary name dir)
     NOTEREACH_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     NOTEREACH_BINARY="$<TARGET_FILE:notereach>")
   notereach_target_options(${name})
+  notereach_precompile(${name} <gtest/gtest.h> <Eigen/Dense> <filesystem> <iostream> <algorithm> <functional> <map> <memory> <optional> <random> <sstream> <string> <vector>)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
 
@@ -26,6 +27,7 @@ if(TARGET server_tests)
   add_dependencies(server_tests notereach)  # the tests run the binary (NOTEREACH_BINARY)
   # The test client's Beast code, compiled once (the *_test.cc files include only its header).
   target_sources(server_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/server/net_test_client.cc)
+  notereach_precompile(server_tests <nlohmann/json.hpp> <chrono> <thread>)
   target_include_directories(server_tests PRIVATE ${PROJECT_SOURCE_DIR}/server/src)
   target_compile_definitions(server_tests PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
 endif()

@@ -2,8 +2,7 @@
 # Installs what is missing, builds, and runs every test (the README's second quick-start command
 # and what CI runs):
 #   dev        warnings as errors; the whole suite (engine, sim, lab, server incl. crash and load)
-#   asan-ubsan the whole suite but the timing-bound load tests and the snapshot/restore test (its
-#              practice + self-evaluation jobs ran past ctest's 600 s under ASan), under ASan/UBSan
+#   asan-ubsan the whole suite under ASan/UBSan (the load tests last, alone and shorter)
 #   tsan       the server's concurrency tests under ThreadSanitizer
 #   web        the browser lab: unit tests, Dockerfile check, end-to-end in Debian's chromium
 # NOTEREACH_TEST_PRESETS="dev web" runs a subset.
@@ -21,7 +20,10 @@ for preset in "${presets[@]}"; do
       ctest --preset dev --output-on-failure ;;
     asan-ubsan)
       bash scripts/build.sh asan-ubsan
-      ctest --preset asan-ubsan --output-on-failure -E 'LabLoad|LabServerTest.RestartRestores' ;;
+      ctest --preset asan-ubsan --output-on-failure -E 'LabLoad'
+      # The load tests alone (nothing else competing for the cores), shorter: 5 s of wrk, 15 s of
+      # 100 followers of a real-time session.
+      NOTEREACH_LOAD_WRK_S=5 NOTEREACH_LOAD_WS_S=15 ctest --preset asan-ubsan --output-on-failure -j 1 -R 'LabLoad' ;;
     tsan)
       cmake --preset tsan >/dev/null
       cmake --build --preset tsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target server_tests

@@ -13,6 +13,7 @@
 
 #include "app/lab_server.h"
 #include "cli_common.h"
+#include "log/log.h"
 
 namespace notereach::server::cli {
 namespace {
@@ -32,6 +33,11 @@ std::filesystem::path DefaultWebRoot() {
 }  // namespace
 
 int RunServe(const std::vector<std::string>& args, Io&, std::ostream& err) {
+  // The server's log lines go to this command's error stream (std::cerr from main).
+  struct SinkGuard {
+    explicit SinkGuard(std::ostream& s) { log::SetSink(&s); }
+    ~SinkGuard() { log::SetSink(nullptr); }
+  } sink(err);
   const Options o(args, 1, {"port", "bind", "db", "web", "log-level", "admin-token", "threads", "max-sessions",
                             "allowed-origins", "rate-per-s", "rate-burst", "read-timeout-ms", "idle-timeout-ms"});
   app::LabServerOptions options;
@@ -41,8 +47,8 @@ int RunServe(const std::vector<std::string>& args, Io&, std::ostream& err) {
   options.http.web_root = o.has("web") ? std::filesystem::path(o.get("web")) : DefaultWebRoot();
   if (!o.has("web") && !std::filesystem::is_directory(options.http.web_root)) {
     // No browser lab built (scripts/build-web.sh): the API still serves.
-    err << "{\"level\":\"warn\",\"msg\":\"no web UI: " << options.http.web_root.string()
-        << " is missing (run scripts/build-web.sh); serving the API only\"}" << std::endl;
+    log::Write(log::Level::kWarn, "no web UI: " + options.http.web_root.string() +
+                                      " is missing (run scripts/build-web.sh); serving the API only");
     options.http.web_root.clear();
   }
   options.http.limits.rate_per_s = o.number("rate-per-s", options.http.limits.rate_per_s);
@@ -60,10 +66,9 @@ int RunServe(const std::vector<std::string>& args, Io&, std::ostream& err) {
   options.db = o.get("db", "notereach.db");
   options.admin_token = o.get("admin-token", "");
   options.max_sessions = static_cast<int>(o.integer("max-sessions", options.max_sessions, 1, 100000));
-  const std::string level = o.get("log-level", "info");
-  if (level != "debug" && level != "info" && level != "warn" && level != "error") {
-    throw UsageError("--log-level must be debug, info, warn or error");
-  }
+  const std::optional<log::Level> level = log::ParseLevel(o.get("log-level", "info"));
+  if (!level) throw UsageError("--log-level must be debug, info, warn or error");
+  log::SetLevel(*level);
 
   // SIGINT/SIGTERM: stop at a consistent point. Blocked here (inherited by every thread), waited
   // for below with sigwait, so no handler runs inside the server's threads.
@@ -77,14 +82,15 @@ int RunServe(const std::vector<std::string>& args, Io&, std::ostream& err) {
   app::LabServer server(options);
   const std::uint16_t port = server.Start();
   // One structured line for people and scripts (tests read the port from it).
-  err << "{\"level\":\"info\",\"msg\":\"listening\",\"url\":\"http://" << options.http.bind << ":" << port
-      << "/\",\"port\":" << port << ",\"db\":\"" << options.db.string() << "\",\"web\":\""
-      << options.http.web_root.string() << "\",\"instance\":\"" << server.instance_id() << "\"}" << std::endl;
+  log::Write(log::Level::kInfo, "listening",
+             {{"url", "http://" + options.http.bind + ":" + std::to_string(port) + "/"}, {"port", port},
+              {"db", options.db.string()}, {"web", options.http.web_root.string()}, {"instance", server.instance_id()},
+              {"log_level", log::LevelName(*level)}});
   int sig = 0;
   sigwait(&signals, &sig);
-  err << "{\"level\":\"info\",\"msg\":\"stopping\",\"signal\":" << sig << "}" << std::endl;
+  log::Write(log::Level::kInfo, "stopping", {{"signal", sig}});
   server.Stop();
-  err << "{\"level\":\"info\",\"msg\":\"stopped\"}" << std::endl;
+  log::Write(log::Level::kInfo, "stopped");
   return 0;
 }
 

@@ -1,10 +1,10 @@
 #include "app/lab_server.h"
+#include "log/log.h"
 
 #include <unistd.h>
 
 #include <chrono>
 #include <cmath>
-#include <iostream>
 #include <stdexcept>
 
 #include "notereach/server/json_codec.h"
@@ -286,7 +286,7 @@ void LabServer::OnExperimentUpdate(const jobs::JobUpdate& u) {
   try {
     store_->UpdateExperiment(*row);
   } catch (const std::exception& e) {
-    std::cerr << "notereach: experiment " << u.id << ": cannot store its update: " << e.what() << "\n";
+    log::Write(log::Level::kError, "cannot store an experiment's update", {{"experiment", u.id}, {"error", e.what()}});
   }
   std::lock_guard<std::mutex> lock(mutex_);
   experiment_eta_[u.id] = u.eta_s;

@@ -1,7 +1,7 @@
 #include "net/http_server.h"
+#include "log/log.h"
 
 #include <condition_variable>
-#include <iostream>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
@@ -46,8 +46,8 @@ class HttpServer::Impl {
     {
       std::unique_lock<std::mutex> wait_lock(threads_mutex_);
       if (!threads_done_.wait_for(wait_lock, state_->options.stop_timeout, [this] { return running_ == 0; })) {
-        std::cerr << "notereach: connections still open after " << state_->options.stop_timeout.count()
-                  << " ms; stopping\n";
+        log::Write(log::Level::kWarn, "connections still open at the stop timeout; stopping",
+                   {{"timeout_ms", state_->options.stop_timeout.count()}});
         ioc_.stop();
       }
     }
@@ -66,7 +66,7 @@ class HttpServer::Impl {
         ioc_.run();
         break;
       } catch (const std::exception& e) {
-        std::cerr << "notereach: I/O thread: " << e.what() << "\n";  // a handler threw; keep serving
+        log::Write(log::Level::kError, "I/O thread: a handler threw; serving on", {{"error", e.what()}});  // a handler threw; keep serving
       }
     }
     std::lock_guard<std::mutex> lock(threads_mutex_);

@@ -1,6 +1,6 @@
 #include "net/http_session.h"
+#include "log/log.h"
 
-#include <iostream>
 
 #include "net/websocket_session.h"
 
@@ -179,6 +179,10 @@ void HttpSession::HandleRequest() {
   request.host = std::string(req[http::field::host]);
   request.remote_address = remote_address_;
   request.body = std::move(req.body());
+  if (log::Enabled(log::Level::kDebug)) {
+    log_method_ = request.method;
+    log_target_ = request.target;
+  }
   if (!ParseTarget(request.target, request.path, request.query)) {
     return DoWrite(Problem(400, "Bad Request", "malformed request target"), head, close);
   }
@@ -216,7 +220,7 @@ void HttpSession::HandleUpgrade(Request request) {
   } catch (const HttpError& e) {
     refusal = Problem(e.status, e.title, e.what());
   } catch (const std::exception& e) {
-    std::cerr << "notereach: WebSocket accept handler failed: " << e.what() << "\n";
+    log::Write(log::Level::kError, "WebSocket accept handler failed", {{"error", e.what()}});
     refusal = Problem(500, "Internal Server Error", "the server failed to handle the request");
   }
   if (refusal) return DoWrite(std::move(*refusal), false, close);
@@ -264,7 +268,15 @@ void HttpSession::DoWrite(Response response, bool head, bool close) {
 
 void HttpSession::OnWrite(bool close, beast::error_code ec, std::size_t /*bytes*/) {
   writing_ = false;
-  state_->metrics.CountRequest(status_, route_index_, Clock::now() - request_started_);
+  const Clock::duration latency = Clock::now() - request_started_;
+  state_->metrics.CountRequest(status_, route_index_, latency);
+  if (log::Enabled(log::Level::kDebug)) {
+    log::Write(log::Level::kDebug, "request",
+               {{"method", log_method_}, {"target", log_target_}, {"status", status_}, {"remote", remote_address_},
+                {"ms", std::chrono::duration<double, std::milli>(latency).count()}, {"error", ec ? ec.message() : ""}});
+    log_method_.clear();
+    log_target_.clear();
+  }
   if (ec == beast::error::timeout) state_->metrics.timeouts.fetch_add(1, std::memory_order_relaxed);
   if (ec) return Fail(ec, "write");
   response_ = {};
@@ -297,7 +309,7 @@ void HttpSession::Fail(beast::error_code ec, const char* what) {
       ec == asio::error::broken_pipe || ec == asio::error::not_connected || ec == beast::error::timeout) {
     return;
   }
-  std::cerr << "notereach: http " << what << ": " << ec.message() << "\n";
+  log::Write(log::Level::kWarn, "HTTP error", {{"during", what}, {"error", ec.message()}});
 }
 
 }  // namespace notereach::server::net

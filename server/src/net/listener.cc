@@ -1,6 +1,6 @@
 #include "net/listener.h"
+#include "log/log.h"
 
-#include <iostream>
 #include <stdexcept>
 
 #include "net/http_session.h"
@@ -51,7 +51,7 @@ void Listener::DoAccept() {
 void Listener::OnAccept(beast::error_code ec, tcp::socket socket) {
   if (ec == asio::error::operation_aborted || !acceptor_.is_open()) return;
   if (ec) {
-    std::cerr << "notereach: accept: " << ec.message() << "\n";
+    log::Write(log::Level::kWarn, "accept failed", {{"error", ec.message()}});
     retry_timer_.expires_after(kAcceptRetryDelay);
     retry_timer_.async_wait([self = shared_from_this()](beast::error_code wait_ec) {
       if (!wait_ec) self->DoAccept();

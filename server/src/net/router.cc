@@ -1,7 +1,7 @@
 #include "net/router.h"
+#include "log/log.h"
 
 #include <exception>
-#include <iostream>
 #include <set>
 #include <stdexcept>
 
@@ -111,9 +111,9 @@ Response Router::Handle(Request& request, int* route_index) const {
     } catch (const HttpError& e) {
       return Problem(e.status, e.title, e.what());
     } catch (const std::exception& e) {
-      std::cerr << "notereach: handler " << found->method << " " << found->pattern << " failed: " << e.what() << "\n";
+      log::Write(log::Level::kError, "handler failed", {{"route", found->method + " " + found->pattern}, {"error", e.what()}});
     } catch (...) {
-      std::cerr << "notereach: handler " << found->method << " " << found->pattern << " failed\n";
+      log::Write(log::Level::kError, "handler failed", {{"route", found->method + " " + found->pattern}});
     }
     return Problem(500, "Internal Server Error", "the server failed to handle the request");
   } catch (...) {

@@ -1,6 +1,6 @@
 #include "net/websocket_session.h"
+#include "log/log.h"
 
-#include <iostream>
 
 namespace notereach::server::net {
 namespace {
@@ -62,7 +62,7 @@ void WebSocketSession::OnAccept(beast::error_code ec) {
     try {
       state_->ws.open(self, upgrade_);
     } catch (const std::exception& e) {
-      std::cerr << "notereach: WebSocket open handler failed: " << e.what() << "\n";
+      log::Write(log::Level::kError, "WebSocket open handler failed", {{"error", e.what()}});
       DoClose(static_cast<std::uint16_t>(websocket::close_code::internal_error), "internal error");
     }
   }
@@ -93,7 +93,7 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
     try {
       state_->ws.message(shared_from_this(), std::string_view(static_cast<const char*>(data.data()), data.size()));
     } catch (const std::exception& e) {
-      std::cerr << "notereach: WebSocket message handler failed: " << e.what() << "\n";
+      log::Write(log::Level::kError, "WebSocket message handler failed", {{"error", e.what()}});
       DoClose(static_cast<std::uint16_t>(websocket::close_code::internal_error), "internal error");
     }
   }
@@ -218,7 +218,7 @@ void WebSocketSession::Finish() {
     try {
       state_->ws.close(id_);
     } catch (const std::exception& e) {
-      std::cerr << "notereach: WebSocket close handler failed: " << e.what() << "\n";
+      log::Write(log::Level::kError, "WebSocket close handler failed", {{"error", e.what()}});
     }
   }
 }
@@ -230,7 +230,7 @@ void WebSocketSession::Fail(beast::error_code ec, const char* what) {
       ec == asio::error::not_connected) {
     return;
   }
-  std::cerr << "notereach: websocket " << what << ": " << ec.message() << "\n";
+  log::Write(log::Level::kWarn, "WebSocket error", {{"during", what}, {"error", ec.message()}});
 }
 
 }  // namespace notereach::server::net

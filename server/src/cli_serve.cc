@@ -40,6 +40,9 @@ int RunServe(const std::vector<std::string>& args, Io&, std::ostream& err) {
   } sink(err);
   const Options o(args, 1, {"port", "bind", "db", "web", "log-level", "admin-token", "threads", "max-sessions",
                             "allowed-origins", "rate-per-s", "rate-burst", "read-timeout-ms", "idle-timeout-ms"});
+  const std::optional<log::Level> level = log::ParseLevel(o.get("log-level", "info"));
+  if (!level) throw UsageError("--log-level must be debug, info, warn or error");
+  log::SetLevel(*level);
   app::LabServerOptions options;
   options.http.port = static_cast<std::uint16_t>(o.integer("port", 8080, 0, 65535));
   options.http.bind = o.get("bind", "127.0.0.1");
@@ -66,9 +69,6 @@ int RunServe(const std::vector<std::string>& args, Io&, std::ostream& err) {
   options.db = o.get("db", "notereach.db");
   options.admin_token = o.get("admin-token", "");
   options.max_sessions = static_cast<int>(o.integer("max-sessions", options.max_sessions, 1, 100000));
-  const std::optional<log::Level> level = log::ParseLevel(o.get("log-level", "info"));
-  if (!level) throw UsageError("--log-level must be debug, info, warn or error");
-  log::SetLevel(*level);
 
   // SIGINT/SIGTERM: stop at a consistent point. Blocked here (inherited by every thread), waited
   // for below with sigwait, so no handler runs inside the server's threads.

@@ -64,9 +64,10 @@ TEST_F(LogTest, DebugLevelLogsEveryRequestInfoDoesNot) {
   SetLevel(Level::kDebug);
   ASSERT_EQ(client.Request("GET", "/api/v1/health?x=2").status, 200);
   ASSERT_EQ(client.Request("GET", "/api/v1/nothing").status, 404);
+  ASSERT_EQ(client.Request("POST", "/api/v1/health", std::string(70 * 1024, 'x')).status, 413);  // refused before routing
   running.server->Stop();
   const std::vector<json> lines = Lines(captured_.str());
-  ASSERT_EQ(lines.size(), 2u) << captured_.str();
+  ASSERT_EQ(lines.size(), 3u) << captured_.str();
   EXPECT_EQ(lines[0]["msg"], "request");
   EXPECT_EQ(lines[0]["method"], "GET");
   EXPECT_EQ(lines[0]["target"], "/api/v1/health?x=2");
@@ -74,9 +75,13 @@ TEST_F(LogTest, DebugLevelLogsEveryRequestInfoDoesNot) {
   EXPECT_EQ(lines[0]["remote"], "127.0.0.1");
   EXPECT_GE(lines[0]["ms"].get<double>(), 0.0);
   EXPECT_EQ(lines[1]["status"], 404);
+  EXPECT_EQ(lines[2]["status"], 413);
+  EXPECT_EQ(lines[2]["method"], "POST");
 }
 
 TEST(ServeCli, BadLogLevelIsOneErrorLine) {
+  // Also with no web UI to warn about: the bad option is reported before anything else.
+  testing::ExpectOneErrorLine({"serve", "--log-level", "loud", "--port", "0", "--web", "/nonexistent"});
   testing::ExpectOneErrorLine({"serve", "--log-level", "loud", "--port", "0"});
 }
 

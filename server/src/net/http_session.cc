@@ -179,10 +179,6 @@ void HttpSession::HandleRequest() {
   request.host = std::string(req[http::field::host]);
   request.remote_address = remote_address_;
   request.body = std::move(req.body());
-  if (log::Enabled(log::Level::kDebug)) {
-    log_method_ = request.method;
-    log_target_ = request.target;
-  }
   if (!ParseTarget(request.target, request.path, request.query)) {
     return DoWrite(Problem(400, "Bad Request", "malformed request target"), head, close);
   }
@@ -235,6 +231,16 @@ void HttpSession::HandleUpgrade(Request request) {
 }
 
 void HttpSession::DoWrite(Response response, bool head, bool close) {
+  // Logged (at debug) if the level says so now, before the client can see the response.
+  log_request_ = log::Enabled(log::Level::kDebug);
+  if (log_request_) {
+    log_method_.clear();
+    log_target_.clear();
+    if (parser_) {  // the request line is parsed first: known even when the header was refused
+      log_method_ = std::string(parser_->get().method_string());
+      log_target_ = std::string(parser_->get().target());
+    }
+  }
   int status = response.status;
   if (status < 100 || status > 599) status = 500;
   status_ = status;
@@ -270,7 +276,8 @@ void HttpSession::OnWrite(bool close, beast::error_code ec, std::size_t /*bytes*
   writing_ = false;
   const Clock::duration latency = Clock::now() - request_started_;
   state_->metrics.CountRequest(status_, route_index_, latency);
-  if (log::Enabled(log::Level::kDebug)) {
+  if (log_request_) {
+    log_request_ = false;
     log::Write(log::Level::kDebug, "request",
                {{"method", log_method_}, {"target", log_target_}, {"status", status_}, {"remote", remote_address_},
                 {"ms", std::chrono::duration<double, std::milli>(latency).count()}, {"error", ec ? ec.message() : ""}});

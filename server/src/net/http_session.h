@@ -56,7 +56,9 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
   int status_ = 0;
   int route_index_ = -1;
   Clock::time_point request_started_{};
-  std::string log_method_, log_target_;  // for the access log (debug level only)
+  // The access log: whether this request is logged (the level when it arrived) and what it was.
+  bool log_request_ = false;
+  std::string log_method_, log_target_;
   std::size_t drained_bytes_ = 0;
   std::size_t header_bytes_ = 0;  // consumed by the parser before the header was complete
 };

@@ -76,18 +76,26 @@ TEST(Imitation, AttemptsArePairwiseGoalsWithEstimates) {
   }
 }
 
-// Body learning by practice teaches both parts of the body model, one sample per reach.
-TEST(Body, PracticeTeachesWhereReachesEndAndWhereTheyAreAtTheNextNote) {
+// A world whose instrument model has explored `samples` samples (short budgets).
+RunSetup ExploredRun(int samples) {
   ExperimentOptions c;
-  c.samples = 40;
+  c.samples = samples;
   c.instrument.candidates = 30;
   RunSetup setup = SetUpRun(c, 0, c.instrument.strategy);
   Explore(*setup.world, *setup.learner, c.samples, {});
+  return setup;
+}
+
+// Body learning by practice teaches both parts of the body model, one sample per reach, and
+// leaves the instrument model alone.
+TEST(Body, PracticeTeachesWhereReachesEndAndWhereTheyAreAtTheNextNote) {
+  RunSetup setup = ExploredRun(40);
   engine::BodyModel body(LabBodyModelOptions());
   std::mt19937_64 rng(5);
   PracticeBody(*setup.world, *setup.learner, body, 25, ImitationOptions{}, rng);
   EXPECT_EQ(body.num_samples(), 25);
   EXPECT_EQ(body.num_deadline_samples(), 25);
+  EXPECT_EQ(setup.learner->model().num_samples(), 40);
 }
 
 // Practice that also learns the instrument model: every event heard becomes an instrument
@@ -95,11 +103,7 @@ TEST(Body, PracticeTeachesWhereReachesEndAndWhereTheyAreAtTheNextNote) {
 // gives the same models.
 TEST(Body, PracticeThatListensAlsoTeachesTheInstrumentModel) {
   auto practise = [] {
-    ExperimentOptions c;
-    c.samples = 40;
-    c.instrument.candidates = 30;
-    RunSetup setup = SetUpRun(c, 0, c.instrument.strategy);
-    Explore(*setup.world, *setup.learner, c.samples, {});
+    RunSetup setup = ExploredRun(40);
     engine::BodyModel body(LabBodyModelOptions());
     std::mt19937_64 rng(5);
     int reaches = 0;
@@ -109,7 +113,7 @@ TEST(Body, PracticeThatListensAlsoTeachesTheInstrumentModel) {
     EXPECT_EQ(body.num_samples(), 25);
     // Every event is heard, also those during which the arm was still moving (no reach decided):
     // at least one per reach, at most the practice's event cap.
-    const std::int64_t learnt = setup.learner->model().num_samples() - c.samples;
+    const std::int64_t learnt = setup.learner->model().num_samples() - 40;
     EXPECT_GE(learnt, 25);
     EXPECT_LE(learnt, 4 * 25 + 100);
     return std::pair{setup.learner->model().Mixture().components.front().mean, learnt};

@@ -1,5 +1,4 @@
 #include "app/lab_server.h"
-#include "log/log.h"
 
 #include <unistd.h>
 
@@ -7,6 +6,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "log/log.h"
 #include "notereach/server/json_codec.h"
 #include "notereach/sim/keyboard.h"
 #include "store/tokens.h"

@@ -187,6 +187,11 @@ struct TeachingSession::Published {
   std::vector<sim::Sound> demonstration;
   std::vector<double> goal_durations_s;
   sim::ControllerOptions controller;
+
+  // What an evaluation is computed from: it stays valid while these are unchanged.
+  std::tuple<std::int64_t, std::int64_t, std::int64_t> evaluation_key() const {
+    return {instrument_samples, body_samples, trials};
+  }
 };
 
 TeachingSession::TeachingSession(std::string id, SessionConfig config, store::Store& store, Emit emit,
@@ -329,7 +334,7 @@ void TeachingSession::Restore() {
   if (const auto stored = store_.LatestEvaluation(id_)) {
     const json e = json::parse(stored->json, nullptr, /*allow_exceptions=*/false);
     std::lock_guard<std::mutex> lock(mutex_);
-    const auto key = std::make_tuple(published_->instrument_samples, published_->body_samples, published_->trials);
+    const auto key = published_->evaluation_key();
     if (e.is_object() && e.value("samples", std::int64_t{-1}) == std::get<0>(key) &&
         e.value("body_samples", std::int64_t{-1}) == std::get<1>(key) && e.value("trials", std::int64_t{-1}) == std::get<2>(key)) {
       evaluation_ = e;
@@ -449,7 +454,7 @@ json TeachingSession::Evaluation() {
     std::lock_guard<std::mutex> lock(mutex_);
     p = published_;
     plateau = plateau_at_;
-    if (evaluation_ && evaluation_key_ == std::make_tuple(p->instrument_samples, p->body_samples, p->trials)) {
+    if (evaluation_ && evaluation_key_ == p->evaluation_key()) {
       return *evaluation_;
     }
   }
@@ -526,7 +531,7 @@ json TeachingSession::Evaluation() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     evaluation_ = out;
-    evaluation_key_ = std::make_tuple(p->instrument_samples, p->body_samples, p->trials);
+    evaluation_key_ = p->evaluation_key();
   }
   return out;
 }

@@ -1,11 +1,11 @@
 #include "net/http_server.h"
-#include "log/log.h"
 
 #include <condition_variable>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
 
+#include "log/log.h"
 #include "net/beast.h"
 #include "net/listener.h"
 #include "net/server_state.h"

@@ -1,7 +1,6 @@
 #include "net/http_session.h"
+
 #include "log/log.h"
-
-
 #include "net/websocket_session.h"
 
 namespace notereach::server::net {

@@ -1,8 +1,8 @@
 #include "net/listener.h"
-#include "log/log.h"
 
 #include <stdexcept>
 
+#include "log/log.h"
 #include "net/http_session.h"
 
 namespace notereach::server::net {

@@ -1,9 +1,10 @@
 #include "net/router.h"
-#include "log/log.h"
 
 #include <exception>
 #include <set>
 #include <stdexcept>
+
+#include "log/log.h"
 
 namespace notereach::server::net {
 namespace {

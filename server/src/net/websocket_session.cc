@@ -1,6 +1,6 @@
 #include "net/websocket_session.h"
-#include "log/log.h"
 
+#include "log/log.h"
 
 namespace notereach::server::net {
 namespace {

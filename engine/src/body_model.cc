@@ -94,6 +94,10 @@ BodyModelOptions Validated(BodyModelOptions o) {
     Fail("BodyModelOptions: correction_damping must lie in (0, 1], got " +
          Show(o.correction_damping));
   }
+  if (!std::isfinite(o.deadline_residual_prior_count)) {
+    Fail("BodyModelOptions: deadline_residual_prior_count must be finite, got " +
+         Show(o.deadline_residual_prior_count));
+  }
   if (!(o.max_correction_m > 0)) {
     Fail("BodyModelOptions: max_correction_m must be positive, got " + Show(o.max_correction_m));
   }
@@ -149,6 +153,17 @@ BodyModel BodyModel::FromState(BodyModelState state) {
   BodyModel body(std::move(state.options));
   body.gmm_ = IncrementalGmm::FromState(std::move(state.gmm));
   body.deadline_gmm_ = IncrementalGmm::FromState(std::move(state.deadline_gmm));
+  if (static_cast<std::int64_t>(state.deadline_residuals.size()) != body.deadline_gmm_.num_samples()) {
+    Fail("BodyModel state: " + std::to_string(state.deadline_residuals.size()) + " deadline residuals for " +
+         std::to_string(body.deadline_gmm_.num_samples()) + " deadline samples");
+  }
+  for (const DeadlineResidual& r : state.deadline_residuals) {
+    if (!r.start.allFinite() || !r.goal.allFinite() || !r.error.allFinite() || !(r.movement_time_s > 0) ||
+        !std::isfinite(r.movement_time_s) || !(r.deadline_s > 0) || !std::isfinite(r.deadline_s)) {
+      Fail("BodyModel state: a deadline residual is not finite or has a non-positive time");
+    }
+  }
+  body.residuals_ = std::move(state.deadline_residuals);
   body.RefreshMixture();
   return body;
 }
@@ -205,7 +220,12 @@ void BodyModel::AddAtDeadline(const DeadlineSample& sample) {
   z(6) = sample.movement_time_s;
   z(7) = sample.deadline_s;
   if (!z.allFinite()) Fail(std::string(kWhat) + ": errors of the sample overflow");
+  // Prequential: how far off the model's expectation was before it learns this reach.
+  const Eigen::Vector2d residual =
+      error - ExpectedPositionErrorAtDeadline(sample.start, sample.goal, sample.movement_time_s, sample.deadline_s);
+  if (!residual.allFinite()) Fail(std::string(kWhat) + ": errors of the sample overflow");
   deadline_gmm_.Update(z);
+  residuals_.push_back(DeadlineResidual{sample.start, sample.goal, sample.movement_time_s, sample.deadline_s, residual});
   RefreshMixture();
 }
 
@@ -227,6 +247,7 @@ BodyModelState BodyModel::State() const {
   s.options = options_;
   s.gmm = gmm_.State();
   s.deadline_gmm = deadline_gmm_.State();
+  s.deadline_residuals = residuals_;
   return s;
 }
 
@@ -241,6 +262,13 @@ std::uint64_t BodyModel::Fingerprint() const {
   auto mix_double = [&](double v) { mix(std::bit_cast<std::uint64_t>(v)); };
   mix(gmm_.Fingerprint());
   mix(deadline_gmm_.Fingerprint());
+  for (const DeadlineResidual& r : residuals_) {
+    for (double v : {r.start.x(), r.start.y(), r.goal.x(), r.goal.y(), r.movement_time_s, r.deadline_s, r.error.x(),
+                     r.error.y()}) {
+      mix_double(v);
+    }
+  }
+  mix_double(options_.deadline_residual_prior_count);
   mix_double(options_.prior_time_error_mean_s);
   mix_double(options_.prior_time_error_stddev_s);
   mix_double(options_.prior_position_error_stddev_m);
@@ -428,6 +456,48 @@ std::vector<Eigen::Vector2d> BodyModel::SamplePositionsAtDeadline(
   std::vector<Eigen::Vector2d> out;
   out.reserve(static_cast<std::size_t>(n));
   for (int j = 0; j < n; ++j) out.emplace_back(goal + draws.col(j));
+  return out;
+}
+
+std::vector<Eigen::Vector2d> BodyModel::SampleCalibratedPositionsAtDeadline(
+    const Eigen::Vector2d& start, const Eigen::Vector2d& goal, double movement_time_s,
+    double deadline_s, int n, std::mt19937_64& rng) const {
+  if (n < 0) Fail("BodyModel::SampleCalibratedPositionsAtDeadline: n must be >= 0, got " + std::to_string(n));
+  const GaussianMixture conditional = PositionErrorAtDeadline(start, goal, movement_time_s, deadline_s);
+  const MixtureSampler sampler(conditional);
+  const double n0 = options_.deadline_residual_prior_count;
+  std::vector<Eigen::Vector2d> out;
+  out.reserve(static_cast<std::size_t>(n));
+  if (n0 <= 0 || residuals_.empty()) {
+    const Matrix draws = sampler.Draw(n, rng);
+    for (int j = 0; j < n; ++j) out.emplace_back(goal + draws.col(j));
+    return out;
+  }
+  // Kernel weights over the command [xⁱ, xᵍ, T, τ], bandwidths the deadline GMM's scales.
+  Eigen::Matrix<double, 6, 1> query, inverse_h;
+  query << start, goal, movement_time_s, deadline_s;
+  inverse_h = options_.deadline_gmm.initial_scale.tail<6>().cwiseInverse();
+  std::vector<double> cumulative(residuals_.size());
+  double total = 0;
+  for (std::size_t j = 0; j < residuals_.size(); ++j) {
+    const DeadlineResidual& r = residuals_[j];
+    Eigen::Matrix<double, 6, 1> c;
+    c << r.start, r.goal, r.movement_time_s, r.deadline_s;
+    total += std::exp(-0.5 * (c - query).cwiseProduct(inverse_h).squaredNorm());
+    cumulative[j] = total;
+  }
+  const Eigen::Vector2d mean = MixtureMean(conditional).head<2>();
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int j = 0; j < n; ++j) {
+    const double u = unit(rng) * (n0 + total);
+    if (u < n0) {
+      out.emplace_back(goal + sampler.Draw(1, rng).col(0));
+      continue;
+    }
+    const auto it = std::lower_bound(cumulative.begin(), cumulative.end(), u - n0);
+    const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(it - cumulative.begin()), residuals_.size() - 1);
+    out.emplace_back(goal + mean + residuals_[k].error);
+  }
   return out;
 }
 

@@ -95,16 +95,25 @@ std::vector<Eigen::Vector2d> ReachPlanner::Candidates(int goal, int n, std::mt19
   return out;
 }
 
+double ReachPlanner::MeanGoalProbability(const std::vector<Eigen::Vector2d>& touches, int goal) const {
+  double sum = 0;
+  const engine::Box& box = instrument_.workspace();
+  // The fingertip cannot leave the keyboard.
+  for (const Eigen::Vector2d& x : touches) sum += GoalProbability(x.cwiseMax(box.lower).cwiseMin(box.upper), goal);
+  return touches.empty() ? 0.0 : sum / static_cast<double>(touches.size());
+}
+
 double ReachPlanner::EstimateSuccess(const Eigen::Vector2d& start, const Eigen::Vector2d& command,
                                      double movement_time_s, double deadline_s, int goal, int n,
                                      std::mt19937_64& rng) {
-  double sum = 0;
-  const engine::Box& box = instrument_.workspace();
-  for (const Eigen::Vector2d& x : body_.SamplePositionsAtDeadline(start, command, movement_time_s, deadline_s, n, rng)) {
-    // The fingertip cannot leave the keyboard.
-    sum += GoalProbability(x.cwiseMax(box.lower).cwiseMin(box.upper), goal);
-  }
-  return sum / n;
+  return MeanGoalProbability(body_.SamplePositionsAtDeadline(start, command, movement_time_s, deadline_s, n, rng), goal);
+}
+
+double ReachPlanner::EstimateCalibratedSuccess(const Eigen::Vector2d& start, const Eigen::Vector2d& command,
+                                               double movement_time_s, double deadline_s, int goal, int n,
+                                               std::mt19937_64& rng) {
+  return MeanGoalProbability(
+      body_.SampleCalibratedPositionsAtDeadline(start, command, movement_time_s, deadline_s, n, rng), goal);
 }
 
 ReachPlan ReachPlanner::Plan(const Eigen::Vector2d& start, int goal, double deadline_s, bool use_body_model,
@@ -134,7 +143,8 @@ ReachPlan ReachPlanner::Plan(const Eigen::Vector2d& start, int goal, double dead
       }
     }
   }
-  plan.success = EstimateSuccess(start, plan.command, plan.movement_time_s, tau, goal, options_.estimate_samples, rng);
+  plan.success =
+      EstimateCalibratedSuccess(start, plan.command, plan.movement_time_s, tau, goal, options_.estimate_samples, rng);
   plan.on_time = body_.ProbabilityOnTime(start, plan.command, plan.movement_time_s, tau - plan.movement_time_s);
   return plan;
 }

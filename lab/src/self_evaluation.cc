@@ -75,8 +75,8 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
         const ReachPlan plan = planner.Plan(start, b, tau, imitation.use_body_model, rng);
         success += imitation.use_body_model
                        ? plan.success
-                       : planner.EstimateSuccess(start, plan.command, plan.movement_time_s, tau, b,
-                                                 imitation.estimate_samples, rng);
+                       : planner.EstimateCalibratedSuccess(start, plan.command, plan.movement_time_s, tau, b,
+                                                           imitation.estimate_samples, rng);
         on_time += body.ProbabilityOnTime(start, plan.command, plan.movement_time_s, tau - plan.movement_time_s);
         ++planned;
       }

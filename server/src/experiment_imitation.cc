@@ -67,7 +67,7 @@ std::string Point(const Eigen::Vector2d& v) { return Fmt(v.x(), 4) + "," + Fmt(v
 int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool calibration_view) {
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
-  names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns"});
+  names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
@@ -81,6 +81,11 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   e.imitation.candidates = static_cast<int>(o.integer("candidates", e.imitation.candidates, 1, 1000));
   e.self_evaluation_draws = static_cast<int>(o.integer("self-draws", e.self_evaluation_draws, 1, 100000));
   e.practice_learns_instrument = o.integer("practice-learns", 1, 0, 1) == 1;
+  // How many GMM draws the calibrated landing draws mix in (0: the GMM's own draws only).
+  e.body.deadline_residual_prior_count = o.number("residual-prior", e.body.deadline_residual_prior_count);
+  if (!(e.body.deadline_residual_prior_count >= 0 && e.body.deadline_residual_prior_count <= 1e6)) {
+    throw UsageError("--residual-prior must lie in [0, 1e6]");
+  }
   const fs::path out = o.get("out", "out/" + name + "-" + std::to_string(e.common.seed));
   fs::create_directories(out);
   ProgressBar bar(err, name);
@@ -134,6 +139,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   summary["config"] = {{"runs", e.common.runs}, {"instrument_samples", e.common.samples}, {"seed", e.common.seed},
                        {"layout", e.common.layout.name}, {"goals", e.common.goals}, {"body_reaches", e.body_reaches},
                        {"attempts_per_mode", e.imitation.attempts}, {"self_evaluation_draws", e.self_evaluation_draws},
+                       {"residual_prior_count", e.body.deadline_residual_prior_count},
                        {"practice_learns_instrument", e.practice_learns_instrument}};
   summary["wall_s"] = wall_s;
   std::vector<std::vector<std::string>> table;

@@ -761,5 +761,133 @@ TEST(BodyModelDeadline, RejectsBadSamplesAndKeepsThemInTheState) {
   EXPECT_THROW(BodyModel::FromState(bad), std::invalid_argument);
 }
 
+// The calibrated draws: E[ΔX^τ] plus the errors the model made on similar reaches.
+
+namespace deadline {
+
+// A reach whose touch at the deadline is 15 mm right or 15 mm left of its goal, at random: a
+// bimodal error the model's mean (≈ 0) explains badly. Commands near (0.10, 0.06) → (0.14, 0.06).
+DeadlineSample Bimodal(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-0.002, 0.002);
+  DeadlineSample s;
+  s.start = Eigen::Vector2d(0.10 + u(rng), 0.06 + u(rng));
+  s.goal = Eigen::Vector2d(0.14 + u(rng), 0.06 + u(rng));
+  s.movement_time_s = 0.5;
+  s.deadline_s = 0.6;
+  const double side = std::bernoulli_distribution(0.5)(rng) ? 0.015 : -0.015;
+  s.touch = s.goal + Eigen::Vector2d(side, 0);
+  return s;
+}
+
+}  // namespace deadline
+
+TEST(BodyModelDeadline, KeepsOnePrequentialResidualPerSample) {
+  std::mt19937_64 rng(3);
+  BodyModel body;
+  const DeadlineSample first = deadline::Bimodal(rng);
+  // Before anything was learnt the expectation is the prior's (zero): the residual is the error.
+  body.AddAtDeadline(first);
+  ASSERT_EQ(body.deadline_residuals().size(), 1u);
+  EXPECT_EQ(body.deadline_residuals()[0].error, first.position_error());
+  EXPECT_EQ(body.deadline_residuals()[0].deadline_s, first.deadline_s);
+  // Later ones are measured against the model as it was just before them.
+  const DeadlineSample second = deadline::Bimodal(rng);
+  const Eigen::Vector2d expected =
+      body.ExpectedPositionErrorAtDeadline(second.start, second.goal, second.movement_time_s, second.deadline_s);
+  body.AddAtDeadline(second);
+  ASSERT_EQ(body.deadline_residuals().size(), 2u);
+  EXPECT_EQ(body.deadline_residuals()[1].error, second.position_error() - expected);
+}
+
+TEST(BodyModelDeadline, CalibratedDrawsAreAsWrongAsTheModelWasNearby) {
+  std::mt19937_64 rng(21);
+  BodyModel body;
+  for (int i = 0; i < 400; ++i) body.AddAtDeadline(deadline::Bimodal(rng));
+  const Eigen::Vector2d start(0.10, 0.06), goal(0.14, 0.06);
+  const Eigen::Vector2d mean = body.ExpectedPositionErrorAtDeadline(start, goal, 0.5, 0.6);
+  const int n = 4000;
+  const std::vector<Eigen::Vector2d> calibrated = body.SampleCalibratedPositionsAtDeadline(start, goal, 0.5, 0.6, n, rng);
+  // Every residual draw is the mean plus one stored residual; a share n₀ / (n₀ + Σw) ≈ 2 / 402
+  // comes from the GMM instead.
+  int residual_draws = 0;
+  for (const Eigen::Vector2d& x : calibrated) {
+    for (const DeadlineResidual& r : body.deadline_residuals()) {
+      if ((x - (goal + mean + r.error)).norm() < 1e-12) {
+        ++residual_draws;
+        break;
+      }
+    }
+  }
+  EXPECT_GT(residual_draws, 0.98 * n);
+  // The residuals' spread is the 15 mm of the two modes (less the early mean's wandering): the
+  // draws' x deviation is close to it, however sharp the GMM's own components are.
+  double var = 0;
+  for (const Eigen::Vector2d& x : calibrated) var += (x.x() - goal.x() - mean.x()) * (x.x() - goal.x() - mean.x()) / n;
+  EXPECT_NEAR(std::sqrt(var), 0.015, 0.002);
+  // About half the draws land within 5 mm of either mode, none near the goal itself.
+  int near_goal = 0;
+  for (const Eigen::Vector2d& x : calibrated) near_goal += std::abs(x.x() - goal.x()) < 0.005;
+  EXPECT_LT(near_goal, 0.1 * n);
+}
+
+TEST(BodyModelDeadline, CalibratedDrawsFallBackOnTheGmmFarFromPractice) {
+  std::mt19937_64 rng(22);
+  BodyModel body;
+  for (int i = 0; i < 200; ++i) body.AddAtDeadline(deadline::Bimodal(rng));
+  // 30 cm from every practised command: every kernel weight underflows, every draw is the GMM's.
+  const Eigen::Vector2d start(0.40, 0.36), goal(0.44, 0.36);
+  std::mt19937_64 a(5), b(5);
+  const std::vector<Eigen::Vector2d> calibrated = body.SampleCalibratedPositionsAtDeadline(start, goal, 0.5, 0.6, 2000, a);
+  const std::vector<Eigen::Vector2d> plain = body.SamplePositionsAtDeadline(start, goal, 0.5, 0.6, 2000, b);
+  Eigen::Vector2d m1 = Eigen::Vector2d::Zero(), m2 = Eigen::Vector2d::Zero();
+  for (int i = 0; i < 2000; ++i) {
+    m1 += calibrated[static_cast<std::size_t>(i)] / 2000.0;
+    m2 += plain[static_cast<std::size_t>(i)] / 2000.0;
+  }
+  EXPECT_LT((m1 - m2).norm(), 0.002);
+  // With a prior count of 0 the calibrated draws are the GMM's, draw for draw.
+  BodyModelOptions off;
+  off.deadline_residual_prior_count = 0;
+  BodyModel plain_body(off);
+  std::mt19937_64 again(22);
+  for (int i = 0; i < 200; ++i) plain_body.AddAtDeadline(deadline::Bimodal(again));
+  std::mt19937_64 c(6), d(6);
+  EXPECT_EQ(plain_body.SampleCalibratedPositionsAtDeadline(Eigen::Vector2d(0.1, 0.06), Eigen::Vector2d(0.14, 0.06), 0.5,
+                                                           0.6, 50, c),
+            plain_body.SamplePositionsAtDeadline(Eigen::Vector2d(0.1, 0.06), Eigen::Vector2d(0.14, 0.06), 0.5, 0.6, 50, d));
+}
+
+TEST(BodyModelDeadline, ResidualsRoundTripAndBadOnesAreRejected) {
+  std::mt19937_64 rng(23);
+  BodyModel body;
+  for (int i = 0; i < 30; ++i) body.AddAtDeadline(deadline::Bimodal(rng));
+  BodyModel restored = BodyModel::FromState(body.State());
+  EXPECT_EQ(restored.Fingerprint(), body.Fingerprint());
+  const DeadlineSample next = deadline::Bimodal(rng);
+  body.AddAtDeadline(next);
+  restored.AddAtDeadline(next);
+  EXPECT_EQ(restored.Fingerprint(), body.Fingerprint());
+  std::mt19937_64 a(1), b(1);
+  EXPECT_EQ(restored.SampleCalibratedPositionsAtDeadline(next.start, next.goal, 0.5, 0.6, 20, a),
+            body.SampleCalibratedPositionsAtDeadline(next.start, next.goal, 0.5, 0.6, 20, b));
+  BodyModelState missing = body.State();
+  missing.deadline_residuals.pop_back();
+  EXPECT_THROW(BodyModel::FromState(missing), std::invalid_argument);
+  BodyModelState bad = body.State();
+  bad.deadline_residuals[3].error.x() = kNaN;
+  EXPECT_THROW(BodyModel::FromState(bad), std::invalid_argument);
+  bad = body.State();
+  bad.deadline_residuals[0].deadline_s = 0;
+  EXPECT_THROW(BodyModel::FromState(bad), std::invalid_argument);
+  // The prior count is an option: NaN is refused, and it is part of the fingerprint.
+  BodyModelOptions nan;
+  nan.deadline_residual_prior_count = kNaN;
+  EXPECT_THROW(BodyModel{nan}, std::invalid_argument);
+  BodyModelOptions other;
+  other.deadline_residual_prior_count = 5;
+  EXPECT_NE(BodyModel(other).Fingerprint(), BodyModel().Fingerprint());
+  EXPECT_THROW(body.SampleCalibratedPositionsAtDeadline(next.start, next.goal, 0.5, 0.6, -1, a), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace notereach::engine

@@ -43,6 +43,46 @@ TEST(ReachPlanner, GoalProbabilityFollowsTheInstrumentModel) {
   for (const auto& x : c) EXPECT_LT((x - Eigen::Vector2d(0.11, 0.02)).norm(), 0.03);
 }
 
+// The success the robot reports is scored on the calibrated draws (the errors its body model
+// made on similar reaches); plans are compared on the model's own draws.
+TEST(ReachPlanner, ReportsSuccessOnCalibratedDrawsAndComparesOnTheModels) {
+  const InstrumentLearner instrument = HandMadeInstrument();
+  engine::BodyModel body;
+  std::mt19937_64 rng(4);
+  std::normal_distribution<double> n(0.0, 0.001);
+  // Reaches from goal 1 (5, 2) cm to goal 2 (11, 2) cm whose touch at the deadline is 4.5 cm to
+  // either side of the goal, alternately: short of it, the touch is nearer goal 1's region.
+  for (int i = 0; i < 200; ++i) {
+    engine::DeadlineSample s;
+    s.start = Eigen::Vector2d(0.05 + n(rng), 0.02 + n(rng));
+    s.goal = Eigen::Vector2d(0.11 + n(rng), 0.02 + n(rng));
+    s.movement_time_s = 0.5;
+    s.deadline_s = 0.6;
+    s.touch = s.goal + Eigen::Vector2d(i % 2 == 0 ? 0.045 : -0.045, 0.0);
+    body.AddAtDeadline(s);
+  }
+  ReachPlanner planner(instrument, body, 0.4, ImitationOptions{});
+  const Eigen::Vector2d start(0.05, 0.02), command(0.11, 0.02);
+  std::mt19937_64 a(9), b(9);
+  const double calibrated = planner.EstimateCalibratedSuccess(start, command, 0.5, 0.6, 1, 400, a);
+  double by_hand = 0;
+  for (const Eigen::Vector2d& x : body.SampleCalibratedPositionsAtDeadline(start, command, 0.5, 0.6, 400, b)) {
+    by_hand += planner.GoalProbability(x, 1) / 400;
+  }
+  EXPECT_NEAR(calibrated, by_hand, 1e-12);
+  // Half the reaches fall short into goal 1's region.
+  EXPECT_NEAR(calibrated, 0.5, 0.1);
+  std::mt19937_64 c(2);
+  const ReachPlan plan = planner.Plan(start, 1, 0.6, true, c);
+  // The planner aims past goal 2 so that the short half still lands nearer it than goal 1; the
+  // success it reports is the calibrated estimate of that command.
+  EXPECT_GT(plan.command.x(), 0.115);
+  std::mt19937_64 d(3);
+  EXPECT_NEAR(plan.success, planner.EstimateCalibratedSuccess(start, plan.command, plan.movement_time_s, 0.6, 1, 4000, d),
+              0.08);
+  EXPECT_GT(plan.success, calibrated);
+}
+
 TEST(SelfEvaluation, SaysWhatItHasNotFoundAndMultipliesThePairs) {
   const InstrumentLearner instrument = HandMadeInstrument();
   const engine::BodyModel body;  // no reach yet: the priors

@@ -320,6 +320,9 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "strategies", "--samples", "2.5"},
       {"experiment", "strategies", "--budget-ms", "0"},
       {"experiment", "strategies", "--budget-ms", "5", "--budget", "10"},
+      {"experiment", "calibration", "--residual-prior", "-1"},
+      {"experiment", "calibration", "--residual-prior", "nan"},
+      {"experiment", "imitation", "--residual-prior", "1", "2"},
   };
   for (const auto& args : cases) ExpectOneErrorLine(args);
 }

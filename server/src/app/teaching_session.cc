@@ -114,6 +114,26 @@ json DeadlineSampleJson(const engine::DeadlineSample& s) {
           {"error_mm", 1000 * s.position_error().norm()}};
 }
 
+// The body model's prequential residuals: [start x, y, goal x, y, T, τ, error x, y] each.
+json ResidualsJson(const std::vector<engine::DeadlineResidual>& residuals) {
+  json out = json::array();
+  for (const engine::DeadlineResidual& r : residuals) {
+    out.push_back({r.start.x(), r.start.y(), r.goal.x(), r.goal.y(), r.movement_time_s, r.deadline_s, r.error.x(),
+                   r.error.y()});
+  }
+  return out;
+}
+
+std::vector<engine::DeadlineResidual> ResidualsFrom(const json& j) {
+  std::vector<engine::DeadlineResidual> out;
+  for (const json& r : j) {
+    const std::vector<double> v = r.get<std::vector<double>>();
+    if (v.size() != 8) throw std::runtime_error("a stored deadline residual has " + std::to_string(v.size()) + " numbers, not 8");
+    out.push_back({{v[0], v[1]}, {v[2], v[3]}, v[4], v[5], {v[6], v[7]}});
+  }
+  return out;
+}
+
 engine::DeadlineSample DeadlineSampleFrom(const json& j) {
   engine::DeadlineSample s;
   s.start = ToPoint(j.at("start"));
@@ -297,6 +317,7 @@ void TeachingSession::Restore() {
     state.options = lab::LabBodyModelOptions();
     state.gmm = DecodeModel(stored.at("rest")).State();
     state.deadline_gmm = DecodeModel(stored.at("deadline")).State();
+    state.deadline_residuals = ResidualsFrom(stored.at("deadline_residuals"));
     state.options.gmm = state.gmm.options;  // as stored (the encoded models carry their options)
     state.options.deadline_gmm = state.deadline_gmm.options;
     body_ = std::make_unique<engine::BodyModel>(engine::BodyModel::FromState(std::move(state)));
@@ -862,7 +883,9 @@ void TeachingSession::RunBody(int reaches) {
     if (at_deadline) payload["deadline"] = DeadlineSampleJson(*at_deadline);
     std::optional<store::SnapshotRow> snapshot;
     if (seq % limits_.snapshot_every == 0) {
-      const json state = {{"rest", EncodeModel(body_->model())}, {"deadline", EncodeModel(body_->deadline_model())}};
+      const json state = {{"rest", EncodeModel(body_->model())},
+                          {"deadline", EncodeModel(body_->deadline_model())},
+                          {"deadline_residuals", ResidualsJson(body_->deadline_residuals())}};
       snapshot = store::SnapshotRow{id_, "body", seq, state.dump(), Hex16(body_->Fingerprint())};
     }
     store_.AppendSampleWithSnapshot(store::SampleRow{id_, "body", seq, payload.dump(), NowMs()}, snapshot);

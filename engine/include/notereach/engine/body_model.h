@@ -94,6 +94,15 @@ struct BodyModelOptions {
   /// CorrectGoal never moves the command farther than this from the target. Default 5 cm,
   /// beyond any error the model should learn; guards against extrapolation far from the data.
   double max_correction_m = 0.05;
+  /// SamplePositionsAtDeadline draws from the errors the model actually made: each deadline
+  /// sample, before it is learnt, leaves its residual r = ΔX^τ − E[ΔX^τ | command] (the model's
+  /// out-of-sample error there). A draw is E[ΔX^τ | command] + r_j with r_j picked with kernel
+  /// weight w_j = exp(−½ Σ_d ((c_j,d − c_d) / h_d)²) over the command (h: the deadline GMM's
+  /// initial_scale of Xⁱ, Xᵍ, T, τ), or, with probability n₀ / (n₀ + Σ w_j), a draw of the GMM
+  /// conditional. n₀ = this prior count. Where reaches like the query were practised, the draws
+  /// are as wrong as the model was on them (bias and heavy tails included); elsewhere the GMM
+  /// speaks. Default 2. 0 or less: the GMM conditional alone.
+  double deadline_residual_prior_count = 2;
 };
 
 /// Result of CorrectGoal, with what the iteration did.
@@ -107,6 +116,16 @@ struct GoalCorrection {
   bool converged = false;  ///< A step moved c by less than correction_tolerance_m.
 };
 
+/// How wrong the deadline model was about one reach before it learnt it (prequential).
+struct DeadlineResidual {
+  Eigen::Vector2d start = Eigen::Vector2d::Zero();  ///< xⁱ
+  Eigen::Vector2d goal = Eigen::Vector2d::Zero();   ///< xᵍ
+  double movement_time_s = 0;                       ///< T
+  double deadline_s = 0;                            ///< τ
+  /// ΔX^τ − E[ΔX^τ | xⁱ, xᵍ, T, τ], the expectation as the model had it before this reach.
+  Eigen::Vector2d error = Eigen::Vector2d::Zero();
+};
+
 /// The plain, copyable state of a BodyModel. Restoring it gives back a model that continues bit
 /// for bit like the original. `options.gmm` must equal `gmm.options`.
 struct BodyModelState {
@@ -114,6 +133,8 @@ struct BodyModelState {
   IncrementalGmmState gmm;
   /// The deadline model's learner; `options.deadline_gmm` must equal `deadline_gmm.options`.
   IncrementalGmmState deadline_gmm;
+  /// One per deadline sample, in the order they were learnt.
+  std::vector<DeadlineResidual> deadline_residuals;
 };
 
 /// M_BODY of eq. (7), learnt one reach at a time. Copyable; const queries are thread-safe.
@@ -163,6 +184,8 @@ class BodyModel {
 
   int num_samples() const { return static_cast<int>(gmm_.num_samples()); }
   int num_deadline_samples() const { return static_cast<int>(deadline_gmm_.num_samples()); }
+  /// The deadline model's prequential residuals, one per deadline sample.
+  const std::vector<DeadlineResidual>& deadline_residuals() const { return residuals_; }
   bool empty() const { return gmm_.empty(); }
   const IncrementalGmm& model() const { return gmm_; }
   const IncrementalGmm& deadline_model() const { return deadline_gmm_; }
@@ -228,6 +251,16 @@ class BodyModel {
                                                          double movement_time_s, double deadline_s,
                                                          int n, std::mt19937_64& rng) const;
 
+  /// `n` fingertip positions at the deadline drawn from what the model's errors were
+  /// (BodyModelOptions::deadline_residual_prior_count): E[ΔX^τ] plus residuals of similar
+  /// practised reaches, or GMM draws where there were none. For honest probabilities (the
+  /// self-evaluation); the GMM draws of SamplePositionsAtDeadline compare commands.
+  std::vector<Eigen::Vector2d> SampleCalibratedPositionsAtDeadline(const Eigen::Vector2d& start,
+                                                                   const Eigen::Vector2d& goal,
+                                                                   double movement_time_s,
+                                                                   double deadline_s, int n,
+                                                                   std::mt19937_64& rng) const;
+
   /// `n` expected end positions of a command (eq. 8): x̂ = xᵍ + ΔX, ΔX ~ p(ΔX | xⁱ, xᵍ, T)
   /// (the isotropic prior before any reach).
   std::vector<Eigen::Vector2d> SampleEndPositions(const Eigen::Vector2d& start,
@@ -249,6 +282,7 @@ class BodyModel {
   std::optional<GaussianMixture> mixture_;  // gmm_.Mixture(), rebuilt on every Add
   IncrementalGmm deadline_gmm_;
   std::optional<GaussianMixture> deadline_mixture_;  // deadline_gmm_.Mixture()
+  std::vector<DeadlineResidual> residuals_;
 };
 
 /// The CDF of a univariate mixture at x: Σₖ wₖ Φ((x − μₖ) / σₖ), clamped to [0, 1]; exactly 0

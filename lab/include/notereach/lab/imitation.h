@@ -82,11 +82,17 @@ class ReachPlanner {
   /// touch at the deadline (body model).
   double EstimateSuccess(const Eigen::Vector2d& start, const Eigen::Vector2d& command, double movement_time_s,
                          double deadline_s, int goal, int n, std::mt19937_64& rng);
+  /// The same with the body model's calibrated draws (SampleCalibratedPositionsAtDeadline): what
+  /// the robot reports as its chance of success.
+  double EstimateCalibratedSuccess(const Eigen::Vector2d& start, const Eigen::Vector2d& command,
+                                   double movement_time_s, double deadline_s, int goal, int n, std::mt19937_64& rng);
 
   const ImitationOptions& options() const { return options_; }
   double min_movement_time_s() const { return t_min_; }
 
  private:
+  double MeanGoalProbability(const std::vector<Eigen::Vector2d>& touches, int goal) const;
+
   const InstrumentLearner& instrument_;
   const engine::BodyModel& body_;
   double t_min_;

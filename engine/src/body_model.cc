@@ -463,16 +463,12 @@ std::vector<Eigen::Vector2d> BodyModel::SampleCalibratedPositionsAtDeadline(
     const Eigen::Vector2d& start, const Eigen::Vector2d& goal, double movement_time_s,
     double deadline_s, int n, std::mt19937_64& rng) const {
   if (n < 0) Fail("BodyModel::SampleCalibratedPositionsAtDeadline: n must be >= 0, got " + std::to_string(n));
+  const double n0 = options_.deadline_residual_prior_count;
+  if (n0 <= 0 || residuals_.empty()) return SamplePositionsAtDeadline(start, goal, movement_time_s, deadline_s, n, rng);
   const GaussianMixture conditional = PositionErrorAtDeadline(start, goal, movement_time_s, deadline_s);
   const MixtureSampler sampler(conditional);
-  const double n0 = options_.deadline_residual_prior_count;
   std::vector<Eigen::Vector2d> out;
   out.reserve(static_cast<std::size_t>(n));
-  if (n0 <= 0 || residuals_.empty()) {
-    const Matrix draws = sampler.Draw(n, rng);
-    for (int j = 0; j < n; ++j) out.emplace_back(goal + draws.col(j));
-    return out;
-  }
   // Kernel weights over the command [xⁱ, xᵍ, T, τ], bandwidths the deadline GMM's scales.
   Eigen::Matrix<double, 6, 1> query, inverse_h;
   query << start, goal, movement_time_s, deadline_s;

@@ -311,8 +311,12 @@ void TeachingSession::Restore() {
     }
   }
   std::int64_t body_after = 0;
-  if (const auto snap = store_.LatestSnapshot(id_, "body")) {
-    const json stored = json::parse(snap->state_json);
+  const auto snap = store_.LatestSnapshot(id_, "body");
+  const json snapped = snap ? json::parse(snap->state_json) : json();
+  // A snapshot written before the body model kept its residuals cannot be continued: then every
+  // stored body sample is replayed, which rebuilds the same model.
+  if (snap && snapped.contains("deadline_residuals")) {
+    const json& stored = snapped;
     engine::BodyModelState state;
     state.options = lab::LabBodyModelOptions();
     state.gmm = DecodeModel(stored.at("rest")).State();

@@ -94,7 +94,7 @@ struct BodyModelOptions {
   /// CorrectGoal never moves the command farther than this from the target. Default 5 cm,
   /// beyond any error the model should learn; guards against extrapolation far from the data.
   double max_correction_m = 0.05;
-  /// SamplePositionsAtDeadline draws from the errors the model actually made: each deadline
+  /// SampleCalibratedPositionsAtDeadline draws from the errors the model actually made: each deadline
   /// sample, before it is learnt, leaves its residual r = ΔX^τ − E[ΔX^τ | command] (the model's
   /// out-of-sample error there). A draw is E[ΔX^τ | command] + r_j with r_j picked with kernel
   /// weight w_j = exp(−½ Σ_d ((c_j,d − c_d) / h_d)²) over the command (h: the deadline GMM's

@@ -112,8 +112,9 @@ double ReachPlanner::EstimateSuccess(const Eigen::Vector2d& start, const Eigen::
 double ReachPlanner::EstimateCalibratedSuccess(const Eigen::Vector2d& start, const Eigen::Vector2d& command,
                                                double movement_time_s, double deadline_s, int goal, int n,
                                                std::mt19937_64& rng) {
-  return MeanGoalProbability(
+  const double p = MeanGoalProbability(
       body_.SampleCalibratedPositionsAtDeadline(start, command, movement_time_s, deadline_s, n, rng), goal);
+  return recalibration_ ? recalibration_->Apply(goal, p) : p;
 }
 
 ReachPlan ReachPlanner::Plan(const Eigen::Vector2d& start, int goal, double deadline_s, bool use_body_model,
@@ -165,10 +166,10 @@ struct Decision {
 // still busy after the note, nothing was decided). Stops when either returns false, or after
 // max_events notes.
 // `planner` returns the planner for the instrument model as it is now (practice that learns the
-// instrument model rebuilds it when the model has changed). `hear`: perceive every event (the
-// clock then waits for perception at each onset; imitation decides from the hand alone).
+// instrument model rebuilds it when the model has changed). `hearing`: what the robot hears at
+// each onset (SimWorld::BeginEvent).
 void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const std::function<ReachPlanner&()>& current,
-                  Mode mode, int max_events, double perturbation_m, bool hear, std::mt19937_64& rng,
+                  Mode mode, int max_events, double perturbation_m, Hearing hearing, std::mt19937_64& rng,
                   const std::function<bool(const Beat&)>& on_beat,
                   const std::function<bool(const Beat&, const std::optional<Decision>&)>& on_decision) {
   const auto& goals = instrument.goals();
@@ -178,7 +179,7 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const st
   world.ReachTo(first.empty() ? instrument.SampleGoal(0, 1, rng)[0] : first[0],
                 world.controller_options().comfortable_movement_time_s);
   for (int event = 0; event < max_events; ++event) {
-    const Beat beat = world.BeginEvent(hear);
+    const Beat beat = world.BeginEvent(hearing);
     if (!on_beat(beat)) return;
     ReachPlanner& planner = current();
     const ImitationOptions& o = planner.options();
@@ -199,7 +200,11 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const st
     const double start_s = std::max(world.now_s(), world.arm_free_s());
     const double available = beat.event.start_s + std::max(duration, t_min) - start_s;
     const Eigen::Vector2d start_K = world.touch_K();
-    if (mode == Mode::kPractice) {
+    const bool rehearse = mode == Mode::kPractice && planner.body_model().num_deadline_samples() >= o.rehearse_after &&
+                          std::uniform_real_distribution<double>(0.0, 1.0)(rng) < o.rehearsal_share;
+    if (rehearse) {
+      d.plan = planner.Plan(start_K, d.next, available, /*use_body_model=*/true, rng);
+    } else if (mode == Mode::kPractice) {
       const std::vector<Eigen::Vector2d> c = planner.Candidates(d.next, 1, rng);
       d.plan.target = c.empty() ? instrument.SampleGoal(d.next, 1, rng)[0] : c[0];
       std::uniform_real_distribution<double> unit(-1.0, 1.0);
@@ -225,11 +230,13 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const st
 
 std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instrument, const engine::BodyModel& body,
                                  const std::vector<sim::Sound>& truth, const ImitationOptions& o, std::mt19937_64& rng,
-                                 std::vector<SequenceAttempt>* sequences, const std::function<void(const Beat&)>& on_note) {
+                                 std::vector<SequenceAttempt>* sequences, const std::function<void(const Beat&)>& on_note,
+                                 const SuccessRecalibration* recalibration) {
   const int n = static_cast<int>(instrument.goals().size());
   if (static_cast<int>(truth.size()) != n) throw std::invalid_argument("Imitate: one true sound per goal needed");
   if (instrument.model().empty()) throw std::invalid_argument("Imitate: the instrument model is empty");
   ReachPlanner planner(instrument, body, world.controller_options().min_movement_time_s, o);
+  planner.set_recalibration(recalibration);
   struct {
     std::vector<PairAttempt> attempts;
     std::vector<SequenceAttempt> sequences;
@@ -277,7 +284,7 @@ std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instr
     return true;
   };
   PlaySequence(world, instrument, [&]() -> ReachPlanner& { return planner; },
-               o.use_body_model ? Mode::kWith : Mode::kWithout, 20 * o.attempts + 100, 0, /*hear=*/false, rng, on_beat,
+               o.use_body_model ? Mode::kWith : Mode::kWithout, 20 * o.attempts + 100, 0, Hearing::kNothing, rng, on_beat,
                on_decision);
   if (sequences) *sequences = std::move(out.sequences);
   return std::move(out.attempts);
@@ -289,7 +296,7 @@ namespace {
 // instrument sample (the touch at its onset, its sound), as in exploration.
 void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLearner* learn, engine::BodyModel& body,
               int reaches, const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m,
-              const PracticeObserver& on_sample) {
+              const PracticeObserver& on_sample, std::vector<SuccessForecast>* forecasts) {
   if (reaches <= 0) return;
   std::unique_ptr<ReachPlanner> planner;
   std::int64_t planned_at = -1;  // the instrument model's sample count the planner was built for
@@ -302,11 +309,18 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
   };
   std::map<int, Eigen::Vector2d> touched;  // event index → touch at its onset, until it is heard
   std::optional<Reach> last;  // the last reach, whose touch at the next onset is still to come
+  std::map<int, SuccessForecast> forecast;  // event index → the forecast for the reach into it
+  std::mt19937_64 forecast_rng(0x5eedf0ca57ull);  // its own stream: forecasting changes no reach
   int learnt = 0;
   const auto on_beat = [&](const Beat& beat) {
     if (learn != nullptr) {
       touched[beat.event.index] = beat.touch_K;
       for (const HeardEvent& h : beat.heard) {
+        if (const auto f = forecast.find(h.index); f != forecast.end()) {
+          f->second.heard_goal = instrument.IdentifyGoal(h.sound) == f->second.goal;
+          forecasts->push_back(f->second);
+          forecast.erase(f);
+        }
         const auto it = touched.find(h.index);
         if (it == touched.end()) continue;
         learn->AddSample(it->second, h.sound);
@@ -326,12 +340,23 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
     }
     return go_on && learnt < reaches;
   };
-  const auto on_decision = [&](const Beat&, const std::optional<Decision>& d) {
-    if (d) last = d->reach;
+  const auto on_decision = [&](const Beat& beat, const std::optional<Decision>& d) {
+    if (!d) return true;
+    last = d->reach;
+    if (forecasts != nullptr && learn != nullptr) {
+      const Reach& r = d->reach;
+      // The deadline as the deadline sample will have it: from the reach's start to the next onset.
+      const double tau = std::max(beat.event.end_s - r.start_s, 1e-3);
+      const double p = current().EstimateCalibratedSuccess(r.start_K, r.goal_K, r.movement_time_s, tau, d->next,
+                                                           options.estimate_samples, forecast_rng);
+      forecast[beat.event.index + 1] = SuccessForecast{d->next, p, false};
+    }
     return true;
   };
-  PlaySequence(world, instrument, current, Mode::kPractice, 4 * reaches + 100, perturbation_m, learn != nullptr, rng,
-               on_beat, on_decision);
+  // Practice hears without waiting for perception, so that its reaches start as imitation's do
+  // and the body model learns where the hand is at the next onset with imitation's timing.
+  PlaySequence(world, instrument, current, Mode::kPractice, 4 * reaches + 100, perturbation_m,
+               learn != nullptr ? Hearing::kSoFar : Hearing::kNothing, rng, on_beat, on_decision);
 }
 
 }  // namespace
@@ -339,13 +364,13 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
 void PracticeBody(SimWorld& world, const InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
                   const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m,
                   const PracticeObserver& on_sample) {
-  Practice(world, instrument, nullptr, body, reaches, options, rng, perturbation_m, on_sample);
+  Practice(world, instrument, nullptr, body, reaches, options, rng, perturbation_m, on_sample, nullptr);
 }
 
 void PracticeBodyAndInstrument(SimWorld& world, InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
                                const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m,
-                               const PracticeObserver& on_sample) {
-  Practice(world, instrument, &instrument, body, reaches, options, rng, perturbation_m, on_sample);
+                               const PracticeObserver& on_sample, std::vector<SuccessForecast>* forecasts) {
+  Practice(world, instrument, &instrument, body, reaches, options, rng, perturbation_m, on_sample, forecasts);
 }
 
 namespace {
@@ -359,25 +384,29 @@ ImitationRun OneImitationRun(const ImitationExperimentOptions& o, int run) {
   Explore(world, learner, c.samples, {});
   std::mt19937_64 rng(setup.seed * 131 + 3);
   engine::BodyModel body(o.body);
+  ImitationRun out;
   if (o.practice_learns_instrument) {
-    PracticeBodyAndInstrument(world, learner, body, o.body_reaches, o.imitation, rng);
+    PracticeBodyAndInstrument(world, learner, body, o.body_reaches, o.imitation, rng, kPracticePerturbationM, {},
+                              &out.practice_forecasts);
   } else {
     PracticeBody(world, learner, body, o.body_reaches, o.imitation, rng);
   }
-  ImitationRun out;
   out.run = run;
   out.seed = setup.seed;
+  const int goals = static_cast<int>(learner.goals().size());
+  const SuccessRecalibration recalibration =
+      o.recalibrate ? SuccessRecalibration::Fit(out.practice_forecasts, goals) : SuccessRecalibration{};
   if (o.self_evaluation_draws > 0) {
     std::mt19937_64 self_rng(setup.seed * 977 + 5);
     out.self = EvaluateSelf(learner, body, GoalDurations(learner), world.controller_options(), self_rng,
-                            o.self_evaluation_draws, o.imitation);
+                            o.self_evaluation_draws, o.imitation, &recalibration);
   }
   ImitationOptions without = o.imitation;
   without.use_body_model = false;
   out.without = Imitate(world, learner, body, sequence, without, rng, &out.sequences_without);
   ImitationOptions with = o.imitation;
   with.use_body_model = true;
-  out.with = Imitate(world, learner, body, sequence, with, rng, &out.sequences_with);
+  out.with = Imitate(world, learner, body, sequence, with, rng, &out.sequences_with, {}, &recalibration);
   return out;
 }
 

@@ -1,6 +1,7 @@
 #include "notereach/lab/self_evaluation.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <stdexcept>
 
@@ -27,9 +28,60 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
   return EvaluateSelf(instrument, body, goal_durations_s, controller, rng, draws, ImitationOptions{});
 }
 
+namespace {
+
+double Logit(double p) {
+  const double q = std::clamp(p, 1e-3, 1 - 1e-3);
+  return std::log(q / (1 - q));
+}
+
+}  // namespace
+
+SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast>& forecasts, int goals) {
+  if (goals < 0) throw std::invalid_argument("SuccessRecalibration: goals must be >= 0");
+  SuccessRecalibration out;
+  out.maps_.assign(static_cast<std::size_t>(goals), {0.0, 1.0});
+  for (const SuccessForecast& f : forecasts) {
+    if (f.goal < 0 || f.goal >= goals) throw std::invalid_argument("SuccessRecalibration: goal out of range");
+    if (!(f.estimated >= 0 && f.estimated <= 1)) throw std::invalid_argument("SuccessRecalibration: forecast outside [0, 1]");
+  }
+  for (int g = 0; g < goals; ++g) {
+    // Minimise −Σ log-likelihood + ½a² + ½(b − 1)²: convex, Newton from the identity.
+    Eigen::Vector2d theta(0.0, 1.0);
+    for (int iteration = 0; iteration < 50; ++iteration) {
+      Eigen::Vector2d gradient(theta[0], theta[1] - 1);
+      Eigen::Matrix2d hessian = Eigen::Matrix2d::Identity();
+      for (const SuccessForecast& f : forecasts) {
+        if (f.goal != g) continue;
+        const Eigen::Vector2d x(1.0, Logit(f.estimated));
+        const double q = 1 / (1 + std::exp(-theta.dot(x)));
+        gradient += (q - (f.heard_goal ? 1.0 : 0.0)) * x;
+        hessian += q * (1 - q) * x * x.transpose();
+      }
+      const Eigen::Vector2d step = hessian.ldlt().solve(gradient);
+      theta -= step;
+      if (step.norm() < 1e-10) break;
+    }
+    out.maps_[static_cast<std::size_t>(g)] = {theta[0], theta[1]};
+  }
+  return out;
+}
+
+double SuccessRecalibration::Apply(int goal, double p) const {
+  if (goal < 0 || goal >= static_cast<int>(maps_.size())) return p;
+  const auto [a, b] = maps_[static_cast<std::size_t>(goal)];
+  return 1 / (1 + std::exp(-(a + b * Logit(p))));
+}
+
+std::pair<double, double> SuccessRecalibration::Map(int goal) const {
+  if (goal < 0 || goal >= static_cast<int>(maps_.size())) return {0.0, 1.0};
+  return maps_[static_cast<std::size_t>(goal)];
+}
+
 SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::BodyModel& body,
                             const std::vector<double>& goal_durations_s, const sim::ControllerOptions& controller,
-                            std::mt19937_64& rng, int draws, const ImitationOptions& imitation) {
+                            std::mt19937_64& rng, int draws, const ImitationOptions& imitation,
+                            const SuccessRecalibration* recalibration) {
   const int n = static_cast<int>(instrument.goals().size());
   if (instrument.model().empty()) throw std::invalid_argument("EvaluateSelf: the instrument model is empty");
   if (static_cast<int>(goal_durations_s.size()) != n) {
@@ -39,6 +91,7 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
   if (draws < 1) throw std::invalid_argument("EvaluateSelf: draws must be >= 1");
   const double t_min = controller.min_movement_time_s;
   ReachPlanner planner(instrument, body, t_min, imitation);
+  planner.set_recalibration(recalibration);
   SelfEvaluation out;
   std::vector<bool> found(static_cast<std::size_t>(n));
   for (int g = 0; g < n; ++g) {

@@ -45,7 +45,7 @@ Eigen::Vector2d SimWorld::FingertipAt(double t_s) const {
   return it->second;
 }
 
-Beat SimWorld::BeginEvent(bool hear) {
+Beat SimWorld::BeginEvent(Hearing hearing) {
   Beat beat;
   // The clock's next start: now if nothing played yet, else the current event's end.
   const double start = clock_.current() ? clock_.current()->end_s : clock_.now_s();
@@ -54,9 +54,9 @@ Beat SimWorld::BeginEvent(bool hear) {
   beat.event = clock_.Begin(table.ObjectPosition(p_RF));
   beat.touch_K = table.Touch(p_RF, reach_world_->rng());
   if (!beat.event.silent()) synth_.Play(beat.event.sound, beat.event.start_s, reach_world_->rng());
-  if (!hear) return beat;
-  // Hear up to the moment event t−1 is perceived (its end is the onset of event t).
-  const double until = beat.event.start_s + latency_s_;
+  if (hearing == Hearing::kNothing) return beat;
+  // kWait hears up to the moment event t−1 is perceived (its end is the onset of event t).
+  const double until = beat.event.start_s + (hearing == Hearing::kWait ? latency_s_ : 0.0);
   for (const sim::PerceivedEvent& e : ears_.Push(synth_.PullUntil(until))) {
     beat.heard.push_back(HeardEvent{heard_count_++, bof_->SoundVector(e), e.onset_s});
   }

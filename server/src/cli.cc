@@ -58,7 +58,8 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html i
   experiment body [common options] [--body-reaches 300] [--position-scale 0.03] [--test-reaches 100] [--min-time 1]
                 [--max-time 1.5]       reaching errors without and with the body model (Fig. 9)
   experiment imitation [common options] [--body-reaches 300] [--attempts 120] [--candidates 16]
-                [--self-draws 40] [--practice-learns 1] [--residual-prior 2]
+                [--self-draws 40] [--practice-learns 1] [--residual-prior 2] [--recalibrate 1]
+                [--rehearsal 0.5]
                 success per pairwise goal without and with the body model (Fig. 15; multimodal)
   experiment calibration [same options]   predicted vs observed success (Brier, reliability)
 Benchmarks:

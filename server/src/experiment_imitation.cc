@@ -67,7 +67,7 @@ std::string Point(const Eigen::Vector2d& v) { return Fmt(v.x(), 4) + "," + Fmt(v
 int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool calibration_view) {
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
-  names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior"});
+  names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "recalibrate", "rehearsal"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
@@ -81,6 +81,12 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   e.imitation.candidates = static_cast<int>(o.integer("candidates", e.imitation.candidates, 1, 1000));
   e.self_evaluation_draws = static_cast<int>(o.integer("self-draws", e.self_evaluation_draws, 1, 100000));
   e.practice_learns_instrument = o.integer("practice-learns", 1, 0, 1) == 1;
+  e.recalibrate = o.integer("recalibrate", 1, 0, 1) == 1;
+  // The share of practice reaches planned as imitation plans them.
+  e.imitation.rehearsal_share = o.number("rehearsal", e.imitation.rehearsal_share);
+  if (!(e.imitation.rehearsal_share >= 0 && e.imitation.rehearsal_share <= 1)) {
+    throw UsageError("--rehearsal must lie in [0, 1]");
+  }
   // How many GMM draws the calibrated landing draws mix in (0: the GMM's own draws only).
   e.body.deadline_residual_prior_count = o.number("residual-prior", e.body.deadline_residual_prior_count);
   if (!(e.body.deadline_residual_prior_count >= 0 && e.body.deadline_residual_prior_count <= 1e6)) {
@@ -133,6 +139,17 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
     self_table.push_back(std::move(row));
   }
   io.Write((out / "attempts.csv").string(), csv.str());
+  // What the recalibration learnt from: practice's forecasts and what the robot heard.
+  std::ostringstream practice_csv;
+  practice_csv << "run,goal,estimated,heard_goal\n";
+  std::vector<Forecast> practice;
+  for (const lab::ImitationRun& r : runs) {
+    for (const lab::SuccessForecast& f : r.practice_forecasts) {
+      practice_csv << r.run << "," << f.goal + 1 << "," << Fmt(f.estimated, 4) << "," << f.heard_goal << "\n";
+      practice.push_back({f.estimated, f.heard_goal});
+    }
+  }
+  io.Write((out / "practice_forecasts.csv").string(), practice_csv.str());
 
   json summary;
   summary["experiment"] = name;
@@ -140,7 +157,9 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
                        {"layout", e.common.layout.name}, {"goals", e.common.goals}, {"body_reaches", e.body_reaches},
                        {"attempts_per_mode", e.imitation.attempts}, {"self_evaluation_draws", e.self_evaluation_draws},
                        {"residual_prior_count", e.body.deadline_residual_prior_count},
-                       {"practice_learns_instrument", e.practice_learns_instrument}};
+                       {"practice_learns_instrument", e.practice_learns_instrument},
+                       {"recalibrate", e.recalibrate},
+                       {"rehearsal_share", e.imitation.rehearsal_share}};
   summary["wall_s"] = wall_s;
   std::vector<std::vector<std::string>> table;
   report::Series bars_without{.name = "without body model", .style = report::Series::Style::kBars};
@@ -173,6 +192,8 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   summary["calibration_per_attempt"] = Calibration(per_attempt, &rel_attempt);
   summary["calibration_pairwise"] = Calibration(self_pairwise, &rel_pairwise);
   summary["calibration_sequence"] = Calibration(self_sequence, &rel_sequence);
+  std::vector<std::vector<std::string>> rel_practice;
+  summary["practice_forecasts"] = Calibration(practice, &rel_practice);
 
   report::Document doc(calibration_view ? "Self-evaluation: predicted success against observed success"
                                         : "Imitation (paper Fig. 15): success per pairwise goal without and with the body model");
@@ -204,6 +225,29 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   describe("calibration_sequence", "Whole sequence (the self-evaluation's estimate for one repetition, per run, against each repetition)", rel_sequence);
   describe("calibration_pairwise", "Pairwise (the self-evaluation's estimate for the pair, per run, against each attempt)", rel_pairwise);
   describe("calibration_per_attempt", "Per attempt (the estimate of the plan chosen, at decision time)", rel_attempt);
+  // Reliability diagram: observed against mean estimated success per bin of the estimates.
+  report::Chart reliability{.title = "Reliability of the estimated success", .x_label = "mean estimated success",
+                            .y_label = "observed success"};
+  reliability.x_range = reliability.y_range = std::pair{0.0, 1.0};
+  reliability.series.push_back({.name = "perfect calibration", .x = {0, 1}, .y = {0, 1}, .color = "#999999"});
+  for (const auto& [key, label] : {std::pair{"calibration_pairwise", "pairwise (self-evaluation)"},
+                                   std::pair{"calibration_per_attempt", "per attempt (plan)"},
+                                   std::pair{"practice_forecasts", "practice (heard)"}}) {
+    if (summary[key].value("predictions", 0) == 0) continue;
+    report::Series points{.name = label, .style = report::Series::Style::kPoints};
+    for (const json& bin : summary[key]["reliability"]) {
+      if (bin["predictions"].get<int>() == 0) continue;
+      points.x.push_back(bin["mean_estimated"].get<double>());
+      points.y.push_back(bin["observed"].get<double>());
+    }
+    reliability.series.push_back(std::move(points));
+  }
+  doc.Figure(reliability, "Observed against estimated success, bins of 0.2 (points on the diagonal are calibrated)");
+  describe("practice_forecasts",
+           "Practice (the success forecast for each practice reach before the robot learnt from it, against whether it "
+           "heard the goal; what the recalibration of the estimates above learnt from" +
+               std::string(e.recalibrate ? "" : ", not used in this run: --recalibrate 0") + ")",
+           rel_practice);
   std::vector<std::string> header{"run"};
   for (int i = 0; i < n; ++i) header.push_back(std::to_string(i + 1) + "→" + std::to_string((i + 1) % n + 1));
   header.push_back("whole sequence");

@@ -67,6 +67,12 @@ TEST(Imitation, AttemptsArePairwiseGoalsWithEstimates) {
       EXPECT_EQ(q.success, q.pairs_succeeded == 4);
     }
   }
+  // Practice (which listens) left its forecasts, what the recalibration learns from.
+  EXPECT_GE(runs[0].practice_forecasts.size(), 50u);
+  for (const SuccessForecast& f : runs[0].practice_forecasts) {
+    EXPECT_GE(f.estimated, 0.0);
+    EXPECT_LE(f.estimated, 1.0);
+  }
   // The self-evaluation, from the models alone, covers every goal and pair.
   EXPECT_EQ(runs[0].self.estimated_precision.size(), 4u);
   ASSERT_EQ(runs[0].self.pairs.size(), 4u);
@@ -107,10 +113,26 @@ TEST(Body, PracticeThatListensAlsoTeachesTheInstrumentModel) {
     engine::BodyModel body(LabBodyModelOptions());
     std::mt19937_64 rng(5);
     int reaches = 0;
-    PracticeBodyAndInstrument(*setup.world, *setup.learner, body, 25, ImitationOptions{}, rng, 0.025,
-                              [&](const engine::BodySample&, const engine::DeadlineSample&) { return ++reaches < 25; });
+    std::vector<SuccessForecast> forecasts;
+    PracticeBodyAndInstrument(
+        *setup.world, *setup.learner, body, 25, ImitationOptions{}, rng, kPracticePerturbationM,
+        [&](const engine::BodySample&, const engine::DeadlineSample&) { return ++reaches < 25; }, &forecasts);
     EXPECT_EQ(reaches, 25);
     EXPECT_EQ(body.num_samples(), 25);
+    // One forecast per reach whose next note was heard (the last ones are still unheard).
+    EXPECT_GE(forecasts.size(), 20u);
+    EXPECT_LE(forecasts.size(), 25u);
+    int heard = 0;
+    for (const SuccessForecast& f : forecasts) {
+      EXPECT_GE(f.goal, 0);
+      EXPECT_LT(f.goal, 4);
+      EXPECT_GE(f.estimated, 0);
+      EXPECT_LE(f.estimated, 1);
+      heard += f.heard_goal;
+    }
+    // Practice aims at the goals (perturbed by up to 2.5 cm): some notes are the goal, not all.
+    EXPECT_GT(heard, 0);
+    EXPECT_LT(heard, static_cast<int>(forecasts.size()));
     // Every event is heard, also those during which the arm was still moving (no reach decided):
     // at least one per reach, at most the practice's event cap.
     const std::int64_t learnt = setup.learner->model().num_samples() - 40;

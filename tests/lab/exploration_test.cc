@@ -36,6 +36,38 @@ TEST(SimWorld, EventsFollowTheObjectAndPerceptionIsOneStepBehind) {
   EXPECT_NEAR(after.heard[0].sound.tail(1)[0], at_c.event.sound.duration_s, 0.015);  // IOI
 }
 
+// Hearing what has been perceived by the onset does not wait: the clock stays at the onset, and
+// each event is heard one beat later than with waiting, as the same sound vector.
+TEST(SimWorld, HearingSoFarDoesNotWaitAndHearsTheSameEventsABeatLater) {
+  SimWorld waiting(WorldOptions{}, Bof()), so_far(WorldOptions{}, Bof());
+  std::vector<HeardEvent> heard_waiting, heard_so_far;
+  for (int event = 0; event < 6; ++event) {
+    const Beat w = waiting.BeginEvent(Hearing::kWait);
+    const Beat s = so_far.BeginEvent(Hearing::kSoFar);
+    EXPECT_DOUBLE_EQ(so_far.now_s(), s.event.start_s);
+    EXPECT_NEAR(waiting.now_s(), w.event.start_s + waiting.perception_latency_s(), 1e-9);
+    if (event >= 1) {
+      ASSERT_EQ(w.heard.size(), 1u);
+      EXPECT_EQ(w.heard[0].index, event - 1);
+    }
+    if (event >= 2) {
+      ASSERT_EQ(s.heard.size(), 1u);
+      EXPECT_EQ(s.heard[0].index, event - 2);
+    } else {
+      EXPECT_TRUE(s.heard.empty());
+    }
+    heard_waiting.insert(heard_waiting.end(), w.heard.begin(), w.heard.end());
+    heard_so_far.insert(heard_so_far.end(), s.heard.begin(), s.heard.end());
+    waiting.WaitUntilEnd();
+    so_far.WaitUntilEnd();
+  }
+  ASSERT_EQ(heard_so_far.size(), 4u);
+  for (std::size_t i = 0; i < heard_so_far.size(); ++i) {
+    EXPECT_TRUE(heard_so_far[i].sound.isApprox(heard_waiting[i].sound, 1e-9)) << i;
+    EXPECT_DOUBLE_EQ(heard_so_far[i].onset_s, heard_waiting[i].onset_s);
+  }
+}
+
 TEST(SimWorld, ANoteStartingMidReachSoundsTheKeyUnderTheFinger) {
   SimWorld world(WorldOptions{}, Bof());
   world.BeginEvent();

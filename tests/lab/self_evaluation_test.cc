@@ -2,7 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <random>
+#include <tuple>
 
 #include "notereach/lab/experiments.h"
 #include "notereach/lab/imitation.h"
@@ -117,6 +120,95 @@ TEST(SelfEvaluation, DescribesLikelihoodsInWords) {
   EXPECT_EQ(DescribeLikelihood(0.82), "likely (0.82)");
   EXPECT_EQ(DescribeLikelihood(0.55), "uncertain (0.55)");
   EXPECT_EQ(DescribeLikelihood(0.21), "unlikely (0.21)");
+}
+
+double Sigmoid(double z) { return 1 / (1 + std::exp(-z)); }
+
+// Forecasts p ~ U(0.02, 0.98) for goal `goal`, outcomes drawn with P = σ(a + b logit p).
+std::vector<SuccessForecast> Forecasts(int goal, double a, double b, int n, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.02, 0.98), v(0.0, 1.0);
+  std::vector<SuccessForecast> out;
+  for (int i = 0; i < n; ++i) {
+    const double p = u(rng);
+    out.push_back({goal, p, v(rng) < Sigmoid(a + b * std::log(p / (1 - p)))});
+  }
+  return out;
+}
+
+// The penalised negative log-likelihood the fit minimises (for an independent check).
+double Objective(const std::vector<SuccessForecast>& f, int goal, double a, double b) {
+  double v = 0.5 * a * a + 0.5 * (b - 1) * (b - 1);
+  for (const SuccessForecast& x : f) {
+    if (x.goal != goal) continue;
+    const double q = Sigmoid(a + b * std::log(x.estimated / (1 - x.estimated)));
+    v -= x.heard_goal ? std::log(q) : std::log(1 - q);
+  }
+  return v;
+}
+
+TEST(SuccessRecalibration, IsTheIdentityWithoutForecasts) {
+  const SuccessRecalibration none = SuccessRecalibration::Fit({}, 3), unfitted;
+  for (double p : {0.01, 0.2, 0.5, 0.93}) {
+    EXPECT_NEAR(none.Apply(1, p), p, 1e-12);
+    EXPECT_NEAR(unfitted.Apply(0, p), p, 1e-12);
+  }
+  EXPECT_EQ(none.Map(2), (std::pair{0.0, 1.0}));
+}
+
+// Many forecasts: the fit recovers the map that generated the outcomes, per goal, and leaves a
+// goal without forecasts alone.
+TEST(SuccessRecalibration, RecoversTheMapThatMadeTheOutcomes) {
+  std::mt19937_64 rng(11);
+  std::vector<SuccessForecast> f = Forecasts(0, -1.0, 0.5, 20000, rng);  // over-confident
+  const std::vector<SuccessForecast> timid = Forecasts(1, 0.5, 2.0, 20000, rng);
+  f.insert(f.end(), timid.begin(), timid.end());
+  const SuccessRecalibration r = SuccessRecalibration::Fit(f, 3);
+  EXPECT_NEAR(r.Map(0).first, -1.0, 0.08);
+  EXPECT_NEAR(r.Map(0).second, 0.5, 0.05);
+  EXPECT_NEAR(r.Map(1).first, 0.5, 0.08);
+  EXPECT_NEAR(r.Map(1).second, 2.0, 0.1);
+  EXPECT_EQ(r.Map(2), (std::pair{0.0, 1.0}));
+  EXPECT_NEAR(r.Apply(0, 0.9), Sigmoid(r.Map(0).first + r.Map(0).second * std::log(9.0)), 1e-12);
+  // Monotone, inside (0, 1).
+  double last = 0;
+  for (double p = 0.0; p <= 1.0; p += 0.05) {
+    const double q = r.Apply(1, p);
+    EXPECT_GT(q, 0);
+    EXPECT_LT(q, 1);
+    EXPECT_GE(q, last);
+    last = q;
+  }
+}
+
+// Few forecasts: the fit is the minimum of the penalised likelihood (checked against a grid
+// search), which the prior keeps near the identity.
+TEST(SuccessRecalibration, FewForecastsFitTheMinimumOfThePenalisedLikelihood) {
+  std::mt19937_64 rng(5);
+  const std::vector<SuccessForecast> f = Forecasts(0, -2.0, 0.3, 25, rng);
+  const SuccessRecalibration r = SuccessRecalibration::Fit(f, 1);
+  const auto [a, b] = r.Map(0);
+  double best = std::numeric_limits<double>::infinity(), best_a = 0, best_b = 0;
+  auto search = [&](double a0, double a1, double b0, double b1, double step) {
+    for (double x = a0; x <= a1; x += step) {
+      for (double y = b0; y <= b1; y += step) {
+        const double v = Objective(f, 0, x, y);
+        if (v < best) std::tie(best, best_a, best_b) = std::tuple{v, x, y};
+      }
+    }
+  };
+  search(-4, 4, -2, 4, 0.05);  // coarse, then fine around the coarse minimum
+  search(best_a - 0.06, best_a + 0.06, best_b - 0.06, best_b + 0.06, 0.002);
+  EXPECT_NEAR(a, best_a, 0.02);
+  EXPECT_NEAR(b, best_b, 0.02);
+  EXPECT_LE(Objective(f, 0, a, b), best + 1e-9);
+}
+
+TEST(SuccessRecalibration, RejectsBadForecasts) {
+  EXPECT_THROW(SuccessRecalibration::Fit({{3, 0.5, true}}, 3), std::invalid_argument);
+  EXPECT_THROW(SuccessRecalibration::Fit({{-1, 0.5, true}}, 3), std::invalid_argument);
+  EXPECT_THROW(SuccessRecalibration::Fit({{0, 1.5, true}}, 3), std::invalid_argument);
+  EXPECT_THROW(SuccessRecalibration::Fit({{0, std::nan(""), false}}, 3), std::invalid_argument);
+  EXPECT_THROW(SuccessRecalibration::Fit({}, -1), std::invalid_argument);
 }
 
 std::shared_ptr<const BagOfFeatures> Bof() {

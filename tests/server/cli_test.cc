@@ -323,6 +323,9 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "calibration", "--residual-prior", "-1"},
       {"experiment", "calibration", "--residual-prior", "nan"},
       {"experiment", "imitation", "--residual-prior", "1", "2"},
+      {"experiment", "calibration", "--rehearsal", "1.5"},
+      {"experiment", "calibration", "--rehearsal", "-0.1"},
+      {"experiment", "imitation", "--recalibrate", "2"},
   };
   for (const auto& args : cases) ExpectOneErrorLine(args);
 }

@@ -908,7 +908,7 @@ void TeachingSession::RunBody(int reaches) {
     // Practice in the music (§IV-B): reaches towards the goals, timed by the sequence; each teaches
     // where the reach ends and where the hand is when the next note starts.
     lab::ImitationOptions o = SessionImitationOptions();
-    lab::PracticeBody(*world_, *learner_, *body_, reaches, o, rng, 0.025,
+    lab::PracticeBody(*world_, *learner_, *body_, reaches, o, rng, lab::kPracticePerturbationM,
                       [&](const engine::BodySample& rest, const engine::DeadlineSample& at_deadline) {
                         return learnt(rest, at_deadline, world_->now_s());
                       });

@@ -42,6 +42,12 @@ struct ImitationOptions {
   /// default: it did not change the failures it was meant for (a goal region the instrument model
   /// has wrong yet well supported) in the one world where it was tried.
   bool sound_spread = false;
+  /// Practice: the share of reaches planned exactly as imitation plans them (with the body model
+  /// learnt so far), once it has `rehearse_after` reaches; the others aim at a perturbed position
+  /// of X(next goal). Rehearsal teaches the models in imitation's own regime: where its
+  /// corrected, unperturbed commands land, and what the keys it then aims at really sound like.
+  double rehearsal_share = 0.5;
+  int rehearse_after = 50;
 };
 
 /// One reach planned towards a goal for the deadline of the next note.
@@ -89,6 +95,10 @@ class ReachPlanner {
 
   const ImitationOptions& options() const { return options_; }
   double min_movement_time_s() const { return t_min_; }
+  const engine::BodyModel& body_model() const { return body_; }
+  /// EstimateCalibratedSuccess (and so each plan's success) passes through `r` if given
+  /// (not owned; it must outlive the planner's use of it).
+  void set_recalibration(const SuccessRecalibration* r) { recalibration_ = r; }
 
  private:
   double MeanGoalProbability(const std::vector<Eigen::Vector2d>& touches, int goal) const;
@@ -98,6 +108,7 @@ class ReachPlanner {
   double t_min_;
   ImitationOptions options_;
   engine::EntropyScorer predictor_;
+  const SuccessRecalibration* recalibration_ = nullptr;
   // Per instrument component: log πₖ − ½ log|Σ_XX|, μ_X, Σ_XX⁻¹, μ_S and B = Σ_SX Σ_XX⁻¹.
   struct Component {
     double log_weight = 0;
@@ -136,10 +147,12 @@ struct SequenceAttempt {
 /// made. `truth` is the demonstrated sequence (oracle only, to score attempts). The models are
 /// not changed. If `sequences` is given, it receives the repetitions of the whole sequence.
 /// `on_note`, if given, sees every note as it begins (what the robot plays, attempt or not).
+/// `recalibration`, if given, recalibrates each plan's estimated success.
 std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instrument, const engine::BodyModel& body,
                                  const std::vector<sim::Sound>& truth, const ImitationOptions& options,
                                  std::mt19937_64& rng, std::vector<SequenceAttempt>* sequences = nullptr,
-                                 const std::function<void(const Beat&)>& on_note = {});
+                                 const std::function<void(const Beat&)>& on_note = {},
+                                 const SuccessRecalibration* recalibration = nullptr);
 
 /// Body learning by practice (paper §IV-B: "reaching movements associated with the goals that it
 /// needed to imitate"): `reaches` reaches of the sequence in the event clock, each from where the
@@ -148,18 +161,23 @@ std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instr
 /// Each reach teaches both parts of the body model: where and when it ended (eq. 7) and where it
 /// was when the next note started. `on_sample`, if given, is called after each reach was learnt
 /// (with both samples); returning false stops the practice.
+inline constexpr double kPracticePerturbationM = 0.025;
 using PracticeObserver = std::function<bool(const engine::BodySample&, const engine::DeadlineSample&)>;
 void PracticeBody(SimWorld& world, const InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
-                  const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m = 0.025,
+                  const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m = kPracticePerturbationM,
                   const PracticeObserver& on_sample = {});
 /// The same, and the robot keeps learning its instrument model from what it hears while it
 /// practises: every event becomes a sample (the touch at its onset, its perceived sound), as in
 /// exploration, and the planner follows the model as it changes. The practice reaches aim at the
 /// goals' regions, so a region the model has wrong (a key that does not produce the goal) is
-/// heard for what it is and corrected. The clock waits for perception at each onset.
+/// heard for what it is and corrected. The robot hears what perception completed by each onset
+/// and does not wait for more (Hearing::kSoFar), so its reaches start when imitation's would.
+/// If `forecasts` is given, it receives, for every practice reach whose next note was heard, the
+/// success the robot forecast for it (EstimateCalibratedSuccess, before learning from it) and
+/// whether the note it heard was the goal: what SuccessRecalibration::Fit learns from.
 void PracticeBodyAndInstrument(SimWorld& world, InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
-                               const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m = 0.025,
-                               const PracticeObserver& on_sample = {});
+                               const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m = kPracticePerturbationM,
+                               const PracticeObserver& on_sample = {}, std::vector<SuccessForecast>* forecasts = nullptr);
 
 /// Fig. 15: per run, explore, learn the body model, then imitate without and with it.
 struct ImitationExperimentOptions {
@@ -171,6 +189,9 @@ struct ImitationExperimentOptions {
   int self_evaluation_draws = 40;
   /// Body practice also teaches the instrument model (PracticeBodyAndInstrument).
   bool practice_learns_instrument = true;
+  /// The self-evaluation and imitation's estimates pass through the SuccessRecalibration learnt
+  /// from practice's forecasts (needs practice_learns_instrument: only then is the next note heard).
+  bool recalibrate = true;
 };
 
 struct ImitationRun {
@@ -180,6 +201,8 @@ struct ImitationRun {
   std::vector<SequenceAttempt> sequences_without, sequences_with;
   /// The robot's self-evaluation (models alone) just before imitating with the body model.
   SelfEvaluation self;
+  /// Practice's forecasts and what was heard (empty unless practice learnt the instrument).
+  std::vector<SuccessForecast> practice_forecasts;
 };
 
 std::vector<ImitationRun> RunImitationExperiment(const ImitationExperimentOptions& options, const ProgressFn& progress = {});

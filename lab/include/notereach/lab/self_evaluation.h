@@ -5,6 +5,7 @@
 // repetition of the sequence are to succeed, and a sentence an instructor can read.
 
 #include <random>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,33 @@
 namespace notereach::lab {
 
 struct ImitationOptions;
+
+/// A success the robot forecast for one of its own reaches, and whether it heard the goal.
+struct SuccessForecast {
+  int goal = 0;
+  double estimated = 0;  ///< The forecast, in [0, 1].
+  bool heard_goal = false;
+};
+
+/// What the robot learns about its own forecasts from practice: per goal, a logistic map
+/// p' = σ(a + b · logit p) fitted to the forecasts it made for its practice reaches and what it
+/// then heard (maximum a posteriori, a ~ 𝒩(0, 1), b ~ 𝒩(1, 1), Newton's method). Forecasts that
+/// were too sure where the models are wrong in this world (a key that does not sound as the
+/// instrument model says, reaches that overshoot at this speed) are tempered by what happened,
+/// and too timid ones sharpened. The identity map until fitted, and for a goal with no forecasts.
+class SuccessRecalibration {
+ public:
+  SuccessRecalibration() = default;
+  /// Throws std::invalid_argument for a goal outside [0, goals) or a forecast outside [0, 1].
+  static SuccessRecalibration Fit(const std::vector<SuccessForecast>& forecasts, int goals);
+  /// The recalibrated forecast for `goal` (p itself for a goal it has no map for).
+  double Apply(int goal, double p) const;
+  /// Intercept a and slope b of goal `goal`'s map ((0, 1) for the identity).
+  std::pair<double, double> Map(int goal) const;
+
+ private:
+  std::vector<std::pair<double, double>> maps_;  // per goal (a, b)
+};
 
 /// The robot's estimate for one pairwise goal.
 struct PairEstimate {
@@ -46,10 +74,12 @@ struct SelfEvaluation {
 SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::BodyModel& body,
                             const std::vector<double>& goal_durations_s, const sim::ControllerOptions& controller,
                             std::mt19937_64& rng, int draws = 200);
-/// The same with the planner's options (candidates, movement times, thinking time...).
+/// The same with the planner's options (candidates, movement times, thinking time...) and, if
+/// given, the recalibration of its forecasts learnt in practice.
 SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::BodyModel& body,
                             const std::vector<double>& goal_durations_s, const sim::ControllerOptions& controller,
-                            std::mt19937_64& rng, int draws, const ImitationOptions& imitation);
+                            std::mt19937_64& rng, int draws, const ImitationOptions& imitation,
+                            const SuccessRecalibration* recalibration = nullptr);
 
 /// "likely (0.82)" (≥ 0.7), "uncertain (0.55)" (≥ 0.4), "unlikely (0.21)" (below).
 std::string DescribeLikelihood(double p);

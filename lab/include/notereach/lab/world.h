@@ -36,6 +36,13 @@ struct HeardEvent {
   double onset_s = 0;       ///< Detected onset.
 };
 
+/// What the robot hears as an event begins.
+enum class Hearing {
+  kNothing,  ///< Nothing yet: the audio waits for a later beat (imitation decides from the hand).
+  kWait,     ///< Waits until event t−1's perception completes (the clock advances by the latency).
+  kSoFar,    ///< What perception completed by the onset, without waiting: event t−1 comes a beat later.
+};
+
 /// One event beginning: what the world did, and what the robot learnt of it.
 struct Beat {
   sim::Event event;           ///< Oracle side: the key and sound (the robot never reads these).
@@ -67,10 +74,11 @@ class SimWorld {
   SimWorld& operator=(const SimWorld&) = delete;
 
   /// Starts the next event with the object where it is at the clock's event start, plays it,
-  /// and (if `hear`) feeds the audio heard up to the moment event t−1's perception completes,
-  /// which advances the clock by the perception latency. Imitation decides from the hand's
-  /// position alone (ŝ(x), §IV-C) and need not wait: hear = false leaves the audio for later.
-  Beat BeginEvent(bool hear = true);
+  /// and hears as `hearing` says: kWait feeds the audio up to the moment event t−1's perception
+  /// completes, which advances the clock by the perception latency (exploration: Algorithm 1
+  /// chooses during the note it heard); kSoFar feeds the audio up to the onset and does not wait;
+  /// kNothing leaves the audio for later (imitation decides from the hand alone, ŝ(x), §IV-C).
+  Beat BeginEvent(Hearing hearing = Hearing::kWait);
   /// Charges `dt_s` of thinking to the clock.
   void Think(double dt_s) { clock_.Advance(dt_s); }
   /// Commands a reach to goal_K in T; it starts when the arm is free (never before now_s()).

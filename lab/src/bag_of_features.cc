@@ -73,7 +73,7 @@ Eigen::VectorXd BagOfFeatures::Pool(const Eigen::MatrixXd& mfcc) const {
 
 Eigen::VectorXd BagOfFeatures::SoundVector(const sim::PerceivedEvent& event) const {
   Eigen::VectorXd s(sound_dim());
-  s << Pool(event.mfcc), event.ioi_s;
+  s << Pool(event.mfcc), kIoiWeight * event.ioi_s;
   return s;
 }
 

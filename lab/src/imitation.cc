@@ -195,7 +195,7 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const st
     d.here = instrument.IdentifyGoal(*s_hat);
     d.next = d.here ? (*d.here + 1) % n : 0;
     // The note's predicted length: the identified goal's IOI, else ŝ's.
-    const double duration = d.here ? goals[static_cast<std::size_t>(*d.here)].tail(1)[0] : s_hat->tail(1)[0];
+    const double duration = IoiSeconds(d.here ? goals[static_cast<std::size_t>(*d.here)] : *s_hat);
     world.Think(o.think_s);
     const double start_s = std::max(world.now_s(), world.arm_free_s());
     const double available = beat.event.start_s + std::max(duration, t_min) - start_s;

@@ -12,7 +12,7 @@ engine::IncrementalGmmOptions ModelOptions(const InstrumentOptions& o, int sound
   engine::IncrementalGmmOptions m;
   m.initial_scale = Eigen::VectorXd::Constant(2 + sound_dim, o.scale_bof);
   m.initial_scale.head(2).setConstant(o.scale_x_m);
-  m.initial_scale[1 + sound_dim] = o.scale_ioi_s;
+  m.initial_scale[1 + sound_dim] = kIoiWeight * o.scale_ioi_s;
   m.novelty_quantile = o.novelty_quantile;
   m.min_scale = 0.02 * m.initial_scale;
   m.prune_min_age = o.prune_min_age;

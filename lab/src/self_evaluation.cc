@@ -18,7 +18,7 @@ std::string DescribeLikelihood(double p) {
 
 std::vector<double> GoalDurations(const InstrumentLearner& instrument) {
   std::vector<double> out;
-  for (const Eigen::VectorXd& g : instrument.goals()) out.push_back(g.tail(1)[0]);
+  for (const Eigen::VectorXd& g : instrument.goals()) out.push_back(IoiSeconds(g));
   return out;
 }
 

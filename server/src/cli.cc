@@ -41,7 +41,7 @@ Engine (JSON in and out; FILE may be '-' for stdin/stdout):
 World (the simulated keyboard, synthesizer, perception and arm):
   world render  --sequence "C:0.5 F:0.5 D:0.5 E:1" [--timbre guitar|banjo] [--seed S] --out FILE.wav
   world perceive FILE.wav [--timbre T] [--layout L] [--bof-events N] [--bof-seed S] [--out FILE]
-                onsets, IOIs and sound vectors S = [BoF, IOI] of what the robot hears
+                onsets, IOIs and sound vectors S = [BoF, 3·IOI] of what the robot hears
   world reach   --from x,y --to x,y [--time T] [--repeat N] [--seed S] [--layout L]
                 commanded vs reached position and time (keyboard frame, metres)
   L is unimodal, multimodal or a layout FILE.json

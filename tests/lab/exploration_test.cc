@@ -33,7 +33,7 @@ TEST(SimWorld, EventsFollowTheObjectAndPerceptionIsOneStepBehind) {
   const Beat after = world.BeginEvent();
   ASSERT_EQ(after.heard.size(), 1u);
   EXPECT_EQ(after.heard[0].index, at_c.event.index);
-  EXPECT_NEAR(after.heard[0].sound.tail(1)[0], at_c.event.sound.duration_s, 0.015);  // IOI
+  EXPECT_NEAR(IoiSeconds(after.heard[0].sound), at_c.event.sound.duration_s, 0.015);  // IOI
 }
 
 // Hearing what has been perceived by the onset does not wait: the clock stays at the onset, and
@@ -66,6 +66,26 @@ TEST(SimWorld, HearingSoFarDoesNotWaitAndHearsTheSameEventsABeatLater) {
     EXPECT_TRUE(heard_so_far[i].sound.isApprox(heard_waiting[i].sound, 1e-9)) << i;
     EXPECT_DOUBLE_EQ(heard_so_far[i].onset_s, heard_waiting[i].onset_s);
   }
+}
+
+// The IOI weighs in S as much as a note does: a key of a goal's note with another length is not
+// heard as the goal, the goal's own key is, and IoiSeconds reads the length back.
+TEST(SimWorld, AnotherLengthOfTheGoalsNoteIsNotTheGoal) {
+  SimWorld world(WorldOptions{}, Bof());
+  std::vector<Eigen::VectorXd> goals;
+  for (const HeardEvent& h : world.Listen(sim::ParseSequence("C:0.5 F:0.5 D:0.5 E:1"))) goals.push_back(h.sound);
+  ASSERT_EQ(goals.size(), 4u);
+  const InstrumentLearner learner(goals, world.oracle().layout(), InstrumentOptions{});
+  const std::vector<HeardEvent> heard = world.Listen(sim::ParseSequence("F:1 F:0.5 E:0.5 E:1 C:2 C:0.5 G:1"));
+  ASSERT_EQ(heard.size(), 7u);
+  EXPECT_NE(learner.IdentifyGoal(heard[0].sound), std::optional<int>(1));  // F:1 is not F:0.5
+  EXPECT_EQ(learner.IdentifyGoal(heard[1].sound), std::optional<int>(1));
+  EXPECT_NE(learner.IdentifyGoal(heard[2].sound), std::optional<int>(3));  // E:0.5 is not E:1
+  EXPECT_EQ(learner.IdentifyGoal(heard[3].sound), std::optional<int>(3));
+  EXPECT_NE(learner.IdentifyGoal(heard[4].sound), std::optional<int>(0));  // C:2 is not C:0.5
+  EXPECT_EQ(learner.IdentifyGoal(heard[5].sound), std::optional<int>(0));
+  EXPECT_NEAR(IoiSeconds(heard[0].sound), 1.0, 0.015);
+  EXPECT_NEAR(IoiSeconds(goals[3]), 1.0, 0.015);
 }
 
 TEST(SimWorld, ANoteStartingMidReachSoundsTheKeyUnderTheFinger) {

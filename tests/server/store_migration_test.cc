@@ -153,7 +153,8 @@ TEST_F(StoreMigrationTest, Version1DatabaseUpgradesKeepingItsData) {
     EXPECT_EQ(session->phase, "idle");
     EXPECT_EQ(session->created_at_ms, 100);
     EXPECT_EQ(store->CountSamples("old", "instrument"), 2);
-    EXPECT_EQ(store->LatestSnapshot("old", "instrument")->fingerprint, "fp");
+    // Version 3 drops instrument snapshots (models over sounds with the IOI in seconds).
+    EXPECT_FALSE(store->LatestSnapshot("old", "instrument").has_value());
     store->AppendSample({"old", "instrument", 3, "{\"x\":3}", 302});  // the seq continues
     ExperimentRow e;
     e.id = "e";
@@ -167,6 +168,40 @@ TEST_F(StoreMigrationTest, Version1DatabaseUpgradesKeepingItsData) {
   // An upgraded database has exactly the schema of a new one.
   { auto fresh = Store::Open(dir_ / "fresh.db"); }
   EXPECT_EQ(SchemaOf(path), SchemaOf(dir_ / "fresh.db"));
+}
+
+// A database of schema 2 (IOI in seconds in the sound vectors) upgrades: its stored sounds are
+// rescaled to S = [BoF, 3 · IOI] and its instrument snapshots dropped.
+TEST_F(StoreMigrationTest, Version2SoundsAreRescaledAndInstrumentSnapshotsDropped) {
+  const fs::path path = dir_ / "v2.db";
+  auto store = Store::Open(path);
+  store->CreateSession({"s", "{}", "h", "o", "created", 1, 1});
+  store->PutDemonstration({"s", "C:0.5 E:1", R"({"goals":[[1,0,0.5],[0,1,1.005]],"onsets":[0.1,0.6]})", "RIFF"});
+  const SampleRow heard{"s", "instrument", 1, R"({"x":0.1,"y":0.02,"sound":[0.25,0.75,2.0],"real_mean":0.5})", 2};
+  store->AppendSampleWithSnapshot(heard, SnapshotRow{"s", "instrument", 1, R"({"model":1})", "f1"});
+  store->AppendSample({"s", "instrument", 2, R"({"x":0.2})", 3});  // no sound: left as it is
+  store->AppendSampleWithSnapshot({"s", "body", 1, R"({"x":0.3})", 4}, SnapshotRow{"s", "body", 1, R"({"model":2})", "f2"});
+  store.reset();
+  {
+    auto raw = sqlite::Database::Open(path, SQLITE_OPEN_READWRITE);
+    raw.Exec("PRAGMA user_version = 2");
+  }
+  store = Store::Open(path);
+  EXPECT_EQ(store->schema_version(), 3);
+  const auto demo = store->GetDemonstration("s");
+  ASSERT_TRUE(demo);
+  const auto has = [](const std::string& json, const std::string& part) { return json.find(part) != std::string::npos; };
+  EXPECT_TRUE(has(demo->goals_json, "[[1,0,1.5],[0,1,3.015")) << demo->goals_json;
+  EXPECT_TRUE(has(demo->goals_json, R"("onsets":[0.1,0.6])")) << demo->goals_json;
+  const auto samples = store->Samples("s", "instrument", 0, 10);
+  ASSERT_EQ(samples.size(), 2u);
+  EXPECT_TRUE(has(samples[0].payload_json, R"("sound":[0.25,0.75,6.0])")) << samples[0].payload_json;
+  EXPECT_TRUE(has(samples[0].payload_json, R"("real_mean":0.5)")) << samples[0].payload_json;
+  EXPECT_EQ(samples[1].payload_json, R"({"x":0.2})");
+  EXPECT_FALSE(store->LatestSnapshot("s", "instrument"));
+  ASSERT_TRUE(store->LatestSnapshot("s", "body"));
+  EXPECT_EQ(store->LatestSnapshot("s", "body")->state_json, R"({"model":2})");
+  EXPECT_TRUE(store->IntegrityCheck());
 }
 
 TEST_F(StoreMigrationTest, NewerSchemaIsRefusedAndLeftUntouched) {

@@ -274,7 +274,7 @@ void TeachingSession::Restore() {
     for (const json& v : g.at("goals")) goals.push_back(ToVec(v));
     demonstration_ = sim::ParseSequence(demo->sequence);
     goal_durations_s_.clear();
-    for (const auto& v : goals) goal_durations_s_.push_back(v[v.size() - 1]);
+    for (const auto& v : goals) goal_durations_s_.push_back(lab::IoiSeconds(v));
     learner_ = std::make_unique<lab::InstrumentLearner>(goals, config_.layout, SessionInstrumentOptions());
   }
   std::int64_t after = 0;
@@ -427,7 +427,7 @@ json TeachingSession::DescribeDemonstration() const {
   for (std::size_t i = 0; i < notes.size(); ++i) {
     out["notes"].push_back({{"note", notes[i].note}, {"duration", notes[i].duration_s}});
     const json& v = g.at("goals").at(i);
-    out["goals"].push_back({{"index", i}, {"ioi_s", v.back()}, {"heard_as", notes[i].note}, {"onset_s", g.at("onsets").at(i)}});
+    out["goals"].push_back({{"index", i}, {"ioi_s", v.back().get<double>() / lab::kIoiWeight}, {"heard_as", notes[i].note}, {"onset_s", g.at("onsets").at(i)}});
     out["pairs"].push_back(json::array({i, (i + 1) % notes.size()}));
   }
   out["wav"] = "/api/v1/sessions/" + id_ + "/demonstration.wav";
@@ -608,7 +608,7 @@ json TeachingSession::Demonstrate(const std::vector<sim::Sound>& notes) {
   learner_ = std::move(learner);
   demonstration_ = notes;
   goal_durations_s_.clear();
-  for (const auto& g : goals) goal_durations_s_.push_back(g[g.size() - 1]);
+  for (const auto& g : goals) goal_durations_s_.push_back(lab::IoiSeconds(g));
   SetPhase("demonstrated");
   Publish();
   return DescribeDemonstration();

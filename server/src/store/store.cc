@@ -87,8 +87,26 @@ CREATE INDEX experiments_by_created ON experiments (created_at_ms);
 )sql");
 }
 
+// 2 → 3: sound vectors weigh the IOI by 3 (S = [BoF, 3 · IOI], lab::kIoiWeight), so that a key of
+// the goal's note with another length no longer sounds like the goal. The stored sounds are
+// rescaled (the demonstration's goals, every instrument sample), and the instrument snapshots,
+// models over the old sounds, are dropped: a session replays its samples instead.
+void MigrateTo3(Database& db) {
+  db.Exec(R"sql(
+UPDATE samples
+   SET payload_json = json_set(payload_json, '$.sound[#-1]', json_extract(payload_json, '$.sound[#-1]') * 3.0)
+ WHERE kind = 'instrument' AND json_type(payload_json, '$.sound') = 'array';
+UPDATE demonstrations
+   SET goals_json = json_set(goals_json, '$.goals',
+         (SELECT json_group_array(json(json_set(value, '$[#-1]', json_extract(value, '$[#-1]') * 3.0)))
+            FROM (SELECT value FROM json_each(goals_json, '$.goals') ORDER BY key)))
+ WHERE json_type(goals_json, '$.goals') = 'array';
+DELETE FROM snapshots WHERE kind = 'instrument';
+)sql");
+}
+
 using MigrationStep = void (*)(Database&);
-constexpr MigrationStep kMigrations[] = {&MigrateTo1, &MigrateTo2};
+constexpr MigrationStep kMigrations[] = {&MigrateTo1, &MigrateTo2, &MigrateTo3};
 static_assert(std::size(kMigrations) == kSchemaVersion, "one migration step per schema version");
 
 int UserVersion(Database& db) { return static_cast<int>(db.QueryInt64("PRAGMA user_version")); }

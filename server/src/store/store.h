@@ -18,7 +18,7 @@
 namespace notereach::server::store {
 
 /// The schema version this build writes (PRAGMA user_version after Open).
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 /// How long a statement waits for another connection's lock before failing with SQLITE_BUSY.
 inline constexpr int kBusyTimeoutMs = 5000;
 

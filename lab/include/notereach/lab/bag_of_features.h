@@ -24,9 +24,18 @@ struct BofOptions {
   double prune_min_support = 4;
 };
 
+/// The weight of the IOI in a sound vector, S = [BoF, w · IOI]: the BoF entries lie in [0, 1] and
+/// two notes differ by ≈ 2 (one pooled component more or less is ≈ 1), so with w = 1 a key of the
+/// same note and a different length (F:1 for F:0.5, 0.5 apart) would sound like the goal within ε
+/// (half the distance between goals). With w = 3 a length twice or half as long counts as a
+/// different note does; IOI is perceived to < 15 ms (0.05 in S).
+inline constexpr double kIoiWeight = 3.0;
+/// The IOI (s) of a sound vector.
+inline double IoiSeconds(const Eigen::VectorXd& sound) { return sound.tail(1)[0] / kIoiWeight; }
+
 /// The bag-of-features projection: each MFCC frame becomes its posterior vector over the
 /// components of a GMM, and an event is the max over its frames (max-pooling). The GMM is learnt
-/// with the engine's incremental learner; the sound vector of an event is S = [BoF, IOI].
+/// with the engine's incremental learner; the sound vector of an event is S = [BoF, w · IOI].
 class BagOfFeatures {
  public:
   /// Wraps a learnt mixture over MFCC frames. Throws std::invalid_argument if it is invalid.
@@ -43,7 +52,7 @@ class BagOfFeatures {
 
   /// max over frames of the per-frame posteriors γₖ (a vector of size(); zeros with no frames).
   Eigen::VectorXd Pool(const Eigen::MatrixXd& mfcc) const;
-  /// S = [Pool(event.mfcc), event.ioi_s].
+  /// S = [Pool(event.mfcc), kIoiWeight · event.ioi_s].
   Eigen::VectorXd SoundVector(const sim::PerceivedEvent& event) const;
   /// Length of a sound vector: size() + 1.
   int sound_dim() const { return size() + 1; }

@@ -14,7 +14,8 @@
 namespace notereach::lab {
 
 /// How the instrument model M_INST = p(X, S) is learnt and explored (paper §III-D, §III-F, §IV-A).
-/// X is the touch position in the keyboard frame the table reports (metres); S = [BoF, IOI].
+/// X is the touch position in the keyboard frame the table reports (metres);
+/// S = [BoF, kIoiWeight · IOI] (bag_of_features.h).
 struct InstrumentOptions {
   engine::Strategy strategy = engine::Strategy::kPrior;
   /// Candidates scored per decision (deterministic budget). 0 uses `think_s` of wall time instead
@@ -29,7 +30,7 @@ struct InstrumentOptions {
   /// Initial standard deviations of a new component: position (m), each BoF entry, IOI (s).
   double scale_x_m = 0.015;
   double scale_bof = 0.3;
-  double scale_ioi_s = 0.15;
+  double scale_ioi_s = 0.15;  // in seconds (×kIoiWeight in S)
   double novelty_quantile = 0.95;
   /// Pruning of the instrument model (IncrementalGmmOptions): a key heard once is knowledge,
   /// not noise, so the default keeps every component (0 disables pruning).

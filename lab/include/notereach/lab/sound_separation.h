@@ -9,8 +9,8 @@
 
 namespace notereach::lab {
 
-/// Sound vectors S = [BoF, IOI] of freshly synthesized random events, as the robot hears them,
-/// with the labels only the oracle knows.
+/// Sound vectors S = [BoF, kIoiWeight · IOI] of freshly synthesized random events, as the robot
+/// hears them, with the labels only the oracle knows.
 struct LabelledSounds {
   std::vector<Eigen::VectorXd> vectors;
   std::vector<int> labels;      ///< Index into `sounds`.

@@ -29,7 +29,7 @@ struct WorldOptions {
 /// The BoF model a world with these options learns (what SimWorld(options) builds).
 std::shared_ptr<const BagOfFeatures> LearnWorldBof(const WorldOptions& options);
 
-/// An event the robot heard: its sound vector S = [BoF, IOI], from audio alone.
+/// An event the robot heard: its sound vector S = [BoF, kIoiWeight · IOI], from audio alone.
 struct HeardEvent {
   int index = 0;            ///< Which event (0-based, in clock order).
   Eigen::VectorXd sound;    ///< S

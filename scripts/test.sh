@@ -20,7 +20,9 @@ for preset in "${presets[@]}"; do
       ctest --preset dev --output-on-failure ;;
     asan-ubsan)
       bash scripts/build.sh asan-ubsan
-      ctest --preset asan-ubsan --output-on-failure -E 'LabLoad'
+      # ImitationShort (the short imitation experiment, a minute in the dev build) is the dev
+      # stage's: under the sanitizers it would take ten.
+      ctest --preset asan-ubsan --output-on-failure -E 'LabLoad|ImitationShort'
       # The load tests alone (nothing else competing for the cores), shorter: 5 s of wrk, 15 s of
       # 100 followers of a real-time session.
       NOTEREACH_LOAD_WRK_S=5 NOTEREACH_LOAD_WS_S=15 ctest --preset asan-ubsan --output-on-failure -j 1 -R 'LabLoad' ;;

@@ -82,6 +82,44 @@ TEST(Imitation, AttemptsArePairwiseGoalsWithEstimates) {
   }
 }
 
+// The short version of `experiment imitation` (Fig. 15), for its direction: two worlds, 300
+// samples, 150 practice reaches, 40 attempts per mode. The body model raises the success rate of
+// at least two pairwise goals by 15 points or more, and overall. (≈ 1 min; not run under the
+// sanitizers, see scripts/test.sh.)
+TEST(ImitationShort, TheBodyModelRaisesTheSuccessRate) {
+  ImitationExperimentOptions o;
+  o.common.layout = sim::Multimodal();
+  o.common.runs = 2;
+  o.common.jobs = 2;
+  o.common.seed = 3;
+  o.common.samples = 300;
+  o.body_reaches = 150;
+  o.imitation.attempts = 40;
+  const std::vector<ImitationRun> runs = RunImitationExperiment(o);
+  std::vector<int> tried(4), done(4), tried_with(4), done_with(4);
+  for (const ImitationRun& r : runs) {
+    for (const PairAttempt& a : r.without) {
+      ++tried[static_cast<std::size_t>(a.from)];
+      done[static_cast<std::size_t>(a.from)] += a.success;
+    }
+    for (const PairAttempt& a : r.with) {
+      ++tried_with[static_cast<std::size_t>(a.from)];
+      done_with[static_cast<std::size_t>(a.from)] += a.success;
+    }
+  }
+  auto rate = [](int k, int n) { return n ? static_cast<double>(k) / n : 0.0; };
+  int improved = 0, all = 0, all_with = 0;
+  for (std::size_t i = 0; i < 4; ++i) {
+    const double without = rate(done[i], tried[i]), with = rate(done_with[i], tried_with[i]);
+    std::cout << "pair " << i + 1 << ": " << without << " -> " << with << "\n";
+    improved += with - without >= 0.15;
+    all += done[i];
+    all_with += done_with[i];
+  }
+  EXPECT_GE(improved, 2);
+  EXPECT_GT(rate(all_with, 80), rate(all, 80) + 0.15);
+}
+
 // A world whose instrument model has explored `samples` samples (short budgets).
 RunSetup ExploredRun(int samples) {
   ExperimentOptions c;

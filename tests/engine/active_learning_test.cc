@@ -162,8 +162,12 @@ TEST(SelectNextPosition, DeadlineStopsScoring) {
   SelectionOptions o{.strategy = Strategy::kPrior};
   o.deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(30);
   const Selection sel = SelectNextPosition(s.model, s.x_dims, s.goals, s.workspace, o, rng);
-  EXPECT_GT(sel.candidates_scored, 10);
+  // Behaviour, not speed (a sanitizer build on a loaded machine scores few): with no count limit
+  // it scores until the deadline, answers with what it scored, and stops there.
+  EXPECT_GE(sel.candidates_scored, 1);
+  EXPECT_GE(sel.elapsed_s, 0.02);
   EXPECT_LT(sel.elapsed_s, 0.5);
+  EXPECT_TRUE(s.workspace.Contains(sel.position));
 }
 
 TEST(SelectNextPosition, SoftmaxPrefersHigherScores) {

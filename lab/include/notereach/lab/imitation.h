@@ -157,8 +157,9 @@ std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instr
 /// Body learning by practice (paper §IV-B: "reaching movements associated with the goals that it
 /// needed to imitate"): `reaches` reaches of the sequence in the event clock, each from where the
 /// robot is to a position of X(next goal), perturbed by up to `perturbation_m` (so the model
-/// knows the commands a correction will send) with a movement time drawn from those that fit.
-/// Each reach teaches both parts of the body model: where and when it ended (eq. 7) and where it
+/// knows the commands a correction will send) with a movement time drawn from those that fit,
+/// or, for `options.rehearsal_share` of them once `options.rehearse_after` are learnt, planned
+/// exactly as imitation would (ReachPlanner::Plan with the body model so far). Each reach teaches both parts of the body model: where and when it ended (eq. 7) and where it
 /// was when the next note started. `on_sample`, if given, is called after each reach was learnt
 /// (with both samples); returning false stops the practice.
 inline constexpr double kPracticePerturbationM = 0.025;

@@ -17,6 +17,7 @@ packages=(
   chromium               # web/ end-to-end tests (driven by playwright-core)
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
+  clang libclang-rt-14-dev  # tests/fuzz: clang 14 and its runtimes (-fsanitize=fuzzer: libFuzzer, ASan, UBSan)
 )
 
 missing=()

@@ -5,11 +5,13 @@
 #   asan-ubsan the whole suite under ASan/UBSan (the load tests last, alone and shorter)
 #   tsan       the server's concurrency tests under ThreadSanitizer
 #   web        the browser lab: unit tests, Dockerfile check, end-to-end in Debian's chromium
+#   fuzz       the libFuzzer harnesses of tests/fuzz (clang), a short run of each from the kept
+#              corpus (NOTEREACH_FUZZ_SECONDS, default 20 s each, two at a time)
 # NOTEREACH_TEST_PRESETS="dev web" runs a subset.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
-presets=(dev asan-ubsan tsan web)
+presets=(dev asan-ubsan tsan web fuzz)
 [[ -n "${NOTEREACH_TEST_PRESETS:-}" ]] && read -r -a presets <<<"$NOTEREACH_TEST_PRESETS"
 start=$SECONDS
 for preset in "${presets[@]}"; do
@@ -34,6 +36,8 @@ for preset in "${presets[@]}"; do
     web)
       [[ -x build/dev/server/notereach ]] || bash scripts/build.sh dev
       bash scripts/test-web.sh build/dev/server/notereach ;;
+    fuzz)
+      NOTEREACH_FUZZ_JOBS=2 bash scripts/fuzz.sh "${NOTEREACH_FUZZ_SECONDS:-20}" ;;
     *) echo "test.sh: unknown preset '$preset'" >&2; exit 2 ;;
   esac
 done

@@ -1,3 +1,11 @@
+# Fuzzing (the `fuzz` preset, clang): only the libFuzzer harnesses of tests/fuzz and what they
+# link are built in that tree; the unit tests and benchmarks belong to the other presets.
+option(NOTEREACH_FUZZ "Build the libFuzzer harnesses of tests/fuzz instead of the tests (clang only)" OFF)
+if(NOTEREACH_FUZZ)
+  add_subdirectory(fuzz)
+  return()
+endif()
+
 find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 include(GoogleTest)

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -56,33 +57,36 @@ void CheckRate(int sample_rate_hz) {
   }
 }
 
-/// One sample of channel data at `p` as a float in [−1, 1].
-float DecodeSample(const std::uint8_t* p, int bits, bool is_float) {
+/// One sample of channel data at `p`: integer PCM in [−1, 1); IEEE float as stored, with NaN and
+/// ±∞ read as 0 and magnitudes beyond the float range clamped to it (a 64-bit file may hold
+/// values no float can, and the mono mix must stay finite).
+double DecodeSample(const std::uint8_t* p, int bits, bool is_float) {
+  constexpr double kFloatMax = std::numeric_limits<float>::max();
   if (is_float) {
+    double d;
     if (bits == 32) {
       float f;
       std::memcpy(&f, p, 4);
-      return std::isfinite(f) ? f : 0.0f;
+      d = f;
+    } else {
+      std::memcpy(&d, p, 8);
     }
-    double d;
-    std::memcpy(&d, p, 8);
-    return std::isfinite(d) ? static_cast<float>(d) : 0.0f;
+    return std::isfinite(d) ? std::clamp(d, -kFloatMax, kFloatMax) : 0.0;
   }
   switch (bits) {
     case 8:
-      return static_cast<float>(static_cast<int>(p[0]) - 128) / 128.0f;
+      return (static_cast<int>(p[0]) - 128) / 128.0;
     case 16:
-      return static_cast<float>(static_cast<std::int16_t>(GetU16(p))) / 32768.0f;
+      return static_cast<std::int16_t>(GetU16(p)) / 32768.0;
     case 24: {
       std::int32_t v = static_cast<std::int32_t>(static_cast<std::uint32_t>(p[0]) |
                                                  (static_cast<std::uint32_t>(p[1]) << 8) |
                                                  (static_cast<std::uint32_t>(p[2]) << 16));
       if (v & 0x800000) v -= 0x1000000;
-      return static_cast<float>(v) / 8388608.0f;
+      return v / 8388608.0;
     }
     default:
-      return static_cast<float>(static_cast<double>(static_cast<std::int32_t>(GetU32(p))) /
-                                2147483648.0);
+      return static_cast<std::int32_t>(GetU32(p)) / 2147483648.0;
   }
 }
 
@@ -219,11 +223,12 @@ WavAudio DecodeWav(std::span<const std::uint8_t> bytes, const std::string& name)
   audio.samples.resize(frames);
   for (std::size_t i = 0; i < frames; ++i) {
     const std::uint8_t* frame = data + i * block_align;
-    float sum = 0;
+    // Summed in double: |sum| ≤ 16 · FLT_MAX cannot overflow, and the mean fits a float.
+    double sum = 0;
     for (std::size_t c = 0; c < channels; ++c) {
       sum += DecodeSample(frame + c * bytes_per_sample, bits, is_float);
     }
-    audio.samples[i] = channels == 1 ? sum : sum / static_cast<float>(channels);
+    audio.samples[i] = static_cast<float>(channels == 1 ? sum : sum / channels);
   }
   return audio;
 }

@@ -1,0 +1,230 @@
+#include "fuzz_server.h"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <sys/socket.h>
+#include <sys/time.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "app/lab_server.h"
+
+namespace notereach::fuzz {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+[[noreturn]] void Die(const std::string& what) {
+  std::fprintf(stderr, "fuzz_server: %s\n", what.c_str());
+  std::abort();
+}
+
+void WriteFile(const fs::path& path, std::string_view text) {
+  std::ofstream f(path, std::ios::binary | std::ios::trunc);
+  f << text;
+  if (!f) Die("cannot write " + path.string());
+}
+
+std::string Body(const std::string& raw_response) {
+  const auto end = raw_response.find("\r\n\r\n");
+  return end == std::string::npos ? std::string() : raw_response.substr(end + 4);
+}
+
+std::string Request(std::string_view method, std::string_view target, std::string_view body,
+                    std::string_view bearer) {
+  std::string r = std::string(method) + " " + std::string(target) + " HTTP/1.1\r\nHost: 127.0.0.1\r\n";
+  if (!bearer.empty()) r += "Authorization: Bearer " + std::string(bearer) + "\r\n";
+  if (!body.empty()) r += "Content-Type: application/json\r\n";
+  r += "Content-Length: " + std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n";
+  return r + std::string(body);
+}
+
+struct Fixture {
+  fs::path dir;
+  std::unique_ptr<app::LabServer> server;
+  FuzzLab lab;
+
+  void CreateSession() {
+    const std::string reply = Exchange(Request("POST", "/api/v1/sessions",
+                                               R"({"layout":"unimodal","seed":7,"realtime":false})", lab.admin_token));
+    json s;
+    try {
+      s = json::parse(Body(reply));
+      lab.session_id = s.at("id").get<std::string>();
+      lab.token = s.at("token").get<std::string>();
+      lab.observer_token = s.at("observer_token").get<std::string>();
+    } catch (const std::exception& e) {
+      Die("cannot create the fuzzing session: " + std::string(e.what()) + "\n" + reply);
+    }
+    const std::string demo = Exchange(Request("POST", "/api/v1/sessions/" + lab.session_id + "/demonstration",
+                                              R"({"sequence":"C:0.5 E:0.5"})", lab.token));
+    if (demo.rfind("HTTP/1.1 2", 0) != 0) Die("cannot demonstrate to the fuzzing session:\n" + demo);
+  }
+
+  Fixture() {
+    const char* tmp = std::getenv("TMPDIR");
+    std::string tmpl = std::string(tmp != nullptr && *tmp != '\0' ? tmp : "/tmp") + "/notereach-fuzz-XXXXXX";
+    if (mkdtemp(tmpl.data()) == nullptr) Die("mkdtemp failed in " + tmpl);
+    dir = tmpl;
+    fs::create_directories(dir / "web" / "js");
+    WriteFile(dir / "web" / "index.html", "<!doctype html><title>fuzz</title>\n");
+    WriteFile(dir / "web" / "js" / "app.js", "export const x = 1;\n");
+    WriteFile(dir / "secret.txt", kSecretMarker);
+
+    app::LabServerOptions o;
+    o.http.bind = "127.0.0.1";
+    o.http.port = 0;
+    o.http.threads = 1;
+    o.http.web_root = dir / "web";
+    o.http.stop_timeout = std::chrono::milliseconds(500);
+    // The rate limit would turn most mutating inputs into 429s: the limiter has its own tests.
+    o.http.limits.rate_per_s = 1e9;
+    o.http.limits.rate_burst = 1e9;
+    o.http.limits.read_timeout = std::chrono::milliseconds(5'000);
+    o.http.limits.linger_timeout = std::chrono::milliseconds(50);
+    o.db = dir / "fuzz.db";
+    o.admin_token = "fuzz-admin-token-0123456789";
+    o.max_sessions = 16;
+    // Experiments run as child processes: /bin/false fails each one at once.
+    o.experiment_binary = "/bin/false";
+    o.max_queued_experiments = 4;
+    // Small jobs, so that what an input starts ends soon (a fuzzing run does many).
+    o.session_limits.max_samples_per_job = 8;
+    o.session_limits.max_reaches_per_job = 8;
+    o.session_limits.max_repetitions_per_job = 2;
+    o.session_limits.max_demonstration_notes = 4;
+    o.session_limits.max_demonstration_s = 4;
+    o.session_limits.eval_draws_real = 50;
+    o.session_limits.eval_draws_estimated = 20;
+    lab.admin_token = o.admin_token;
+    server = std::make_unique<app::LabServer>(o);
+    try {
+      lab.port = server->Start();
+    } catch (const std::exception& e) {
+      Die(std::string("LabServer::Start: ") + e.what());
+    }
+    CreateSession();
+    std::fprintf(stderr, "fuzz_server: lab on 127.0.0.1:%u, data in %s, session %s\n", lab.port,
+                 dir.c_str(), lab.session_id.c_str());
+  }
+};
+
+Fixture& TheFixture() {
+  // Deliberately leaked: stopping the server at exit would race libFuzzer's own exit path.
+  static Fixture* fixture = new Fixture();
+  return *fixture;
+}
+
+void ReplaceAll(std::string& s, std::string_view from, const std::string& to) {
+  for (std::size_t pos = s.find(from); pos != std::string::npos; pos = s.find(from, pos + to.size())) {
+    s.replace(pos, from.size(), to);
+  }
+}
+
+}  // namespace
+
+FuzzLab& Lab() { return TheFixture().lab; }
+
+std::string Substitute(std::string_view text) {
+  const FuzzLab& lab = Lab();
+  std::string s(text);
+  if (s.find('@') == std::string::npos) return s;
+  ReplaceAll(s, "@SID@", lab.session_id);
+  ReplaceAll(s, "@TOK@", lab.token);
+  ReplaceAll(s, "@OBS@", lab.observer_token);
+  ReplaceAll(s, "@ADM@", lab.admin_token);
+  return s;
+}
+
+void Tidy(std::string_view input, std::string_view replies) {
+  Fixture& f = TheFixture();
+  // Sessions created by the input: each reply names its stream "/api/v1/sessions/ID/stream".
+  constexpr std::string_view kStream = "\"stream\":\"/api/v1/sessions/";
+  for (std::size_t pos = replies.find(kStream); pos != std::string_view::npos; pos = replies.find(kStream, pos + 1)) {
+    const std::size_t start = pos + kStream.size();
+    const std::size_t end = replies.find('/', start);
+    if (end == std::string_view::npos) break;
+    const std::string id(replies.substr(start, end - start));
+    if (id == f.lab.session_id || id.size() > 64) continue;
+    Exchange(Request("DELETE", "/api/v1/sessions/" + id, "", f.lab.admin_token));
+  }
+  if (input.find("DELETE") != std::string_view::npos) {
+    const std::string check = Exchange(Request("GET", "/api/v1/sessions/" + f.lab.session_id, "", f.lab.token));
+    if (check.rfind("HTTP/1.1 404", 0) == 0 || check.rfind("HTTP/1.1 401", 0) == 0) f.CreateSession();
+  }
+}
+
+int Connect() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return -1;
+  timeval tv{kReplyTimeoutS, 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  ::setsockopt(fd, SOL_SOCKET, SO_SNDTIMEO, &tv, sizeof tv);
+  const int one = 1;
+  ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(Lab().port);
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+bool SendAll(int fd, std::string_view bytes) {
+  while (!bytes.empty()) {
+    const ssize_t n = ::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    bytes.remove_prefix(static_cast<std::size_t>(n));
+  }
+  return true;
+}
+
+std::string ReadToEnd(int fd, bool* timed_out) {
+  std::string out;
+  *timed_out = false;
+  char chunk[16384];
+  for (;;) {
+    const ssize_t n = ::recv(fd, chunk, sizeof chunk, 0);
+    if (n > 0) {
+      out.append(chunk, static_cast<std::size_t>(n));
+      continue;
+    }
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) *timed_out = true;
+    return out;  // EOF, reset or timeout
+  }
+}
+
+void CheckNoSecret(std::string_view replies) {
+  if (replies.find(kSecretMarker) != std::string_view::npos) {
+    Die("a reply contains the secret file outside the web root:\n" + std::string(replies.substr(0, 2000)));
+  }
+}
+
+std::string Exchange(std::string_view raw_request) {
+  const int fd = Connect();
+  if (fd < 0) Die("cannot connect to the lab server");
+  SendAll(fd, raw_request);
+  ::shutdown(fd, SHUT_WR);
+  bool timed_out = false;
+  std::string reply = ReadToEnd(fd, &timed_out);
+  ::close(fd);
+  if (timed_out) Die("set-up request timed out: " + std::string(raw_request.substr(0, 200)));
+  return reply;
+}
+
+}  // namespace notereach::fuzz

@@ -49,7 +49,7 @@ json ParseJson(std::string_view text, int max_depth) {
   }
   try {
     return json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, and out_of_range for a number like 1e400
     std::string msg = e.what();
     const auto pos = msg.find("parse error");
     Fail("malformed JSON: " + (pos == std::string::npos ? msg : msg.substr(pos)));

@@ -24,7 +24,7 @@ root=build/fuzz
 bin="$root/tests/fuzz"
 
 cmake --preset fuzz >/dev/null
-cmake --build --preset fuzz -j "${NOTEREACH_JOBS:-2}" --target fuzz_all
+cmake --build --preset fuzz -j "${NOTEREACH_JOBS:-2}" --target "${targets[@]/#/fuzz_}"
 
 declare -A dict=([http]=http.dict [ws]=ws.dict [layout]=json.dict [model]=json.dict)
 # Per-input time limit: the decoders answer in microseconds; a request to the lab server may

@@ -37,7 +37,9 @@ for preset in "${presets[@]}"; do
       [[ -x build/dev/server/notereach ]] || bash scripts/build.sh dev
       bash scripts/test-web.sh build/dev/server/notereach ;;
     fuzz)
-      NOTEREACH_FUZZ_JOBS=2 bash scripts/fuzz.sh "${NOTEREACH_FUZZ_SECONDS:-20}" ;;
+      # NOTEREACH_FUZZ_TARGETS="wav layout model" skips the lab server's harnesses (and their build).
+      read -r -a fuzz_targets <<<"${NOTEREACH_FUZZ_TARGETS:-wav layout model http ws}"
+      NOTEREACH_FUZZ_JOBS=2 bash scripts/fuzz.sh "${NOTEREACH_FUZZ_SECONDS:-20}" "${fuzz_targets[@]}" ;;
     *) echo "test.sh: unknown preset '$preset'" >&2; exit 2 ;;
   esac
 done

@@ -23,6 +23,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+namespace app = notereach::server::app;
 
 [[noreturn]] void Die(const std::string& what) {
   std::fprintf(stderr, "fuzz_server: %s\n", what.c_str());
@@ -44,10 +45,15 @@ std::string Request(std::string_view method, std::string_view target, std::strin
                     std::string_view bearer) {
   std::string r = std::string(method) + " " + std::string(target) + " HTTP/1.1\r\nHost: 127.0.0.1\r\n";
   if (!bearer.empty()) r += "Authorization: Bearer " + std::string(bearer) + "\r\n";
-  if (!body.empty()) r += "Content-Type: application/json\r\n";
+  // Mutating requests need the JSON media type even without a body (CSRF rule, issue 14).
+  if (!body.empty() || method != "GET") r += "Content-Type: application/json\r\n";
   r += "Content-Length: " + std::to_string(body.size()) + "\r\nConnection: close\r\n\r\n";
   return r + std::string(body);
 }
+
+// The lab's port, set as soon as it listens (the fixture's own set-up requests connect before the
+// fixture is complete, so they cannot go through Lab()).
+std::uint16_t g_port = 0;
 
 struct Fixture {
   fs::path dir;
@@ -92,6 +98,8 @@ struct Fixture {
     o.http.limits.rate_burst = 1e9;
     o.http.limits.read_timeout = std::chrono::milliseconds(5'000);
     o.http.limits.linger_timeout = std::chrono::milliseconds(50);
+    // A closing handshake the harness never completes (it drops the connection) ends sooner.
+    o.http.limits.ws_close_timeout = std::chrono::milliseconds(200);
     o.db = dir / "fuzz.db";
     o.admin_token = "fuzz-admin-token-0123456789";
     o.max_sessions = 16;
@@ -110,6 +118,7 @@ struct Fixture {
     server = std::make_unique<app::LabServer>(o);
     try {
       lab.port = server->Start();
+      g_port = lab.port;
     } catch (const std::exception& e) {
       Die(std::string("LabServer::Start: ") + e.what());
     }
@@ -174,7 +183,7 @@ int Connect() {
   ::setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
   sockaddr_in addr{};
   addr.sin_family = AF_INET;
-  addr.sin_port = htons(Lab().port);
+  addr.sin_port = htons(g_port != 0 ? g_port : Lab().port);
   addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
     ::close(fd);

@@ -218,11 +218,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     auto c = Open(/*with_token=*/(data[0] & 0x80) != 0);
     SendAll(c->fd, input);
     ::shutdown(c->fd, SHUT_WR);
-    bool timed_out = false;
-    const std::string rest = ReadToEnd(c->fd, &timed_out);
-    if (timed_out) Fail("no close within the timeout after raw frames", input);
-    CheckNoSecret(c->reader->seen());
-    CheckNoSecret(rest);
+    // Until the server's close frame (a refusal) or its end of the connection (after our EOF).
+    for (;;) {
+      const Reader::Result r = c->reader->Next();
+      if (r.timed_out) Fail("no close within the timeout after raw frames", input);
+      if (!r.ok || r.opcode == 0x8) break;
+      CheckNoSecret(r.payload);
+    }
     return 0;
   }
   std::unique_ptr<Connection> fresh;

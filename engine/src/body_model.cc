@@ -98,6 +98,10 @@ BodyModelOptions Validated(BodyModelOptions o) {
     Fail("BodyModelOptions: deadline_residual_prior_count must be finite, got " +
          Show(o.deadline_residual_prior_count));
   }
+  if (o.inputs != BodyInputs::kStart && o.inputs != BodyInputs::kApproach) {
+    Fail("BodyModelOptions: inputs is not a BodyInputs value");
+  }
+  CheckPositive(o.approach_saturation_m, "approach_saturation_m");
   if (!(o.max_correction_m > 0)) {
     Fail("BodyModelOptions: max_correction_m must be positive, got " + Show(o.max_correction_m));
   }
@@ -185,6 +189,28 @@ Vector BodyModel::Command(const Eigen::Vector2d& start, const Eigen::Vector2d& g
   return c;
 }
 
+Eigen::Vector2d BodyModel::Approach(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
+                                   double saturation_m) {
+  const Eigen::Vector2d d = goal - start;
+  return d / std::max(d.norm(), saturation_m);
+}
+
+Vector BodyModel::JointOf(const BodySample& sample) const {
+  Vector z = Joint(sample);
+  if (options_.inputs == BodyInputs::kApproach) {
+    z.segment<2>(kStart) = Approach(sample.start, sample.goal, options_.approach_saturation_m);
+  }
+  return z;
+}
+
+Vector BodyModel::CommandOf(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
+                            double movement_time_s) const {
+  if (options_.inputs == BodyInputs::kApproach) {
+    return Command(Approach(start, goal, options_.approach_saturation_m), goal, movement_time_s);
+  }
+  return Command(start, goal, movement_time_s);
+}
+
 void BodyModel::Add(const BodySample& sample) {
   constexpr const char* kWhat = "BodyModel::Add";
   CheckPosition(sample.start, "start", kWhat);
@@ -195,7 +221,7 @@ void BodyModel::Add(const BodySample& sample) {
     Fail(std::string(kWhat) + ": time_s must be non-negative and finite, got " +
          Show(sample.time_s));
   }
-  const Vector z = Joint(sample);
+  const Vector z = JointOf(sample);
   // Differences of finite values can still overflow (|x| near DBL_MAX).
   if (!z.allFinite()) Fail(std::string(kWhat) + ": errors of the sample overflow");
   gmm_.Update(z);
@@ -276,6 +302,10 @@ std::uint64_t BodyModel::Fingerprint() const {
   mix_double(options_.correction_tolerance_m);
   mix_double(options_.correction_damping);
   mix_double(options_.max_correction_m);
+  if (options_.inputs != BodyInputs::kStart) {  // kStart models keep their fingerprints
+    mix(static_cast<std::uint64_t>(options_.inputs));
+    mix_double(options_.approach_saturation_m);
+  }
   return h;
 }
 
@@ -287,7 +317,7 @@ GaussianMixture BodyModel::ErrorGivenCommand(const Eigen::Vector2d& start,
   CheckMovementTime(movement_time_s, what);
   NR_DEMAND(mixture_.has_value());
   // eqs. (8)–(11): p(ΔX, Δt | Xⁱ, Xᵍ, T) with Bayes weights P(c_m | xⁱ, xᵍ, T).
-  return Condition(*mixture_, CommandDims(), Command(start, goal, movement_time_s),
+  return Condition(*mixture_, CommandDims(), CommandOf(start, goal, movement_time_s),
                    WeightOptions{.mapping = WeightMapping::kPosterior});
 }
 

@@ -12,7 +12,9 @@ engine::BodySample ToBodySample(const Reach& r) {
 
 engine::BodyModelOptions LabBodyModelOptions() {
   engine::BodyModelOptions o;
-  o.gmm.initial_scale.segment<4>(engine::BodyModel::kStart).setConstant(0.03);
+  o.inputs = engine::BodyInputs::kApproach;
+  o.gmm.initial_scale.segment<2>(engine::BodyModel::kStart).setConstant(kLabApproachScale);
+  o.gmm.initial_scale.segment<2>(engine::BodyModel::kGoal).setConstant(kLabGoalScaleM);
   return o;
 }
 
@@ -36,9 +38,18 @@ BodyRun OneBodyRun(const BodyExperimentOptions& o, int run) {
   std::mt19937_64 rng(setup.seed * 31 + 7);
   const auto target = GoalRegionTargets(learner);
   engine::BodyModel body(o.body);
-  LearnBody(world, body, o.body_reaches, o.min_time_s, o.max_time_s, target, rng);
+  BodyRun out;
+  out.run = run;
+  out.seed = setup.seed;
+  {
+    std::uniform_real_distribution<double> t(o.min_time_s, o.max_time_s);
+    for (int i = 0; i < o.body_reaches; ++i) {
+      const Eigen::Vector2d goal = world.oracle().Clamp(target(rng));
+      out.training.push_back(ToBodySample(world.ReachTo(goal, t(rng))));
+      body.Add(out.training.back());
+    }
+  }
 
-  BodyRun out{run, setup.seed, {}, {}, {}, {}};
   std::uniform_real_distribution<double> t(o.min_time_s, o.max_time_s);
   const double comfortable = world.controller_options().comfortable_movement_time_s;
   for (int i = 0; i < o.test_reaches; ++i) {
@@ -46,13 +57,23 @@ BodyRun OneBodyRun(const BodyExperimentOptions& o, int run) {
     const double time_s = t(rng);
     // Without the body model.
     world.ReachTo(start, comfortable);
+    BodyTest d;
+    d.start_plain = world.touch_K();
+    d.goal = goal;
+    d.movement_time_s = time_s;
+    d.predicted_error = body.ExpectedPositionError(d.start_plain, goal, time_s);
     const Reach plain = world.ReachTo(goal, time_s);
+    d.error_plain = plain.result.p_KT - goal;
     out.error_without_mm.push_back(1e3 * (plain.result.p_KT - goal).norm());
     out.time_error_without_s.push_back(plain.result.time_error_s());
     // With it: the command that the model expects to land on the goal.
     const Reach back = world.ReachTo(start, comfortable);
     const Eigen::Vector2d command = body.CorrectedGoal(back.result.p_KT, goal, time_s);
     const Reach corrected = world.ReachTo(command, time_s);
+    d.start_corrected = back.result.p_KT;
+    d.command = command;
+    d.error_corrected = corrected.result.p_KT - goal;
+    out.tests.push_back(d);
     out.error_with_mm.push_back(1e3 * (corrected.result.p_KT - goal).norm());
     out.time_error_with_s.push_back(corrected.result.time_error_s());
   }

@@ -9,7 +9,7 @@ namespace fs = std::filesystem;
 
 int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& err) {
   std::set<std::string> names = CommonOptionNames();
-  names.insert({"body-reaches", "test-reaches", "min-time", "max-time", "position-scale"});
+  names.insert({"body-reaches", "test-reaches", "min-time", "max-time", "position-scale", "approach-scale", "inputs", "diagnose"});
   const Options o(args, 2, names);
   lab::BodyExperimentOptions b;
   b.common = CommonOptions(o, io);
@@ -19,10 +19,29 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
   b.test_reaches = static_cast<int>(o.integer("test-reaches", b.test_reaches, 1, 100000));
   b.min_time_s = o.number("min-time", b.min_time_s);
   b.max_time_s = o.number("max-time", b.max_time_s);
+  if (o.has("inputs")) {
+    const std::string inputs = o.get("inputs");
+    if (inputs == "start") {
+      // The paper's eq. (7) inputs, at the lab's position scale.
+      b.body.inputs = engine::BodyInputs::kStart;
+      b.body.gmm.initial_scale.segment<4>(engine::BodyModel::kStart).setConstant(lab::kLabStartScaleM);
+    } else if (inputs != "approach") {
+      throw UsageError("--inputs must be start or approach");
+    }
+  }
   if (o.has("position-scale")) {
     const double scale = o.number("position-scale", 0.04);
     if (!(scale > 0 && scale < 1)) throw UsageError("--position-scale must lie in (0, 1) m");
-    b.body.gmm.initial_scale.segment<4>(engine::BodyModel::kStart).setConstant(scale);
+    b.body.gmm.initial_scale.segment<2>(engine::BodyModel::kGoal).setConstant(scale);
+    if (b.body.inputs == engine::BodyInputs::kStart) {
+      b.body.gmm.initial_scale.segment<2>(engine::BodyModel::kStart).setConstant(scale);
+    }
+  }
+  if (o.has("approach-scale")) {
+    const double scale = o.number("approach-scale", lab::kLabApproachScale);
+    if (!(scale > 0 && scale <= 10)) throw UsageError("--approach-scale must lie in (0, 10]");
+    if (b.body.inputs != engine::BodyInputs::kApproach) throw UsageError("--approach-scale needs --inputs approach");
+    b.body.gmm.initial_scale.segment<2>(engine::BodyModel::kStart).setConstant(scale);
   }
   const fs::path out = o.get("out", "out/body-" + std::to_string(b.common.seed));
   fs::create_directories(out);
@@ -43,6 +62,37 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
     with.insert(with.end(), r.error_with_mm.begin(), r.error_with_mm.end());
   }
   io.Write((out / "reaches.csv").string(), csv.str());
+  if (o.has("diagnose")) {
+    // Diagnosis: every test target with the model's held-out prediction, and every training reach.
+    std::ostringstream t, tr;
+    t << "run,reach,start_x,start_y,goal_x,goal_y,T,pred_dx,pred_dy,plain_dx,plain_dy,cstart_x,cstart_y,cmd_x,cmd_y,"
+         "corr_dx,corr_dy\n";
+    tr << "run,i,start_x,start_y,goal_x,goal_y,T,dx,dy,dt\n";
+    for (const lab::BodyRun& r : runs) {
+      for (std::size_t i = 0; i < r.tests.size(); ++i) {
+        const lab::BodyTest& d = r.tests[i];
+        t << r.run << "," << i;
+        for (double v : {d.start_plain.x(), d.start_plain.y(), d.goal.x(), d.goal.y(), d.movement_time_s,
+                         d.predicted_error.x(), d.predicted_error.y(), d.error_plain.x(), d.error_plain.y(),
+                         d.start_corrected.x(), d.start_corrected.y(), d.command.x(), d.command.y(),
+                         d.error_corrected.x(), d.error_corrected.y()}) {
+          t << "," << Fmt(v, 7);
+        }
+        t << "\n";
+      }
+      for (std::size_t i = 0; i < r.training.size(); ++i) {
+        const engine::BodySample& s = r.training[i];
+        tr << r.run << "," << i;
+        for (double v : {s.start.x(), s.start.y(), s.goal.x(), s.goal.y(), s.movement_time_s, s.position_error().x(),
+                         s.position_error().y(), s.time_error_s()}) {
+          tr << "," << Fmt(v, 7);
+        }
+        tr << "\n";
+      }
+    }
+    io.Write((out / "diagnose_tests.csv").string(), t.str());
+    io.Write((out / "diagnose_training.csv").string(), tr.str());
+  }
   auto share = [](const std::vector<double>& v, auto pred) {
     double n = 0;
     for (double x : v) n += pred(x) ? 1 : 0;
@@ -52,7 +102,10 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
   summary["experiment"] = "body";
   summary["config"] = {{"runs", b.common.runs}, {"instrument_samples", b.common.samples}, {"seed", b.common.seed},
                        {"layout", b.common.layout.name}, {"body_reaches", b.body_reaches}, {"test_reaches", b.test_reaches},
-                       {"movement_time_s", {b.min_time_s, b.max_time_s}}};
+                       {"movement_time_s", {b.min_time_s, b.max_time_s}},
+                       {"body_inputs", b.body.inputs == engine::BodyInputs::kApproach ? "approach" : "start"},
+                       {"body_initial_scale", std::vector<double>(b.body.gmm.initial_scale.data(),
+                                                                  b.body.gmm.initial_scale.data() + b.body.gmm.initial_scale.size())}};
   summary["wall_s"] = wall_s;
   std::vector<std::vector<std::string>> table;
   report::Chart hist{.title = "Reaching error", .x_label = "error (mm)", .y_label = "reaches"};
@@ -75,7 +128,7 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
   }
   hist.vlines = {{5.0, "5 mm"}, {10.0, "1 cm"}};
   report::Document doc("Body model (paper Fig. 9): reaching errors without and with corrections");
-  doc.Paragraph(std::to_string(b.common.runs) + " worlds (seed " + std::to_string(b.common.seed) + "+r), each: " +
+  doc.Paragraph(std::to_string(b.common.runs) + " worlds (seed " + std::to_string(b.common.seed) + ", run r), each: " +
                 std::to_string(b.common.samples) + " samples of exploration, " + std::to_string(b.body_reaches) +
                 " imitative reaches to learn the body model, then " + std::to_string(b.test_reaches) +
                 " test targets drawn from p(X|S=g), each reached twice from the same start: as commanded, and corrected by "

@@ -24,6 +24,31 @@ TEST(BodyExperiment, CorrectionsShrinkReachingErrors) {
   std::cout << "short body: median error without " << without << " mm, with " << with << " mm\n";
   EXPECT_LT(with, 0.7 * without);
   EXPECT_GT(without, 5.0);
+  // The diagnosis records every test target and training reach, consistent with the errors.
+  ASSERT_EQ(runs[0].tests.size(), 30u);
+  ASSERT_EQ(runs[0].training.size(), 120u);
+  for (std::size_t i = 0; i < runs[0].tests.size(); ++i) {
+    const BodyTest& d = runs[0].tests[i];
+    EXPECT_NEAR(1e3 * d.error_corrected.norm(), runs[0].error_with_mm[i], 1e-9);
+    EXPECT_NEAR(1e3 * d.error_plain.norm(), runs[0].error_without_mm[i], 1e-9);
+    EXPECT_TRUE(d.predicted_error.allFinite());
+  }
+}
+
+// Issue 12 item 5: the lab's rest model learns the error from the approach direction (the
+// controller stops short along it), not from the start, at the scales chosen on the dev seeds;
+// the deadline model is the engine's.
+TEST(Body, LabBodyModelLearnsFromTheApproach) {
+  const engine::BodyModelOptions o = LabBodyModelOptions();
+  EXPECT_EQ(o.inputs, engine::BodyInputs::kApproach);
+  EXPECT_EQ(o.gmm.initial_scale(engine::BodyModel::kStart), kLabApproachScale);
+  EXPECT_EQ(o.gmm.initial_scale(engine::BodyModel::kStart + 1), kLabApproachScale);
+  EXPECT_EQ(o.gmm.initial_scale(engine::BodyModel::kGoal), kLabGoalScaleM);
+  EXPECT_EQ(o.gmm.initial_scale(engine::BodyModel::kGoal + 1), kLabGoalScaleM);
+  const engine::IncrementalGmmOptions deadline = engine::DefaultDeadlineGmmOptions();
+  EXPECT_TRUE((o.deadline_gmm.initial_scale.array() == deadline.initial_scale.array()).all());
+  const engine::BodyModel body(o);  // valid
+  EXPECT_TRUE(body.empty());
 }
 
 TEST(Body, ReachesBecomeBodySamples) {

@@ -63,6 +63,20 @@ IncrementalGmmOptions DefaultBodyGmmOptions();
 /// short of its goal, by an amount that grows with the distance and shrinks with τ.
 IncrementalGmmOptions DefaultDeadlineGmmOptions();
 
+/// What the rest model's dims 3, 4 (eq. 7's Xⁱ) hold.
+enum class BodyInputs {
+  /// The start position xⁱ itself (paper eq. 7).
+  kStart,
+  /// The approach a = (xᵍ − xⁱ) / max(‖xᵍ − xⁱ‖, r₀) (BodyModelOptions::approach_saturation_m):
+  /// the unit direction from the start to the goal, shrinking linearly to 0 for reaches shorter
+  /// than r₀. Beyond the paper. A controller that stops once its estimate is within a tolerance of
+  /// the goal (§IV-B: 5 mm) stops short *along the direction it came from*, by an amount that
+  /// barely depends on where it came from: the error is a smooth function of (a, xᵍ, T) but a
+  /// sharply non-linear one of (xⁱ, xᵍ) wherever the start is near the goal (the direction turns
+  /// round), which locally linear components of Xⁱ cannot follow.
+  kApproach,
+};
+
 /// Options of the body model; each default is documented with its trade-off.
 struct BodyModelOptions {
   /// The learner of the 8-D joint z (its initial_scale must have 8 entries). Default
@@ -70,6 +84,14 @@ struct BodyModelOptions {
   IncrementalGmmOptions gmm = DefaultBodyGmmOptions();
   /// The learner of the deadline joint z^τ (8 entries). Default DefaultDeadlineGmmOptions().
   IncrementalGmmOptions deadline_gmm = DefaultDeadlineGmmOptions();
+  /// The rest model's inputs besides Xᵍ and T (dims 3, 4 of z). Default kStart (eq. 7); the lab
+  /// uses kApproach (LabBodyModelOptions). The deadline model always uses Xⁱ. With kApproach,
+  /// gmm.initial_scale's entries 3, 4 are in units of the (dimensionless) approach.
+  BodyInputs inputs = BodyInputs::kStart;
+  /// r₀ of BodyInputs::kApproach: reaches shorter than this get an approach shorter than 1, so that
+  /// it is continuous in xⁱ (0 when xⁱ = xᵍ). Default 1 cm, about twice the controller's 5 mm
+  /// tolerance (a reach that short barely moves). Must be positive.
+  double approach_saturation_m = 0.01;
   /// Prior of the time error before any reach: Δt ~ 𝒩(mean, stddev²). Default 0.1 s mean and
   /// 0.2 s standard deviation: controllers are usually a little late, and a broad prior keeps the
   /// first decisions cautious (P(on time) with a 0.3 s margin ≈ 0.84) without forbidding them.
@@ -168,11 +190,19 @@ class BodyModel {
   /// Restores a model; throws std::invalid_argument if the state is inconsistent.
   static BodyModel FromState(BodyModelState state);
 
-  /// z of eq. (7) for one reach.
+  /// z of eq. (7) for one reach (BodyInputs::kStart).
   static Vector Joint(const BodySample& sample);
-  /// The command part [xⁱ, xᵍ, T] of z (the dimensions Xⁱ, Xᵍ, T conditioned on).
+  /// The command part [xⁱ, xᵍ, T] of z (the dimensions Xⁱ, Xᵍ, T conditioned on; kStart).
   static Vector Command(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
                         double movement_time_s);
+  /// The approach (xᵍ − xⁱ) / max(‖xᵍ − xⁱ‖, r₀) of BodyInputs::kApproach (r₀ > 0).
+  static Eigen::Vector2d Approach(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
+                                  double saturation_m);
+  /// z as this model learns it: Joint(sample) with dims 3, 4 per options().inputs.
+  Vector JointOf(const BodySample& sample) const;
+  /// The conditioned-on part of JointOf: [xⁱ or approach, xᵍ, T].
+  Vector CommandOf(const Eigen::Vector2d& start, const Eigen::Vector2d& goal,
+                   double movement_time_s) const;
 
   /// Learns one reach. Throws std::invalid_argument, leaving the model unchanged, if any value
   /// is non-finite, movement_time_s ≤ 0 or time_s < 0.

@@ -23,8 +23,17 @@ void LearnBody(SimWorld& world, engine::BodyModel& body, int reaches, double min
 /// Fig. 9 options: after `instrument samples` of exploration (targets come from p(X|S=g)),
 /// `body_reaches` reaches teach the body model, then `test_reaches` test targets are each reached
 /// twice from the same start: once commanded as is, once corrected by the body model.
-/// The body model options of the lab: DefaultBodyGmmOptions() with positions resolved at 3 cm,
-/// finer than the engine default, which the arm's periodic transmission error needs.
+/// The lab's rest-model scales (chosen on the development seeds 11, 12, 13; issue 12 item 5):
+/// goals resolved at kLabGoalScaleM (finer than the engine's 4 cm, which the arm's periodic
+/// transmission error needs), approaches (BodyInputs::kApproach, dimensionless) at
+/// kLabApproachScale. kLabStartScaleM is the scale of Xⁱ and Xᵍ with the paper's inputs (the lab's
+/// options before the approach; `experiment body --inputs start`).
+inline constexpr double kLabGoalScaleM = 0.02;
+inline constexpr double kLabApproachScale = 1.0;
+inline constexpr double kLabStartScaleM = 0.03;
+/// The body model options of the lab: DefaultBodyGmmOptions() with the rest model's inputs
+/// [approach, xᵍ, T] (BodyInputs::kApproach) at the scales above; the deadline model as the
+/// engine's.
 engine::BodyModelOptions LabBodyModelOptions();
 
 struct BodyExperimentOptions {
@@ -38,11 +47,28 @@ struct BodyExperimentOptions {
   engine::BodyModelOptions body = LabBodyModelOptions();
 };
 
+/// One test target of Fig. 9 as the diagnosis sees it (BodyRun::tests).
+struct BodyTest {
+  Eigen::Vector2d start_plain = Eigen::Vector2d::Zero();  ///< xⁱ of the uncorrected reach (touch).
+  Eigen::Vector2d goal = Eigen::Vector2d::Zero();         ///< The target.
+  double movement_time_s = 0;
+  /// E[ΔX | xⁱ, goal, T] before the uncorrected reach: the model's held-out prediction of it.
+  Eigen::Vector2d predicted_error = Eigen::Vector2d::Zero();
+  Eigen::Vector2d error_plain = Eigen::Vector2d::Zero();   ///< touch − goal, uncorrected.
+  Eigen::Vector2d start_corrected = Eigen::Vector2d::Zero();
+  Eigen::Vector2d command = Eigen::Vector2d::Zero();       ///< The corrected command.
+  Eigen::Vector2d error_corrected = Eigen::Vector2d::Zero();  ///< touch − goal, corrected.
+};
+
 struct BodyRun {
   int run = 0;
   std::uint64_t seed = 0;
   std::vector<double> error_without_mm, error_with_mm;  ///< Per test target.
   std::vector<double> time_error_without_s, time_error_with_s;
+  /// Per test target, the details (same order as error_with_mm).
+  std::vector<BodyTest> tests;
+  /// The body-learning reaches, in order.
+  std::vector<engine::BodySample> training;
 };
 
 std::vector<BodyRun> RunBodyExperiment(const BodyExperimentOptions& options, const ProgressFn& progress = {});

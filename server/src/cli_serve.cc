@@ -8,12 +8,14 @@
 #include <boost/beast/http.hpp>
 #include <chrono>
 #include <csignal>
+#include <cstdlib>
 #include <iostream>
 #include <thread>
 
 #include "app/lab_server.h"
 #include "cli_common.h"
 #include "log/log.h"
+#include "net/host_policy.h"
 
 namespace notereach::server::cli {
 namespace {
@@ -30,6 +32,40 @@ std::filesystem::path DefaultWebRoot() {
   return "web/dist";
 }
 
+/// "a,b,,c" → {"a", "b", "c"}.
+std::vector<std::string> SplitList(const std::string& list) {
+  std::vector<std::string> out;
+  for (std::size_t start = 0; start <= list.size();) {
+    const std::size_t comma = std::min(list.find(',', start), list.size());
+    if (comma > start) out.push_back(list.substr(start, comma - start));
+    start = comma + 1;
+  }
+  return out;
+}
+
+/// Takes every `--NAME V` / `--NAME=V` out of `args` (a repeatable option; Options refuses
+/// repeats), splitting each value at commas.
+std::vector<std::string> TakeRepeated(std::vector<std::string>& args, const std::string& name) {
+  std::vector<std::string> values;
+  std::vector<std::string> rest;
+  const std::string flag = "--" + name;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    std::string value;
+    if (args[i] == flag) {
+      if (i + 1 >= args.size()) throw UsageError("option " + flag + " needs a value");
+      value = args[++i];
+    } else if (args[i].rfind(flag + "=", 0) == 0) {
+      value = args[i].substr(flag.size() + 1);
+    } else {
+      rest.push_back(args[i]);
+      continue;
+    }
+    for (std::string& v : SplitList(value)) values.push_back(std::move(v));
+  }
+  args = std::move(rest);
+  return values;
+}
+
 }  // namespace
 
 int RunServe(const std::vector<std::string>& args, Io&, std::ostream& err) {
@@ -38,14 +74,35 @@ int RunServe(const std::vector<std::string>& args, Io&, std::ostream& err) {
     explicit SinkGuard(std::ostream& s) { log::SetSink(&s); }
     ~SinkGuard() { log::SetSink(nullptr); }
   } sink(err);
-  const Options o(args, 1, {"port", "bind", "db", "web", "log-level", "admin-token", "threads", "max-sessions",
-                            "allowed-origins", "rate-per-s", "rate-burst", "read-timeout-ms", "idle-timeout-ms"});
+  std::vector<std::string> plain = args;
+  const std::vector<std::string> allowed_hosts = TakeRepeated(plain, "allowed-host");
+  const Options o(plain, 1, {"port", "bind", "db", "web", "log-level", "admin-token", "threads", "max-sessions",
+                             "allowed-origins", "public-url", "rate-per-s", "rate-burst", "read-timeout-ms",
+                             "idle-timeout-ms", "max-connections", "max-connections-per-address"});
   const std::optional<log::Level> level = log::ParseLevel(o.get("log-level", "info"));
   if (!level) throw UsageError("--log-level must be debug, info, warn or error");
   log::SetLevel(*level);
   app::LabServerOptions options;
-  options.http.port = static_cast<std::uint16_t>(o.integer("port", 8080, 0, 65535));
+  // The environment serves Docker (`docker run -e NOTEREACH_PUBLIC_URL=...`) without repeating the CMD.
+  options.http.allowed_hosts = allowed_hosts;
+  if (const char* env = std::getenv("NOTEREACH_ALLOWED_HOSTS"); env != nullptr && allowed_hosts.empty()) {
+    options.http.allowed_hosts = SplitList(env);
+  }
+  const char* public_url_env = std::getenv("NOTEREACH_PUBLIC_URL");
+  options.http.public_url = o.get("public-url", public_url_env != nullptr ? public_url_env : "");
+  options.http.limits.max_connections = static_cast<int>(
+      o.integer("max-connections", options.http.limits.max_connections, 1, 1'000'000));
+  options.http.limits.max_connections_per_address = static_cast<int>(
+      o.integer("max-connections-per-address", options.http.limits.max_connections_per_address, 1, 1'000'000));
   options.http.bind = o.get("bind", "127.0.0.1");
+  options.http.allowed_origins = SplitList(o.get("allowed-origins", ""));
+  try {  // a bad --allowed-host, --public-url or --allowed-origins is a usage error, before anything starts
+    net::HostPolicy(true, options.http.bind, options.http.allowed_hosts, options.http.public_url,
+                    options.http.allowed_origins);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(e.what());
+  }
+  options.http.port = static_cast<std::uint16_t>(o.integer("port", 8080, 0, 65535));
   options.http.threads = static_cast<int>(o.integer("threads", 2, 1, 64));
   options.http.web_root = o.has("web") ? std::filesystem::path(o.get("web")) : DefaultWebRoot();
   if (!o.has("web") && !std::filesystem::is_directory(options.http.web_root)) {
@@ -58,14 +115,6 @@ int RunServe(const std::vector<std::string>& args, Io&, std::ostream& err) {
   options.http.limits.rate_burst = o.number("rate-burst", options.http.limits.rate_burst);
   options.http.limits.read_timeout = std::chrono::milliseconds(o.integer("read-timeout-ms", options.http.limits.read_timeout.count(), 100, 3600000));
   options.http.limits.idle_timeout = std::chrono::milliseconds(o.integer("idle-timeout-ms", options.http.limits.idle_timeout.count(), 100, 3600000));
-  if (o.has("allowed-origins")) {
-    std::string list = o.get("allowed-origins");
-    for (std::size_t start = 0; start <= list.size();) {
-      const std::size_t comma = std::min(list.find(',', start), list.size());
-      if (comma > start) options.http.allowed_origins.push_back(list.substr(start, comma - start));
-      start = comma + 1;
-    }
-  }
   options.db = o.get("db", "notereach.db");
   options.admin_token = o.get("admin-token", "");
   options.max_sessions = static_cast<int>(o.integer("max-sessions", options.max_sessions, 1, 100000));

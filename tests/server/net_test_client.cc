@@ -58,7 +58,8 @@ std::string Lower(std::string_view s) {
 // HttpClient
 
 struct HttpClient::Impl {
-  Impl(std::uint16_t port, std::chrono::milliseconds timeout) : port_(port), timeout_(timeout), socket_(ioc_) {}
+  Impl(std::uint16_t port, std::chrono::milliseconds timeout, std::string source = {})
+      : port_(port), timeout_(timeout), source_(std::move(source)), socket_(ioc_) {}
 
   HttpResult RequestOnce(const std::string& method, const std::string& target, const std::string& body,
                          const Headers& headers) {
@@ -107,6 +108,16 @@ struct HttpClient::Impl {
   bool Connect(HttpResult& result) {
     bool done = false;
     test_beast::error_code ec;
+    if (!source_.empty()) {
+      const test_asio::ip::address source = test_asio::ip::make_address(source_, ec);
+      if (!ec) socket_.open(test_tcp::v4(), ec);
+      if (!ec) socket_.bind(test_tcp::endpoint(source, 0), ec);
+      if (ec) {
+        result.error = "bind " + source_ + ": " + ec.message();
+        Reset();
+        return false;
+      }
+    }
     socket_.async_connect(test_tcp::endpoint(test_asio::ip::make_address("127.0.0.1"), port_),
                           [&](test_beast::error_code e) { ec = e, done = true; });
     if (!RunFor(ioc_, socket_, done, timeout_) || ec) {
@@ -125,6 +136,7 @@ struct HttpClient::Impl {
 
   std::uint16_t port_;
   std::chrono::milliseconds timeout_;
+  std::string source_;  // "" : any
   test_asio::io_context ioc_;
   test_tcp::socket socket_;
   test_beast::flat_buffer buffer_;
@@ -132,6 +144,8 @@ struct HttpClient::Impl {
 
 HttpClient::HttpClient(std::uint16_t port, std::chrono::milliseconds timeout)
     : impl_(std::make_unique<Impl>(port, timeout)) {}
+HttpClient::HttpClient(std::uint16_t port, std::string source_address, std::chrono::milliseconds timeout)
+    : impl_(std::make_unique<Impl>(port, timeout, std::move(source_address))) {}
 HttpClient::~HttpClient() = default;
 
 HttpResult HttpClient::Request(const std::string& method, const std::string& target, const std::string& body,

@@ -47,6 +47,9 @@ using Headers = std::vector<std::pair<std::string, std::string>>;
 class HttpClient {
  public:
   explicit HttpClient(std::uint16_t port, std::chrono::milliseconds timeout = kHttpTimeout);
+  /// Connects from `source_address` (e.g. "127.0.0.2": all of 127.0.0.0/8 is loopback on Linux, so
+  /// a test can play a second client address).
+  HttpClient(std::uint16_t port, std::string source_address, std::chrono::milliseconds timeout = kHttpTimeout);
   ~HttpClient();
   HttpClient(const HttpClient&) = delete;
   HttpClient& operator=(const HttpClient&) = delete;

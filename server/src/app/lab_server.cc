@@ -36,12 +36,14 @@ Response JsonResponse(int status, const json& body) {
   return r;
 }
 
-// A request body as a JSON object (an empty body is {}). 415 for another content type, 400 for
-// bad JSON (invalid UTF-8, too deep, trailing garbage) or a non-object.
+// A request body as a JSON object (an empty body is {}). 415 for another content type (also with
+// an empty body: a form's empty post is not {}), 400 for bad JSON (invalid UTF-8, too deep,
+// trailing garbage) or a non-object. The transport refuses a POST without the type before this.
 json BodyObject(const Request& r, int max_depth) {
+  if (!(r.body.empty() && r.content_type.empty()) && !net::IsJsonMediaType(r.content_type)) {
+    throw HttpError(415, "Unsupported Media Type", "send the body as application/json");
+  }
   if (r.body.empty()) return json::object();
-  const std::string type = r.content_type.substr(0, r.content_type.find(';'));
-  if (type != "application/json") throw HttpError(415, "Unsupported Media Type", "send the body as application/json");
   json j;
   try {
     j = ParseJson(r.body, max_depth);
@@ -94,11 +96,7 @@ long QueryInt(const Request& r, const std::string& key, long fallback, long lo, 
   throw HttpError(400, "Bad query", key + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
 }
 
-std::string Bearer(const std::string& authorization) {
-  constexpr std::string_view kPrefix = "Bearer ";
-  if (authorization.size() <= kPrefix.size() || authorization.compare(0, kPrefix.size(), kPrefix) != 0) return {};
-  return authorization.substr(kPrefix.size());
-}
+std::string Bearer(const std::string& authorization) { return net::BearerToken(authorization); }
 
 std::vector<sim::Sound> DemonstrationNotes(const json& body) {
   OnlyFields(body, {"sequence", "notes"});

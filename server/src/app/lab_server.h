@@ -20,7 +20,12 @@
 namespace notereach::server::app {
 
 struct LabServerOptions {
-  net::ServerOptions http;
+  /// The transport; the browser guards (Host allowlist, Origin, JSON-only mutations) are on.
+  net::ServerOptions http = [] {
+    net::ServerOptions o;
+    o.browser_guards = true;
+    return o;
+  }();
   std::filesystem::path db = "notereach.db";
   /// If set, creating (and listing all) sessions needs `Authorization: Bearer ADMIN`; the admin
   /// may also act as the instructor of any session.

@@ -7,6 +7,7 @@
 #include <iosfwd>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <string>
 #include <string_view>
 
 namespace notereach::server::log {
@@ -27,7 +28,12 @@ void SetSink(std::ostream* sink);
 
 /// Writes {"level": .., "msg": .., fields...} as one line if `level` is enabled. Strings that
 /// are not valid UTF-8 are written with U+FFFD in place of the bad bytes; `fields` that is not an
-/// object is written under "fields".
+/// object is written under "fields". Every string (msg and fields, at any depth) goes through
+/// RedactTokens, so no token reaches a log at any level.
 void Write(Level level, std::string_view msg, const nlohmann::json& fields = nlohmann::json::object());
+
+/// `text` with the value of every "…token=VALUE" (case-insensitive: token=, Token=, admin_token=,
+/// a query string or a form) replaced by "REDACTED", up to the next '&', '#', quote or white space.
+std::string RedactTokens(std::string_view text);
 
 }  // namespace notereach::server::log

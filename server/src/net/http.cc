@@ -1,5 +1,6 @@
 #include "net/http.h"
 
+#include <cctype>
 #include <nlohmann/json.hpp>
 
 namespace notereach::server::net {
@@ -37,6 +38,7 @@ std::string_view StatusTitle(int status) {
     case 409: return "Conflict";
     case 413: return "Content Too Large";
     case 415: return "Unsupported Media Type";
+    case 421: return "Misdirected Request";
     case 422: return "Unprocessable Content";
     case 429: return "Too Many Requests";
     case 431: return "Request Header Fields Too Large";
@@ -57,6 +59,29 @@ int HexValue(char c) {
 }
 
 }  // namespace
+
+bool IsJsonMediaType(std::string_view content_type) {
+  std::string_view type = content_type.substr(0, content_type.find(';'));
+  while (!type.empty() && (type.front() == ' ' || type.front() == '\t')) type.remove_prefix(1);
+  while (!type.empty() && (type.back() == ' ' || type.back() == '\t')) type.remove_suffix(1);
+  constexpr std::string_view kJson = "application/json";
+  if (type.size() != kJson.size()) return false;
+  for (std::size_t i = 0; i < kJson.size(); ++i) {
+    if (std::tolower(static_cast<unsigned char>(type[i])) != kJson[i]) return false;
+  }
+  return true;
+}
+
+std::string BearerToken(std::string_view authorization) {
+  constexpr std::string_view kScheme = "bearer";
+  if (authorization.size() <= kScheme.size() || authorization[kScheme.size()] != ' ') return {};
+  for (std::size_t i = 0; i < kScheme.size(); ++i) {
+    if (std::tolower(static_cast<unsigned char>(authorization[i])) != kScheme[i]) return {};
+  }
+  const std::size_t start = authorization.find_first_not_of(' ', kScheme.size());
+  if (start == std::string_view::npos) return {};
+  return std::string(authorization.substr(start));
+}
 
 bool PercentDecode(std::string_view in, std::string& out, bool plus_is_space) {
   out.clear();

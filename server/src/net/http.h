@@ -41,11 +41,27 @@ struct Limits {
   double rate_burst = 100;
   /// Open TCP connections (HTTP and WebSocket); beyond: accepted and closed immediately.
   int max_connections = 1024;
+  /// Open connections from one client address (an IPv4 address, an IPv6 /64); beyond: accepted and
+  /// closed immediately. One address can so hold at most this share of max_connections and the
+  /// others are still served; raise it for many browsers behind one NAT or a proxy on the same host.
+  int max_connections_per_address = 64;
+  /// A new connection must send the first byte of a request within this (then read_timeout
+  /// applies): idle connections opened to exhaust the caps are freed quickly.
+  std::chrono::milliseconds first_byte_timeout{2'000};
   /// Writing one HTTP response must finish within this (a client that does not read is dropped).
   std::chrono::milliseconds write_timeout{30'000};
   /// After a WebSocket close is requested (Close, queue overflow, shutdown), the closing handshake
   /// must finish within this, else the socket is closed. Short: a stuck client holds its queue.
   std::chrono::milliseconds ws_close_timeout{2'000};
+  /// A WebSocket client whose oldest unsent message has waited this long (a follower that stopped
+  /// reading) is closed with 1013, whatever its queue's size. Lower drops slow networks sooner.
+  std::chrono::milliseconds ws_max_lag{3'000};
+  /// The closing handshake limit for a client dropped for lagging (it has not been reading).
+  std::chrono::milliseconds ws_lag_close_timeout{1'000};
+  /// SO_SNDBUF of WebSocket connections (0: the system's, which grows to MiBs): bounds what the
+  /// kernel absorbs for a client that does not read, so that ws_max_lag sees it stall within a
+  /// second. 64 KiB carries a local stream at full rate; raise it for long fat networks.
+  int ws_send_buffer_bytes = 64 * 1024;
   /// After an error reply that ends a connection, unread input is drained for at most this long so
   /// the client reliably sees the reply (a lingering close).
   std::chrono::milliseconds linger_timeout{1'000};
@@ -88,6 +104,14 @@ std::string_view StatusTitle(int status);
 /// Percent-decodes `in` into `out`. '+' becomes a space only if `plus_is_space` (query strings).
 /// Returns false on a malformed escape ("%", "%4", "%zz"); `out` is then unspecified.
 bool PercentDecode(std::string_view in, std::string& out, bool plus_is_space = false);
+
+/// Whether a Content-Type value is application/json: type and subtype compared case-insensitively
+/// (RFC 9110 §8.3.1), parameters such as "; charset=utf-8" allowed.
+bool IsJsonMediaType(std::string_view content_type);
+
+/// The token of an `Authorization: Bearer TOKEN` value: the scheme is case-insensitive (RFC 9110
+/// §11.1), one or more spaces follow it. "" for another scheme or no token.
+std::string BearerToken(std::string_view authorization);
 
 /// Splits a raw target into a decoded path and decoded query (duplicate keys: last wins).
 /// Returns false on bad percent-encoding, an encoded '/' or '\\' in the path, a NUL or a

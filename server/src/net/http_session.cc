@@ -63,9 +63,10 @@ void HttpSession::Shutdown() {
 void HttpSession::DoWaitForRequest() {
   if (stopping_ || state_->stopping.load()) return DoLingeringClose();
   if (buffer_.size() > 0) return DoRead();  // a pipelined request is already here
-  // Until the first byte of a request: the keep-alive idle limit (the read limit for the first).
+  // Until the first byte of a request: the keep-alive idle limit, or for a new connection the
+  // short first-byte limit (idle connections opened to exhaust the caps are freed soon).
   const Limits& limits = state_->options.limits;
-  stream_.expires_after(first_request_ ? limits.read_timeout : limits.idle_timeout);
+  stream_.expires_after(first_request_ ? limits.first_byte_timeout : limits.idle_timeout);
   reading_ = true;
   stream_.async_read_some(buffer_.prepare(kFirstReadBytes),
                           beast::bind_front_handler(&HttpSession::OnWaitForRequest, shared_from_this()));
@@ -169,6 +170,22 @@ void HttpSession::HandleRequest() {
   if (req.version() != 11 && req.version() != 10) {
     return DoWrite(Problem(505, "HTTP Version Not Supported", "this server speaks HTTP/1.1"), head, true);
   }
+  // RFC 9112 §3.2: an HTTP/1.1 request has exactly one Host (HTTP/1.0 may omit it).
+  const std::size_t hosts = req.count(http::field::host);
+  if (hosts > 1 || (hosts == 0 && req.version() == 11)) {
+    return DoWrite(Problem(400, "Bad Request", "a request needs exactly one Host header"), head, true);
+  }
+  if (hosts == 1) {
+    const std::optional<Authority> host = ParseAuthority(req[http::field::host]);
+    if (!host) return DoWrite(Problem(400, "Bad Request", "malformed Host header"), head, true);
+    if (!state_->hosts.HostAllowed(*host)) {
+      state_->metrics.refused_host.fetch_add(1, std::memory_order_relaxed);
+      return DoWrite(Problem(421, "Misdirected Request",
+                             "this server does not answer for host '" + host->host.substr(0, 64) +
+                                 "' (see --allowed-host and --public-url)"),
+                     head, close);
+    }
+  }
   Request request;
   request.method = std::string(req.method_string());
   request.target = std::string(req.target());
@@ -183,6 +200,10 @@ void HttpSession::HandleRequest() {
   }
   if (websocket::is_upgrade(req)) return HandleUpgrade(std::move(request));
 
+  const bool api = request.path == "/api" || request.path.rfind("/api/", 0) == 0;
+  if (IsMutating(req.method()) && state_->options.browser_guards && api) {
+    if (std::optional<Response> refusal = GuardMutation(request)) return DoWrite(std::move(*refusal), head, close);
+  }
   if (IsMutating(req.method())) {
     if (const int retry_after_s = state_->limiter.Take(remote_address_); retry_after_s > 0) {
       state_->metrics.rate_limited.fetch_add(1, std::memory_order_relaxed);
@@ -192,7 +213,7 @@ void HttpSession::HandleRequest() {
     }
   }
   Response response;
-  if (request.path == "/api" || request.path.rfind("/api/", 0) == 0) {
+  if (api) {
     response = state_->router.Handle(request, &route_index_);
   } else if (req.method() == http::verb::get || head) {
     response = state_->statics.Serve(request);
@@ -205,7 +226,8 @@ void HttpSession::HandleRequest() {
 
 void HttpSession::HandleUpgrade(Request request) {
   const bool close = !parser_->get().keep_alive() || stopping_;
-  if (!OriginAllowed(request.origin, request.host, state_->options.allowed_origins)) {
+  if (!state_->hosts.OriginAllowed(request.origin, request.host)) {
+    state_->metrics.refused_origin.fetch_add(1, std::memory_order_relaxed);
     return DoWrite(Problem(403, "Forbidden", "WebSocket origin not allowed"), false, close);
   }
   if (!state_->ws.accept) return DoWrite(Problem(404, "Not Found", "no WebSocket at " + request.path), false, close);
@@ -227,6 +249,21 @@ void HttpSession::HandleUpgrade(Request request) {
   const std::uint64_t id = state_->next_ws_id.fetch_add(1, std::memory_order_relaxed);
   std::make_shared<WebSocketSession>(std::move(stream_), state_, std::move(slot_), std::move(request), id)
       ->Run(parser_->release());
+}
+
+std::optional<Response> HttpSession::GuardMutation(const Request& request) {
+  if (!state_->hosts.OriginAllowed(request.origin, request.host)) {
+    state_->metrics.refused_origin.fetch_add(1, std::memory_order_relaxed);
+    return Problem(403, "Forbidden", "cross-site request refused: origin not allowed");
+  }
+  // After 404/405, before the handler: a form can POST with an empty body and a form type, which
+  // must not count as "{}". PUT, PATCH and DELETE cannot come from a form (a cross-site fetch
+  // needs a CORS preflight, never granted here), so they need the type only with a body.
+  const bool needs_json = request.method == "POST" || !request.body.empty() || !request.content_type.empty();
+  if (needs_json && !IsJsonMediaType(request.content_type) && state_->router.Routes(request)) {
+    return Problem(415, "Unsupported Media Type", "send Content-Type: application/json (also with an empty body)");
+  }
+  return std::nullopt;
 }
 
 void HttpSession::DoWrite(Response response, bool head, bool close) {

@@ -31,6 +31,9 @@ class HttpSession : public Session, public std::enable_shared_from_this<HttpSess
   void OnRead(beast::error_code ec, std::size_t bytes);
   void HandleRequest();
   void HandleUpgrade(Request request);
+  /// The browser guards on a mutating /api request: a refusal (403 cross-site origin, 415 not
+  /// JSON), or nullopt to serve it.
+  std::optional<Response> GuardMutation(const Request& request);
   /// Sends `response`; `close`: the connection ends after it (lingering close).
   void DoWrite(Response response, bool head, bool close);
   void OnWrite(bool close, beast::error_code ec, std::size_t bytes);

@@ -59,13 +59,25 @@ void Listener::OnAccept(beast::error_code ec, tcp::socket socket) {
     return;
   }
   ServerMetrics& metrics = state_->metrics;
+  const Limits& limits = state_->options.limits;
   metrics.connections_total.fetch_add(1, std::memory_order_relaxed);
-  const std::int64_t open = metrics.connections_open.fetch_add(1, std::memory_order_relaxed);
-  ConnectionSlot slot(&metrics.connections_open);
-  if (open >= state_->options.limits.max_connections || state_->stopping.load()) {
+  const tcp::endpoint remote = socket.remote_endpoint(ec);
+  if (ec) {  // already gone
+    socket.close(ec);
+    return DoAccept();
+  }
+  // Only this strand adds connections, so a count read here can only shrink before the add.
+  std::string key = AddressKey(remote.address());
+  if (metrics.connections_open.load(std::memory_order_relaxed) >= limits.max_connections || state_->stopping.load()) {
     metrics.connections_rejected.fetch_add(1, std::memory_order_relaxed);
-    socket.close(ec);  // the slot is released on return
+    socket.close(ec);
+  } else if (!state_->per_address.TryAdd(key, limits.max_connections_per_address)) {
+    metrics.connections_rejected.fetch_add(1, std::memory_order_relaxed);
+    metrics.connections_rejected_per_address.fetch_add(1, std::memory_order_relaxed);
+    socket.close(ec);
   } else {
+    metrics.connections_open.fetch_add(1, std::memory_order_relaxed);
+    ConnectionSlot slot(&metrics.connections_open, &state_->per_address, std::move(key));
     std::make_shared<HttpSession>(std::move(socket), state_, std::move(slot))->Run();
   }
   DoAccept();

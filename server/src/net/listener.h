@@ -8,7 +8,7 @@
 namespace notereach::server::net {
 
 /// Accepts connections, each on its own strand, and starts an HttpSession for it (or closes it
-/// at once when max_connections are open).
+/// at once when max_connections are open, or max_connections_per_address from its address).
 class Listener : public std::enable_shared_from_this<Listener> {
  public:
   /// Binds and listens. Throws std::runtime_error naming the endpoint on failure.

@@ -27,7 +27,10 @@ class ServerMetrics {
 
   std::atomic<std::int64_t> connections_open{0};
   std::atomic<std::uint64_t> connections_total{0};
-  std::atomic<std::uint64_t> connections_rejected{0};  // over max_connections
+  std::atomic<std::uint64_t> connections_rejected{0};  // over max_connections or the per-address cap
+  std::atomic<std::uint64_t> connections_rejected_per_address{0};  // of which over max_connections_per_address
+  std::atomic<std::uint64_t> refused_host{0};          // 421: Host not on the allowlist
+  std::atomic<std::uint64_t> refused_origin{0};        // 403: untrusted Origin on a mutation or upgrade
   std::atomic<std::uint64_t> timeouts{0};              // read / idle / write timeouts on HTTP
   std::atomic<std::uint64_t> rate_limited{0};
   std::atomic<std::int64_t> ws_open{0};

@@ -127,6 +127,17 @@ Response Router::Handle(Request& request, int* route_index) const {
   }
 }
 
+bool Router::Routes(const Request& request) const {
+  const std::vector<std::string_view> segments = SplitPath(request.path);
+  for (const Route& route : routes_) {
+    if ((route.method == request.method || (request.method == "HEAD" && route.method == "GET")) &&
+        Match(route, segments, nullptr)) {
+      return true;
+    }
+  }
+  return false;
+}
+
 std::vector<std::pair<std::string, std::string>> Router::routes() const {
   std::vector<std::pair<std::string, std::string>> out;
   out.reserve(routes_.size());

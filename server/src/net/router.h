@@ -27,6 +27,8 @@ class Router {
   /// As Handle; also sets *route_index to the index (in routes()) of the route that handled the
   /// request, or -1 if none did (404/405).
   Response Handle(Request& request, int* route_index) const;
+  /// Whether Handle would run a handler for this method and path (not 404 or 405).
+  bool Routes(const Request& request) const;
   /// (method, pattern) of every route, for the OpenAPI consistency test.
   std::vector<std::pair<std::string, std::string>> routes() const;
 

@@ -1,7 +1,6 @@
 #include "net/server_state.h"
 
 #include <algorithm>
-#include <cctype>
 
 namespace notereach::server::net {
 namespace {
@@ -12,21 +11,6 @@ std::vector<std::string> RouteLabels(const Router& router) {
   return labels;
 }
 
-std::string Lower(std::string_view s) {
-  std::string out(s);
-  std::transform(out.begin(), out.end(), out.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return out;
-}
-
-/// "host" → "host:port" with the scheme's default port; "[::1]:8080" stays as it is.
-std::string WithPort(std::string authority, std::string_view scheme) {
-  const std::size_t bracket = authority.rfind(']');
-  const std::size_t colon = authority.rfind(':');
-  const bool has_port = colon != std::string::npos && (bracket == std::string::npos || colon > bracket);
-  if (!has_port) authority += (scheme == "https" || scheme == "wss") ? ":443" : ":80";
-  return authority;
-}
-
 }  // namespace
 
 ServerState::ServerState(ServerOptions options_in, Router router_in, WsHandlers ws_in)
@@ -34,6 +18,7 @@ ServerState::ServerState(ServerOptions options_in, Router router_in, WsHandlers 
       router(std::move(router_in)),
       ws(std::move(ws_in)),
       statics(options.web_root),
+      hosts(options.browser_guards, options.bind, options.allowed_hosts, options.public_url, options.allowed_origins),
       metrics(RouteLabels(router)),
       limiter(options.limits.rate_per_s, options.limits.rate_burst) {}
 
@@ -59,23 +44,28 @@ std::vector<std::shared_ptr<Session>> ServerState::LiveSessions() {
   return live;
 }
 
-bool OriginAllowed(std::string_view origin, std::string_view host, const std::vector<std::string>& allowed) {
-  if (origin.empty()) return true;  // not a browser
-  std::string o = Lower(origin);
-  while (!o.empty() && o.back() == '/') o.pop_back();
-  if (!allowed.empty()) {
-    return std::any_of(allowed.begin(), allowed.end(), [&](const std::string& a) {
-      std::string x = Lower(a);
-      while (!x.empty() && x.back() == '/') x.pop_back();
-      return x == o;
-    });
-  }
-  const std::size_t sep = o.find("://");
-  if (sep == std::string::npos || host.empty()) return false;  // includes Origin: null
-  const std::string scheme = o.substr(0, sep);
-  const std::string authority = o.substr(sep + 3);
-  if (authority.empty() || authority.find('/') != std::string::npos) return false;
-  return WithPort(authority, scheme) == WithPort(Lower(host), scheme);
+bool AddressCounts::TryAdd(const std::string& key, int cap) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  int& count = counts_[key];
+  if (count >= cap) return false;
+  ++count;
+  return true;
+}
+
+void AddressCounts::Remove(const std::string& key) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = counts_.find(key);
+  if (it == counts_.end()) return;
+  if (--it->second <= 0) counts_.erase(it);
+}
+
+std::string AddressKey(const asio::ip::address& address) {
+  if (address.is_v4()) return address.to_string();
+  const asio::ip::address_v6 v6 = address.to_v6();
+  if (v6.is_v4_mapped()) return asio::ip::make_address_v4(asio::ip::v4_mapped, v6).to_string();
+  asio::ip::address_v6::bytes_type bytes = v6.to_bytes();
+  std::fill(bytes.begin() + 8, bytes.end(), 0);
+  return asio::ip::address_v6(bytes).to_string() + "/64";
 }
 
 }  // namespace notereach::server::net

@@ -8,6 +8,8 @@
 #include <unordered_map>
 #include <vector>
 
+#include "net/beast.h"
+#include "net/host_policy.h"
 #include "net/http_server.h"
 #include "net/metrics.h"
 #include "net/rate_limiter.h"
@@ -26,18 +28,42 @@ class Session {
   virtual void Abandon() {}
 };
 
-/// Holds one open-connection count (metrics.connections_open) until destroyed; moves from the
-/// HTTP session to the WebSocket session on upgrade.
+/// Open connections per client address, for Limits::max_connections_per_address. Thread-safe.
+class AddressCounts {
+ public:
+  /// Counts one more connection from `key` unless it already has `cap`; false: refused.
+  bool TryAdd(const std::string& key, int cap);
+  void Remove(const std::string& key);
+
+ private:
+  std::mutex mutex_;
+  std::unordered_map<std::string, int> counts_;
+};
+
+/// The key a connection from `address` is counted under: the IPv4 address, or the /64 of an IPv6
+/// one (one host usually holds a whole /64); IPv4-mapped IPv6 counts as IPv4.
+std::string AddressKey(const asio::ip::address& address);
+
+/// Holds one open-connection count (metrics.connections_open, and its address's) until destroyed;
+/// moves from the HTTP session to the WebSocket session on upgrade.
 class ConnectionSlot {
  public:
   ConnectionSlot() = default;
-  explicit ConnectionSlot(std::atomic<std::int64_t>* open) : open_(open) {}
-  ConnectionSlot(ConnectionSlot&& other) noexcept : open_(other.open_) { other.open_ = nullptr; }
+  ConnectionSlot(std::atomic<std::int64_t>* open, AddressCounts* per_address, std::string key)
+      : open_(open), per_address_(per_address), key_(std::move(key)) {}
+  ConnectionSlot(ConnectionSlot&& other) noexcept
+      : open_(other.open_), per_address_(other.per_address_), key_(std::move(other.key_)) {
+    other.open_ = nullptr;
+    other.per_address_ = nullptr;
+  }
   ConnectionSlot& operator=(ConnectionSlot&& other) noexcept {
     if (this != &other) {
       Release();
       open_ = other.open_;
+      per_address_ = other.per_address_;
+      key_ = std::move(other.key_);
       other.open_ = nullptr;
+      other.per_address_ = nullptr;
     }
     return *this;
   }
@@ -48,9 +74,13 @@ class ConnectionSlot {
  private:
   void Release() {
     if (open_ != nullptr) open_->fetch_sub(1, std::memory_order_relaxed);
+    if (per_address_ != nullptr) per_address_->Remove(key_);
     open_ = nullptr;
+    per_address_ = nullptr;
   }
   std::atomic<std::int64_t>* open_ = nullptr;
+  AddressCounts* per_address_ = nullptr;
+  std::string key_;
 };
 
 /// Shared by the listener and every session (each holds a shared_ptr).
@@ -66,7 +96,9 @@ struct ServerState {
   const Router router;
   const WsHandlers ws;
   const StaticFiles statics;
+  const HostPolicy hosts;
   ServerMetrics metrics;
+  AddressCounts per_address;
   RateLimiter limiter;
   std::atomic<bool> stopping{false};
   std::atomic<std::uint64_t> next_ws_id{1};
@@ -76,8 +108,5 @@ struct ServerState {
   std::uint64_t next_key_ = 1;
   std::unordered_map<std::uint64_t, std::weak_ptr<Session>> sessions_;
 };
-
-/// Whether a WebSocket upgrade from `origin` to `host` may proceed (see ServerOptions::allowed_origins).
-bool OriginAllowed(std::string_view origin, std::string_view host, const std::vector<std::string>& allowed);
 
 }  // namespace notereach::server::net

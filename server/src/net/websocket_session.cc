@@ -1,5 +1,9 @@
 #include "net/websocket_session.h"
 
+#include <sys/ioctl.h>
+
+#include <algorithm>
+
 #include "log/log.h"
 
 namespace notereach::server::net {
@@ -7,6 +11,13 @@ namespace {
 
 constexpr std::size_t kMaxCloseReasonBytes = 123;  // RFC 6455 §5.5: control frame payload ≤ 125
 constexpr std::uint16_t kCloseTryAgainLater = 1013;
+constexpr std::size_t kMaxTrackedWrites = 4096;  // written messages remembered until acknowledged
+
+/// Bytes of an unmasked server text frame carrying `payload` bytes (RFC 6455 §5.2).
+std::uint64_t FrameBytes(std::size_t payload) {
+  const std::uint64_t header = payload < 126 ? 2 : payload <= 0xffff ? 4 : 10;
+  return header + payload;
+}
 
 }  // namespace
 
@@ -18,6 +29,7 @@ WebSocketSession::WebSocketSession(beast::tcp_stream&& stream, std::shared_ptr<S
       executor_(stream.get_executor()),
       ws_(std::move(stream)),
       close_timer_(executor_),
+      lag_timer_(executor_),
       upgrade_(std::move(upgrade)) {}
 
 WebSocketSession::~WebSocketSession() {
@@ -45,6 +57,11 @@ void WebSocketSession::DoAccept(http::request<http::string_body> upgrade) {
   deflate.client_enable = false;
   ws_.set_option(deflate);
   ws_.read_message_max(limits.max_ws_message_bytes);
+  if (limits.ws_send_buffer_bytes > 0) {
+    // The kernel would otherwise absorb MiBs for a client that does not read, hiding its lag.
+    beast::error_code ec;
+    beast::get_lowest_layer(ws_).socket().set_option(asio::socket_base::send_buffer_size(limits.ws_send_buffer_bytes), ec);
+  }
   ws_.auto_fragment(false);
   ws_.set_option(websocket::stream_base::decorator(
       [](websocket::response_type& res) { res.set(http::field::server, "notereach"); }));
@@ -79,6 +96,7 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
     // Too big a message: the stream has already sent close 1009.
     Fail(ec, "read");
     close_timer_.cancel();
+    lag_timer_.cancel();
     DiscardQueue();
     return Finish();
   }
@@ -122,7 +140,9 @@ bool WebSocketSession::Send(std::shared_ptr<const std::string> text) {
   metrics.ws_queue_bytes.fetch_add(static_cast<std::int64_t>(size), std::memory_order_relaxed);
   ServerMetrics::RaisePeak(metrics.ws_queue_peak_messages, messages);
   ServerMetrics::RaisePeak(metrics.ws_queue_peak_bytes, bytes);
-  asio::post(executor_, [self = shared_from_this(), text = std::move(text)]() mutable { self->OnSend(std::move(text)); });
+  asio::post(executor_, [self = shared_from_this(), pending = Pending{std::move(text), Clock::now()}]() mutable {
+    self->OnSend(std::move(pending));
+  });
   return true;
 }
 
@@ -153,22 +173,70 @@ void WebSocketSession::Release(std::size_t bytes) {
   state_->metrics.ws_queue_bytes.fetch_sub(static_cast<std::int64_t>(bytes), std::memory_order_relaxed);
 }
 
-void WebSocketSession::OnSend(std::shared_ptr<const std::string> text) {
-  if (close_started_ || finished_.load()) return Release(text->size());
-  queue_.push_back(std::move(text));
+void WebSocketSession::OnSend(Pending pending) {
+  if (close_started_ || finished_.load()) return Release(pending.text->size());
+  queue_.push_back(std::move(pending));
   if (!writing_) DoWrite();
+}
+
+std::optional<WebSocketSession::Clock::time_point> WebSocketSession::OldestUndelivered() const {
+  if (!in_kernel_.empty()) return in_kernel_.front().second;
+  if (!queue_.empty()) return queue_.front().queued;
+  return std::nullopt;
+}
+
+void WebSocketSession::PruneDelivered() {
+  if (in_kernel_.empty()) return;
+  int unsent = 0;  // written but not acknowledged by the peer (TIOCOUTQ = SIOCOUTQ for TCP)
+  if (::ioctl(beast::get_lowest_layer(ws_).socket().native_handle(), TIOCOUTQ, &unsent) != 0 || unsent <= 0) {
+    in_kernel_.clear();  // all acknowledged (or unknown: then only the queue counts)
+    return;
+  }
+  const std::uint64_t delivered = bytes_written_ - std::min<std::uint64_t>(bytes_written_, static_cast<std::uint64_t>(unsent));
+  while (!in_kernel_.empty() && in_kernel_.front().first <= delivered) in_kernel_.pop_front();
+}
+
+void WebSocketSession::ArmLagTimer() {
+  const std::chrono::milliseconds lag = state_->options.limits.ws_max_lag;
+  if (lag_armed_ || lag <= std::chrono::milliseconds::zero()) return;
+  const std::optional<Clock::time_point> oldest = OldestUndelivered();
+  if (!oldest) return;
+  lag_armed_ = true;
+  lag_timer_.expires_at(*oldest + lag);
+  lag_timer_.async_wait(beast::bind_front_handler(&WebSocketSession::OnLagTimer, shared_from_this()));
+}
+
+void WebSocketSession::OnLagTimer(beast::error_code ec) {
+  lag_armed_ = false;
+  if (ec || close_started_ || finished_.load()) return;
+  PruneDelivered();
+  const std::optional<Clock::time_point> oldest = OldestUndelivered();
+  if (!oldest) return;
+  const Limits& limits = state_->options.limits;
+  if (Clock::now() - *oldest >= limits.ws_max_lag) return DropSlow("lag", limits.ws_lag_close_timeout);
+  ArmLagTimer();  // what it was armed for has arrived; watch the next oldest
+}
+
+void WebSocketSession::DropSlow(const char* why, std::chrono::milliseconds close_timeout) {
+  if (!overflowed_.exchange(true)) state_->metrics.ws_dropped_slow.fetch_add(1, std::memory_order_relaxed);
+  log::Write(log::Level::kInfo, "WebSocket client dropped: too slow", {{"ws", id_}, {"why", why}});
+  closing_ = true;
+  DoClose(kCloseTryAgainLater, "client too slow", close_timeout);
 }
 
 void WebSocketSession::DoWrite() {
   writing_ = true;
+  ArmLagTimer();
   ws_.text(true);
-  ws_.async_write(asio::buffer(*queue_.front()),
+  ws_.async_write(asio::buffer(*queue_.front().text),
                   beast::bind_front_handler(&WebSocketSession::OnWrite, shared_from_this()));
 }
 
 void WebSocketSession::OnWrite(beast::error_code ec, std::size_t /*bytes*/) {
   writing_ = false;
-  Release(queue_.front()->size());
+  const std::size_t size = queue_.front().text->size();
+  const Clock::time_point queued = queue_.front().queued;
+  Release(size);
   queue_.pop_front();
   if (ec) {
     Fail(ec, "write");
@@ -177,24 +245,32 @@ void WebSocketSession::OnWrite(beast::error_code ec, std::size_t /*bytes*/) {
     return;
   }
   state_->metrics.ws_messages_out.fetch_add(1, std::memory_order_relaxed);
+  bytes_written_ += FrameBytes(size);
+  in_kernel_.emplace_back(bytes_written_, queued);
+  if (in_kernel_.size() > kMaxTrackedWrites) PruneDelivered();
   if (!queue_.empty() && !close_started_) DoWrite();
 }
 
 void WebSocketSession::DiscardQueue() {
   const std::size_t keep = writing_ ? 1 : 0;
   while (queue_.size() > keep) {
-    Release(queue_.back()->size());
+    Release(queue_.back().text->size());
     queue_.pop_back();
   }
 }
 
 void WebSocketSession::DoClose(std::uint16_t code, std::string reason) {
+  DoClose(code, std::move(reason), state_->options.limits.ws_close_timeout);
+}
+
+void WebSocketSession::DoClose(std::uint16_t code, std::string reason, std::chrono::milliseconds close_timeout) {
   if (close_started_ || finished_.load()) return;
   close_started_ = true;
   closing_ = true;
   DiscardQueue();
   // A client that reads nothing cannot take the close frame either: cut it off after a while.
-  close_timer_.expires_after(state_->options.limits.ws_close_timeout);
+  lag_timer_.cancel();
+  close_timer_.expires_after(close_timeout);
   close_timer_.async_wait(beast::bind_front_handler(&WebSocketSession::OnCloseTimeout, shared_from_this()));
   if (reason.size() > kMaxCloseReasonBytes) reason.resize(kMaxCloseReasonBytes);
   ws_.async_close(websocket::close_reason(static_cast<websocket::close_code>(code), reason),

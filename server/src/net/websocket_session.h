@@ -1,8 +1,10 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <deque>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "net/beast.h"
@@ -13,7 +15,10 @@ namespace notereach::server::net {
 
 /// One accepted WebSocket. Reads continuously (text frames → WsHandlers::message); writes from a
 /// bounded queue, one frame at a time, on the connection's strand. Send only counts and posts, so
-/// it never blocks and never holds a lock across a write.
+/// it never blocks and never holds a lock across a write. A client that falls behind — its queue
+/// over Limits' caps, or the oldest message it has not received older than ws_max_lag (counted
+/// through the kernel's send queue, so the socket buffers cannot hide a stalled reader) — is
+/// closed with 1013.
 class WebSocketSession : public Session,
                          public WsConnection,
                          public std::enable_shared_from_this<WebSocketSession> {
@@ -36,10 +41,26 @@ class WebSocketSession : public Session,
   void OnAccept(beast::error_code ec);
   void DoRead();
   void OnRead(beast::error_code ec, std::size_t bytes);
-  void OnSend(std::shared_ptr<const std::string> text);
+  using Clock = std::chrono::steady_clock;
+  struct Pending {
+    std::shared_ptr<const std::string> text;
+    Clock::time_point queued;  // when Send accepted it
+  };
+
+  void OnSend(Pending pending);
+  /// Arms the lag timer for the oldest message the client has not received, if not armed.
+  void ArmLagTimer();
+  /// Forgets the written messages the client's TCP has acknowledged (the kernel's send queue
+  /// holds less than what came after them).
+  void PruneDelivered();
+  std::optional<Clock::time_point> OldestUndelivered() const;
+  void OnLagTimer(beast::error_code ec);
+  /// Closes with 1013 for falling behind (counted once).
+  void DropSlow(const char* why, std::chrono::milliseconds close_timeout);
   void DoWrite();
   void OnWrite(beast::error_code ec, std::size_t bytes);
-  void DoClose(std::uint16_t code, std::string reason);
+  void DoClose(std::uint16_t code, std::string reason);  // within Limits::ws_close_timeout
+  void DoClose(std::uint16_t code, std::string reason, std::chrono::milliseconds close_timeout);
   void OnClose(beast::error_code ec);
   void OnCloseTimeout(beast::error_code ec);
   /// Drops every queued message except one being written.
@@ -56,11 +77,16 @@ class WebSocketSession : public Session,
   websocket::stream<beast::tcp_stream> ws_;
   beast::flat_buffer buffer_;
   asio::steady_timer close_timer_;
+  asio::steady_timer lag_timer_;
   Request upgrade_;
   std::uint64_t registry_key_ = 0;
   // Strand-only state.
-  std::deque<std::shared_ptr<const std::string>> queue_;
+  std::deque<Pending> queue_;
+  // Written to the kernel, perhaps not yet received: (end offset in bytes_written_, queued time).
+  std::deque<std::pair<std::uint64_t, Clock::time_point>> in_kernel_;
+  std::uint64_t bytes_written_ = 0;  // frame bytes of the messages written so far
   bool writing_ = false;
+  bool lag_armed_ = false;
   bool close_started_ = false;
   // Any thread.
   std::atomic<bool> opened_{false};

@@ -15,7 +15,8 @@ export class ApiError extends Error {
 export async function api(method, path, { token, body, raw } = {}) {
   const headers = { accept: 'application/json, application/problem+json' };
   if (token) headers.authorization = `Bearer ${token}`;
-  if (body !== undefined) headers['content-type'] = 'application/json';
+  // The server takes changes only as JSON, also without a body (a cross-site form cannot send it).
+  if (body !== undefined || method !== 'GET') headers['content-type'] = 'application/json';
   let res;
   try {
     res = await fetch(path, { method, headers, body: body === undefined ? undefined : JSON.stringify(body), cache: 'no-store' });

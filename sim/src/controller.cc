@@ -1,6 +1,7 @@
 #include "notereach/sim/controller.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <sstream>
@@ -82,6 +83,7 @@ Controller::Controller(Arm& arm, const Table& table, ControllerOptions options)
                   o.comfortable_movement_time_s <= o.max_movement_time_s &&
                   std::isfinite(o.max_movement_time_s) && o.waypoint_period_s > 0 &&
                   o.done_tolerance_m > 0 && o.timeout_extra_s >= 0 && o.max_settle_s >= 0 && o.stop_deceleration_m_s2 > 0 &&
+                  o.max_stop_s > 0 && std::isfinite(o.max_stop_s) && o.max_wall_s >= 0 &&
                   o.rest_joint_speed_rad_s > 0 && o.reach_margin_m >= 0 &&
                   std::isfinite(o.press_depth_m);
   if (!ok) {
@@ -150,7 +152,9 @@ double Controller::StopAndSettle() {
   const Eigen::Vector2d v_tip = (FingertipOnTable(o.nominal, q_s + h * v_s) -
                                  FingertipOnTable(o.nominal, q_s - h * v_s)) /
                                 (2.0 * h);
-  const double t_stop = std::max(v_tip.norm() / o.stop_deceleration_m_s2, dt);
+  // Bounded whatever the physics reports: a NaN or huge speed must not stretch the ramp forever.
+  const double ramp_s = v_tip.norm() / o.stop_deceleration_m_s2;
+  const double t_stop = std::isfinite(ramp_s) ? std::clamp(ramp_s, dt, std::max(o.max_stop_s, dt)) : dt;
   JointCommand cmd;
   cmd.hold_position = Eigen::Vector3i(1, 1, 1);
   double t = 0;
@@ -204,8 +208,9 @@ ReachResult Controller::Reach(const Eigen::Vector2d& p_RG, double T, std::mt1993
   JointCommand cmd;
   cmd.hold_position.setOnes();
   const double timeout_s = T + o.timeout_extra_s;
+  const auto wall_start = std::chrono::steady_clock::now();
   double t = 0;
-  for (;;) {
+  for (long step = 1;; ++step) {
     const double seg = std::min(t / segment_s, static_cast<double>(n));
     const int k = std::min(static_cast<int>(seg), n - 1);
     const double frac = std::min(seg - k, 1.0);
@@ -217,6 +222,8 @@ ReachResult Controller::Reach(const Eigen::Vector2d& p_RG, double T, std::mt1993
     arm_.SetCommand(cmd);
     StepArm();
     t += dt;
+    r.time_to_tolerance_s = t;
+    CheckInterrupt(r, wall_start, step);
     if ((EstimateFingertip() - p_RG).norm() <= o.done_tolerance_m) break;
     if (t >= timeout_s) {
       r.timed_out = true;
@@ -224,15 +231,38 @@ ReachResult Controller::Reach(const Eigen::Vector2d& p_RG, double T, std::mt1993
     }
   }
   r.time_to_tolerance_s = t;
+  r = Rest(r);
+  r.p_KT = table_.Touch(r.p_RF, rng);
+  return r;
+}
+
+ReachResult Controller::Rest(ReachResult r) {
   r.settle_time_s = StopAndSettle();
   r.time_to_done_s = r.time_to_tolerance_s + r.settle_time_s;
-
   r.p_RF_estimate = EstimateFingertip();
   r.p_RF = arm_.p_RF().head<2>();
   r.p_KF = table_.ToKeyboard(r.p_RF);
   r.p_KO = table_.ObjectPosition(r.p_RF);
-  r.p_KT = table_.Touch(r.p_RF, rng);
+  r.p_KT = r.p_KO;  // no touch noise drawn: an interrupted reach leaves the generator alone
   return r;
+}
+
+void Controller::CheckInterrupt(ReachResult& r, std::chrono::steady_clock::time_point wall_start, long step) {
+  if (interrupt_ && interrupt_()) {
+    r.timed_out = true;
+    throw ReachInterrupted(Rest(r));
+  }
+  // The clock is read every 64 steps (64 ms of simulated time): cheap, and fine enough.
+  if (options_.max_wall_s > 0 && step % 64 == 0) {
+    const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+    if (wall_s > options_.max_wall_s) {
+      std::ostringstream msg;
+      msg << "Controller: the reach ran " << wall_s << " s of wall time (bound " << options_.max_wall_s << " s) after "
+          << r.time_to_tolerance_s << " s of simulated time";
+      r.timed_out = true;
+      throw ReachOverrun(msg.str(), Rest(r));
+    }
+  }
 }
 
 void Controller::Wait(double duration_s) {
@@ -242,7 +272,13 @@ void Controller::Wait(double duration_s) {
   }
   arm_.SetCommand(StopCommand());
   const auto steps = static_cast<long>(std::floor(duration_s / arm_.time_step_s() + 1e-9));
-  for (long i = 0; i < steps; ++i) StepArm();
+  const auto wall_start = std::chrono::steady_clock::now();
+  ReachResult r;
+  for (long i = 0; i < steps; ++i) {
+    StepArm();
+    r.time_to_tolerance_s = static_cast<double>(i + 1) * arm_.time_step_s();
+    CheckInterrupt(r, wall_start, i + 1);
+  }
 }
 
 }  // namespace notereach::sim

@@ -66,34 +66,50 @@ Layout BuiltinLayout(const std::string& name) {
 
 void ValidateLayout(const Layout& layout) {
   auto fail = [&](const std::string& what) {
-    throw std::invalid_argument("layout '" + layout.name + "': " + what);
+    throw std::invalid_argument("layout '" + layout.name.substr(0, 64) + "': " + what);
   };
   if (!(layout.width_m > 0) || !(layout.height_m > 0) || !std::isfinite(layout.width_m) ||
       !std::isfinite(layout.height_m)) {
-    fail("width and height must be positive and finite");
+    fail("layout.width_m and layout.height_m must be positive and finite");
   }
-  if (layout.width_m > 2.0 || layout.height_m > 2.0) fail("larger than 2 m × 2 m");
-  if (layout.keys.empty()) fail("has no keys");
+  if (layout.width_m > kMaxLayoutSideM || layout.height_m > kMaxLayoutSideM) fail("larger than 2 m × 2 m");
+  if (layout.keys.empty()) fail("layout.keys is empty: a layout needs at least one key");
   for (std::size_t i = 0; i < layout.keys.size(); ++i) {
     const Key& k = layout.keys[i];
     std::ostringstream where;
-    where << "key " << i << " (" << k.sound.note << ":" << k.sound.duration_s << ")";
-    if (!IsValidNote(k.sound.note)) fail(where.str() + " has unknown note '" + k.sound.note + "'");
+    where << "layout.keys[" << i << "] (" << k.sound.note.substr(0, 8) << ":" << k.sound.duration_s << ")";
+    if (!IsValidNote(k.sound.note)) fail(where.str() + ".note: unknown note (A..G with optional # or b)");
     if (!(k.sound.duration_s > 0) || !std::isfinite(k.sound.duration_s) ||
         k.sound.duration_s > 10.0) {
-      fail(where.str() + " needs a duration in (0, 10] s");
+      fail(where.str() + ".duration_s must lie in (0, 10] s");
     }
+    if (!std::isfinite(k.x0_m) || !std::isfinite(k.y0_m) || !std::isfinite(k.x1_m) || !std::isfinite(k.y1_m)) {
+      fail(where.str() + ": x0_m, y0_m, x1_m and y1_m must be finite");
+    }
+    if (k.column < 0 || k.row < 0) fail(where.str() + ": column and row must be non-negative integers");
     const double eps = 1e-12;
-    if (!(k.x0_m < k.x1_m) || !(k.y0_m < k.y1_m) || k.x0_m < -eps || k.y0_m < -eps ||
-        k.x1_m > layout.width_m + eps || k.y1_m > layout.height_m + eps) {
-      fail(where.str() + " is empty or lies outside the keyboard");
+    if (k.x0_m < -eps || k.y0_m < -eps || k.x1_m > layout.width_m + eps || k.y1_m > layout.height_m + eps) {
+      std::ostringstream msg;
+      msg << where.str() << " [" << k.x0_m << ", " << k.x1_m << ") × [" << k.y0_m << ", " << k.y1_m
+          << ") m lies outside the keyboard [0, " << layout.width_m << "] × [0, " << layout.height_m << "] m";
+      fail(msg.str());
+    }
+    // A key the fingertip can hit: calibrated reaches land within ≈1 cm, the touch sensor reads
+    // 1 mm of noise, and the controller stops within 5 mm of its goal, so a smaller key is
+    // practically never heard: exploration would reach for it forever (issue 14).
+    if (!(k.x1_m - k.x0_m >= kMinKeySideM - eps) || !(k.y1_m - k.y0_m >= kMinKeySideM - eps)) {
+      std::ostringstream msg;
+      msg << where.str() << " is " << (k.x1_m - k.x0_m) << " m × " << (k.y1_m - k.y0_m)
+          << " m (x1_m − x0_m × y1_m − y0_m); a key must be at least " << kMinKeySideM
+          << " m on each side, the size a fingertip can hit";
+      fail(msg.str());
     }
     for (std::size_t j = 0; j < i; ++j) {
       const Key& o = layout.keys[j];
       const bool overlap =
           k.x0_m < o.x1_m - eps && o.x0_m < k.x1_m - eps && k.y0_m < o.y1_m - eps &&
           o.y0_m < k.y1_m - eps;
-      if (overlap) fail(where.str() + " overlaps key " + std::to_string(j));
+      if (overlap) fail(where.str() + " overlaps layout.keys[" + std::to_string(j) + "]");
     }
   }
 }

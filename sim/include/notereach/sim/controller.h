@@ -13,8 +13,10 @@
 // braking distance after "done"): faster reaches land farther off and later.
 
 #include <Eigen/Core>
+#include <chrono>
 #include <functional>
 #include <random>
+#include <stdexcept>
 
 #include "notereach/sim/arm.h"
 #include "notereach/sim/table.h"
@@ -102,6 +104,14 @@ struct ControllerOptions {
   double max_settle_s = 0.3;
   /// Way-points that fall outside the nominal reach are pulled radially this far inside it.
   double reach_margin_m = 0.005;
+  /// The stop ramp lasts at most this long (simulated): with the tracking timeout and
+  /// max_settle_s it bounds every reach by T + timeout_extra_s + max_stop_s + max_settle_s of
+  /// simulated time, whatever the physics does (a non-finite speed cannot stretch the ramp).
+  double max_stop_s = 2.0;
+  /// Wall-clock bound of one Reach or Wait (0: none). Past it the arm is stopped and the call
+  /// throws ReachOverrun: a reach simulates ≈ 10 s at most, which takes well under a second on
+  /// one core (a few seconds under the sanitizers), so only a broken simulation reaches it.
+  double max_wall_s = 60.0;
 };
 
 /// Everything about one reach.
@@ -125,6 +135,21 @@ struct ReachResult {
   double time_error_s() const { return time_to_done_s - movement_time_s; }
 };
 
+/// Thrown by Controller::Reach and Wait when the interrupt (Controller::set_interrupt) asks to
+/// stop: the arm has been braked to rest first, and `result` says where it stopped.
+struct ReachInterrupted : std::runtime_error {
+  explicit ReachInterrupted(const ReachResult& r)
+      : std::runtime_error("the reach was interrupted: a stop was asked for"), result(r) {}
+  ReachResult result;
+};
+
+/// Thrown by Controller::Reach and Wait past ControllerOptions::max_wall_s of wall time (the arm
+/// braked to rest first).
+struct ReachOverrun : std::runtime_error {
+  ReachOverrun(const std::string& what, const ReachResult& r) : std::runtime_error(what), result(r) {}
+  ReachResult result;
+};
+
 /// The Cartesian controller of one arm on one table. Holds references: `arm` and `table` must
 /// outlive it. Not thread-safe.
 class Controller {
@@ -144,7 +169,9 @@ class Controller {
   /// and reads the table; `rng` draws the touch noise. Throws std::invalid_argument, with the
   /// values, if p_RG is not finite, lies off the table surface or outside the nominal reach, or
   /// if T is not finite or outside [min_movement_time_s, max_movement_time_s] (non-positive T is
-  /// always rejected).
+  /// always rejected). Bounded by T + timeout_extra_s + max_stop_s + max_settle_s of simulated
+  /// time and max_wall_s of wall time (then ReachOverrun); throws ReachInterrupted within one
+  /// physics step of the interrupt returning true.
   ReachResult Reach(const Eigen::Vector2d& p_RG, double movement_time_s, std::mt19937_64& rng);
 
   /// Called after every physics step of Reach and Wait with the arm's simulated time and the
@@ -154,8 +181,15 @@ class Controller {
   void set_step_observer(StepObserver observer) { observer_ = std::move(observer); }
 
   /// Keeps the arm still (braking, fingertip pressed) for `duration_s` of simulated time, e.g.
-  /// while a note plays. Throws std::invalid_argument on a negative or non-finite duration.
+  /// while a note plays. Throws std::invalid_argument on a negative or non-finite duration, and
+  /// ReachInterrupted / ReachOverrun as Reach does.
   void Wait(double duration_s);
+
+  /// Asked after every physics step of Reach and Wait; when it returns true the arm is braked to
+  /// rest and the call throws ReachInterrupted (e.g. a job's stop flag). Must be cheap and
+  /// thread-safe if set from another thread's state (an atomic load). Empty (default): never.
+  using Interrupt = std::function<bool()>;
+  void set_interrupt(Interrupt interrupt) { interrupt_ = std::move(interrupt); }
 
  private:
   void Validate(const Eigen::Vector2d& p_RG, double movement_time_s) const;
@@ -164,12 +198,17 @@ class Controller {
   // the simulated time it took.
   double StopAndSettle();
   void StepArm();
+  // Throws ReachInterrupted / ReachOverrun (after braking) if the interrupt asks or the wall-time
+  // bound that started at `wall_start` has passed; `r` is the reach so far.
+  void CheckInterrupt(ReachResult& r, std::chrono::steady_clock::time_point wall_start, long step);
+  ReachResult Rest(ReachResult r);  // brakes, settles and fills the rest fields of r
 
   Arm& arm_;
   const Table& table_;
   ControllerOptions options_;
   double press_pitch_rad_;
   StepObserver observer_;
+  Interrupt interrupt_;
 };
 
 }  // namespace notereach::sim

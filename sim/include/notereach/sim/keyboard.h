@@ -53,8 +53,17 @@ Layout BuiltinLayout(const std::string& name);
 /// True if `note` is a note name the synthesizer knows ("A".."G" with optional '#' or 'b').
 bool IsValidNote(const std::string& note);
 
-/// Checks a (possibly user-defined) layout: positive size, every key inside it, valid notes,
-/// positive durations, no two keys overlapping. Throws std::invalid_argument naming the problem.
+/// Smallest key side ValidateLayout accepts: 1 cm, about what a fingertip covers and what a
+/// calibrated reach misses by (smaller keys are practically never heard).
+inline constexpr double kMinKeySideM = 0.01;
+/// Largest keyboard side ValidateLayout accepts.
+inline constexpr double kMaxLayoutSideM = 2.0;
+
+/// Checks a (possibly user-defined) layout, the one definition of a valid layout's geometry:
+/// positive finite size of at most kMaxLayoutSideM, at least one key, every key with a valid
+/// note and a duration in (0, 10] s, finite corners, non-negative column and row, inside the
+/// keyboard, at least kMinKeySideM on each side, no two keys overlapping. Throws
+/// std::invalid_argument naming the field ("layout.keys[3] ... overlaps layout.keys[1]").
 void ValidateLayout(const Layout& layout);
 
 /// Parses a note sequence "C:0.5 F:0.5 D:0.5 E:1" (note:duration in seconds, separated by spaces

@@ -45,7 +45,13 @@ Eigen::Vector2d SimWorld::FingertipAt(double t_s) const {
   return it->second;
 }
 
+void SimWorld::set_interrupt(std::function<bool()> interrupt) {
+  interrupt_ = interrupt;
+  reach_world_->controller().set_interrupt(std::move(interrupt));
+}
+
 Beat SimWorld::BeginEvent(Hearing hearing) {
+  if (interrupt_ && interrupt_()) throw Interrupted();
   Beat beat;
   // The clock's next start: now if nothing played yet, else the current event's end.
   const double start = clock_.current() ? clock_.current()->end_s : clock_.now_s();
@@ -74,7 +80,21 @@ Reach SimWorld::ReachTo(const Eigen::Vector2d& goal_K, double movement_time_s) {
   trajectory_.clear();
   reach_clock_origin_ = r.start_s;
   reach_arm_origin_ = reach_world_->arm().time_s();
-  r.result = reach_world_->Reach(r.goal_K, r.movement_time_s);
+  // An interrupted or overrun reach leaves the arm braked where it stopped: the world rests there.
+  auto rest_at = [&](const sim::ReachResult& stopped) {
+    rest_p_RF_ = stopped.p_RF;
+    rest_touch_K_ = stopped.p_KO;
+    arm_free_s_ = r.start_s + stopped.time_to_done_s;
+  };
+  try {
+    r.result = reach_world_->Reach(r.goal_K, r.movement_time_s);
+  } catch (const sim::ReachInterrupted& e) {
+    rest_at(e.result);
+    throw Interrupted();
+  } catch (const sim::ReachOverrun& e) {
+    rest_at(e.result);
+    throw;
+  }
   rest_p_RF_ = r.result.p_RF;
   rest_touch_K_ = r.result.p_KT;
   arm_free_s_ = r.end_s();

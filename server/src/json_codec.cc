@@ -1,6 +1,7 @@
 #include "notereach/server/json_codec.h"
 
 #include <cmath>
+#include <set>
 #include <stdexcept>
 
 namespace notereach::server {
@@ -203,31 +204,63 @@ engine::GaussianMixture DecodeMixture(const json& j) {
 sim::Layout DecodeLayout(const json& j) {
   if (j.is_string()) return sim::BuiltinLayout(j.get<std::string>());
   if (!j.is_object()) Fail("layout must be a name or an object");
-  const std::string name = j.contains("name") && j["name"].is_string() ? j["name"].get<std::string>() : "custom";
-  if (name.size() > 64) Fail("layout name longer than 64 characters");
+  // The JSON rules live here (types, known fields, integers); the geometry is sim::ValidateLayout's.
+  const bool explicit_keys = j.contains("keys");
+  static const std::set<std::string> kKeyForm = {"name", "width_m", "height_m", "keys"};
+  static const std::set<std::string> kGridForm = {"name", "columns", "durations", "column_width_m", "row_height_m"};
+  const std::set<std::string>& known = explicit_keys ? kKeyForm : kGridForm;
+  for (const auto& [field, value] : j.items()) {
+    if (!known.count(field)) {
+      Fail("layout." + field.substr(0, 40) + " is not a layout field (" +
+           (explicit_keys ? "name, width_m, height_m, keys" : "name, columns, durations, column_width_m, row_height_m") + ")");
+    }
+  }
+  std::string name = "custom";
+  if (j.contains("name")) {
+    const json& n = j["name"];
+    if (!n.is_string() || n.get_ref<const std::string&>().empty()) Fail("layout.name must be a non-empty string");
+    name = n.get<std::string>();
+    if (name.size() > 64) Fail("layout.name must have at most 64 characters");
+    for (unsigned char c : name) {
+      if (c < 0x20 || c == 0x7f) Fail("layout.name must not contain control characters");
+    }
+  }
   auto note_of = [](const json& n, const std::string& what) {
     if (!n.is_string()) Fail(what + " must be a note name string");
     const std::string s = n.get<std::string>();
     if (!sim::IsValidNote(s)) Fail(what + ": unknown note '" + s.substr(0, 8) + "' (A..G with optional # or b)");
     return s;
   };
-  if (j.contains("keys")) {
+  auto index_of = [](const json& v, const std::string& what) {
+    if (!v.is_number_integer() || v.get<std::int64_t>() < 0 || v.get<std::int64_t>() > kMaxLayoutKeys) {
+      Fail(what + " must be a non-negative integer (at most " + std::to_string(kMaxLayoutKeys) + ")");
+    }
+    return static_cast<int>(v.get<std::int64_t>());
+  };
+  if (explicit_keys) {
     const json& keys = j["keys"];
     if (!keys.is_array() || keys.empty() || keys.size() > kMaxLayoutKeys) {
       Fail("layout.keys must be an array of 1.." + std::to_string(kMaxLayoutKeys) + " keys");
     }
+    static const std::set<std::string> kKeyFields = {"note", "duration_s", "x0_m", "y0_m", "x1_m", "y1_m", "column", "row"};
     sim::Layout layout;
     layout.name = name;
     layout.width_m = Number(Field(j, "width_m", "layout"), "layout.width_m");
     layout.height_m = Number(Field(j, "height_m", "layout"), "layout.height_m");
     for (std::size_t i = 0; i < keys.size(); ++i) {
       const std::string w = "layout.keys[" + std::to_string(i) + "]";
+      if (!keys[i].is_object()) Fail(w + " must be a JSON object");
+      for (const auto& [field, value] : keys[i].items()) {
+        if (!kKeyFields.count(field)) {
+          Fail(w + "." + field.substr(0, 40) + " is not a key field (note, duration_s, x0_m, y0_m, x1_m, y1_m, column, row)");
+        }
+      }
       sim::Key k{sim::Sound{note_of(Field(keys[i], "note", w), w + ".note"),
                             Number(Field(keys[i], "duration_s", w), w + ".duration_s")},
                  Number(Field(keys[i], "x0_m", w), w + ".x0_m"), Number(Field(keys[i], "y0_m", w), w + ".y0_m"),
                  Number(Field(keys[i], "x1_m", w), w + ".x1_m"), Number(Field(keys[i], "y1_m", w), w + ".y1_m"),
-                 keys[i].contains("column") ? static_cast<int>(Integer(keys[i]["column"], w + ".column")) : static_cast<int>(i),
-                 keys[i].contains("row") ? static_cast<int>(Integer(keys[i]["row"], w + ".row")) : 0};
+                 keys[i].contains("column") ? index_of(keys[i]["column"], w + ".column") : static_cast<int>(i),
+                 keys[i].contains("row") ? index_of(keys[i]["row"], w + ".row") : 0};
       layout.keys.push_back(std::move(k));
     }
     sim::ValidateLayout(layout);

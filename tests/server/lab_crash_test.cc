@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <set>
 
+#include "lab_demo_util.h"
 #include "lab_test_util.h"
 
 namespace notereach::server {
@@ -45,8 +46,7 @@ TEST(LabCrash, KillNineDuringExplorationLosesNoAcknowledgedSample) {
       const json s = CreateSession(c, {{"layout", "unimodal"}, {"seed", 11}, {"realtime", false}});
       id = s["id"];
       token = s["token"];
-      ASSERT_EQ(c.Request("POST", "/api/v1/sessions/" + id + "/demonstration", json{{"sequence", "C:0.5 F:0.5 D:0.5 E:1"}}.dump(),
-                          Auth(token)).status, 200);
+      ASSERT_EQ(Demonstrate(c, id, token, "C:0.5 F:0.5 D:0.5 E:1").status, 200);
     } else {
       // Restarted: every acknowledged sample is there, dense, and the resumed model is the stored one.
       const json session = Body(c.Request("GET", "/api/v1/sessions/" + id, "", Auth(token, false)));

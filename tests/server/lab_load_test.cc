@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <regex>
 
+#include "lab_demo_util.h"
 #include "lab_test_util.h"
 
 namespace notereach::server {
@@ -56,7 +57,7 @@ TEST(LabLoad, HundredWebSocketFollowersOfARealTimeSession) {
   HttpClient c(server.port());
   const json s = CreateSession(c, {{"layout", "unimodal"}, {"seed", 2}, {"realtime", true}});
   const std::string id = s["id"], token = s["observer_token"], base = "/api/v1/sessions/" + id;
-  ASSERT_EQ(c.Request("POST", base + "/demonstration", json{{"sequence", "C:0.5 F:0.5 D:0.5 E:1"}}.dump(), Auth(s["token"])).status, 200);
+  ASSERT_EQ(Demonstrate(c, id, s["token"], "C:0.5 F:0.5 D:0.5 E:1").status, 200);
 
   constexpr int kClients = 100;
   const int seconds = Seconds("NOTEREACH_LOAD_WS_S", 60);

@@ -4,6 +4,7 @@
 
 #include <set>
 
+#include "lab_demo_util.h"
 #include "lab_test_util.h"
 #include "notereach/lab/instrument.h"
 #include "notereach/server/json_codec.h"
@@ -32,8 +33,7 @@ class LabServerTest : public ::testing::Test {
   json NewSession(HttpClient& c, bool demonstrate = true) {
     json s = CreateSession(c, {{"layout", "unimodal"}, {"seed", 3}, {"realtime", false}});
     if (demonstrate) {
-      const HttpResult d = c.Request("POST", "/api/v1/sessions/" + s["id"].get<std::string>() + "/demonstration",
-                                     json{{"sequence", kSequence}}.dump(), Auth(s["token"]));
+      const HttpResult d = Demonstrate(c, s["id"], s["token"], kSequence);
       EXPECT_EQ(d.status, 200) << d.body;
     }
     return s;
@@ -79,8 +79,12 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
   EXPECT_EQ(MessageMismatch(h), "");
   EXPECT_EQ(h["instance"], health["instance"]);
 
-  const HttpResult demo = c.Request("POST", base + "/demonstration", json{{"sequence", kSequence}}.dump(), Auth(token));
+  const HttpResult demo = Demonstrate(c, id, token, kSequence);
   ASSERT_EQ(demo.status, 200) << demo.body;
+  const auto heard = Follow(ws, JobFinished, 60s);  // the demonstrate job's messages
+  ASSERT_FALSE(heard.empty());
+  EXPECT_EQ(heard.back()["job"], "demonstrate");
+  EXPECT_EQ(heard.back()["phase"], "demonstrated");
   const json d = Body(demo);
   EXPECT_EQ(ComponentMismatch("Demonstration", d), "");
   ASSERT_EQ(d["goals"].size(), 4u);
@@ -197,7 +201,7 @@ TEST_F(LabServerTest, AuthorizationMatrixOfEveryMutatingRoute) {
     EXPECT_EQ(c.Request(method, path, body, Auth(other["observer_token"])).status, 404) << path;
   }
   // The owner may do each (in an order that leaves the session deletable last).
-  EXPECT_EQ(c.Request("POST", base + "/demonstration", json{{"sequence", kSequence}}.dump(), Auth(mine["token"])).status, 200);
+  EXPECT_EQ(Demonstrate(c, mine["id"], mine["token"], kSequence).status, 200);
   EXPECT_EQ(c.Request("POST", base + "/explore", json{{"samples", 3}, {"candidates", 5}}.dump(), Auth(mine["token"])).status, 202);
   WaitIdle(c, mine["id"], mine["token"]);
   EXPECT_EQ(c.Request("POST", base + "/body", json{{"reaches", 2}}.dump(), Auth(mine["token"])).status, 202);
@@ -397,7 +401,7 @@ TEST_F(LabServerTest, ConflictsAreReportedNotQueued) {
   const std::string base = "/api/v1/sessions/" + s["id"].get<std::string>();
   EXPECT_EQ(c.Request("POST", base + "/explore", "{}", Auth(s["token"])).status, 409);  // no demonstration
   EXPECT_EQ(c.Request("GET", base + "/evaluation", "", Auth(s["token"], false)).status, 409);
-  ASSERT_EQ(c.Request("POST", base + "/demonstration", json{{"sequence", kSequence}}.dump(), Auth(s["token"])).status, 200);
+  ASSERT_EQ(Demonstrate(c, s["id"], s["token"], kSequence).status, 200);
   EXPECT_EQ(c.Request("POST", base + "/imitate", "{}", Auth(s["token"])).status, 409);  // nothing explored
   ASSERT_EQ(c.Request("POST", base + "/explore", json{{"samples", 500}, {"candidates", 20}}.dump(), Auth(s["token"])).status, 202);
   EXPECT_EQ(c.Request("POST", base + "/body", "{}", Auth(s["token"])).status, 409);

@@ -113,7 +113,7 @@ function sessionView(s, role) {
     id: s.id, phase: s.phase, layout: s.layout, timbre: s.timbre, seed: s.seed, realtime: s.realtime,
     counts: { instrument_samples: s.samples.length, body_samples: s.body.length, trials: s.trials.length },
     fingerprint: { instrument: sha(`i${s.samples.length}`).slice(0, 16), body: sha(`b${s.body.length}`).slice(0, 16) },
-    job: s.job, role, goals: s.demonstration ? s.demonstration.goals : null, created_at: s.created_at,
+    job: s.job, last_job: s.last_job ?? null, role, goals: s.demonstration ? s.demonstration.goals : null, created_at: s.created_at,
   };
 }
 
@@ -366,7 +366,9 @@ async function handle(req, res) {
       save();
       let t = (s.clock = (s.clock ?? 0) + 0.5);
       notes.forEach((n, i) => { broadcast(s.id, { type: 'event', index: i, t_s: t, note: n.note, duration_s: n.duration, phase: 'demonstrated' }); t += n.duration; });
-      return json(res, 200, s.demonstration);
+      // As the server: accepted (202), heard by the session's worker (here at once).
+      s.last_job = { kind: 'demonstrate', error: null, stopped: false };
+      return json(res, 202, { job: 'demonstrate', phase: 'demonstrating', total: notes.length });
     }
     if (sub === 'demonstration' && m === 'GET') return s.demonstration ? json(res, 200, s.demonstration) : problem(res, 404, 'Not Found', 'no demonstration yet');
     if (sub === 'demonstration.wav' && m === 'GET') {

@@ -22,6 +22,13 @@ using net::Response;
 constexpr int kMaxGoalDraws = 5000;
 constexpr int kMaxPageLimit = 1000;
 constexpr int kDefaultPageLimit = 100;
+// Retry-After (s) of storage problems: a full disk needs an operator; I/O errors and a busy
+// database may pass sooner.
+constexpr int kRetryAfterFullS = 30;
+constexpr int kRetryAfterStorageS = 5;
+constexpr int kRetryAfterBusyS = 1;
+// Retry-After (s) of an evaluation being computed.
+constexpr int kRetryAfterEvaluationS = 1;
 
 std::int64_t NowMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
@@ -163,6 +170,20 @@ auto Guard(F&& f) -> decltype(f()) {
   }
 }
 
+// A storage failure as one problem: 507 when the disk (or the database's size cap) is full, 503
+// for the others (I/O error, read-only, busy past the timeout), each with a Retry-After.
+Response StorageProblem(int sqlite_code, const std::string& what) {
+  const int primary = sqlite_code & 0xff;
+  const bool full = primary == store::kSqliteFull;
+  const bool busy = primary == store::kSqliteBusy || primary == store::kSqliteLocked;
+  Response r = net::Problem(full ? 507 : 503, full ? "Insufficient Storage" : "Storage Unavailable",
+                            std::string(full ? "the database cannot grow (disk full): "
+                                             : "the database cannot be written now: ") +
+                                what.substr(0, 200) + "; nothing acknowledged was lost, try again later");
+  r.headers.emplace_back("Retry-After", std::to_string(full ? kRetryAfterFullS : busy ? kRetryAfterBusyS : kRetryAfterStorageS));
+  return r;
+}
+
 json ExperimentOptionsEcho(const store::ExperimentRow& row) {
   try {
     return json::parse(row.options_json);
@@ -213,6 +234,28 @@ std::pair<std::shared_ptr<TeachingSession>, LabServer::Role> LabServer::Authoriz
     throw HttpError(403, "Forbidden", "an observer token may only read this session");
   }
   return {session, role};
+}
+
+void LabServer::RequireWritable() {
+  // New work is refused while the store cannot write (it would fail on its first sample).
+  if (store_->CheckWritable()) return;
+  const store::StoreHealth h = store_->Health();
+  throw store::StoreError(h.last_error, h.last_code);  // → 507/503 (the route wrapper)
+}
+
+void LabServer::RequireAdminToRead(const Request& r) const {
+  // Experiments are the operator's: with --admin-token, reading them needs it too.
+  if (!options_.admin_token.empty() && !store::ConstantTimeEqual(Bearer(r.authorization), options_.admin_token)) {
+    throw HttpError(401, "Unauthorized", "this server needs the admin token to read experiments");
+  }
+}
+
+TeachingSession::Emit LabServer::EmitterFor(const std::string& id) {
+  // Through the gate: a worker abandoned at shutdown may outlive this server.
+  return [this, gate = emit_gate_, id](const json& m) {
+    std::lock_guard<std::mutex> lock(gate->mutex);
+    if (gate->open) Broadcast(id, m);
+  };
 }
 
 void LabServer::Broadcast(const std::string& session_id, const json& message) {
@@ -291,11 +334,33 @@ void LabServer::OnExperimentUpdate(const jobs::JobUpdate& u) {
 }
 
 net::Router LabServer::BuildRouter() {
-  net::Router router;
+  net::Router routes;
+  // Every route answers a storage failure the same way (one place): 507 or 503 with Retry-After.
+  struct Wrapped {
+    net::Router& router;
+    void Add(std::string method, std::string pattern, net::Handler handler) {
+      router.Add(std::move(method), std::move(pattern), [handler = std::move(handler)](Request& r) -> Response {
+        try {
+          return handler(r);
+        } catch (const store::StoreError& e) {
+          if (e.is_constraint()) throw;
+          return StorageProblem(e.code(), e.what());
+        }
+      });
+    }
+  } router{routes};
   const int depth = options_.http.limits.max_json_depth;
 
   router.Add("GET", "/api/v1/health", [this](Request&) {
-    return JsonResponse(200, {{"status", "ok"}, {"version", NOTEREACH_VERSION}, {"instance", instance_}});
+    // While the store cannot write this probes it (at most once a second, Store::CheckWritable),
+    // so health turns "ok" again on its own when space returns.
+    const bool writable = store_ && store_->CheckWritable();
+    json j = {{"status", writable ? "ok" : "degraded"}, {"version", NOTEREACH_VERSION}, {"instance", instance_}};
+    if (!writable && store_) {
+      const store::StoreHealth h = store_->Health();
+      j["storage"] = {{"writable", false}, {"error", h.last_error.substr(0, 200)}, {"since", h.since_ms}};
+    }
+    return JsonResponse(200, j);
   });
   router.Add("GET", "/api/v1/openapi.json", [](Request&) {
     Response r;
@@ -309,6 +374,12 @@ net::Router LabServer::BuildRouter() {
     for (const auto& [id, s] : sessions_) busy += s->busy();
     m["sessions"] = {{"count", sessions_.size()}, {"busy", busy}, {"followers", followers_.size()}};
     if (runner_) m["experiments"] = {{"running", runner_->running()}, {"queued", runner_->queued()}};
+    if (store_) {
+      const store::StoreHealth h = store_->Health();
+      m["storage"] = {{"writable", h.writable},
+                      {"errors", {{"full", h.full}, {"io", h.io}, {"readonly", h.readonly}, {"busy", h.busy}, {"other", h.other}}}};
+    }
+    if (pool_) m["evaluations"] = {{"queued", pool_->queued()}};
     return JsonResponse(200, m);
   });
   router.Add("GET", "/api/v1/layouts", [](Request&) {
@@ -321,6 +392,7 @@ net::Router LabServer::BuildRouter() {
       throw HttpError(401, "Unauthorized", "this server needs the admin token to create sessions");
     }
     const json body = BodyObject(r, depth);
+    RequireWritable();
     SessionConfig config;
     try {
       config = DecodeConfig(body);
@@ -338,7 +410,7 @@ net::Router LabServer::BuildRouter() {
     store::SessionRow row{id, EncodeConfig(config).dump(), store::HashToken(token), store::HashToken(observer), "created", NowMs(), NowMs()};
     store_->CreateSession(row);
     auto session = std::make_shared<TeachingSession>(
-        id, config, *store_, [this, id](const json& m) { Broadcast(id, m); }, options_.session_limits);
+        id, config, *store_, EmitterFor(id), options_.session_limits);
     {
       std::lock_guard<std::mutex> lock(mutex_);
       sessions_[id] = session;
@@ -391,13 +463,16 @@ net::Router LabServer::BuildRouter() {
   router.Add("POST", "/api/v1/sessions/{id}/demonstration", [this, depth](Request& r) {
     auto [session, role] = Authorize(r, Role::kInstructor);
     const auto notes = DemonstrationNotes(BodyObject(r, depth));
-    try {
-      return Guard([&] { return JsonResponse(200, session->Demonstrate(notes)); });
-    } catch (const HttpError&) {
-      throw;
-    } catch (const std::runtime_error& e) {
-      throw HttpError(422, "Not heard", e.what());
-    }
+    RequireWritable();
+    // Rendering and perceiving take seconds: the session's worker does it (202); the result is
+    // GET .../demonstration once the job has finished (the stream's progress message says when).
+    Guard([&] {
+      session->StartDemonstration(notes);
+      return 0;
+    });
+    Response resp = JsonResponse(202, {{"job", "demonstrate"}, {"phase", "demonstrating"}, {"total", notes.size()}});
+    resp.headers.emplace_back("Location", "/api/v1/sessions/" + session->id() + "/demonstration");
+    return resp;
   });
   router.Add("GET", "/api/v1/sessions/{id}/demonstration", [this](Request& r) {
     auto [session, role] = Authorize(r, Role::kObserver);
@@ -423,6 +498,7 @@ net::Router LabServer::BuildRouter() {
     e.candidates = static_cast<int>(IntField(body, "candidates", 0, 1, 100000));
     e.budget_ms = NumberField(body, "budget_ms", 300, 1, 10000);
     e.stop_on_plateau = BoolField(body, "stop_on_plateau", false);
+    RequireWritable();
     Guard([&] {
       session->StartExplore(e);
       return 0;
@@ -434,6 +510,7 @@ net::Router LabServer::BuildRouter() {
     const json body = BodyObject(r, depth);
     OnlyFields(body, {"reaches"});
     const int reaches = static_cast<int>(IntField(body, "reaches", 100, 1, options_.session_limits.max_reaches_per_job));
+    RequireWritable();
     Guard([&] {
       session->StartBody(reaches);
       return 0;
@@ -446,6 +523,7 @@ net::Router LabServer::BuildRouter() {
     OnlyFields(body, {"repetitions", "use_body_model"});
     const int reps = static_cast<int>(IntField(body, "repetitions", 10, 1, options_.session_limits.max_repetitions_per_job));
     const bool use_body = BoolField(body, "use_body_model", true);
+    RequireWritable();
     Guard([&] {
       session->StartImitate(reps, use_body);
       return 0;
@@ -462,7 +540,26 @@ net::Router LabServer::BuildRouter() {
   });
   router.Add("GET", "/api/v1/sessions/{id}/evaluation", [this](Request& r) {
     auto [session, role] = Authorize(r, Role::kObserver);
-    return Guard([&] { return JsonResponse(200, session->Evaluation()); });
+    // Self-evaluation simulates the planner (seconds): computed on the pool, never here. The last
+    // one is served meanwhile ("current": false); before the first, 202 and Retry-After.
+    bool current = false;
+    const std::optional<json> last = Guard([&] { return session->LastEvaluation(current); });
+    if (!current && session->BeginEvaluation() && !pool_->TrySubmit([session] { session->ComputeEvaluation(); })) {
+      session->ComputeEvaluationDropped();
+      if (!last) {
+        Response busy = net::Problem(503, "Busy", "too many evaluations are being computed; try again");
+        busy.headers.emplace_back("Retry-After", std::to_string(kRetryAfterEvaluationS));
+        return busy;
+      }
+    }
+    if (!last) {
+      Response resp = JsonResponse(202, {{"status", "computing"}, {"current", false}});
+      resp.headers.emplace_back("Retry-After", std::to_string(kRetryAfterEvaluationS));
+      return resp;
+    }
+    json e = *last;
+    e["current"] = current;
+    return JsonResponse(200, e);
   });
   router.Add("GET", "/api/v1/sessions/{id}/curves", [this](Request& r) {
     auto [session, role] = Authorize(r, Role::kObserver);
@@ -502,6 +599,7 @@ net::Router LabServer::BuildRouter() {
       throw HttpError(401, "Unauthorized", "this server needs the admin token to start experiments");
     }
     const json body = BodyObject(r, depth);
+    RequireWritable();
     jobs::ExperimentSpec spec;
     try {
       spec = jobs::ParseExperimentRequest(body);
@@ -529,12 +627,14 @@ net::Router LabServer::BuildRouter() {
     return resp;
   });
   router.Add("GET", "/api/v1/experiments", [this](Request& r) {
+    RequireAdminToRead(r);
     const int limit = static_cast<int>(QueryInt(r, "limit", 50, 1, 500));
     json list = json::array();
     for (const auto& row : store_->ListExperiments(limit)) list.push_back(DescribeExperiment(row));
     return JsonResponse(200, {{"experiments", std::move(list)}});
   });
   auto experiment = [this](Request& r) {
+    RequireAdminToRead(r);
     auto row = store_->GetExperiment(r.params.at("id"));
     if (!row) throw HttpError(404, "Not Found", "no such experiment");
     return *row;
@@ -568,9 +668,9 @@ net::Router LabServer::BuildRouter() {
   router.Add("GET", "/api/v1/experiments/{id}/summary.json",
              artefact("application/json", &store::ExperimentRow::summary_json));
   router.Add("GET", "/api/v1/experiments/{id}/report.html", artefact("text/html; charset=utf-8", &store::ExperimentRow::report_html));
-  router_routes_ = router.routes();
+  router_routes_ = routes.routes();
   router_routes_.emplace_back("GET", "/api/v1/sessions/{id}/stream");
-  return router;
+  return routes;
 }
 
 net::WsHandlers LabServer::BuildWs() {
@@ -666,10 +766,19 @@ std::uint16_t LabServer::Start() {
   store_ = store::Store::Open(options_.db);
   // Sessions: restore every one (snapshot + replay).
   for (const store::SessionRow& row : store_->ListSessions()) {
-    SessionConfig config = DecodeConfig(json::parse(row.config_json));
     const std::string id = row.id;
+    SessionConfig config;
+    try {
+      config = DecodeConfig(json::parse(row.config_json));
+    } catch (const std::invalid_argument& e) {
+      // Stored before the layout rules of issue 14 (a key no fingertip can hit, say): kept in
+      // the database, not served.
+      log::Write(log::Level::kWarn, "a stored session's configuration is no longer valid; not served",
+                 {{"session", id}, {"error", e.what()}});
+      continue;
+    }
     auto session = std::make_shared<TeachingSession>(
-        id, config, *store_, [this, id](const json& m) { Broadcast(id, m); }, options_.session_limits);
+        id, config, *store_, EmitterFor(id), options_.session_limits);
     session->Restore();
     std::lock_guard<std::mutex> lock(mutex_);
     sessions_[id] = session;
@@ -694,20 +803,50 @@ std::uint16_t LabServer::Start() {
   jo.max_running = options_.max_running_experiments;
   jo.max_queued = options_.max_queued_experiments;
   runner_ = std::make_unique<jobs::ExperimentRunner>(jo, [this](const jobs::JobUpdate& u) { OnExperimentUpdate(u); });
+  pool_ = std::make_unique<WorkPool>(options_.evaluation_threads, static_cast<std::size_t>(options_.max_queued_evaluations));
   http_ = std::make_unique<net::HttpServer>(options_.http, BuildRouter(), BuildWs());
   return http_->Start();
 }
 
-void LabServer::Stop() {
-  if (stopped_.exchange(true)) return;
+bool LabServer::Stop() {
+  if (stopped_.exchange(true)) return true;
   std::vector<std::shared_ptr<TeachingSession>> sessions;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     for (const auto& [id, s] : sessions_) sessions.push_back(s);
   }
-  for (const auto& s : sessions) s->Shutdown();  // each stops at its next event, everything stored
+  // Each job stops within a physics step or at its next event, everything acknowledged stored;
+  // one that does not by the deadline (a long demonstration being rendered, say) is abandoned.
+  const auto deadline = std::chrono::steady_clock::now() + options_.shutdown_deadline;
+  std::vector<std::string> abandoned;
+  for (const auto& s : sessions) {
+    if (!s->Shutdown(deadline)) abandoned.push_back(s->id());
+  }
+  if (pool_) pool_->Shutdown();  // drops queued evaluations, waits for running ones
   if (runner_) runner_->Shutdown();
   if (http_) http_->Stop();
+  {
+    std::lock_guard<std::mutex> lock(emit_gate_->mutex);
+    emit_gate_->open = false;
+  }
+  if (abandoned.empty()) return true;
+  // The abandoned workers still use their session and the store: both are kept alive for the
+  // rest of the process (never destroyed). The database stays consistent: each sample is one
+  // transaction, and the stored phase is still the job's, so the next start reports it
+  // interrupted.
+  log::Write(log::Level::kWarn, "shutdown deadline passed: abandoning running jobs",
+             {{"sessions", abandoned}, {"deadline_ms", options_.shutdown_deadline.count()}});
+  struct Abandoned {
+    std::vector<std::shared_ptr<TeachingSession>> sessions;
+    std::unique_ptr<store::Store> store;
+  };
+  static auto* kept = new std::vector<Abandoned>();  // never destroyed, by design
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    sessions_.clear();
+  }
+  kept->push_back(Abandoned{std::move(sessions), std::move(store_)});
+  return false;
 }
 
 }  // namespace notereach::server::app

@@ -3,6 +3,7 @@
 // experiment jobs, auth, and the sqlite store. `notereach serve` runs one.
 
 #include <atomic>
+#include <chrono>
 #include <filesystem>
 #include <map>
 #include <memory>
@@ -12,6 +13,7 @@
 #include <string>
 
 #include "app/teaching_session.h"
+#include "app/work_pool.h"
 #include "jobs/experiment_jobs.h"
 #include "net/http_server.h"
 #include "net/router.h"
@@ -39,6 +41,14 @@ struct LabServerOptions {
   int max_running_experiments = 1;
   int max_queued_experiments = 16;
   SessionLimits session_limits;
+  /// How long Stop() waits for running jobs before abandoning them. A job stops within a physics
+  /// step when asked; only work that cannot be interrupted (rendering and perceiving a long
+  /// demonstration, learning a world's BoF model) can take longer. Docker's stop waits 10 s.
+  std::chrono::milliseconds shutdown_deadline{5000};
+  /// Threads that compute evaluations readers ask for (off the I/O threads), and how many may
+  /// wait; past that GET .../evaluation answers 503 with Retry-After (or the last one computed).
+  int evaluation_threads = 1;
+  int max_queued_evaluations = 64;
 };
 
 /// The OpenAPI description served at /api/v1/openapi.json (server/openapi.json, embedded).
@@ -54,8 +64,12 @@ class LabServer {
   /// Opens the store, restores every session, starts listening; returns the bound port.
   std::uint16_t Start();
   /// Stops jobs at a consistent point (everything acknowledged is stored), closes clients.
-  void Stop();
+  /// Waits for the jobs at most options.shutdown_deadline; returns false if some were abandoned
+  /// then (their threads still run: the caller should exit the process soon, e.g. _Exit).
+  bool Stop();
   const std::string& instance_id() const { return instance_; }
+  /// The store, after Start() (maintenance and tests: its health, a size cap).
+  store::Store& store() { return *store_; }
   /// (method, pattern) of every REST route (for the OpenAPI test).
   std::vector<std::pair<std::string, std::string>> routes() const { return router_routes_; }
 
@@ -69,6 +83,10 @@ class LabServer {
   };
 
   net::Router BuildRouter();
+  /// Throws a StoreError (→ 507/503) while the store cannot write.
+  void RequireWritable();
+  /// 401 unless the admin token is sent, when the server has one.
+  void RequireAdminToRead(const net::Request& request) const;
   net::WsHandlers BuildWs();
   std::shared_ptr<TeachingSession> Find(const std::string& id);
   /// The session of `request.params["id"]` if the bearer token opens it with at least `need`.
@@ -77,6 +95,7 @@ class LabServer {
   std::pair<std::shared_ptr<TeachingSession>, Role> Authorize(const net::Request& request, Role need);
   Role RoleFor(const std::string& session_id, const std::string& token);
   void Broadcast(const std::string& session_id, const nlohmann::json& message);
+  TeachingSession::Emit EmitterFor(const std::string& session_id);
   nlohmann::json Hello(const std::shared_ptr<TeachingSession>& session, Role role) const;
   void OnExperimentUpdate(const jobs::JobUpdate& update);
   nlohmann::json DescribeExperiment(const store::ExperimentRow& row) const;
@@ -85,6 +104,7 @@ class LabServer {
   std::string instance_;
   std::unique_ptr<store::Store> store_;
   std::unique_ptr<jobs::ExperimentRunner> runner_;
+  std::unique_ptr<WorkPool> pool_;  // evaluations
   std::unique_ptr<net::HttpServer> http_;
   std::vector<std::pair<std::string, std::string>> router_routes_;
 
@@ -94,6 +114,12 @@ class LabServer {
   std::map<std::uint64_t, Follower> followers_;
   std::map<std::string, double> experiment_eta_;  // experiment id → eta (s)
   std::atomic<bool> stopped_{false};
+  // Closed by Stop(): sessions' messages are broadcast only while it is open.
+  struct EmitGate {
+    std::mutex mutex;
+    bool open = true;
+  };
+  std::shared_ptr<EmitGate> emit_gate_ = std::make_shared<EmitGate>();
 };
 
 }  // namespace notereach::server::app

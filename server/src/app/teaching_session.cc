@@ -2,10 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <future>
 #include <map>
 #include <set>
 #include <stdexcept>
 
+#include "app/work_pool.h"
 #include "notereach/engine/progress.h"
 #include "notereach/lab/body.h"
 #include "notereach/lab/experiments.h"
@@ -55,20 +57,38 @@ double Mean(const std::vector<double>& v) {
   return s / static_cast<double>(v.size());
 }
 
-// One BoF model per (layout, timbre, seed): learning it is the slowest part of building a world,
-// and it is a pure function of those (lab::LearnWorldBof).
+// One BoF model per (layout, timbre, seed): learning it is the slowest part of building a world
+// (seconds on a layout with long notes), and it is a pure function of those (lab::LearnWorldBof).
+// Sessions that need the same one at once wait for one computation.
 std::shared_ptr<const lab::BagOfFeatures> CachedBof(const lab::WorldOptions& o, const std::string& layout_key) {
+  using Bof = std::shared_ptr<const lab::BagOfFeatures>;
   static std::mutex mutex;
-  static std::map<std::string, std::shared_ptr<const lab::BagOfFeatures>> cache;
+  static std::map<std::string, std::shared_future<Bof>> cache;
   const std::string key = layout_key + "|" + sim::TimbreName(o.timbre) + "|" + std::to_string(o.seed);
+  std::promise<Bof> promise;
+  std::shared_future<Bof> future;
+  bool mine = false;
   {
     std::lock_guard<std::mutex> lock(mutex);
-    if (auto it = cache.find(key); it != cache.end()) return it->second;
+    if (auto it = cache.find(key); it != cache.end()) {
+      future = it->second;
+    } else {
+      if (cache.size() > 64) cache.clear();  // bounded; rebuilding is only slow, never wrong
+      future = promise.get_future().share();
+      cache.emplace(key, future);
+      mine = true;
+    }
   }
-  auto bof = lab::LearnWorldBof(o);
-  std::lock_guard<std::mutex> lock(mutex);
-  if (cache.size() > 64) cache.clear();  // bounded; rebuilding is only slow, never wrong
-  return cache.emplace(key, std::move(bof)).first->second;
+  if (mine) {
+    try {
+      promise.set_value(lab::LearnWorldBof(o));
+    } catch (...) {
+      promise.set_exception(std::current_exception());
+      std::lock_guard<std::mutex> lock(mutex);
+      cache.erase(key);  // a later session tries again
+    }
+  }
+  return future.get();
 }
 
 lab::InstrumentOptions SessionInstrumentOptions() {
@@ -236,6 +256,9 @@ void TeachingSession::EnsureWorld() {
   o.seed = config_.seed;
   const std::string key = config_.custom_layout ? EncodeLayout(config_.layout).dump() : config_.layout_name;
   world_ = std::make_unique<lab::SimWorld>(o, CachedBof(o, key));
+  // Every event and every physics step of a reach asks: a stop is honoured within a step, even
+  // by a loop that never reaches a sample (exploration that hears nothing, issue 14).
+  world_->set_interrupt([this] { return stop_.load(std::memory_order_relaxed); });
 }
 
 void TeachingSession::Publish() {
@@ -266,6 +289,21 @@ void TeachingSession::SetPhase(const std::string& phase) {
 
 void TeachingSession::Restore() {
   std::lock_guard<std::mutex> job(job_mutex_);
+  RestoreLocked();
+}
+
+void TeachingSession::ResyncIfNeeded() {
+  // job_mutex_ held, no job running.
+  if (!resync_) return;
+  learner_.reset();
+  body_ = std::make_unique<engine::BodyModel>(lab::LabBodyModelOptions());
+  demonstration_.clear();
+  goal_durations_s_.clear();
+  RestoreLocked();  // throws StoreError if the store cannot be read either; resync_ stays set
+  resync_ = false;
+}
+
+void TeachingSession::RestoreLocked() {
   const auto row = store_.GetSession(id_);
   if (!row) throw std::runtime_error("session " + id_ + " is not stored");
   if (const auto demo = store_.GetDemonstration(id_)) {
@@ -341,10 +379,14 @@ void TeachingSession::Restore() {
   trial_seq_ = store_.CountSamples(id_, "trial");
   std::string phase = row->phase;
   bool interrupted = false;
-  if (phase == "exploring" || phase == "body" || phase == "imitating") {
-    phase = "idle";
+  if (phase == "exploring" || phase == "body" || phase == "imitating" || phase == "demonstrating") {
+    phase = phase != "demonstrating" ? "idle" : demonstration_.empty() ? "created" : "demonstrated";
     interrupted = true;
-    store_.SetPhase(id_, phase);
+    try {
+      store_.SetPhase(id_, phase);
+    } catch (const store::StoreError& e) {
+      if (e.is_constraint()) throw;  // the store cannot write now: it is fixed at the next job
+    }
   }
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -380,6 +422,7 @@ json TeachingSession::Describe() const {
     j["phase"] = phase_;
     j["job"] = job_kind_.empty() ? json(nullptr) : json{{"kind", job_kind_}, {"done", job_done_}, {"total", job_total_}};
     j["interrupted"] = interrupted_;
+    j["last_job"] = last_job_ ? *last_job_ : json(nullptr);
     j["plateau_at"] = plateau_at_ ? json(*plateau_at_) : json(nullptr);
   }
   j["id"] = id_;
@@ -470,6 +513,35 @@ std::vector<double> TeachingSession::RealPrecisions(const lab::InstrumentLearner
     out.push_back(lab::RealPrecision(learner, static_cast<int>(g), demonstration_[g], oracle, limits_.eval_draws_real, rng));
   }
   return out;
+}
+
+std::optional<json> TeachingSession::LastEvaluation(bool& current) const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!published_->learner) throw Conflict("no demonstration yet: nothing to evaluate");
+  current = evaluation_ && evaluation_key_ == published_->evaluation_key();
+  return evaluation_;
+}
+
+bool TeachingSession::BeginEvaluation() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (evaluating_) return false;
+  evaluating_ = true;
+  return true;
+}
+
+void TeachingSession::ComputeEvaluation() noexcept {
+  try {
+    Evaluation();
+  } catch (const std::exception&) {
+    // No demonstration any more, or the store cannot be read: the next request tries again.
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  evaluating_ = false;
+}
+
+void TeachingSession::ComputeEvaluationDropped() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  evaluating_ = false;
 }
 
 json TeachingSession::Evaluation() {
@@ -564,10 +636,9 @@ json TeachingSession::Evaluation() {
 // ---------------------------------------------------------------------------------------------
 // Demonstration
 
-json TeachingSession::Demonstrate(const std::vector<sim::Sound>& notes) {
+void TeachingSession::StartDemonstration(const std::vector<sim::Sound>& notes) {
   std::unique_lock<std::mutex> job(job_mutex_, std::try_to_lock);
   if (!job.owns_lock() || running_) throw Conflict("a job is running: POST stop first");
-  if (running_) throw Conflict("a job is running: stop it before demonstrating again");
   if (notes.empty()) throw std::invalid_argument("the demonstration has no notes");
   if (static_cast<int>(notes.size()) > limits_.max_demonstration_notes) {
     throw std::invalid_argument("at most " + std::to_string(limits_.max_demonstration_notes) + " notes");
@@ -585,12 +656,17 @@ json TeachingSession::Demonstrate(const std::vector<sim::Sound>& notes) {
     throw std::invalid_argument("the demonstration lasts " + std::to_string(total) + " s; at most " +
                                 std::to_string(limits_.max_demonstration_s) + " s");
   }
-  EnsureWorld();
+  ResyncIfNeeded();
+  Launch("demonstrate", static_cast<int>(notes.size()), [this, notes] { RunDemonstrate(notes); });
+}
+
+void TeachingSession::RunDemonstrate(const std::vector<sim::Sound>& notes) {
+  // Rendering and perceiving take seconds for long notes: the worker does it, never an I/O thread.
   sim::Rendering audio;
   const std::vector<lab::HeardEvent> heard = world_->Listen(notes, &audio);
   if (heard.size() != notes.size()) {
-    throw std::runtime_error("heard " + std::to_string(heard.size()) + " events for " + std::to_string(notes.size()) +
-                             " notes; try longer notes or fewer repeated ones");
+    throw std::runtime_error("not heard: heard " + std::to_string(heard.size()) + " events for " +
+                             std::to_string(notes.size()) + " notes; try longer notes or fewer repeated ones");
   }
   std::vector<Eigen::VectorXd> goals;
   json goals_json = json::array(), onsets = json::array();
@@ -605,13 +681,15 @@ json TeachingSession::Demonstrate(const std::vector<sim::Sound>& notes) {
   store_.PutDemonstration(store::DemonstrationRow{id_, sim::FormatSequence(notes),
                                                   json{{"goals", goals_json}, {"onsets", onsets}}.dump(),
                                                   std::string(wav.begin(), wav.end())});
-  learner_ = std::move(learner);
+  learner_ = std::move(learner);  // committed
   demonstration_ = notes;
   goal_durations_s_.clear();
   for (const auto& g : goals) goal_durations_s_.push_back(lab::IoiSeconds(g));
-  SetPhase("demonstrated");
-  Publish();
-  return DescribeDemonstration();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    end_phase_ = "demonstrated";
+  }
+  Progress(static_cast<int>(notes.size()), static_cast<int>(notes.size()));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -630,13 +708,27 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
     job_total_ = total;
     interrupted_ = false;
   }
-  const std::string phase = kind == "explore" ? "exploring" : kind == "body" ? "body" : "imitating";
+  const std::string phase = kind == "explore"       ? "exploring"
+                            : kind == "body"        ? "body"
+                            : kind == "demonstrate" ? "demonstrating"
+                                                    : "imitating";
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    // Where a job that fails goes back to: a failed demonstration leaves the phase as it was.
+    end_phase_ = kind == "demonstrate" ? (phase_ == "created" || phase_ == "demonstrated" ? phase_ : "idle") : "idle";
+    last_job_.reset();
+  }
   store_.SetPhase(id_, phase);
   {
     std::lock_guard<std::mutex> lock(mutex_);
     phase_ = phase;
   }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    worker_alive_ = true;
+  }
   worker_ = std::thread([this, kind, body = std::move(body)] {
+    LowerThisThreadPriority();
     std::string error;
     {
       std::lock_guard<std::mutex> job(job_mutex_);
@@ -645,14 +737,22 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
         pace_origin_wall_ = Clock::now();
         pace_origin_sim_s_ = world_->now_s();
         body();
+      } catch (const lab::Interrupted&) {
+        // Stopped inside an event or a reach: everything committed so far stays; not an error.
+      } catch (const store::StoreError& e) {
+        // A write failed (disk full, I/O error): the live models may hold a sample that was never
+        // committed. The next job rebuilds them from the store first (ResyncIfNeeded).
+        error = e.what();
+        resync_ = true;
       } catch (const std::exception& e) {
         error = e.what();
       }
       Publish();
     }
-    // The evaluation at the end of every job is kept (the history of what the robot believed).
+    // The evaluation at the end of every job is kept (the history of what the robot believed);
+    // not on shutdown, which must end quickly (the next start computes it on demand).
     try {
-      if (learner_ && !demonstration_.empty()) {
+      if (learner_ && !demonstration_.empty() && !shutting_down_) {
         store_.PutEvaluation(store::EvaluationRow{id_, instrument_seq_, Evaluation().dump(), NowMs()});
       }
     } catch (const std::exception& e) {
@@ -664,20 +764,45 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
       done = job_done_;
       of = job_total_;
     }
+    // On shutdown the stored phase stays the job's, so the next start reports it interrupted
+    // (as it does after a crash or an abandoned job); here only readers see "idle".
     try {
-      SetPhase("idle");
+      std::string end_phase;
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        end_phase = end_phase_;
+      }
+      if (shutting_down_) {
+        std::lock_guard<std::mutex> lock(mutex_);
+        phase_ = end_phase;
+        interrupted_ = true;
+      } else {
+        SetPhase(end_phase);
+      }
     } catch (const std::exception& e) {
       if (error.empty()) error = e.what();
     }
     const bool stopped = stop_.load();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      last_job_ = json{{"kind", kind}, {"error", error.empty() ? json(nullptr) : json(error)}, {"stopped", stopped}};
+    }
     running_ = false;  // a new job may start now; it joins this thread before changing anything
     {
       std::lock_guard<std::mutex> lock(mutex_);
       job_kind_.clear();  // after running_: a client that sees no job may start one
     }
     if (!error.empty()) emit_({{"type", "error"}, {"title", kind + " failed"}, {"detail", error}});
-    emit_({{"type", "progress"}, {"job", kind}, {"done", done}, {"total", of}, {"phase", "idle"}, {"finished", true},
+    std::string phase_now;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      phase_now = phase_;
+    }
+    emit_({{"type", "progress"}, {"job", kind}, {"done", done}, {"total", of}, {"phase", phase_now}, {"finished", true},
            {"stopped", stopped}});
+    std::lock_guard<std::mutex> lock(mutex_);
+    worker_alive_ = false;
+    finished_.notify_all();
   });
 }
 
@@ -700,6 +825,7 @@ void TeachingSession::Progress(int done, int total, bool finished) {
 void TeachingSession::StartExplore(const ExploreRequest& r) {
   std::unique_lock<std::mutex> job(job_mutex_, std::try_to_lock);
   if (!job.owns_lock() || running_) throw Conflict("a job is running: POST stop first");
+  ResyncIfNeeded();
   if (!learner_) throw Conflict("no demonstration yet: POST a demonstration before exploring");
   if (r.samples < 1 || r.samples > limits_.max_samples_per_job) {
     throw std::invalid_argument("samples must lie in [1, " + std::to_string(limits_.max_samples_per_job) + "]");
@@ -710,6 +836,7 @@ void TeachingSession::StartExplore(const ExploreRequest& r) {
 void TeachingSession::StartBody(int reaches) {
   std::unique_lock<std::mutex> job(job_mutex_, std::try_to_lock);
   if (!job.owns_lock() || running_) throw Conflict("a job is running: POST stop first");
+  ResyncIfNeeded();
   if (reaches < 1 || reaches > limits_.max_reaches_per_job) {
     throw std::invalid_argument("reaches must lie in [1, " + std::to_string(limits_.max_reaches_per_job) + "]");
   }
@@ -719,6 +846,7 @@ void TeachingSession::StartBody(int reaches) {
 void TeachingSession::StartImitate(int repetitions, bool use_body_model) {
   std::unique_lock<std::mutex> job(job_mutex_, std::try_to_lock);
   if (!job.owns_lock() || running_) throw Conflict("a job is running: POST stop first");
+  ResyncIfNeeded();
   if (!learner_) throw Conflict("no demonstration yet: nothing to imitate");
   if (learner_->model().empty()) throw Conflict("the robot has not explored yet: POST explore first");
   if (repetitions < 1 || repetitions > limits_.max_repetitions_per_job) {
@@ -731,8 +859,20 @@ void TeachingSession::StartImitate(int repetitions, bool use_body_model) {
 void TeachingSession::Stop() { stop_ = true; }
 
 void TeachingSession::Shutdown() {
+  shutting_down_ = true;
   stop_ = true;
   if (worker_.joinable()) worker_.join();
+}
+
+bool TeachingSession::Shutdown(Clock::time_point deadline) {
+  shutting_down_ = true;
+  stop_ = true;
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (!finished_.wait_until(lock, deadline, [this] { return !worker_alive_; })) return false;
+  }
+  if (worker_.joinable()) worker_.join();
+  return true;
 }
 
 json TeachingSession::StateMessage(double t_s, const Eigen::Vector2d& tip_K) const {

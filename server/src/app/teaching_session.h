@@ -5,6 +5,7 @@
 
 #include <Eigen/Core>
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -86,9 +87,12 @@ class TeachingSession {
 
   /// The Session object of docs/api.md (role filled by the caller).
   nlohmann::json Describe() const;
-  /// Perceives the demonstration, stores it, makes the goals. Throws Conflict while a job runs,
-  /// std::invalid_argument on a bad sequence, std::runtime_error if not heard as one event per note.
-  nlohmann::json Demonstrate(const std::vector<sim::Sound>& notes);
+  /// Starts the "demonstrate" job on the worker: renders and perceives the notes (seconds for long
+  /// ones), stores the demonstration, makes the goals; the phase is "demonstrating" meanwhile and
+  /// "demonstrated" after. Throws Conflict while a job runs, std::invalid_argument on a bad
+  /// sequence (checked here, at once). If the notes are not heard as one event per note the job
+  /// fails (last_job.error in Describe(), an error message on the stream) and the phase is kept.
+  void StartDemonstration(const std::vector<sim::Sound>& notes);
   nlohmann::json DescribeDemonstration() const;  ///< Throws Conflict if there is none.
   std::string DemonstrationWav() const;          ///< The WAV bytes heard; throws Conflict if none.
 
@@ -97,10 +101,25 @@ class TeachingSession {
   void StartImitate(int repetitions, bool use_body_model);
   /// Asks the running job to stop at its next event; returns at once. No-op if idle.
   void Stop();
-  /// Stops the job and joins the worker (server shutdown: the state is consistent and stored).
+  /// Stops the job and joins the worker (server shutdown: the state is consistent and stored;
+  /// the stored phase stays the job's, so the next start reports the job interrupted).
   void Shutdown();
+  /// As Shutdown(), but waits for the worker only until `deadline`: false if it is still running
+  /// then (the caller abandons it: it must keep the session and the store alive, or exit).
+  bool Shutdown(std::chrono::steady_clock::time_point deadline);
 
+  /// Computes the evaluation of the current models (self-evaluation simulates the planner:
+  /// seconds), or returns the one already computed for them. Worker or pool threads only.
   nlohmann::json Evaluation();
+  /// The evaluation computed last, if any, and whether it is of the current models (cheap: for
+  /// I/O threads). Throws Conflict before the demonstration.
+  std::optional<nlohmann::json> LastEvaluation(bool& current) const;
+  /// Marks an evaluation as being computed; false if one already is (requests coalesce).
+  bool BeginEvaluation();
+  /// Evaluation(), then clears the mark; for a pool thread (never throws).
+  void ComputeEvaluation() noexcept;
+  /// Clears the mark of BeginEvaluation() when the computation could not be queued.
+  void ComputeEvaluationDropped();
   nlohmann::json Curves() const;
   /// n draws of p(X|S=g_goal) from the current instrument model.
   nlohmann::json GoalSamples(int goal, int n);
@@ -112,6 +131,9 @@ class TeachingSession {
   struct Published;  // immutable view of the models, swapped after each sample
   void EnsureWorld();  // builds world_ (slow: learns the BoF model); worker or caller thread
   void Launch(std::string kind, int total, std::function<void()> body);
+  void RunDemonstrate(const std::vector<sim::Sound>& notes);
+  void RestoreLocked();    // Restore() with job_mutex_ held
+  void ResyncIfNeeded();   // after a failed write: rebuilds the models from the store
   void RunExplore(const ExploreRequest& request);
   void RunBody(int reaches);
   void RunImitate(int repetitions, bool use_body_model);
@@ -141,6 +163,10 @@ class TeachingSession {
   std::thread worker_;
   std::atomic<bool> running_{false};
   std::atomic<bool> stop_{false};
+  std::atomic<bool> shutting_down_{false};
+  bool resync_ = false;  // job_mutex_ (set by the worker, which holds it)
+  std::condition_variable finished_;  // worker_alive_ became false (mutex_)
+  bool worker_alive_ = false;
   std::chrono::steady_clock::time_point pace_origin_wall_;
   double pace_origin_sim_s_ = 0;
   std::chrono::steady_clock::time_point last_state_sent_{};
@@ -152,8 +178,11 @@ class TeachingSession {
   std::string job_kind_;
   int job_done_ = 0, job_total_ = 0;
   bool interrupted_ = false;
+  std::string end_phase_ = "idle";          // the phase a job ends in
+  std::optional<nlohmann::json> last_job_;  // {"kind","error","stopped"} of the last job
   std::vector<nlohmann::json> curve_;  // {"sample","real","estimated"} per instrument sample
   std::optional<int> plateau_at_;
+  bool evaluating_ = false;  // an evaluation is queued or being computed (BeginEvaluation)
   // The last evaluation and the model counts it was computed at (self-evaluation simulates the
   // planner: costly, so computed once per model state, normally by the worker at a job's end).
   std::optional<nlohmann::json> evaluation_;

@@ -6,6 +6,8 @@
 namespace notereach::server::store::sqlite {
 
 static_assert(kSqliteConstraint == SQLITE_CONSTRAINT);
+static_assert(kSqliteFull == SQLITE_FULL && kSqliteBusy == SQLITE_BUSY && kSqliteLocked == SQLITE_LOCKED);
+static_assert(kSqliteReadonly == SQLITE_READONLY && kSqliteIoerr == SQLITE_IOERR);
 
 namespace {
 

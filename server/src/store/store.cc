@@ -251,13 +251,40 @@ struct Store::Impl {
   }
 
   // Runs `write` in one BEGIN IMMEDIATE transaction under the mutex; rolled back if it throws.
+  // A storage error (anything but a constraint) makes the store not writable until a probe
+  // succeeds (CheckWritable).
   template <typename Write>
   void InWriteTransaction(Write&& write) {
     std::lock_guard lock(mu);
-    WriteTransaction txn(db);
-    write();
-    txn.Commit();
+    try {
+      WriteTransaction txn(db);
+      write();
+      txn.Commit();
+    } catch (const StoreError& e) {
+      if (!e.is_constraint()) RecordFailure(e);
+      throw;
+    }
+    // A write that succeeds does not make the store writable again: a small update fits in the
+    // pages it has even on a full disk. Only CheckWritable()'s probe, which needs new pages, does.
   }
+
+  void RecordFailure(const StoreError& e) {
+    std::lock_guard h(health_mu);
+    const int primary = e.code() & 0xff;
+    if (primary == kSqliteFull) ++health.full;
+    else if (primary == kSqliteIoerr) ++health.io;
+    else if (primary == kSqliteReadonly) ++health.readonly;
+    else if (e.is_busy()) ++health.busy;
+    else ++health.other;
+    if (health.writable) health.since_ms = NowMs();
+    health.writable = false;
+    health.last_code = e.code();
+    health.last_error = e.what();
+  }
+
+  mutable std::mutex health_mu;  // guards health
+  StoreHealth health;
+  std::int64_t last_probe_ms = 0;  // under mu
 };
 
 Store::Store(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -674,6 +701,53 @@ std::string Store::Pragma(std::string_view name) {
   std::lock_guard lock(impl_->mu);
   sqlite::Statement q(impl_->db.get(), "PRAGMA " + std::string(name));
   return q.Step() ? q.ColumnText(0) : std::string();
+}
+
+StoreHealth Store::Health() const {
+  std::lock_guard h(impl_->health_mu);
+  return impl_->health;
+}
+
+bool Store::CheckWritable() {
+  {
+    std::lock_guard h(impl_->health_mu);
+    if (impl_->health.writable) return true;
+  }
+  std::lock_guard lock(impl_->mu);
+  const std::int64_t now = NowMs();
+  if (now - impl_->last_probe_ms < kProbeIntervalMs) return false;
+  impl_->last_probe_ms = now;
+  // A session row with 1 MiB of configuration needs new pages (overflow pages) as a sample or a
+  // snapshot would; it is deleted in the same transaction, so the content does not change, but
+  // the commit still writes the pages.
+  constexpr std::size_t kProbeBytes = 1024 * 1024;
+  try {
+    WriteTransaction txn(impl_->db);
+    {
+      auto q = impl_->db.Prepare(
+          "INSERT INTO sessions (id, config_json, token_hash, observer_hash, phase, created_at_ms, "
+          "updated_at_ms) VALUES ('~probe', ?1, '', '', 'probe', 0, 0)");
+      const std::string filler(kProbeBytes, 'p');
+      q->BindText(1, filler);
+      q->Run();
+    }
+    impl_->db.Exec("DELETE FROM sessions WHERE id = '~probe'");
+    txn.Commit();
+  } catch (const StoreError& e) {
+    if (!e.is_constraint()) impl_->RecordFailure(e);
+    return false;
+  }
+  std::lock_guard h(impl_->health_mu);
+  impl_->health.writable = true;
+  impl_->health.since_ms = 0;
+  return true;
+}
+
+void Store::SetMaxPageCount(std::int64_t pages) {
+  std::lock_guard lock(impl_->mu);
+  // sqlite never lowers the limit below the current size; 0 asks for its default (huge).
+  const std::int64_t n = pages > 0 ? pages : std::int64_t{1073741823};
+  impl_->db.Exec(("PRAGMA max_page_count = " + std::to_string(n)).c_str());
 }
 
 void Store::Checkpoint() {

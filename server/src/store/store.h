@@ -21,6 +21,8 @@ namespace notereach::server::store {
 inline constexpr int kSchemaVersion = 3;
 /// How long a statement waits for another connection's lock before failing with SQLITE_BUSY.
 inline constexpr int kBusyTimeoutMs = 5000;
+/// While the store cannot write, CheckWritable() probes at most this often.
+inline constexpr int kProbeIntervalMs = 1000;
 
 /// Milliseconds since the Unix epoch (std::chrono::system_clock).
 std::int64_t NowMs();
@@ -78,6 +80,17 @@ struct ExperimentRow {
   int done = 0, total = 0;
   std::string summary_json, results_csv, report_html, error;
   std::int64_t created_at_ms = 0, finished_at_ms = 0;  // created_at_ms of 0 is set to NowMs()
+};
+
+/// Whether the store can write, and the storage errors it has met (metrics, health).
+struct StoreHealth {
+  /// False from a failed write (not a constraint: the disk is full, an I/O error, read-only, busy
+  /// past the timeout) until a probe (Store::CheckWritable) succeeds.
+  bool writable = true;
+  int last_code = 0;           ///< sqlite's extended code of the last storage error (0: none).
+  std::string last_error;      ///< Its message.
+  std::int64_t since_ms = 0;   ///< When the store stopped being writable (0 while writable).
+  std::int64_t full = 0, io = 0, readonly = 0, busy = 0, other = 0;  ///< Storage errors by kind.
 };
 
 /// The store. Every method is thread-safe. Writes are serialised by one mutex over one connection
@@ -171,6 +184,16 @@ class Store {
   std::string Pragma(std::string_view name);
   /// Copies the WAL into the database file and truncates it (for a clean shutdown or a backup).
   void Checkpoint();
+
+  // ---- health ----
+  StoreHealth Health() const;
+  /// True if writes are expected to succeed. While the store is not writable, probes at most once
+  /// per kProbeIntervalMs with a write that allocates pages and is undone in the same transaction
+  /// (the content is unchanged), and becomes writable again when one succeeds.
+  bool CheckWritable();
+  /// Caps the database at `pages` pages (PRAGMA max_page_count; 0 restores sqlite's default):
+  /// writes that need more fail with SQLITE_FULL, as on a full disk. For tests and operators.
+  void SetMaxPageCount(std::int64_t pages);
 
  private:
   struct Impl;

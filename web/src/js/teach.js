@@ -16,6 +16,10 @@ const $ = (id) => document.getElementById(id);
 const kScatterEverySamples = 5;
 const kScatterN = 300;
 const kStoreKey = 'notereach.sessions';
+const kDemonstrationPollMs = 250; // while the server hears a demonstration (202)
+const kDemonstrationPolls = 480;  // 2 min: the longest demonstration takes ≈ 10 s
+const kEvaluationPollMs = 1000;   // the server's Retry-After for an evaluation being computed
+const kEvaluationPolls = 30;
 
 let state = initialState();
 let session = null; // {id, token, observer_token?}
@@ -123,7 +127,7 @@ async function resync() {
     tasks.push(api('GET', `/api/v1/sessions/${id}/demonstration`, { token }).then((d) => {
       dispatch({ type: 'demonstration', demonstration: d });
       return Promise.all([refreshScatter(true), refreshEvaluation(true)]);
-    }).catch((e) => { if (!(e instanceof ApiError && e.status === 404)) throw e; }));
+    }).catch((e) => { if (!(e instanceof ApiError && (e.status === 404 || e.status === 409))) throw e; }));
   }
   await Promise.all(tasks);
 }
@@ -183,8 +187,15 @@ async function refreshCurves() {
 }
 async function refreshEvaluation(force) {
   if (!state.demonstration && !force) return;
-  const e = await api('GET', `/api/v1/sessions/${session.id}/evaluation`, { token: session.token });
-  dispatch({ type: 'evaluation', evaluation: e });
+  // The server computes evaluations off its I/O threads: 202 until the first one is ready.
+  for (let i = 0; i < kEvaluationPolls; ++i) {
+    const e = await api('GET', `/api/v1/sessions/${session.id}/evaluation`, { token: session.token });
+    if (e && e.status !== 'computing') {
+      dispatch({ type: 'evaluation', evaluation: e });
+      return;
+    }
+    await new Promise((r) => setTimeout(r, kEvaluationPollMs));
+  }
 }
 let scatterBusy = false;
 let scatterVersion = 0;
@@ -231,12 +242,30 @@ function validateSequence() {
   }
 }
 
+// Polls the session until the demonstrate job has finished; its demonstration, or its error.
+async function demonstrationWhenHeard() {
+  const { id, token } = session;
+  for (let i = 0; i < kDemonstrationPolls; ++i) {
+    const s = await api('GET', `/api/v1/sessions/${id}`, { token });
+    if (!s.job || s.job.kind !== 'demonstrate') {
+      dispatch({ type: 'session', session: s });
+      if (s.last_job && s.last_job.kind === 'demonstrate' && s.last_job.error) throw new Error(s.last_job.error);
+      return api('GET', `/api/v1/sessions/${id}/demonstration`, { token });
+    }
+    await new Promise((r) => setTimeout(r, kDemonstrationPollMs));
+  }
+  throw new Error('the demonstration is taking too long; reload the page to see it when it is heard');
+}
+
 async function demonstrate(ev) {
   ev.preventDefault();
   const notes = validateSequence();
   if (!notes) return;
   await guarded(async () => {
-    const d = await api('POST', `/api/v1/sessions/${session.id}/demonstration`, { token: session.token, body: { sequence: formatSequence(notes) } });
+    // 202: the server's worker renders and perceives the notes (seconds for long ones); the
+    // demonstration is there once the job has finished.
+    await api('POST', `/api/v1/sessions/${session.id}/demonstration`, { token: session.token, body: { sequence: formatSequence(notes) } });
+    const d = await demonstrationWhenHeard();
     dispatch({ type: 'demonstration', demonstration: d });
     scatterData.clear();
     const s = await api('GET', `/api/v1/sessions/${session.id}`, { token: session.token });

@@ -2,7 +2,9 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <memory>
+#include <stdexcept>
 #include <optional>
 #include <random>
 #include <vector>
@@ -60,6 +62,12 @@ struct Reach {
   double end_s() const { return start_s + result.time_to_done_s; }
 };
 
+/// Thrown by SimWorld::BeginEvent and ReachTo when the world's interrupt asks to stop (the arm
+/// has been braked to rest where it was; the world stays usable for the next run).
+struct Interrupted : std::runtime_error {
+  Interrupted() : std::runtime_error("interrupted: a stop was asked for") {}
+};
+
 /// The simulated world of one run in simulated time: keyboard and event clock, synthesizer,
 /// perception (MFCC → BoF), the arm with its controller and calibration, one seeded generator.
 /// The object follows the fingertip; a note that starts while the arm is still moving sounds
@@ -86,6 +94,12 @@ class SimWorld {
   Reach ReachTo(const Eigen::Vector2d& goal_K, double movement_time_s);
   /// Blocks (advances simulated time) until the current event ends.
   void WaitUntilEnd() { clock_.WaitUntilEnd(); }
+
+  /// Asked at every event and after every physics step of a reach (sim::Controller::
+  /// set_interrupt): when it returns true, BeginEvent or ReachTo throws Interrupted, so a loop
+  /// that runs the world (exploration that never hears a note, say) ends within a physics step.
+  /// A reach past the controller's wall-time bound throws sim::ReachOverrun. Empty: never.
+  void set_interrupt(std::function<bool()> interrupt);
 
   /// Renders `sounds`, perceives them and returns their sound vectors (the demonstration).
   /// If `audio` is given, it receives the rendering that was heard.
@@ -124,6 +138,7 @@ class SimWorld {
   double arm_free_s_ = 0;
   double reach_clock_origin_ = 0, reach_arm_origin_ = 0;
   int heard_count_ = 0;
+  std::function<bool()> interrupt_;
 };
 
 }  // namespace notereach::lab

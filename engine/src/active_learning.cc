@@ -23,10 +23,11 @@ constexpr double kNegInf = -std::numeric_limits<double>::infinity();
 
 
 EntropyScorer::EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::vector<Vector> goals,
-                             WeightOptions weights)
+                             WeightOptions weights, SoundPrediction prediction)
     : x_dims_(std::move(x_dims)),
       goals_(std::move(goals)),
       weights_(weights),
+      prediction_(prediction),
       options_(model.options()),
       novelty_threshold_(model.novelty_threshold()),
       num_samples_(model.num_samples()) {
@@ -99,6 +100,7 @@ EntropyScorer::EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::v
   const std::size_t n = caches_.size();
   d2x_.resize(n);
   upper_.resize(n);
+  log_resp_.resize(n);
   exact_d2_.resize(n);
   log_p_.resize(n);
   gamma_.resize(n);
@@ -147,13 +149,16 @@ void EntropyScorer::ScreenX(const Vector& x) {
     const double d2 = std::max(0.0, ex.dot(c.sxx_inv * ex));
     d2x_[k] = d2;
     upper_[k] = c.log_support - 0.5 * (c.log_det + d2);
+    log_resp_[k] = c.log_support - 0.5 * (c.log_det_sxx + d2);
   }
 }
 
 int EntropyScorer::BestForSound() const {
-  // The component of highest conditional peak wₖ(x)|Σ_S|X,ₖ|^{−½} is the one of highest
+  // The most responsible component maximises log wₖ(x) = log sp − ½ (log|Σ_XX| + d²_X) + const;
+  // the one of highest conditional peak wₖ(x)|Σ_S|X,ₖ|^{−½} maximises
   // log sp − ½ (d²_X + log|Σ|) = upper_[k] (the log|Σ_XX| terms cancel).
-  return static_cast<int>(std::max_element(upper_.begin(), upper_.end()) - upper_.begin());
+  const std::vector<double>& key = prediction_ == SoundPrediction::kHighestPeak ? upper_ : log_resp_;
+  return static_cast<int>(std::max_element(key.begin(), key.end()) - key.begin());
 }
 
 Vector EntropyScorer::PredictSound(const Vector& x) {
@@ -384,11 +389,11 @@ double SoundError(const Vector& a, const Vector& b) {
 FilteredPositions SampleFilteredPositions(const IncrementalGmm& model, const Indices& x_dims,
                                           const Vector& sound, int n, double epsilon,
                                           int max_draws, std::mt19937_64& rng,
-                                          const WeightOptions& weights) {
+                                          const WeightOptions& weights, SoundPrediction prediction) {
   if (n < 0 || max_draws < 0 || !(epsilon >= 0)) {
     Fail("SampleFilteredPositions: need n >= 0, max_draws >= 0 and epsilon >= 0");
   }
-  EntropyScorer predictor(model, x_dims, {sound}, weights);
+  EntropyScorer predictor(model, x_dims, {sound}, weights, prediction);
   const MixtureSampler sampler(Condition(model.Mixture(), Complement(model.dim(), x_dims), sound, weights));
   FilteredPositions out;
   while (static_cast<int>(out.positions.size()) < n && out.draws < max_draws) {
@@ -432,11 +437,11 @@ Selection SelectNextPosition(const IncrementalGmm& model, const Indices& x_dims,
   if (options.strategy == Strategy::kRandom) {
     GoalSampler sampler(model, x_dims, goals, box, options.weights);
     out.position = sampler.Draw(rng);
-    EntropyScorer scorer(model, x_dims, goals, options.weights);
+    EntropyScorer scorer(model, x_dims, goals, options.weights, options.prediction);
     out.entropy = scorer.entropy();
     return finish();
   }
-  EntropyScorer scorer(model, x_dims, goals, options.weights);
+  EntropyScorer scorer(model, x_dims, goals, options.weights, options.prediction);
   out.entropy = scorer.entropy();
   std::optional<GoalSampler> sampler;
   if (options.strategy == Strategy::kPosterior) sampler.emplace(model, x_dims, goals, box, options.weights);

@@ -164,9 +164,14 @@ void NormalizeLogWeights(std::span<const double> log_weights, const WeightOption
     const double spread = hi - lo;
     if (spread > range || (options.expand_narrow_ranges && spread > 0)) alpha = range / spread;
   }
+  const double floor = options.mapping == WeightMapping::kClampedRange
+                            ? -options.range_decades * std::numbers::ln10
+                            : -std::numeric_limits<double>::infinity();
   double sum = 0;
   for (std::size_t k = 0; k < log_weights.size(); ++k) {
-    weights[k] = std::exp(alpha * (log_weights[k] - hi));
+    weights[k] = log_weights[k] == -std::numeric_limits<double>::infinity()
+                     ? 0.0
+                     : std::exp(std::max(floor, alpha * (log_weights[k] - hi)));
     sum += weights[k];
   }
   for (double& w : weights) w /= sum;
@@ -282,9 +287,17 @@ Vector ApproximateMode(const GaussianMixture& gmm) {
   return gmm.components[best].mean;
 }
 
-Vector PredictOutput(const GaussianMixture& gmm, const Indices& given, const Vector& given_values) {
-  return ApproximateMode(
-      Condition(gmm, given, given_values, WeightOptions{.mapping = WeightMapping::kPosterior}));
+Vector MostWeightedMean(const GaussianMixture& gmm) {
+  gmm.Validate();
+  const auto best = std::max_element(gmm.weights.begin(), gmm.weights.end()) - gmm.weights.begin();
+  return gmm.components[static_cast<std::size_t>(best)].mean;
+}
+
+Vector PredictOutput(const GaussianMixture& gmm, const Indices& given, const Vector& given_values,
+                     SoundPrediction rule) {
+  const GaussianMixture c =
+      Condition(gmm, given, given_values, WeightOptions{.mapping = WeightMapping::kPosterior});
+  return rule == SoundPrediction::kHighestPeak ? ApproximateMode(c) : MostWeightedMean(c);
 }
 
 double EntropyUpperBound(const GaussianMixture& gmm) {

@@ -68,7 +68,8 @@ double EntropyAfterUpdate(const IncrementalGmm& model, const Indices& x_dims,
   return GoalSetEntropy(copy.Mixture(), x_dims, goals, weights);
 }
 
-Vector PredictSound(const GaussianMixture& gmm, const Indices& x_dims, const Vector& x) {
+Vector PredictSound(const GaussianMixture& gmm, const Indices& x_dims, const Vector& x,
+                    SoundPrediction rule) {
   const Indices s_dims = Complement(gmm.dim(), x_dims);
   double best = -std::numeric_limits<double>::infinity();
   Vector out;
@@ -81,7 +82,7 @@ Vector PredictSound(const GaussianMixture& gmm, const Indices& x_dims, const Vec
                          0.5 * (LogDet(sxx) + e.dot(sxx_inv * e));
     const Matrix ssx = c.covariance(s_dims, x_dims);
     const Matrix cond = c.covariance(s_dims, s_dims) - ssx * sxx_inv * ssx.transpose();
-    const double peak = log_w - 0.5 * LogDet(cond);
+    const double peak = rule == SoundPrediction::kHighestPeak ? log_w - 0.5 * LogDet(cond) : log_w;
     if (peak > best) {
       best = peak;
       out = c.mean(s_dims) + ssx * sxx_inv * e;

@@ -3,6 +3,7 @@
 #include "parallel.h"
 
 #include <atomic>
+#include <limits>
 #include <map>
 #include <mutex>
 #include <stdexcept>
@@ -26,8 +27,20 @@ class BofCache {
   std::map<std::uint64_t, std::shared_ptr<const BagOfFeatures>> cache_;
 };
 
+// The key a sample came from: among the keys producing what sounded, the one nearest the touch
+// (the touch is reported with 1 mm noise, so it may lie just over a boundary).
+int TrueKey(const sim::Oracle& oracle, const Eigen::Vector2d& x, const sim::Sound& truth) {
+  int best = -1;
+  double best_d = std::numeric_limits<double>::infinity();
+  for (int k : oracle.KeysFor(truth)) {
+    const double d = (oracle.layout().keys[static_cast<std::size_t>(k)].center_K() - x).squaredNorm();
+    if (d < best_d) best_d = d, best = k;
+  }
+  return best;
+}
+
 PrecisionRun OneRun(const ExperimentOptions& o, engine::Strategy strategy, int run, bool estimate, BofCache* cache) {
-  RunSetup setup = SetUpRun(o, run, strategy, cache ? cache->Get(WorldOptions{o.layout, o.timbre, o.seed + static_cast<std::uint64_t>(run)}) : nullptr);
+  RunSetup setup = SetUpRun(o, run, strategy, cache ? cache->Get(WorldOptions{o.layout, o.timbre, RunSeed(o.seed, run)}) : nullptr);
   SimWorld& world = *setup.world;
   InstrumentLearner& learner = *setup.learner;
   const std::vector<sim::Sound>& sequence = setup.sequence;
@@ -37,11 +50,27 @@ PrecisionRun OneRun(const ExperimentOptions& o, engine::Strategy strategy, int r
   out.run = run;
   out.seed = setup.seed;
   std::mt19937_64 eval(setup.seed * 7919 + 17);
+  std::mt19937_64 diagnosis_rng(setup.seed * 104729 + 3);
+  std::vector<Eigen::VectorXd> seen;
+  std::vector<int> seen_keys;
   Explore(world, learner, o.samples, [&](const ExplorationStep& step) {
+    if (o.diagnose) {
+      Eigen::VectorXd z(2 + step.sound.size());
+      z << step.x_K, step.sound;
+      seen.push_back(std::move(z));
+      seen_keys.push_back(TrueKey(world.oracle(), step.x_K, step.truth));
+      out.diagnosis.push_back(DiagnoseModel(learner, seen, seen_keys, 200, diagnosis_rng));
+    }
     double real = 0, est = 0;
+    std::vector<double>& real_g = out.real_by_goal.emplace_back();
+    std::vector<double>* est_g = estimate ? &out.estimated_by_goal.emplace_back() : nullptr;
     for (std::size_t g = 0; g < goals.size(); ++g) {
-      real += RealPrecision(learner, static_cast<int>(g), sequence[g], world.oracle(), o.eval_draws, eval);
-      if (estimate) est += learner.EstimatedPrecision(static_cast<int>(g), o.eval_draws, eval);
+      real_g.push_back(RealPrecision(learner, static_cast<int>(g), sequence[g], world.oracle(), o.eval_draws, eval));
+      real += real_g.back();
+      if (estimate) {
+        est_g->push_back(learner.EstimatedPrecision(static_cast<int>(g), o.eval_draws, eval));
+        est += est_g->back();
+      }
     }
     real /= static_cast<double>(goals.size());
     out.real_precision.push_back(real);
@@ -52,7 +81,69 @@ PrecisionRun OneRun(const ExperimentOptions& o, engine::Strategy strategy, int r
   return out;
 }
 
+std::uint64_t SplitMix64(std::uint64_t z) {
+  z += 0x9e3779b97f4a7c15ull;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+  return z ^ (z >> 31);
+}
+
 }  // namespace
+
+ModelDiagnosis DiagnoseModel(const InstrumentLearner& learner, const std::vector<Eigen::VectorXd>& samples,
+                             const std::vector<int>& sample_keys, int draws, std::mt19937_64& rng) {
+  ModelDiagnosis d;
+  const engine::IncrementalGmm& model = learner.model();
+  d.components = model.num_components();
+  if (model.empty()) return d;
+  const engine::GaussianMixture mixture = model.Mixture();
+  std::vector<std::map<int, double>> mass(static_cast<std::size_t>(d.components));
+  double total = 0;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    const std::vector<double> r = engine::Responsibilities(mixture, samples[i]);
+    for (std::size_t k = 0; k < r.size(); ++k) mass[k][sample_keys[i]] += r[k];
+    total += 1;
+  }
+  double mixed_mass = 0;
+  for (const auto& keys : mass) {
+    double sum = 0;
+    for (const auto& [key, m] : keys) sum += m;
+    int big = 0;
+    for (const auto& [key, m] : keys) big += sum > 0 && m >= kMixedKeyShare * sum;
+    d.max_keys_per_component = std::max(d.max_keys_per_component, big);
+    if (big >= 2) {
+      ++d.mixed_components;
+      mixed_mass += sum;
+    }
+  }
+  d.mixed_share = total > 0 ? mixed_mass / total : 0;
+  for (std::size_t g = 0; g < learner.goals().size(); ++g) {
+    const std::vector<Eigen::Vector2d> xs = learner.SampleGoal(static_cast<int>(g), draws, rng);
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    for (const auto& x : xs) mean += x;
+    mean /= static_cast<double>(xs.size());
+    double trace = 0;
+    for (const auto& x : xs) trace += (x - mean).squaredNorm();
+    d.goal_spread_mm.push_back(1000.0 * std::sqrt(trace / static_cast<double>(xs.size())));
+    int right = 0;
+    for (const auto& x : xs) {
+      const engine::GaussianMixture c =
+          engine::Condition(mixture, {0, 1}, x, engine::WeightOptions{.mapping = engine::WeightMapping::kPosterior});
+      const auto k = std::max_element(c.weights.begin(), c.weights.end()) - c.weights.begin();
+      right += engine::SoundError(c.components[static_cast<std::size_t>(k)].mean, learner.goals()[g]) < learner.epsilon();
+    }
+    d.estimated_map.push_back(static_cast<double>(right) / static_cast<double>(xs.size()));
+  }
+  return d;
+}
+
+std::uint64_t RunSeed(std::uint64_t seed, int run) {
+  if (run < 0) throw std::invalid_argument("RunSeed: negative run");
+  // Two rounds of a bijection: the first spreads the seed over 64 bits, the second mixes in the run.
+  // Pairs collide only if SplitMix64(seed) ^ run == SplitMix64(seed') ^ run', which no two seeds
+  // below 10^4 with runs below 10^4 do (tests/lab/exploration_test.cc checks a grid of them).
+  return SplitMix64(SplitMix64(seed) ^ static_cast<std::uint64_t>(run));
+}
 
 RunSetup SetUpRun(const ExperimentOptions& o, int run, engine::Strategy strategy,
                   std::shared_ptr<const BagOfFeatures> bof) {
@@ -60,7 +151,7 @@ RunSetup SetUpRun(const ExperimentOptions& o, int run, engine::Strategy strategy
   WorldOptions w;
   w.layout = o.layout;
   w.timbre = o.timbre;
-  w.seed = setup.seed = o.seed + static_cast<std::uint64_t>(run);
+  w.seed = setup.seed = RunSeed(o.seed, run);
   setup.world = std::make_unique<SimWorld>(w, bof ? std::move(bof) : LearnWorldBof(w));
   setup.sequence = sim::ParseSequence(o.goals);
   const std::vector<HeardEvent> heard = setup.world->Listen(setup.sequence);

@@ -24,7 +24,8 @@ ReachPlanner::ReachPlanner(const InstrumentLearner& instrument, const engine::Bo
       options_(std::move(options)),
       predictor_(instrument.model().empty() ? throw std::invalid_argument("ReachPlanner: the instrument model is empty")
                                             : instrument.model(),
-                 kXDims, instrument.goals(), instrument.options().weights) {
+                 kXDims, instrument.goals(), instrument.options().weights,
+                 instrument.options().sound_prediction) {
   if (options_.candidates < 1 || options_.end_samples < 1 || options_.estimate_samples < 1 ||
       options_.movement_times.empty()) {
     throw std::invalid_argument("ReachPlanner: candidates, end_samples, estimate_samples and movement_times needed");

@@ -5,14 +5,21 @@
 #include <map>
 #include <stdexcept>
 
+#include "notereach/engine/special_functions.h"
+
 namespace notereach::lab {
 namespace {
 
-engine::IncrementalGmmOptions ModelOptions(const InstrumentOptions& o, int sound_dim) {
+engine::IncrementalGmmOptions ModelOptions(const InstrumentOptions& o, int sound_dim, double epsilon) {
   engine::IncrementalGmmOptions m;
-  m.initial_scale = Eigen::VectorXd::Constant(2 + sound_dim, o.scale_bof);
+  if (o.sound_scale == SoundScale::kFromGoals) {
+    const double chi2 = engine::ChiSquareQuantile(o.novelty_quantile, 2 + sound_dim);
+    m.initial_scale = Eigen::VectorXd::Constant(2 + sound_dim, epsilon / std::sqrt(chi2));
+  } else {
+    m.initial_scale = Eigen::VectorXd::Constant(2 + sound_dim, o.scale_bof);
+    m.initial_scale[1 + sound_dim] = kIoiWeight * o.scale_ioi_s;
+  }
   m.initial_scale.head(2).setConstant(o.scale_x_m);
-  m.initial_scale[1 + sound_dim] = kIoiWeight * o.scale_ioi_s;
   m.novelty_quantile = o.novelty_quantile;
   m.min_scale = 0.02 * m.initial_scale;
   m.prune_min_age = o.prune_min_age;
@@ -21,26 +28,34 @@ engine::IncrementalGmmOptions ModelOptions(const InstrumentOptions& o, int sound
 
 const engine::Indices kXDims = {0, 1};
 
+std::vector<Eigen::VectorXd> CheckedGoals(std::vector<Eigen::VectorXd> goals) {
+  if (goals.empty()) throw std::invalid_argument("InstrumentLearner: no goals");
+  for (const auto& g : goals) {
+    if (g.size() != goals[0].size() || !g.allFinite()) throw std::invalid_argument("InstrumentLearner: goals differ in size or are not finite");
+  }
+  return goals;
+}
+
 }  // namespace
 
 InstrumentLearner::InstrumentLearner(std::vector<Eigen::VectorXd> goals, const sim::Layout& layout,
                                      InstrumentOptions options)
     : options_(std::move(options)),
-      goals_(std::move(goals)),
-      model_(ModelOptions(options_, goals_.empty() ? 1 : static_cast<int>(goals_[0].size()))) {
-  if (goals_.empty()) throw std::invalid_argument("InstrumentLearner: no goals");
-  for (const auto& g : goals_) {
-    if (g.size() != goals_[0].size() || !g.allFinite()) throw std::invalid_argument("InstrumentLearner: goals differ in size or are not finite");
-  }
+      goals_(CheckedGoals(std::move(goals))),
+      epsilon_(Epsilon(goals_, options_.epsilon_fraction)),
+      model_(ModelOptions(options_, static_cast<int>(goals_[0].size()), epsilon_)) {
   box_.lower = Eigen::Vector2d::Zero();
   box_.upper = Eigen::Vector2d(layout.width_m, layout.height_m);
+}
+
+double InstrumentLearner::Epsilon(const std::vector<Eigen::VectorXd>& goals, double epsilon_fraction) {
   double nearest = std::numeric_limits<double>::infinity();
-  for (std::size_t i = 0; i < goals_.size(); ++i)
+  for (std::size_t i = 0; i < goals.size(); ++i)
     for (std::size_t j = 0; j < i; ++j) {
-      const double d = (goals_[i] - goals_[j]).norm();
+      const double d = (goals[i] - goals[j]).norm();
       if (d > 0.05) nearest = std::min(nearest, d);  // identical notes heard twice are one goal
     }
-  epsilon_ = std::isfinite(nearest) ? options_.epsilon_fraction * nearest : 0.3;
+  return std::isfinite(nearest) ? epsilon_fraction * nearest : 0.3;
 }
 
 void InstrumentLearner::AddSample(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound) {
@@ -66,6 +81,7 @@ engine::Selection InstrumentLearner::Choose(std::mt19937_64& rng,
   s.max_candidates = options_.candidates;
   s.deadline = deadline;
   s.keep_candidates = options_.keep_candidates;
+  s.prediction = options_.sound_prediction;
   if (s.max_candidates == 0 && !s.deadline) s.max_candidates = 1;
   return engine::SelectNextPosition(model_, kXDims, goals_, box_, s, rng);
 }
@@ -80,13 +96,13 @@ std::vector<Eigen::Vector2d> InstrumentLearner::SampleGoal(int goal, int n, std:
 
 std::optional<Eigen::VectorXd> InstrumentLearner::PredictSound(const Eigen::Vector2d& x_K) const {
   if (model_.empty()) return std::nullopt;
-  return engine::PredictOutput(model_.Mixture(), kXDims, x_K);
+  return engine::PredictOutput(model_.Mixture(), kXDims, x_K, options_.sound_prediction);
 }
 
 double InstrumentLearner::EstimatedPrecision(int goal, int n, std::mt19937_64& rng) const {
   if (model_.empty() || n <= 0) return 0;
   const Eigen::VectorXd& g = goals_.at(static_cast<std::size_t>(goal));
-  engine::EntropyScorer predictor(model_, kXDims, {g}, options_.weights);
+  engine::EntropyScorer predictor(model_, kXDims, {g}, options_.weights, options_.sound_prediction);
   int right = 0;
   for (const Eigen::Vector2d& x : SampleGoal(goal, n, rng)) {
     right += engine::SoundError(predictor.PredictSound(x), g) < epsilon_;

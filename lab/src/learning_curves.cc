@@ -128,6 +128,9 @@ ProgressReport MakeProgressReport(const PrecisionRun& run, const ProgressOptions
   r.samples_to_target = run.samples_to_target;
   r.real_precision = run.real_precision;
   r.estimated_precision = run.estimated_precision;
+  r.diagnosis = run.diagnosis;
+  r.real_by_goal = run.real_by_goal;
+  r.estimated_by_goal = run.estimated_by_goal;
   r.real_derivative = engine::Derivative(r.real_precision, options.window);
   r.estimated_derivative = engine::Derivative(r.estimated_precision, options.window);
   const auto tail = [](const std::vector<double>& v) {

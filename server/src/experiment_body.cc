@@ -53,6 +53,7 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
   summary["config"] = {{"runs", b.common.runs}, {"instrument_samples", b.common.samples}, {"seed", b.common.seed},
                        {"layout", b.common.layout.name}, {"body_reaches", b.body_reaches}, {"test_reaches", b.test_reaches},
                        {"movement_time_s", {b.min_time_s, b.max_time_s}}};
+  summary["config"]["learner"] = LearnerConfig(b.common);
   summary["wall_s"] = wall_s;
   std::vector<std::vector<std::string>> table;
   report::Chart hist{.title = "Reaching error", .x_label = "error (mm)", .y_label = "reaches"};
@@ -75,7 +76,7 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
   }
   hist.vlines = {{5.0, "5 mm"}, {10.0, "1 cm"}};
   report::Document doc("Body model (paper Fig. 9): reaching errors without and with corrections");
-  doc.Paragraph(std::to_string(b.common.runs) + " worlds (seed " + std::to_string(b.common.seed) + "+r), each: " +
+  doc.Paragraph(std::to_string(b.common.runs) + " worlds (seed " + std::to_string(b.common.seed) + ", run r: RunSeed(seed, r)), each: " +
                 std::to_string(b.common.samples) + " samples of exploration, " + std::to_string(b.body_reaches) +
                 " imitative reaches to learn the body model, then " + std::to_string(b.test_reaches) +
                 " test targets drawn from p(X|S=g), each reached twice from the same start: as commanded, and corrected by "

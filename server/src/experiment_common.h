@@ -84,6 +84,19 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   }
   e.eval_draws = static_cast<int>(o.integer("eval-draws", e.eval_draws, 10, 100000));
   e.jobs = static_cast<int>(o.integer("jobs", 2, 1, 64));
+  // Ablations of issue 12's learner (the defaults are the method; the others reproduce before).
+  const std::string scale = o.get("sound-scale", "goals");
+  if (scale != "goals" && scale != "fixed") throw UsageError("--sound-scale must be goals or fixed");
+  e.instrument.sound_scale = scale == "goals" ? lab::SoundScale::kFromGoals : lab::SoundScale::kFixed;
+  const std::string predict = o.get("sound-prediction", "responsible");
+  if (predict != "responsible" && predict != "peak") throw UsageError("--sound-prediction must be responsible or peak");
+  e.instrument.sound_prediction =
+      predict == "peak" ? engine::SoundPrediction::kHighestPeak : engine::SoundPrediction::kMostResponsible;
+  const std::string weights = o.get("weights", "clamped");
+  if (weights == "compressed") e.instrument.weights.mapping = engine::WeightMapping::kCompressedRange;
+  else if (weights == "clamped") e.instrument.weights.mapping = engine::WeightMapping::kClampedRange;
+  else if (weights == "posterior") e.instrument.weights.mapping = engine::WeightMapping::kPosterior;
+  else throw UsageError("--weights must be compressed, clamped or posterior");
   return e;
 }
 
@@ -116,9 +129,21 @@ inline void FinishExperiment(report::Document& doc, const std::vector<std::strin
   err << name << ": wrote " << (out / "report.html").string() << ", summary.json, " << data_files << "\n";
 }
 
+/// How runs get their worlds and how the instrument model is learnt, for every summary's config.
+inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
+  const auto& i = e.instrument;
+  return {{"run_seed", "SplitMix64(SplitMix64(seed) xor run)"},
+          {"sound_scale", i.sound_scale == lab::SoundScale::kFromGoals ? "goals" : "fixed"},
+          {"sound_prediction", i.sound_prediction == engine::SoundPrediction::kHighestPeak ? "peak" : "responsible"},
+          {"weights", i.weights.mapping == engine::WeightMapping::kClampedRange
+                          ? "clamped"
+                          : (i.weights.mapping == engine::WeightMapping::kPosterior ? "posterior" : "compressed")}};
+}
+
 /// The option names CommonOptions reads, plus --out.
 inline std::set<std::string> CommonOptionNames() {
-  return {"runs", "samples", "seed", "layout", "timbre", "goals", "budget", "budget-ms", "eval-draws", "jobs", "out"};
+  return {"runs",       "samples", "seed", "layout", "timbre",      "goals",           "budget",
+          "budget-ms", "eval-draws", "jobs", "out",  "sound-scale", "sound-prediction", "weights"};
 }
 
 int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostream& err);

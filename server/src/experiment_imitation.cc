@@ -160,6 +160,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
                        {"practice_learns_instrument", e.practice_learns_instrument},
                        {"recalibrate", e.recalibrate},
                        {"rehearsal_share", e.imitation.rehearsal_share}};
+  summary["config"]["learner"] = LearnerConfig(e.common);
   summary["wall_s"] = wall_s;
   std::vector<std::vector<std::string>> table;
   report::Series bars_without{.name = "without body model", .style = report::Series::Style::kBars};

@@ -36,15 +36,121 @@ void AddPlateaus(report::Chart& c, const lab::ProgressReport& r) {
   if (r.real_plateau) c.vlines.push_back({*r.real_plateau, "real"});
 }
 
+std::vector<double> MeanCurve(const std::vector<lab::ProgressReport>& reports,
+                              std::vector<double> lab::ProgressReport::*curve) {
+  std::vector<double> mean;
+  for (const lab::ProgressReport& r : reports) {
+    const std::vector<double>& c = r.*curve;
+    if (mean.size() < c.size()) mean.resize(c.size(), 0.0);
+    for (std::size_t i = 0; i < c.size(); ++i) mean[i] += c[i] / static_cast<double>(reports.size());
+  }
+  return mean;
+}
+
+// The mean curves at a few sample counts, their peak and the mean of their last 20 samples.
+json CurveSummary(const std::vector<double>& real, const std::vector<double>& est) {
+  json j;
+  if (real.empty()) return j;
+  const std::size_t n = real.size();
+  for (std::size_t at : {20, 50, 100, 200, 400, 600, 800, 1000}) {
+    if (at <= n) j["at"][std::to_string(at)] = {{"real", real[at - 1]}, {"estimated", est[at - 1]}};
+  }
+  const auto peak = std::max_element(real.begin(), real.end());
+  j["real_peak"] = {{"sample", peak - real.begin() + 1}, {"value", *peak}};
+  const std::size_t tail = std::min<std::size_t>(20, n);
+  double last = 0, last_est = 0;
+  for (std::size_t i = n - tail; i < n; ++i) last += real[i], last_est += est[i];
+  last /= static_cast<double>(tail);
+  last_est /= static_cast<double>(tail);
+  j["real_last20"] = last;
+  j["estimated_last20"] = last_est;
+  return j;
+}
+
+// Mean over runs and goals of |estimated − real| precision after a few sample counts (issue 12:
+// ≤ 0.10 after 100 samples), and the mean signed difference (estimated − real).
+json EstimateError(const std::vector<lab::ProgressReport>& reports) {
+  json j;
+  for (std::size_t at : {20, 50, 100, 200, 400, 1000}) {
+    double abs_sum = 0, signed_sum = 0;
+    int n = 0;
+    for (const lab::ProgressReport& r : reports) {
+      if (r.real_by_goal.size() < at || r.estimated_by_goal.size() < at) continue;
+      for (std::size_t g = 0; g < r.real_by_goal[at - 1].size(); ++g) {
+        const double d = r.estimated_by_goal[at - 1][g] - r.real_by_goal[at - 1][g];
+        abs_sum += std::abs(d);
+        signed_sum += d;
+        ++n;
+      }
+    }
+    if (n > 0) j[std::to_string(at)] = {{"mean_abs", abs_sum / n}, {"mean_signed", signed_sum / n}};
+  }
+  return j;
+}
+
+std::string DiagnosisCsv(const std::vector<lab::ProgressReport>& reports) {
+  std::ostringstream csv;
+  csv << "run,sample,components,mixed_components,mixed_share,max_keys_per_component,goal,goal_spread_mm,estimated_map\n";
+  for (const lab::ProgressReport& r : reports) {
+    for (std::size_t i = 0; i < r.diagnosis.size(); ++i) {
+      const lab::ModelDiagnosis& d = r.diagnosis[i];
+      for (std::size_t g = 0; g < d.goal_spread_mm.size(); ++g) {
+        csv << r.run << "," << i + 1 << "," << d.components << "," << d.mixed_components << ","
+            << Fmt(d.mixed_share, 4) << "," << d.max_keys_per_component << "," << g + 1 << ","
+            << Fmt(d.goal_spread_mm[g], 4) << "," << Fmt(d.estimated_map[g], 4) << "\n";
+      }
+    }
+  }
+  return csv.str();
+}
+
+void AddDiagnosis(report::Document& doc, const std::vector<lab::ProgressReport>& reports) {
+  doc.Heading("Diagnosis (oracle-side: uses the keys the samples came from, which the robot never sees)");
+  const auto mean_of = [&](auto field) {
+    std::vector<double> mean;
+    for (const lab::ProgressReport& r : reports) {
+      if (mean.size() < r.diagnosis.size()) mean.resize(r.diagnosis.size(), 0.0);
+      for (std::size_t i = 0; i < r.diagnosis.size(); ++i)
+        mean[i] += field(r.diagnosis[i]) / static_cast<double>(reports.size());
+    }
+    return mean;
+  };
+  report::Chart comps{.title = "Components", .x_label = "samples", .y_label = "components"};
+  comps.series = {Curve("all", mean_of([](const lab::ModelDiagnosis& d) { return double(d.components); }), kEstimatedColor),
+                  Curve("mixing ≥ 2 keys", mean_of([](const lab::ModelDiagnosis& d) { return double(d.mixed_components); }), kRealColor)};
+  report::Chart share{.title = "Share of the samples in mixed components", .x_label = "samples", .y_label = "share"};
+  share.series = {Curve("mixed share", mean_of([](const lab::ModelDiagnosis& d) { return d.mixed_share; }), kRealColor)};
+  share.y_range = std::pair{0.0, 1.0};
+  report::Chart spread{.title = "Spread of p(X|S=g), mean over goals", .x_label = "samples", .y_label = "√trace Cov (mm)"};
+  spread.series = {Curve("spread", mean_of([](const lab::ModelDiagnosis& d) {
+    double s = 0;
+    for (double v : d.goal_spread_mm) s += v / static_cast<double>(d.goal_spread_mm.size());
+    return s;
+  }), kEstimatedColor)};
+  report::Chart map{.title = "Estimated precision by the MAP component's ŝ(x)", .x_label = "samples", .y_label = "precision"};
+  map.series = {Curve("MAP ŝ", mean_of([](const lab::ModelDiagnosis& d) {
+    double s = 0;
+    for (double v : d.estimated_map) s += v / static_cast<double>(d.estimated_map.size());
+    return s;
+  }), kEstimatedColor)};
+  map.y_range = std::pair{0.0, 1.0};
+  doc.FigureGrid({comps, share, spread, map}, 2,
+                 "Mean over the runs after every sample: components (a component is mixed when at least two keys hold ≥ " +
+                     Fmt(lab::kMixedKeyShare * 100, 0) + " % of its responsibility mass), the share of the samples' mass "
+                     "they hold, and how spread the robot's belief of where each goal sounds is (diagnosis.csv has each run and goal)",
+                 360, 260);
+}
+
 }  // namespace
 
 int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostream& err) {
   std::set<std::string> names = CommonOptionNames();
-  names.insert({"strategy", "window", "plateau-window", "threshold", "patience", "min-samples"});
+  names.insert({"strategy", "diagnose", "window", "plateau-window", "threshold", "patience", "min-samples"});
   const Options o(args, 2, names);
   lab::ExperimentOptions e = CommonOptions(o, io);
   if (!o.has("runs")) e.runs = kDefaultRuns;
   e.instrument.strategy = engine::ParseStrategy(o.get("strategy", "prior"));
+  e.diagnose = o.integer("diagnose", 0, 0, 1) == 1;
   lab::ProgressOptions po;
   po.window = static_cast<int>(o.integer("window", po.window, 2, kMaxWindow));
   po.plateau.window = static_cast<int>(o.integer("plateau-window", po.window, 2, kMaxWindow));
@@ -86,6 +192,7 @@ int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostrea
                          {"threshold", po.plateau.threshold},
                          {"patience", po.plateau.patience},
                          {"min_samples", po.plateau.min_samples}}}};
+  summary["config"]["learner"] = LearnerConfig(e);
   summary["wall_s"] = wall_s;
   summary["correlation_over"] =
       "samples 2..N (sample 1 has no slope); null where undefined (a constant curve)";
@@ -117,6 +224,8 @@ int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostrea
                                {"real_precision_at_estimated_plateau", NumberOrNull(real_at_stop)},
                                {"final_real", r.real_precision.back()},
                                {"final_estimated", r.estimated_precision.back()},
+                               {"final_real_by_goal", r.real_by_goal.empty() ? json::array() : json(r.real_by_goal.back())},
+                               {"final_estimated_by_goal", r.estimated_by_goal.empty() ? json::array() : json(r.estimated_by_goal.back())},
                                {"samples_to_target", r.samples_to_target}});
     table.push_back(
         {std::to_string(r.run), std::to_string(r.seed),
@@ -135,8 +244,13 @@ int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostrea
   summary["defined_correlations"] = correlations.size();
   table.push_back({"mean", "", report::FormatNumber(mean_corr), report::FormatNumber(mean_pcorr),
                    "", "", "", ""});
+  const std::vector<double> mean_real = MeanCurve(reports, &lab::ProgressReport::real_precision);
+  const std::vector<double> mean_est = MeanCurve(reports, &lab::ProgressReport::estimated_precision);
+  summary["mean_curve"] = CurveSummary(mean_real, mean_est);
+  summary["estimate_error"] = EstimateError(reports);
   io.Write((out / "curves.csv").string(), curves_csv.str());
   io.Write((out / "runs.csv").string(), runs_csv.str());
+  if (e.diagnose) io.Write((out / "diagnosis.csv").string(), DiagnosisCsv(reports));
 
   report::Document doc("Learning progress (paper Fig. 12): real against estimated precision");
   doc.Paragraph("Goals " + e.goals + " on the " + e.layout.name + " layout (" +
@@ -165,6 +279,14 @@ int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostrea
             table);
   doc.Paragraph("Pearson correlation over samples 2.." + std::to_string(e.samples) +
                 "; acceptance bar (issue 4): ≥ 0.5.");
+  doc.Heading("Mean over the runs");
+  {
+    report::Chart prec{.title = "Mean precision over runs and goals", .x_label = "samples", .y_label = "precision"};
+    prec.series = {Curve("real (oracle)", mean_real, kRealColor), Curve("estimated (model)", mean_est, kEstimatedColor)};
+    prec.y_range = std::pair{0.0, 1.0};
+    doc.FigureGrid({prec}, 1, "Mean of the " + std::to_string(reports.size()) + " runs' curves", 640, 300);
+  }
+  if (e.diagnose) AddDiagnosis(doc, reports);
   for (const lab::ProgressReport& r : reports) {
     doc.Heading("Run " + std::to_string(r.run) + " (seed " + std::to_string(r.seed) + ")");
     report::Chart prec{

@@ -151,6 +151,7 @@ int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostre
                        {"budget_candidates", e.instrument.candidates},
                        {"eval_draws", e.eval_draws},
                        {"jobs", e.jobs}};
+  summary["config"]["learner"] = LearnerConfig(e);
   summary["wall_s"] = wall_s;
   std::vector<std::vector<std::string>> stage_table;
   for (std::size_t si = 0; si < stages.size(); ++si) {

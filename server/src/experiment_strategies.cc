@@ -51,6 +51,7 @@ int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostr
   summary["config"] = {{"runs", e.runs}, {"samples", e.samples}, {"seed", e.seed}, {"layout", e.layout.name},
                        {"timbre", sim::TimbreName(e.timbre)}, {"goals", e.goals}, {"budget_candidates", e.instrument.candidates},
                        {"eval_draws", e.eval_draws}, {"jobs", e.jobs}, {"target_precision", e.target_precision}};
+  summary["config"]["learner"] = LearnerConfig(e);
   summary["wall_s"] = wall_s;
   summary["censoring"] = "a run that never reaches the target counts as samples + 1";
   report::Document doc("Strategies (paper Fig. 6): samples needed to reach " + Fmt(100 * e.target_precision) + " % precision");

@@ -112,6 +112,17 @@ TEST(EntropyScorer, PredictedSoundMatchesConditionalMode) {
     EXPECT_LT((fast - reference::PredictSound(mix, s.x_dims, x)).norm(), 1e-9);
     EXPECT_LT((fast - PredictOutput(mix, s.x_dims, x)).norm(), 1e-9);
   }
+  // The literal arg max (highest conditional peak) agrees with its own reference too.
+  EntropyScorer peak(s.model, s.x_dims, s.goals, {}, SoundPrediction::kHighestPeak);
+  int differ = 0;
+  for (int t = 0; t < 50; ++t) {
+    const Vector x = UniformIn(s.workspace, rng);
+    const Vector fast = peak.PredictSound(x);
+    EXPECT_LT((fast - reference::PredictSound(mix, s.x_dims, x, SoundPrediction::kHighestPeak)).norm(), 1e-9);
+    EXPECT_LT((fast - PredictOutput(mix, s.x_dims, x, SoundPrediction::kHighestPeak)).norm(), 1e-9);
+    differ += (fast - scorer.PredictSound(x)).norm() > 1e-9;
+  }
+  std::cout << "the two rules of ŝ(x) differ at " << differ << " of 50 positions\n";
 }
 
 TEST(EntropyScorer, ScreeningSkipsFarComponents) {

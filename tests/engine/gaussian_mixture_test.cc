@@ -178,6 +178,31 @@ TEST(NormalizeLogWeights, RejectsDegenerateInput) {
   EXPECT_THROW(NormalizeLogWeights(std::vector<double>{inf}), std::invalid_argument);
 }
 
+// Issue 12's cause: §IV-A's linear map squeezes the whole spread of log-likelihoods into K
+// decades. Once one component is far below the rest (tight components put thousands of nats
+// between the best and the worst match of a goal), a component 50 nats below the best gets
+// nearly the best's weight, and p(X|S=g) spreads over keys that do not sound like g. The clamped
+// map keeps Bayes' contrast inside K decades and floors the rest at 10^−K.
+TEST(NormalizeLogWeights, ClampedRangeKeepsTheContrastThatOneFarComponentErases) {
+  const std::vector<double> a = {0.0, -50.0, -5000.0};
+  const std::vector<double> linear = NormalizeLogWeights(a, {.mapping = WeightMapping::kCompressedRange});
+  const double k = 10 * std::numbers::ln10;
+  EXPECT_NEAR(linear[1] / linear[0], std::exp(-50.0 * k / 5000.0), 1e-12);  // 0.79: nearly the best's
+  const std::vector<double> clamped = NormalizeLogWeights(a, {.mapping = WeightMapping::kClampedRange});
+  EXPECT_NEAR(clamped[1] / clamped[0], 1e-10, 1e-22);  // 50 nats > 10 decades: at the floor
+  EXPECT_NEAR(clamped[2] / clamped[0], 1e-10, 1e-22);
+  // Inside the range the clamped map is Bayes.
+  const std::vector<double> b = {0.0, -5.0, -5000.0};
+  const std::vector<double> near = NormalizeLogWeights(b, {.mapping = WeightMapping::kClampedRange});
+  EXPECT_NEAR(near[1] / near[0], std::exp(-5.0), 1e-12);
+  double sum = 0;
+  for (double w : near) sum += w;
+  EXPECT_NEAR(sum, 1.0, 1e-12);
+  // −∞ still gets weight 0.
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(NormalizeLogWeights(std::vector<double>{0.0, -inf}, {.mapping = WeightMapping::kClampedRange})[1], 0.0);
+}
+
 TEST(ApproximateMode, FindsTheHighestPeak) {
   GaussianMixture g;
   g.weights = {0.7, 0.3};
@@ -193,6 +218,30 @@ TEST(ApproximateMode, FindsTheHighestPeak) {
     }
   }
   EXPECT_NEAR(ApproximateMode(g)[0], best_x, 2e-3);
+}
+
+// ŝ(x) of eq. (4): a component whose outputs are tight peaks so high that, read literally as the
+// arg max of p(S|x), it wins where another component is far more probable; the most responsible
+// component's mean is the sound the robot should expect there.
+TEST(PredictOutput, MostResponsibleIgnoresHowTightAFarComponentIs) {
+  GaussianMixture g;
+  g.weights = {0.5, 0.5};
+  // [x, s]: component 0 at x = 0 with a broad s around 1; component 1 at x = 3 (3 σ away) with
+  // s tight around 5.
+  Matrix broad = Matrix::Zero(2, 2), tight = Matrix::Zero(2, 2);
+  broad.diagonal() << 1.0, 0.25;
+  tight.diagonal() << 1.0, 1e-8;
+  g.components = {Gaussian::FromCovariance((Vector(2) << 0.0, 1.0).finished(), broad),
+                  Gaussian::FromCovariance((Vector(2) << 3.0, 5.0).finished(), tight)};
+  const Vector x = Vector::Constant(1, 0.0);
+  // P(c=1 | x=0) = e^{-4.5} / (1 + e^{-4.5}) ≈ 0.011, but its peak is 5000× higher.
+  EXPECT_NEAR(PredictOutput(g, {0}, x, SoundPrediction::kMostResponsible)[0], 1.0, 1e-12);
+  EXPECT_NEAR(PredictOutput(g, {0}, x, SoundPrediction::kHighestPeak)[0], 5.0, 1e-12);
+  // Far on component 1's side both rules agree.
+  EXPECT_NEAR(PredictOutput(g, {0}, Vector::Constant(1, 3.0))[0], 5.0, 1e-12);
+  const GaussianMixture c = Condition(g, {0}, x, WeightOptions{.mapping = WeightMapping::kPosterior});
+  EXPECT_NEAR(c.weights[1], std::exp(-4.5) / (1 + std::exp(-4.5)), 1e-12);
+  EXPECT_EQ(MostWeightedMean(c), c.components[0].mean);
 }
 
 TEST(Condition, RejectsBadArguments) {

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <iostream>
+#include <set>
 
 #include "notereach/lab/experiments.h"
 
@@ -12,6 +14,69 @@ namespace {
 std::shared_ptr<const BagOfFeatures> Bof() {
   static const auto bof = LearnWorldBof(WorldOptions{});
   return bof;
+}
+
+// Runs of different experiment seeds must not share worlds: with seed + run, seed 2's run r was
+// seed 1's run r + 1.
+TEST(RunSeed, NoTwoSeedRunPairsShareAWorld) {
+  std::set<std::uint64_t> seen;
+  for (std::uint64_t seed = 0; seed < 300; ++seed)
+    for (int run = 0; run < 300; ++run) EXPECT_TRUE(seen.insert(RunSeed(seed, run)).second) << seed << "," << run;
+  EXPECT_NE(RunSeed(2, 0), RunSeed(1, 1));
+  EXPECT_EQ(RunSeed(7, 3), RunSeed(7, 3));
+  EXPECT_THROW(RunSeed(1, -1), std::invalid_argument);
+  // Neighbouring runs differ in about half their bits (a mix, not an offset).
+  int bits = 0;
+  for (int run = 0; run < 100; ++run) bits += std::popcount(RunSeed(5, run) ^ RunSeed(5, run + 1));
+  EXPECT_NEAR(bits / 100.0, 32, 3);
+}
+
+// Issue 12's cause: two keys of one note whose lengths differ (F:0.5 and F:1, one above the
+// other) differ in S only by the IOI. With the fixed scales of before (BoF 0.3, IOI 0.15 s) the
+// second key's first sample lay at d² ≈ 11 + a few for x from the first key's component, inside
+// χ²_D(0.95) ≈ 33–35, and the two keys shared one component for good. At the default scales
+// (σ_S from ε) each key has components of its own.
+TEST(InstrumentLearner, KeysOfOneNoteWithOtherLengthsDoNotShareAComponent) {
+  SimWorld world(WorldOptions{}, Bof());
+  const sim::Layout& layout = world.oracle().layout();
+  std::vector<Eigen::VectorXd> goals;
+  for (const HeardEvent& h : world.Listen(sim::ParseSequence("C:0.5 F:0.5 D:0.5 E:1"))) goals.push_back(h.sound);
+  ASSERT_EQ(goals.size(), 4u);
+  const sim::Sound a{"F", 0.5}, b{"F", 1.0};
+  const int key_a = world.oracle().KeysFor(a).at(0), key_b = world.oracle().KeysFor(b).at(0);
+  std::mt19937_64 rng(5);
+  std::vector<sim::Sound> sequence;
+  std::vector<int> keys;
+  for (int i = 0; i < 60; ++i) {
+    const bool first = std::bernoulli_distribution(0.5)(rng);
+    sequence.push_back(first ? a : b);
+    keys.push_back(first ? key_a : key_b);
+  }
+  const std::vector<HeardEvent> heard = world.Listen(sequence);
+  ASSERT_EQ(heard.size(), sequence.size());
+  std::vector<Eigen::VectorXd> samples;
+  for (std::size_t i = 0; i < heard.size(); ++i) {
+    const sim::Key& k = layout.keys[static_cast<std::size_t>(keys[i])];
+    const Eigen::Vector2d x(std::uniform_real_distribution<double>(k.x0_m + 0.002, k.x1_m - 0.002)(rng),
+                            std::uniform_real_distribution<double>(k.y0_m + 0.002, k.y1_m - 0.002)(rng));
+    Eigen::VectorXd z(2 + heard[i].sound.size());
+    z << x, heard[i].sound;
+    samples.push_back(z);
+  }
+  auto mixed = [&](SoundScale scale) {
+    InstrumentOptions o;
+    o.sound_scale = scale;
+    InstrumentLearner learner(goals, layout, o);
+    for (const Eigen::VectorXd& z : samples) learner.AddSample(z.head<2>(), z.tail(z.size() - 2));
+    std::mt19937_64 r(1);
+    const ModelDiagnosis d = DiagnoseModel(learner, samples, keys, 10, r);
+    std::cout << (scale == SoundScale::kFixed ? "fixed" : "from goals") << " scales: " << d.components
+              << " components, " << d.mixed_components << " mixing both keys (" << d.mixed_share
+              << " of the samples)\n";
+    return d.mixed_components;
+  };
+  EXPECT_GT(mixed(SoundScale::kFixed), 0);  // the old learner: the cause, reproduced
+  EXPECT_EQ(mixed(SoundScale::kFromGoals), 0);
 }
 
 TEST(SimWorld, EventsFollowTheObjectAndPerceptionIsOneStepBehind) {

@@ -26,7 +26,7 @@ TEST(Snapshots, RealPrecisionGrowsFromTheFirstStageToTheLast) {
   ASSERT_EQ(runs.size(), 3u);
   double first = 0, last = 0;
   for (const SnapshotRun& r : runs) {
-    EXPECT_EQ(r.seed, o.seed + static_cast<std::uint64_t>(r.run));
+    EXPECT_EQ(r.seed, RunSeed(o.seed, r.run));
     ASSERT_EQ(r.stages.size(), 3u);  // sorted, duplicates dropped
     EXPECT_EQ(r.stages[0].samples, 8);
     EXPECT_EQ(r.stages[1].samples, 25);

@@ -33,7 +33,8 @@ class EntropyScorer {
   /// Throws std::invalid_argument if the model is empty, x_dims are invalid or not ascending,
   /// or a goal has the wrong size or non-finite entries. Copies what it needs from `model`.
   EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::vector<Vector> goals,
-                WeightOptions weights = {});
+                WeightOptions weights = {},
+                SoundPrediction prediction = SoundPrediction::kMostResponsible);
 
   /// H̄(X|S=G) of the model as it is.
   double entropy() const { return entropy_; }
@@ -81,6 +82,7 @@ class EntropyScorer {
   int dim_x_ = 0, dim_s_ = 0, dim_ = 0;
   std::vector<Vector> goals_;
   WeightOptions weights_;
+  SoundPrediction prediction_ = SoundPrediction::kMostResponsible;
   IncrementalGmmOptions options_;
   double novelty_threshold_ = 0;
   std::int64_t num_samples_ = 0;
@@ -90,7 +92,7 @@ class EntropyScorer {
   Vector init_var_;
   double new_log_det_ = 0, new_h_ = 0, new_log_det_s_ = 0;
   // Scratch.
-  std::vector<double> d2x_, upper_, exact_d2_, log_p_, gamma_;
+  std::vector<double> d2x_, upper_, log_resp_, exact_d2_, log_p_, gamma_;
   std::vector<char> exact_known_;
   Matrix terms_a_;  // (N+1) × |G|
   std::vector<double> terms_h_, terms_support_, weights_scratch_, log_w_scratch_;
@@ -131,6 +133,8 @@ struct SelectionOptions {
   /// Keep at most this many scored candidates (positions and scores) in the result, for display.
   int keep_candidates = 0;
   WeightOptions weights;
+  /// ŝ(x) of the simulated update (x, ŝ(x)).
+  SoundPrediction prediction = SoundPrediction::kMostResponsible;
 };
 
 struct Selection {
@@ -169,7 +173,8 @@ struct FilteredPositions {
 FilteredPositions SampleFilteredPositions(const IncrementalGmm& model, const Indices& x_dims,
                                           const Vector& sound, int n, double epsilon,
                                           int max_draws, std::mt19937_64& rng,
-                                          const WeightOptions& weights = {});
+                                          const WeightOptions& weights = {},
+                                          SoundPrediction prediction = SoundPrediction::kMostResponsible);
 
 /// Algorithm 1: chooses the next position to explore. Scores candidates until the budget runs
 /// out, then picks one by softmax over scores with the given temperature (Gumbel-max, so no

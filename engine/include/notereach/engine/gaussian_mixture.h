@@ -53,6 +53,12 @@ enum class WeightMapping {
   /// highest span at most `range_decades` orders of magnitude ([−K, 0] in log₁₀), then mapped back
   /// and normalised. Order is kept; only the spread is compressed.
   kCompressedRange,
+  /// Bayes weights floored at `range_decades` orders of magnitude below the largest: no weight is
+  /// more than K decades from the best (the §IV-A bound), but, unlike the linear map, one
+  /// component far below the rest does not pull the others up to the best's level. (With tight
+  /// components the spread of log-likelihoods reaches thousands of nats, and the linear map made
+  /// a component 50 nats below the best nearly as likely as the best.)
+  kClampedRange,
 };
 
 struct WeightOptions {
@@ -100,8 +106,25 @@ GaussianMixture Condition(const GaussianMixture& gmm, const Indices& given,
 /// πₖ 𝒩(μₖ|μₖ,Σₖ) = πₖ (2π)^{−D/2} |Σₖ|^{−½} is highest. Exact when components do not overlap.
 Vector ApproximateMode(const GaussianMixture& gmm);
 
-/// ŝ(x) of eq. (4): ApproximateMode(p(T | G = g)) with Bayes (kPosterior) weights.
-Vector PredictOutput(const GaussianMixture& gmm, const Indices& given, const Vector& given_values);
+/// How ŝ(x) of eq. (4) picks the predicted output of a conditional mixture p(T | G = g).
+enum class SoundPrediction {
+  /// The conditional mean of the component most responsible for g (the largest Bayes weight
+  /// P(c | G = g)): the most probable sound class. Default: it does not depend on how tight a
+  /// component's output is.
+  kMostResponsible,
+  /// ApproximateMode: the conditional mean of the component whose conditional density peaks
+  /// highest (eq. 4 read literally). Its peak grows as |Σ_T|G|^{−½}, so a component whose outputs
+  /// are tight (a sound heard often) wins far from where it was learnt: with 21 sound dimensions
+  /// at the variance floor it outweighs a fresh component even ~10 σ_X away.
+  kHighestPeak,
+};
+
+/// The mean of the component of largest weight (ties: the first).
+Vector MostWeightedMean(const GaussianMixture& gmm);
+
+/// ŝ(x) of eq. (4) on p(T | G = g) with Bayes (kPosterior) weights, as `rule` says.
+Vector PredictOutput(const GaussianMixture& gmm, const Indices& given, const Vector& given_values,
+                     SoundPrediction rule = SoundPrediction::kMostResponsible);
 
 /// Upper bound of the differential entropy, eq. (13) (Huber et al. 2008):
 /// H ≤ Σₖ ωₖ (−log ωₖ + ½ log((2πe)^D |Σₖ|)). Equals H for a single Gaussian.

@@ -24,7 +24,8 @@ double EntropyAfterUpdate(const IncrementalGmm& model, const Indices& x_dims,
 
 /// ŝ(x) from the covariances: the conditional mean of S of the component with the highest
 /// conditional peak wₖ(x) |Σ_S|X,ₖ|^{−½}, with Σ_XX inverted explicitly.
-Vector PredictSound(const GaussianMixture& gmm, const Indices& x_dims, const Vector& x);
+Vector PredictSound(const GaussianMixture& gmm, const Indices& x_dims, const Vector& x,
+                    SoundPrediction rule = SoundPrediction::kMostResponsible);
 
 /// Conditional mixture p(T|G=g) by the textbook formulas with explicit inversion of Σ_GG.
 GaussianMixture Condition(const GaussianMixture& gmm, const Indices& given, const Vector& values,

@@ -28,7 +28,29 @@ struct ExperimentOptions {
   int jobs = 2;
   /// Precision that counts as "reached" (paper: 60 %).
   double target_precision = 0.6;
+  /// Records a ModelDiagnosis after every sample (oracle-side, for diagnosis only; slower).
+  bool diagnose = false;
 };
+
+/// Oracle-side diagnosis of the instrument model after one sample, FOR DIAGNOSIS ONLY: it uses the
+/// keys the samples really came from, which the robot never sees. Every sample learnt so far is
+/// given its responsibilities under the current model; a component's key mass is the sum of the
+/// responsibilities of the samples of each key.
+struct ModelDiagnosis {
+  int components = 0;
+  /// Components whose key mass has at least two keys with ≥ kMixedKeyShare of it each.
+  int mixed_components = 0;
+  /// Share of all samples' responsibility mass held by mixed components.
+  double mixed_share = 0;
+  /// Most keys holding ≥ kMixedKeyShare of one component's mass.
+  int max_keys_per_component = 0;
+  /// Per goal: the spread of p(X|S=g), √(trace Cov) of its draws, in mm.
+  std::vector<double> goal_spread_mm;
+  /// Per goal: the estimated precision (§IV-D) when ŝ(x) is the conditional mean of the component
+  /// most responsible for x (MAP component) instead of the one with the highest conditional peak.
+  std::vector<double> estimated_map;
+};
+inline constexpr double kMixedKeyShare = 0.1;
 
 /// One exploration run: mean real precision over the goals after every sample.
 struct PrecisionRun {
@@ -38,9 +60,21 @@ struct PrecisionRun {
   std::vector<double> real_precision;       ///< index i: after i+1 samples
   std::vector<double> estimated_precision;  ///< same, from the model alone (§IV-D); may be empty
   int samples_to_target = -1;               ///< first sample count with precision ≥ target; −1: never
+  std::vector<ModelDiagnosis> diagnosis;    ///< with ExperimentOptions::diagnose, one per sample
+  /// Per goal after every sample ([sample][goal]); estimated only where estimated_precision is.
+  std::vector<std::vector<double>> real_by_goal, estimated_by_goal;
 };
 
-/// Run r of an experiment before any exploration: its world (seed + r), the demonstration as
+/// The oracle-side diagnosis of `learner`'s model given every sample learnt so far (positions,
+/// what they sounded like and where) — see ModelDiagnosis. `draws` draws of p(X|S=g) per goal.
+ModelDiagnosis DiagnoseModel(const InstrumentLearner& learner, const std::vector<Eigen::VectorXd>& samples,
+                             const std::vector<int>& sample_keys, int draws, std::mt19937_64& rng);
+
+/// The world seed of run `run` of an experiment with seed `seed`: SplitMix64 of the pair, so that no
+/// two (seed, run) pairs share a world (with seed + run, seed 2's run 0 was seed 1's run 1).
+std::uint64_t RunSeed(std::uint64_t seed, int run);
+
+/// Run r of an experiment before any exploration: its world (RunSeed(seed, r)), the demonstration as
 /// heard there, and an instrument learner with those goals and `strategy`. Throws
 /// std::runtime_error if the demonstration is not heard as one event per note.
 struct RunSetup {
@@ -56,7 +90,7 @@ RunSetup SetUpRun(const ExperimentOptions& options, int run, engine::Strategy st
 /// reaches of body learning, and test targets). `learner` must outlive the function.
 std::function<Eigen::Vector2d(std::mt19937_64&)> GoalRegionTargets(const InstrumentLearner& learner);
 
-/// Fig. 6: every strategy × `runs` runs; run r of every strategy uses world seed seed + r
+/// Fig. 6: every strategy × `runs` runs; run r of every strategy uses world seed RunSeed(seed, r)
 /// (same arm, same touch noise stream, same BoF model), so strategies are compared pairwise.
 std::vector<PrecisionRun> RunStrategies(const ExperimentOptions& options, const std::vector<engine::Strategy>& strategies,
                                         const ProgressFn& progress = {});

@@ -13,6 +13,19 @@
 
 namespace notereach::lab {
 
+/// How a new component of the instrument model is scaled in S.
+enum class SoundScale {
+  /// Every S dimension gets σ_S = ε / √χ²_D(q) (ε of eqs. 5–6, D = 2 + |S|, q the novelty
+  /// quantile): at its own position a fresh component's novelty region in S is the ε-ball, so a
+  /// sample whose sound the robot would not call the same (err ≥ ε) starts a component of its own
+  /// instead of joining it. Default.
+  kFromGoals,
+  /// scale_bof for each BoF entry and kIoiWeight · scale_ioi_s for the IOI, whatever the goals
+  /// (before issue 12: two keys of one note whose lengths differ by 0.5 s were 3.3 σ apart in
+  /// the IOI, d² ≈ 11 + a few for x, far inside χ²₂₃(0.95) ≈ 35, and shared one component).
+  kFixed,
+};
+
 /// How the instrument model M_INST = p(X, S) is learnt and explored (paper §III-D, §III-F, §IV-A).
 /// X is the touch position in the keyboard frame the table reports (metres);
 /// S = [BoF, kIoiWeight · IOI] (bag_of_features.h).
@@ -26,8 +39,14 @@ struct InstrumentOptions {
   double think_s = 0.05;
   /// Softmax temperature of Algorithm 1 (nats).
   double temperature = 0.01;
-  engine::WeightOptions weights;
-  /// Initial standard deviations of a new component: position (m), each BoF entry, IOI (s).
+  /// Weights of p(X|S=g). Default kClampedRange (issue 12): §IV-A's linear map (kCompressedRange)
+  /// flattened p(X|S=g) over other keys once tight components had spread the log-likelihoods
+  /// over thousands of nats, and real precision fell as data grew.
+  engine::WeightOptions weights{.mapping = engine::WeightMapping::kClampedRange};
+  /// How a new component's sound scale is set (see SoundScale).
+  SoundScale sound_scale = SoundScale::kFromGoals;
+  /// Initial standard deviations of a new component: position (m), and with SoundScale::kFixed
+  /// each BoF entry and the IOI (s).
   double scale_x_m = 0.015;
   double scale_bof = 0.3;
   double scale_ioi_s = 0.15;  // in seconds (×kIoiWeight in S)
@@ -39,6 +58,8 @@ struct InstrumentOptions {
   double reach_margin_s = 0.05;
   /// ε of eqs. (5)–(6) as a fraction of the smallest distance between two different goals.
   double epsilon_fraction = 0.5;
+  /// ŝ(x) of eq. (4) (exploration's simulated updates, the estimated precision, imitation).
+  engine::SoundPrediction sound_prediction = engine::SoundPrediction::kMostResponsible;
   /// Ends exploration by itself once learning has converged (paper §IV-D, Fig. 12): after every
   /// sample the mean estimated precision over the goals (`plateau_draws` draws per goal) is fed
   /// to an engine::PlateauDetector, and Explore stops at its plateau (or at the sample cap).
@@ -73,6 +94,9 @@ class InstrumentLearner {
   std::optional<int> IdentifyGoal(const Eigen::VectorXd& sound) const;
 
   const engine::IncrementalGmm& model() const { return model_; }
+  /// ε of eqs. (5)–(6) for these goals: epsilon_fraction × the smallest distance between two
+  /// different goals (goals closer than 0.05 are one note heard twice); 0.3 for a single goal.
+  static double Epsilon(const std::vector<Eigen::VectorXd>& goals, double epsilon_fraction);
   const std::vector<Eigen::VectorXd>& goals() const { return goals_; }
   const engine::Box& workspace() const { return box_; }
   double epsilon() const { return epsilon_; }
@@ -82,8 +106,8 @@ class InstrumentLearner {
   InstrumentOptions options_;
   std::vector<Eigen::VectorXd> goals_;
   engine::Box box_;
-  engine::IncrementalGmm model_;
   double epsilon_ = 0;
+  engine::IncrementalGmm model_;
 };
 
 /// One sample of the exploration: where the robot touched and what it heard.

@@ -32,11 +32,11 @@ struct Snapshot {
 /// One exploration run with its snapshots.
 struct SnapshotRun {
   int run = 0;
-  std::uint64_t seed = 0;        ///< World seed (options.seed + run).
+  std::uint64_t seed = 0;        ///< World seed (RunSeed(options.seed, run)).
   std::vector<Snapshot> stages;  ///< Ascending sample counts.
 };
 
-/// Figs. 7/8: `options.runs` runs (run r uses world seed options.seed + r, as RunStrategies) of
+/// Figs. 7/8: `options.runs` runs (run r uses world seed RunSeed(options.seed, r), as RunStrategies) of
 /// strategy options.instrument.strategy on options.layout, each exploring max(stages) samples
 /// (options.samples is not used) and snapshotting the model when the sample count reaches a
 /// stage: `draws_per_goal` positions of p(X|S=g) per goal, the estimated and the real precision.
@@ -77,13 +77,16 @@ struct ProgressReport {
   /// The same detector on the oracle's curve, for comparison.
   std::optional<int> real_plateau;
   int samples_to_target = -1;  ///< First sample count with real precision ≥ target; −1: never.
+  std::vector<ModelDiagnosis> diagnosis;  ///< With ExperimentOptions::diagnose (oracle-side).
+  /// Per goal after every sample ([sample][goal]).
+  std::vector<std::vector<double>> real_by_goal, estimated_by_goal;
 };
 
 /// Derivatives, correlations and plateaus of one RunProgress result. Throws std::invalid_argument
 /// if the run has no estimated curve or the curves differ in length, or as Validate.
 ProgressReport MakeProgressReport(const PrecisionRun& run, const ProgressOptions& options = {});
 
-/// `options.runs` runs of RunProgress (run r: world seed options.seed + r) on options.jobs
+/// `options.runs` runs of RunProgress (run r: world seed RunSeed(options.seed, r)) on options.jobs
 /// threads, each made into a ProgressReport. Deterministic whatever options.jobs. Throws as
 /// RunProgress and MakeProgressReport, and on runs/samples/jobs < 1.
 std::vector<ProgressReport> RunProgressReports(const ExperimentOptions& options,

@@ -311,7 +311,7 @@ TEST_F(NetHardeningTest, AnotherAddressIsServedDuringAOneAddressFlood) {
   EXPECT_EQ(served, 10);
   HttpClient other(port(), "127.0.0.3");
   const json m = Metrics(other);
-  EXPECT_LE(m["connections"]["open"].get<int>(), 64 + 11);  // the flood's 64, closing clients, this one
+  EXPECT_LE(m["connections"]["open"].get<int>(), net::Limits{}.max_connections_per_address + 11);  // the flood's share, closing clients, this one
   // (Most of) the rest were refused at once: a few may have found a flood slot freed by the
   // first-byte timeout on a slow (sanitizer) build.
   EXPECT_GE(m["connections"]["rejected_per_address"].get<int>(), 900);

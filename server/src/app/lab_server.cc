@@ -434,13 +434,17 @@ net::Router LabServer::BuildRouter() {
     return JsonResponse(200, {{"sessions", std::move(list)}});
   });
   router.Add("GET", "/api/v1/sessions/{id}", [this](Request& r) {
-    auto [session, role] = Authorize(r, Role::kObserver);
+    auto authorized = Authorize(r, Role::kObserver);  // not a structured binding: clang 14 cannot capture one
+    auto& session = authorized.first;
+    [[maybe_unused]] auto& role = authorized.second;
     json j = session->Describe();
     j["role"] = role == Role::kInstructor ? "instructor" : "observer";
     return JsonResponse(200, j);
   });
   router.Add("DELETE", "/api/v1/sessions/{id}", [this](Request& r) {
-    auto [session, role] = Authorize(r, Role::kInstructor);
+    auto authorized = Authorize(r, Role::kInstructor);  // not a structured binding: clang 14 cannot capture one
+    auto& session = authorized.first;
+    [[maybe_unused]] auto& role = authorized.second;
     session->Shutdown();
     store_->DeleteSession(session->id());
     std::vector<std::shared_ptr<net::WsConnection>> closing;
@@ -461,7 +465,9 @@ net::Router LabServer::BuildRouter() {
     return resp;
   });
   router.Add("POST", "/api/v1/sessions/{id}/demonstration", [this, depth](Request& r) {
-    auto [session, role] = Authorize(r, Role::kInstructor);
+    auto authorized = Authorize(r, Role::kInstructor);  // not a structured binding: clang 14 cannot capture one
+    auto& session = authorized.first;
+    [[maybe_unused]] auto& role = authorized.second;
     const auto notes = DemonstrationNotes(BodyObject(r, depth));
     RequireWritable();
     // Rendering and perceiving take seconds: the session's worker does it (202); the result is
@@ -475,18 +481,24 @@ net::Router LabServer::BuildRouter() {
     return resp;
   });
   router.Add("GET", "/api/v1/sessions/{id}/demonstration", [this](Request& r) {
-    auto [session, role] = Authorize(r, Role::kObserver);
+    auto authorized = Authorize(r, Role::kObserver);  // not a structured binding: clang 14 cannot capture one
+    auto& session = authorized.first;
+    [[maybe_unused]] auto& role = authorized.second;
     return Guard([&] { return JsonResponse(200, session->DescribeDemonstration()); });
   });
   router.Add("GET", "/api/v1/sessions/{id}/demonstration.wav", [this](Request& r) {
-    auto [session, role] = Authorize(r, Role::kObserver);
+    auto authorized = Authorize(r, Role::kObserver);  // not a structured binding: clang 14 cannot capture one
+    auto& session = authorized.first;
+    [[maybe_unused]] auto& role = authorized.second;
     Response resp;
     resp.content_type = "audio/wav";
     resp.body = Guard([&] { return session->DemonstrationWav(); });
     return resp;
   });
   router.Add("POST", "/api/v1/sessions/{id}/explore", [this, depth](Request& r) {
-    auto [session, role] = Authorize(r, Role::kInstructor);
+    auto authorized = Authorize(r, Role::kInstructor);  // not a structured binding: clang 14 cannot capture one
+    auto& session = authorized.first;
+    [[maybe_unused]] auto& role = authorized.second;
     const json body = BodyObject(r, depth);
     OnlyFields(body, {"strategy", "samples", "budget_ms", "candidates", "stop_on_plateau"});
     if (body.contains("budget_ms") && body.contains("candidates")) {
@@ -506,7 +518,9 @@ net::Router LabServer::BuildRouter() {
     return JsonResponse(202, {{"job", "explore"}, {"phase", "exploring"}, {"total", e.samples}});
   });
   router.Add("POST", "/api/v1/sessions/{id}/body", [this, depth](Request& r) {
-    auto [session, role] = Authorize(r, Role::kInstructor);
+    auto authorized = Authorize(r, Role::kInstructor);  // not a structured binding: clang 14 cannot capture one
+    auto& session = authorized.first;
+    [[maybe_unused]] auto& role = authorized.second;
     const json body = BodyObject(r, depth);
     OnlyFields(body, {"reaches"});
     const int reaches = static_cast<int>(IntField(body, "reaches", 100, 1, options_.session_limits.max_reaches_per_job));
@@ -518,7 +532,9 @@ net::Router LabServer::BuildRouter() {
     return JsonResponse(202, {{"job", "body"}, {"phase", "body"}, {"total", reaches}});
   });
   router.Add("POST", "/api/v1/sessions/{id}/imitate", [this, depth](Request& r) {
-    auto [session, role] = Authorize(r, Role::kInstructor);
+    auto authorized = Authorize(r, Role::kInstructor);  // not a structured binding: clang 14 cannot capture one
+    auto& session = authorized.first;
+    [[maybe_unused]] auto& role = authorized.second;
     const json body = BodyObject(r, depth);
     OnlyFields(body, {"repetitions", "use_body_model"});
     const int reps = static_cast<int>(IntField(body, "repetitions", 10, 1, options_.session_limits.max_repetitions_per_job));
@@ -531,7 +547,9 @@ net::Router LabServer::BuildRouter() {
     return JsonResponse(202, {{"job", "imitate"}, {"phase", "imitating"}, {"repetitions", reps}});
   });
   router.Add("POST", "/api/v1/sessions/{id}/stop", [this, depth](Request& r) {
-    auto [session, role] = Authorize(r, Role::kInstructor);
+    auto authorized = Authorize(r, Role::kInstructor);  // not a structured binding: clang 14 cannot capture one
+    auto& session = authorized.first;
+    [[maybe_unused]] auto& role = authorized.second;
     OnlyFields(BodyObject(r, depth), {});
     session->Stop();
     json j = session->Describe();
@@ -539,7 +557,9 @@ net::Router LabServer::BuildRouter() {
     return JsonResponse(200, j);
   });
   router.Add("GET", "/api/v1/sessions/{id}/evaluation", [this](Request& r) {
-    auto [session, role] = Authorize(r, Role::kObserver);
+    auto authorized = Authorize(r, Role::kObserver);  // not a structured binding: clang 14 cannot capture one
+    auto& session = authorized.first;
+    [[maybe_unused]] auto& role = authorized.second;
     // Self-evaluation simulates the planner (seconds): computed on the pool, never here. The last
     // one is served meanwhile ("current": false); before the first, 202 and Retry-After.
     bool current = false;
@@ -562,18 +582,24 @@ net::Router LabServer::BuildRouter() {
     return JsonResponse(200, e);
   });
   router.Add("GET", "/api/v1/sessions/{id}/curves", [this](Request& r) {
-    auto [session, role] = Authorize(r, Role::kObserver);
+    auto authorized = Authorize(r, Role::kObserver);  // not a structured binding: clang 14 cannot capture one
+    auto& session = authorized.first;
+    [[maybe_unused]] auto& role = authorized.second;
     return JsonResponse(200, session->Curves());
   });
   router.Add("GET", "/api/v1/sessions/{id}/model/instrument/samples", [this](Request& r) {
-    auto [session, role] = Authorize(r, Role::kObserver);
+    auto authorized = Authorize(r, Role::kObserver);  // not a structured binding: clang 14 cannot capture one
+    auto& session = authorized.first;
+    [[maybe_unused]] auto& role = authorized.second;
     const int goal = static_cast<int>(QueryInt(r, "goal", 0, 0, 1000));
     const int n = static_cast<int>(QueryInt(r, "n", 1000, 1, kMaxGoalDraws));
     return Guard([&] { return JsonResponse(200, session->GoalSamples(goal, n)); });
   });
   auto pages = [this](const char* kind, const char* field) {
     return [this, kind, field](Request& r) {
-      auto [session, role] = Authorize(r, Role::kObserver);
+      auto authorized = Authorize(r, Role::kObserver);  // not a structured binding: clang 14 cannot capture one
+      auto& session = authorized.first;
+      [[maybe_unused]] auto& role = authorized.second;
       const long cursor = QueryInt(r, "cursor", 0, 0, std::numeric_limits<int>::max());
       const int limit = static_cast<int>(QueryInt(r, "limit", kDefaultPageLimit, 1, kMaxPageLimit));
       const auto rows = store_->Samples(session->id(), kind, cursor, limit + 1);

@@ -44,7 +44,7 @@ struct Limits {
   /// Open connections from one client address (an IPv4 address, an IPv6 /64); beyond: accepted and
   /// closed immediately. One address can so hold at most this share of max_connections and the
   /// others are still served; raise it for many browsers behind one NAT or a proxy on the same host.
-  int max_connections_per_address = 64;
+  int max_connections_per_address = 128;
   /// A new connection must send the first byte of a request within this (then read_timeout
   /// applies): idle connections opened to exhaust the caps are freed quickly.
   std::chrono::milliseconds first_byte_timeout{2'000};

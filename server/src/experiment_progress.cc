@@ -122,17 +122,17 @@ void AddDiagnosis(report::Document& doc, const std::vector<lab::ProgressReport>&
   share.series = {Curve("mixed share", mean_of([](const lab::ModelDiagnosis& d) { return d.mixed_share; }), kRealColor)};
   share.y_range = std::pair{0.0, 1.0};
   report::Chart spread{.title = "Spread of p(X|S=g), mean over goals", .x_label = "samples", .y_label = "√trace Cov (mm)"};
-  spread.series = {Curve("spread", mean_of([](const lab::ModelDiagnosis& d) {
-    double s = 0;
-    for (double v : d.goal_spread_mm) s += v / static_cast<double>(d.goal_spread_mm.size());
-    return s;
-  }), kEstimatedColor)};
-  report::Chart map{.title = "Estimated precision by the MAP component's ŝ(x)", .x_label = "samples", .y_label = "precision"};
-  map.series = {Curve("MAP ŝ", mean_of([](const lab::ModelDiagnosis& d) {
-    double s = 0;
-    for (double v : d.estimated_map) s += v / static_cast<double>(d.estimated_map.size());
-    return s;
-  }), kEstimatedColor)};
+  const auto over_goals = [](std::vector<double> lab::ModelDiagnosis::*field) {
+    return [field](const lab::ModelDiagnosis& d) {
+      const std::vector<double>& v = d.*field;
+      double s = 0;
+      for (double x : v) s += x / static_cast<double>(v.size());
+      return s;
+    };
+  };
+  spread.series = {Curve("spread", mean_of(over_goals(&lab::ModelDiagnosis::goal_spread_mm)), kEstimatedColor)};
+  report::Chart map{.title = "Estimated precision, ŝ(x) from the most responsible component", .x_label = "samples", .y_label = "precision"};
+  map.series = {Curve("most responsible ŝ", mean_of(over_goals(&lab::ModelDiagnosis::estimated_map)), kEstimatedColor)};
   map.y_range = std::pair{0.0, 1.0};
   doc.FigureGrid({comps, share, spread, map}, 2,
                  "Mean over the runs after every sample: components (a component is mixed when at least two keys hold ≥ " +

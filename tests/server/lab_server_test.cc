@@ -94,8 +94,10 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
   EXPECT_EQ(wav.header("content-type"), "audio/wav");
   EXPECT_EQ(wav.body.substr(0, 4), "RIFF");
 
-  // Explore 30 samples; every sample message arrives after it is stored.
-  ASSERT_EQ(c.Request("POST", base + "/explore", json{{"strategy", "prior"}, {"samples", 30}, {"candidates", 60}}.dump(),
+  // Explore 60 samples (with 30 and the clamped weights of issue 12 the robot of this world did not
+  // yet know a goal under its hand, and imitation rightly had no attempt); every sample message
+  // arrives after it is stored.
+  ASSERT_EQ(c.Request("POST", base + "/explore", json{{"strategy", "prior"}, {"samples", 60}, {"candidates", 60}}.dump(),
                       Auth(token)).status, 202);
   auto messages = Follow(ws, JobFinished, 120s);
   std::set<std::string> types;
@@ -105,11 +107,11 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
     if (m["type"] == "sample") seqs.push_back(m["seq"]);
   }
   for (const char* t : {"event", "sample", "candidates", "metrics", "progress", "state"}) EXPECT_TRUE(types.count(t)) << t;
-  ASSERT_EQ(seqs.size(), 30u);
+  ASSERT_EQ(seqs.size(), 60u);
   for (std::size_t i = 0; i < seqs.size(); ++i) EXPECT_EQ(seqs[i], static_cast<std::int64_t>(i + 1));
   json session = WaitIdle(c, id, token);
   EXPECT_EQ(ComponentMismatch("Session", session), "");
-  EXPECT_EQ(session["counts"]["instrument_samples"], 30);
+  EXPECT_EQ(session["counts"]["instrument_samples"], 60);
 
   const json page = Body(c.Request("GET", base + "/samples?cursor=10&limit=5", "", Auth(token, false)));
   ASSERT_EQ(page["samples"].size(), 5u);
@@ -118,7 +120,7 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
   for (const json& smp : page["samples"]) EXPECT_EQ(ComponentMismatch("InstrumentSample", smp), "");
   const json curves = Body(c.Request("GET", base + "/curves", "", Auth(token, false)));
   EXPECT_EQ(ComponentMismatch("Curves", curves), "");
-  EXPECT_EQ(curves["points"].size(), 30u);
+  EXPECT_EQ(curves["points"].size(), 60u);
   const json draws = Body(c.Request("GET", base + "/model/instrument/samples?goal=1&n=50", "", Auth(token, false)));
   EXPECT_EQ(draws["positions"].size(), 50u);
 
@@ -155,7 +157,7 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
   }
   EXPECT_EQ(attempts, 8);
   EXPECT_EQ(e["sequence"]["repetitions"], 2);
-  EXPECT_EQ(e["samples"], 30);
+  EXPECT_EQ(e["samples"], 60);
 }
 
 TEST_F(LabServerTest, OpenApiDescribesEveryRouteAndNothingElse) {

@@ -109,8 +109,10 @@ struct TimbreParams {
   std::vector<BiquadSpec> body;
 };
 
+// The timbres' tables are built once and never destroyed (immortal statics): a job the server
+// abandoned at shutdown may still be rendering while exit() runs the static destructors.
 const TimbreParams& ParamsFor(Timbre timbre) {
-  static const TimbreParams kGuitar{
+  static const TimbreParams& kGuitar = *new TimbreParams{
       .t60_ref_s = 3.0,
       .t60_exponent = 0.8,
       .loss_s = 0.45,
@@ -132,7 +134,7 @@ const TimbreParams& ParamsFor(Timbre timbre) {
   // (B/C, E/F) are coloured differently; the higher modes follow a circular membrane's ratios
   // f_mn / f_01 (zeros of Bessel functions): 1.594, 2.136, 2.296, 2.653, 2.918.
   constexpr double kMembraneHz = 310.0;
-  static const TimbreParams kBanjo{.t60_ref_s = 1.1,
+  static const TimbreParams& kBanjo = *new TimbreParams{.t60_ref_s = 1.1,
                                    .t60_exponent = 1.0,
                                    .loss_s = 0.22,
                                    .pluck_position = 0.09,
@@ -158,8 +160,8 @@ const std::vector<BiquadCoefficients>& BodyFor(Timbre timbre) {
     for (const BiquadSpec& s : ParamsFor(t).body) out.push_back(Design(s));
     return out;
   };
-  static const std::vector<BiquadCoefficients> kGuitar = design(Timbre::kGuitar);
-  static const std::vector<BiquadCoefficients> kBanjo = design(Timbre::kBanjo);
+  static const auto& kGuitar = *new std::vector<BiquadCoefficients>(design(Timbre::kGuitar));
+  static const auto& kBanjo = *new std::vector<BiquadCoefficients>(design(Timbre::kBanjo));
   return timbre == Timbre::kGuitar ? kGuitar : kBanjo;
 }
 

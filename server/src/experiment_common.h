@@ -59,6 +59,14 @@ class ProgressBar {
   std::mutex mutex_;
 };
 
+/// The weight mapping named `name` (clamped, compressed or posterior), for option --`option`.
+inline engine::WeightMapping ParseWeightMapping(const std::string& name, const std::string& option) {
+  if (name == "clamped") return engine::WeightMapping::kClampedRange;
+  if (name == "compressed") return engine::WeightMapping::kCompressedRange;
+  if (name == "posterior") return engine::WeightMapping::kPosterior;
+  throw UsageError("--" + option + " must be clamped, compressed or posterior");
+}
+
 /// Options every experiment takes: --runs --samples --seed --layout --timbre --goals --budget
 /// (candidates per decision, deterministic) or --budget-ms (wall time per decision, anytime)
 /// --eval-draws --jobs.
@@ -92,11 +100,7 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   if (predict != "responsible" && predict != "peak") throw UsageError("--sound-prediction must be responsible or peak");
   e.instrument.sound_prediction =
       predict == "peak" ? engine::SoundPrediction::kHighestPeak : engine::SoundPrediction::kMostResponsible;
-  const std::string weights = o.get("weights", "clamped");
-  if (weights == "compressed") e.instrument.weights.mapping = engine::WeightMapping::kCompressedRange;
-  else if (weights == "clamped") e.instrument.weights.mapping = engine::WeightMapping::kClampedRange;
-  else if (weights == "posterior") e.instrument.weights.mapping = engine::WeightMapping::kPosterior;
-  else throw UsageError("--weights must be compressed, clamped or posterior");
+  e.instrument.weights.mapping = ParseWeightMapping(o.get("weights", "clamped"), "weights");
   return e;
 }
 

@@ -1,4 +1,4 @@
-// libFuzzer harness: the HTTP request path of a real lab server. The input (placeholders
+// libFuzzer harness: the HTTP request path of a real lab server. The input (its substitution tokens @SID@, @TOK@, …
 // replaced, fuzz_server.h) is written as-is on a fresh loopback connection, which is then
 // half-closed; the harness reads until the server closes. That runs the whole path of a request:
 // Beast's parser under the header and body limits (net/http_session.cc), target parsing,

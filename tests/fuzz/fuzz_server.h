@@ -5,7 +5,7 @@
 // static-file path) and a secret file just outside it (no response may ever contain it).
 //
 // A session is created at start-up (with a demonstration, so the learning routes do real work);
-// inputs name it with placeholders that the harnesses replace before sending:
+// inputs name it with substitution tokens that the harnesses replace before sending:
 //   @SID@ its id   @TOK@ its instructor token   @OBS@ its observer token   @ADM@ the admin token
 //
 // Plain POSIX sockets with receive/send timeouts: no call can hang the fuzzer.
@@ -30,7 +30,7 @@ struct FuzzLab {
 /// The server, started on first call. Aborts (with a message) if it cannot start.
 FuzzLab& Lab();
 
-/// `text` with the placeholders above replaced.
+/// `text` with the substitution tokens above replaced by their values.
 std::string Substitute(std::string_view text);
 
 /// Sessions the fuzz input created (found in `replies`) are deleted, and the start-up session is

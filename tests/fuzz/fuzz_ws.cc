@@ -1,7 +1,7 @@
 // libFuzzer harness: what a stream client sends over /api/v1/sessions/{id}/stream of a real lab
 // server (net/websocket_session.cc and the application's handler, app/lab_server.cc BuildWs).
 //
-// The first input byte picks the mode, the rest (placeholders replaced, fuzz_server.h) is split
+// The first input byte picks the mode, the rest (its substitution tokens @SID@, @TOK@, … replaced, fuzz_server.h) is split
 // at "\n--\n" into at most kMaxMessages text messages:
 //   mode 0  messages on one long-lived connection opened with ?token= (authenticated, so its
 //           commands are handled: ping, unknown types, malformed JSON);

@@ -9,6 +9,7 @@
 #include <stdexcept>
 
 #include "notereach/engine/check.h"
+#include "notereach/engine/special_functions.h"
 
 namespace notereach::engine {
 namespace {
@@ -21,11 +22,26 @@ constexpr double kNegInf = -std::numeric_limits<double>::infinity();
 
 }  // namespace
 
+std::vector<char> DiscoveredGoals(const IncrementalGmm& model, const Indices& x_dims,
+                                  const std::vector<Vector>& goals, double radius) {
+  std::vector<char> found(goals.size(), radius > 0 ? 0 : 1);
+  if (!(radius > 0)) return found;
+  const Indices s_dims = Complement(model.dim(), x_dims);
+  for (const ComponentState& c : model.components()) {
+    const Vector mean_s = c.gaussian.mean(s_dims);
+    for (std::size_t j = 0; j < goals.size(); ++j) {
+      if (!found[j] && goals[j].size() == mean_s.size() && (mean_s - goals[j]).norm() < radius) found[j] = 1;
+    }
+  }
+  return found;
+}
 
 EntropyScorer::EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::vector<Vector> goals,
-                             WeightOptions weights, SoundPrediction prediction)
+                             WeightOptions weights, SoundPrediction prediction, GoalSearch search,
+                             const Box* workspace)
     : x_dims_(std::move(x_dims)),
       goals_(std::move(goals)),
+      search_(search),
       weights_(weights),
       prediction_(prediction),
       options_(model.options()),
@@ -47,6 +63,19 @@ EntropyScorer::EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::v
       Fail(msg.str());
     }
   }
+  if (search_.radius > 0) {
+    if (!std::isfinite(search_.radius) || !(search_.share > 0 && search_.share <= 1) ||
+        !(search_.concentration >= 0) || !std::isfinite(search_.concentration)) {
+      Fail("EntropyScorer: a goal search needs a finite radius, a share in (0, 1] and a concentration >= 0");
+    }
+    if (workspace == nullptr) Fail("EntropyScorer: a goal search needs the workspace box");
+    workspace->Validate(dim_x_);
+    log_volume_ = (workspace->upper - workspace->lower).array().log().sum();
+  }
+  x_novelty_threshold_ = ChiSquareQuantile(options_.novelty_quantile, dim_x_);
+  discovered_ = DiscoveredGoals(model, x_dims_, goals_, search_.radius);
+  undiscovered_ = static_cast<int>(std::count(discovered_.begin(), discovered_.end(), 0));
+  discovered_after_ = discovered_;
   Indices perm = x_dims_;
   perm.insert(perm.end(), s_dims_.begin(), s_dims_.end());
   const auto nx = static_cast<Eigen::Index>(dim_x_), ns = static_cast<Eigen::Index>(dim_s_);
@@ -121,14 +150,18 @@ EntropyScorer::EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::v
     terms_a_.row(static_cast<Eigen::Index>(k)) = caches_[k].a.transpose();
     terms_h_[k] = caches_[k].h;
   }
-  entropy_ = EntropyFromTerms(static_cast<int>(n));
+  entropy_ = EntropyFromTerms(static_cast<int>(n), discovered_);
 }
 
-double EntropyScorer::EntropyFromTerms(int count) {
+double EntropyScorer::EntropyFromTerms(int count, const std::vector<char>& discovered) {
   const std::size_t m = static_cast<std::size_t>(count);
   std::span<double> log_w(log_w_scratch_.data(), m), w(weights_scratch_.data(), m);
   double total = 0;
   for (Eigen::Index j = 0; j < terms_a_.cols(); ++j) {
+    if (!discovered[static_cast<std::size_t>(j)]) {
+      total += log_volume_;  // the flat prior over the workspace
+      continue;
+    }
     for (std::size_t k = 0; k < m; ++k) log_w[k] = terms_a_(static_cast<Eigen::Index>(k), j);
     NormalizeLogWeights(log_w, weights_, w);
     double h = 0;
@@ -168,9 +201,65 @@ Vector EntropyScorer::PredictSound(const Vector& x) {
   return c.mean.tail(dim_s_) + c.b * (x - c.mean.head(dim_x_));
 }
 
+double EntropyScorer::ProbabilityNear(const Vector& x, const Vector& g, double epsilon) {
+  if (x.size() != dim_x_ || !x.allFinite()) Fail("EntropyScorer: position has the wrong size or is not finite");
+  if (g.size() != dim_s_ || !g.allFinite() || !(epsilon >= 0)) Fail("EntropyScorer: bad sound or epsilon");
+  ScreenX(x);
+  const double top = *std::max_element(log_resp_.begin(), log_resp_.end());
+  // Components below e^-30 of the most responsible one change the sum by less than 1e-13.
+  constexpr double kNegligible = -30;
+  double total = 0, near = 0;
+  for (std::size_t k = 0; k < caches_.size(); ++k) {
+    const double lw = log_resp_[k] - top;
+    if (lw < kNegligible) continue;
+    const double w = std::exp(lw);
+    total += w;
+    const Cache& c = caches_[k];
+    es_.noalias() = c.mean.tail(dim_s_) - g;
+    es_.noalias() += c.b * (x - c.mean.head(dim_x_));
+    if (es_.norm() < epsilon) near += w;
+  }
+  return near / total;
+}
+
+bool EntropyScorer::WhereHeard(const Vector& x, const Vector& g, double epsilon) {
+  if (x.size() != dim_x_ || !x.allFinite()) Fail("EntropyScorer: position has the wrong size or is not finite");
+  if (g.size() != dim_s_ || !g.allFinite() || !(epsilon >= 0)) Fail("EntropyScorer: bad sound or epsilon");
+  ScreenX(x);
+  for (std::size_t k = 0; k < caches_.size(); ++k) {
+    if (d2x_[k] <= x_novelty_threshold_ && (caches_[k].mean.tail(dim_s_) - g).norm() < epsilon) return true;
+  }
+  return false;
+}
+
 double EntropyScorer::Score(const Vector& x) {
   const Vector s = PredictSound(x);
-  return entropy_ - EntropyAfter(x, s);
+  double after = EntropyAfter(x, s);
+  if (undiscovered_ == 0) return entropy_ - after;
+  // How likely x is to sound like nothing heard yet (EntropyAfter screened x: d2x_, log_resp_).
+  double p_new = 1;
+  if (search_.concentration > 0) {
+    // log(spₖ N(x; μ_X, Σ_XX)) = log_resp_[k] − (d_X/2) log 2π; the background α / volume.
+    const double log_background = std::log(search_.concentration) - log_volume_;
+    double top = log_background;
+    for (double l : log_resp_) top = std::max(top, l - 0.5 * dim_x_ * kLog2Pi);
+    double sum = 0;
+    for (double l : log_resp_) sum += std::exp(l - 0.5 * dim_x_ * kLog2Pi - top);
+    const double background = std::exp(log_background - top);
+    p_new = background / (background + sum);
+  } else {
+    for (double d2 : d2x_) {
+      if (d2 <= x_novelty_threshold_) return entropy_ - after;
+    }
+  }
+  const double w = search_.share * p_new;
+  if (w < 1e-6) return entropy_ - after;
+  double found = 0;
+  for (std::size_t j = 0; j < goals_.size(); ++j) {
+    if (!discovered_[j]) found += EntropyAfter(x, goals_[j]);
+  }
+  after = (1 - w) * after + w * found / undiscovered_;
+  return entropy_ - after;
 }
 
 double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
@@ -232,7 +321,14 @@ double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
     ++m;
   };
   last_touched_ = 0;
+  std::copy(discovered_.begin(), discovered_.end(), discovered_after_.begin());
+  auto discover = [&](const Vector& mean_s) {
+    for (std::size_t j = 0; j < goals_.size(); ++j) {
+      if (!discovered_after_[j] && (mean_s - goals_[j]).norm() < search_.radius) discovered_after_[j] = 1;
+    }
+  };
   if (novel) {
+    if (undiscovered_ > 0) discover(s);
     for (std::size_t k = 0; k < n; ++k) {
       put(k, caches_[k].support, caches_[k].h);
       terms_a_.row(static_cast<Eigen::Index>(m - 1)) = caches_[k].a.transpose();
@@ -265,6 +361,7 @@ double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
       const double log1m = std::log1p(-omega);
       e_ = z_ - c.mean;
       es_ = e_.tail(ns);
+      if (undiscovered_ > 0) discover(c.mean.tail(ns) + omega * es_);  // the updated mean
       v_.noalias() = c.ps * es_;
       const double qss = std::max(0.0, es_.dot(v_));
       const double log_det = c.log_det + dim_ * log1m + std::log1p(omega * exact_d2_[k]);
@@ -307,7 +404,7 @@ double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
     }
     m = kept;
   }
-  const double h = EntropyFromTerms(static_cast<int>(m));
+  const double h = EntropyFromTerms(static_cast<int>(m), discovered_after_);
   // Restore the cached terms of the current model for the next call.
   for (std::size_t k = 0; k < n; ++k) {
     terms_a_.row(static_cast<Eigen::Index>(k)) = caches_[k].a.transpose();
@@ -350,7 +447,8 @@ bool Box::Contains(const Vector& x) const {
 Vector Box::Clamp(const Vector& x) const { return x.cwiseMax(lower).cwiseMin(upper); }
 
 GoalSampler::GoalSampler(const IncrementalGmm& model, const Indices& x_dims,
-                         const std::vector<Vector>& goals, Box box, const WeightOptions& weights)
+                         const std::vector<Vector>& goals, Box box, const WeightOptions& weights,
+                         double discovery_radius)
     : box_(std::move(box)) {
   box_.Validate(static_cast<int>(x_dims.size()));
   if (model.empty()) return;
@@ -358,20 +456,31 @@ GoalSampler::GoalSampler(const IncrementalGmm& model, const Indices& x_dims,
   if (!std::is_sorted(x_dims.begin(), x_dims.end())) Fail("GoalSampler: x_dims must ascend");
   if (goals.empty()) Fail("GoalSampler: no goals");
   const GaussianMixture joint = model.Mixture();
-  for (const Vector& g : goals) samplers_.emplace_back(Condition(joint, s_dims, g, weights));
+  const std::vector<char> found = DiscoveredGoals(model, x_dims, goals, discovery_radius);
+  for (std::size_t j = 0; j < goals.size(); ++j) {
+    if (found[j]) {
+      samplers_.emplace_back(MixtureSampler(Condition(joint, s_dims, goals[j], weights)));
+    } else {
+      samplers_.emplace_back(std::nullopt);
+    }
+  }
+}
+
+Vector GoalSampler::UniformDraw(std::mt19937_64& rng) const {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Vector x(box_.lower.size());
+  for (Eigen::Index i = 0; i < x.size(); ++i) {
+    x[i] = box_.lower[i] + u(rng) * (box_.upper[i] - box_.lower[i]);
+  }
+  return x;
 }
 
 Vector GoalSampler::Draw(std::mt19937_64& rng) const {
-  if (samplers_.empty()) {
-    std::uniform_real_distribution<double> u(0.0, 1.0);
-    Vector x(box_.lower.size());
-    for (Eigen::Index i = 0; i < x.size(); ++i) {
-      x[i] = box_.lower[i] + u(rng) * (box_.upper[i] - box_.lower[i]);
-    }
-    return x;
-  }
+  if (samplers_.empty()) return UniformDraw(rng);
   std::uniform_int_distribution<std::size_t> pick(0, samplers_.size() - 1);
-  const MixtureSampler& sampler = samplers_[pick(rng)];
+  const std::optional<MixtureSampler>& slot = samplers_[pick(rng)];
+  if (!slot) return UniformDraw(rng);
+  const MixtureSampler& sampler = *slot;
   constexpr int kRedraws = 16;
   Vector x;
   for (int i = 0; i < kRedraws; ++i) {
@@ -435,16 +544,16 @@ Selection SelectNextPosition(const IncrementalGmm& model, const Indices& x_dims,
     return finish();
   }
   if (options.strategy == Strategy::kRandom) {
-    GoalSampler sampler(model, x_dims, goals, box, options.weights);
+    GoalSampler sampler(model, x_dims, goals, box, options.weights, options.search.radius);
     out.position = sampler.Draw(rng);
-    EntropyScorer scorer(model, x_dims, goals, options.weights, options.prediction);
+    EntropyScorer scorer(model, x_dims, goals, options.weights, options.prediction, options.search, &box);
     out.entropy = scorer.entropy();
     return finish();
   }
-  EntropyScorer scorer(model, x_dims, goals, options.weights, options.prediction);
+  EntropyScorer scorer(model, x_dims, goals, options.weights, options.prediction, options.search, &box);
   out.entropy = scorer.entropy();
   std::optional<GoalSampler> sampler;
-  if (options.strategy == Strategy::kPosterior) sampler.emplace(model, x_dims, goals, box, options.weights);
+  if (options.strategy == Strategy::kPosterior) sampler.emplace(model, x_dims, goals, box, options.weights, options.search.radius);
   double best_key = kNegInf;
   for (;;) {
     if (options.max_candidates > 0 && out.candidates_scored >= options.max_candidates) break;

@@ -42,9 +42,12 @@ BodyRun OneBodyRun(const BodyExperimentOptions& o, int run) {
   out.run = run;
   out.seed = setup.seed;
   {
-    std::uniform_real_distribution<double> t(o.min_time_s, o.max_time_s);
+    std::uniform_real_distribution<double> t(o.min_time_s, o.max_time_s), unit(-1.0, 1.0);
     for (int i = 0; i < o.body_reaches; ++i) {
-      const Eigen::Vector2d goal = world.oracle().Clamp(target(rng));
+      Eigen::Vector2d offset;
+      do offset = Eigen::Vector2d(unit(rng), unit(rng));
+      while (offset.squaredNorm() > 1);
+      const Eigen::Vector2d goal = world.oracle().Clamp(target(rng) + o.perturbation_m * offset);
       out.training.push_back(ToBodySample(world.ReachTo(goal, t(rng))));
       body.Add(out.training.back());
     }
@@ -84,8 +87,8 @@ BodyRun OneBodyRun(const BodyExperimentOptions& o, int run) {
 
 std::vector<BodyRun> RunBodyExperiment(const BodyExperimentOptions& o, const ProgressFn& progress) {
   if (o.common.runs < 1 || o.body_reaches < 0 || o.test_reaches < 1 || !(o.min_time_s > 0) ||
-      !(o.max_time_s >= o.min_time_s)) {
-    throw std::invalid_argument("body: need runs >= 1, test reaches >= 1 and 0 < min time <= max time");
+      !(o.max_time_s >= o.min_time_s) || !(o.perturbation_m >= 0 && o.perturbation_m <= 0.1)) {
+    throw std::invalid_argument("body: need runs >= 1, test reaches >= 1, 0 < min time <= max time and a perturbation in [0, 0.1] m");
   }
   std::vector<BodyRun> runs(static_cast<std::size_t>(o.common.runs));
   ParallelFor(o.common.runs, o.common.jobs, progress, [&](int i) { runs[static_cast<std::size_t>(i)] = OneBodyRun(o, i); });

@@ -82,12 +82,17 @@ engine::Selection InstrumentLearner::Choose(std::mt19937_64& rng,
   s.deadline = deadline;
   s.keep_candidates = options_.keep_candidates;
   s.prediction = options_.sound_prediction;
+  s.search = goal_search();
   if (s.max_candidates == 0 && !s.deadline) s.max_candidates = 1;
   return engine::SelectNextPosition(model_, kXDims, goals_, box_, s, rng);
 }
 
 std::vector<Eigen::Vector2d> InstrumentLearner::SampleGoal(int goal, int n, std::mt19937_64& rng) const {
-  const engine::GoalSampler sampler(model_, kXDims, {goals_.at(static_cast<std::size_t>(goal))}, box_, options_.weights);
+  // With search_in_sampling off, the paper's conditioning: where nothing heard is within ε of g,
+  // the least-far sounds may still be the best guess of where g is (a key whose sound has two
+  // perceived variants is heard as the other one most of the time).
+  const engine::GoalSampler sampler(model_, kXDims, {goals_.at(static_cast<std::size_t>(goal))}, box_, options_.weights,
+                                    options_.search_in_sampling ? goal_search().radius : 0.0);
   std::vector<Eigen::Vector2d> out;
   out.reserve(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) out.emplace_back(sampler.Draw(rng));
@@ -103,11 +108,20 @@ double InstrumentLearner::EstimatedPrecision(int goal, int n, std::mt19937_64& r
   if (model_.empty() || n <= 0) return 0;
   const Eigen::VectorXd& g = goals_.at(static_cast<std::size_t>(goal));
   engine::EntropyScorer predictor(model_, kXDims, {g}, options_.weights, options_.sound_prediction);
-  int right = 0;
+  double right = 0;
   for (const Eigen::Vector2d& x : SampleGoal(goal, n, rng)) {
-    right += engine::SoundError(predictor.PredictSound(x), g) < epsilon_;
+    switch (options_.estimate) {
+      case PrecisionEstimate::kExpected: right += predictor.ProbabilityNear(x, g, epsilon_); break;
+      case PrecisionEstimate::kPredicted: right += engine::SoundError(predictor.PredictSound(x), g) < epsilon_; break;
+      case PrecisionEstimate::kWhereHeard: right += predictor.WhereHeard(x, g, epsilon_); break;
+    }
   }
-  return static_cast<double>(right) / n;
+  return right / n;
+}
+
+engine::GoalSearch InstrumentLearner::goal_search() const {
+  if (!options_.search_goals) return {};
+  return {.radius = epsilon_, .share = options_.search_share, .concentration = options_.search_concentration};
 }
 
 std::optional<int> InstrumentLearner::IdentifyGoal(const Eigen::VectorXd& sound) const {

@@ -55,13 +55,17 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html i
   experiment progress [common options] [--runs 3] [--strategy prior] [--window 20] [--threshold 0.002]
                 [--patience 20] [--min-samples 40] [--plateau-window W]
                 real vs estimated precision, their derivatives and correlation, plateaus (Fig. 12)
-  experiment body [common options] [--body-reaches 300] [--position-scale 0.03] [--test-reaches 100] [--min-time 1]
-                [--max-time 1.5]       reaching errors without and with the body model (Fig. 9)
+  experiment body [common options] [--body-reaches 300] [--position-scale 0.02] [--test-reaches 100] [--min-time 1]
+                [--max-time 1.5] [--perturbation-mm 15] [--inputs approach|start] [--diagnose 1]
+                reaching errors without and with the body model (Fig. 9)
   experiment imitation [common options] [--body-reaches 300] [--attempts 120] [--candidates 16]
                 [--self-draws 40] [--practice-learns 1] [--residual-prior 2] [--recalibrate 1]
                 [--rehearsal 0.5]
                 success per pairwise goal without and with the body model (Fig. 15; multimodal)
   experiment calibration [same options]   predicted vs observed success (Brier, reliability)
+  learner ablations (every experiment): [--weights clamped|compressed|posterior] [--sound-scale goals|fixed]
+                [--sound-prediction responsible|peak] [--goal-search on|explore|soft|off]
+                [--estimate expected|predicted|where-heard]
 Benchmarks:
   bench engine  [--budget-ms 300] [--components 50] [--dim-s 39] [--seed 1] [--out FILE]
   bench world   [--audio-s 120] [--reaches 40] [--steps 40] [--seed 1] [--out FILE]

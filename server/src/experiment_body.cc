@@ -9,7 +9,7 @@ namespace fs = std::filesystem;
 
 int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& err) {
   std::set<std::string> names = CommonOptionNames();
-  names.insert({"body-reaches", "test-reaches", "min-time", "max-time", "position-scale", "approach-scale", "inputs", "diagnose"});
+  names.insert({"body-reaches", "test-reaches", "min-time", "max-time", "position-scale", "approach-scale", "inputs", "diagnose", "perturbation-mm"});
   const Options o(args, 2, names);
   lab::BodyExperimentOptions b;
   b.common = CommonOptions(o, io);
@@ -19,6 +19,9 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
   b.test_reaches = static_cast<int>(o.integer("test-reaches", b.test_reaches, 1, 100000));
   b.min_time_s = o.number("min-time", b.min_time_s);
   b.max_time_s = o.number("max-time", b.max_time_s);
+  const double perturbation_mm = o.number("perturbation-mm", 1e3 * b.perturbation_m);
+  if (!(perturbation_mm >= 0 && perturbation_mm <= 100)) throw UsageError("--perturbation-mm must lie in [0, 100]");
+  b.perturbation_m = perturbation_mm / 1e3;
   if (o.has("inputs")) {
     const std::string inputs = o.get("inputs");
     if (inputs == "start") {
@@ -102,7 +105,7 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
   summary["experiment"] = "body";
   summary["config"] = {{"runs", b.common.runs}, {"instrument_samples", b.common.samples}, {"seed", b.common.seed},
                        {"layout", b.common.layout.name}, {"body_reaches", b.body_reaches}, {"test_reaches", b.test_reaches},
-                       {"movement_time_s", {b.min_time_s, b.max_time_s}},
+                       {"movement_time_s", {b.min_time_s, b.max_time_s}}, {"perturbation_mm", 1e3 * b.perturbation_m},
                        {"body_inputs", b.body.inputs == engine::BodyInputs::kApproach ? "approach" : "start"},
                        {"body_initial_scale", std::vector<double>(b.body.gmm.initial_scale.data(),
                                                                   b.body.gmm.initial_scale.data() + b.body.gmm.initial_scale.size())}};

@@ -101,6 +101,17 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   e.instrument.sound_prediction =
       predict == "peak" ? engine::SoundPrediction::kHighestPeak : engine::SoundPrediction::kMostResponsible;
   e.instrument.weights.mapping = ParseWeightMapping(o.get("weights", "clamped"), "weights");
+  const std::string estimate = o.get("estimate", "expected");
+  if (estimate == "expected") e.instrument.estimate = lab::PrecisionEstimate::kExpected;
+  else if (estimate == "predicted") e.instrument.estimate = lab::PrecisionEstimate::kPredicted;
+  else if (estimate == "where-heard") e.instrument.estimate = lab::PrecisionEstimate::kWhereHeard;
+  else throw UsageError("--estimate must be expected, predicted or where-heard");
+  const std::string search = o.get("goal-search", "on");
+  if (search != "on" && search != "off" && search != "soft" && search != "explore")
+    throw UsageError("--goal-search must be on, soft, explore or off");
+  e.instrument.search_goals = search != "off";
+  if (search == "soft") e.instrument.search_concentration = 1;
+  if (search == "explore") e.instrument.search_in_sampling = false;
   return e;
 }
 
@@ -139,6 +150,11 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
   return {{"run_seed", "SplitMix64(SplitMix64(seed) xor run)"},
           {"sound_scale", i.sound_scale == lab::SoundScale::kFromGoals ? "goals" : "fixed"},
           {"sound_prediction", i.sound_prediction == engine::SoundPrediction::kHighestPeak ? "peak" : "responsible"},
+          {"estimate", i.estimate == lab::PrecisionEstimate::kExpected
+                           ? "expected"
+                           : (i.estimate == lab::PrecisionEstimate::kPredicted ? "predicted" : "where-heard")},
+          {"goal_search", !i.search_goals ? "off"
+                          : (!i.search_in_sampling ? "explore" : (i.search_concentration > 0 ? "soft" : "on"))},
           {"weights", i.weights.mapping == engine::WeightMapping::kClampedRange
                           ? "clamped"
                           : (i.weights.mapping == engine::WeightMapping::kPosterior ? "posterior" : "compressed")}};
@@ -147,7 +163,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
 /// The option names CommonOptions reads, plus --out.
 inline std::set<std::string> CommonOptionNames() {
   return {"runs",       "samples", "seed", "layout", "timbre",      "goals",           "budget",
-          "budget-ms", "eval-draws", "jobs", "out",  "sound-scale", "sound-prediction", "weights"};
+          "budget-ms", "eval-draws", "jobs", "out",  "sound-scale", "sound-prediction", "weights", "estimate", "goal-search"};
 }
 
 int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostream& err);

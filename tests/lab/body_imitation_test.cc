@@ -107,14 +107,15 @@ TEST(Imitation, AttemptsArePairwiseGoalsWithEstimates) {
   }
 }
 
-// The short version of `experiment imitation` (Fig. 15), for its direction: two worlds, 300
+// The short version of `experiment imitation` (Fig. 15), for its direction: four worlds, 300
 // samples, 150 practice reaches, 40 attempts per mode. The body model raises the success rate of
-// at least two pairwise goals by 15 points or more, and overall. (≈ 1 min; not run under the
-// sanitizers, see scripts/test.sh.)
+// at least two pairwise goals by 15 points or more, and overall. (≈ 2 min; not run under the
+// sanitizers, see scripts/test.sh.) Two worlds were too few: one world whose instrument model
+// had not heard a goal's sound by then (it has two perceived variants) decided the result alone.
 TEST(ImitationShort, TheBodyModelRaisesTheSuccessRate) {
   ImitationExperimentOptions o;
   o.common.layout = sim::Multimodal();
-  o.common.runs = 2;
+  o.common.runs = 4;
   o.common.jobs = 2;
   o.common.seed = 3;
   o.common.samples = 300;
@@ -142,7 +143,7 @@ TEST(ImitationShort, TheBodyModelRaisesTheSuccessRate) {
     all_with += done_with[i];
   }
   EXPECT_GE(improved, 2);
-  EXPECT_GT(rate(all_with, 80), rate(all, 80) + 0.15);
+  EXPECT_GT(rate(all_with, 160), rate(all, 160) + 0.15);
 }
 
 // A world whose instrument model has explored `samples` samples (short budgets).

@@ -28,21 +28,68 @@ namespace notereach::engine {
 /// skipping of negligible posteriors, pruning) except that it leaves out the periodic
 /// refactorisation, which changes results only at round-off level unless the variance floor
 /// binds. Not thread-safe (it owns scratch space); use one scorer per thread.
+/// An axis-aligned box of positions (the robot's safe workspace), over the X dimensions.
+struct Box {
+  Vector lower, upper;
+  /// Throws std::invalid_argument unless sizes match, entries are finite and lower < upper.
+  void Validate(int dim) const;
+  bool Contains(const Vector& x) const;
+  Vector Clamp(const Vector& x) const;
+};
+
+/// Goals the model has not heard yet (beyond the paper; issue 12). §IV-A conditions p(X|S=g) on g
+/// however far every component's sound is from it, so a goal no key has sounded like yet is looked
+/// for where the least-far component is — a key that sounds otherwise — and sampling there only
+/// makes that belief tighter (the entropy of eq. 14 rewards confidence, not being right). With a
+/// radius, a goal is *discovered* once some component's mean sound lies within it (the ε of
+/// eqs. 5–6: the robot would call that sound the goal); until then p(X|S=g) is the flat prior over
+/// the workspace, and the simulated update of a position no component covers in X counts, with
+/// probability `share`, as hearing one of the undiscovered goals there.
+struct GoalSearch {
+  double radius = 0;   ///< 0: off (the paper's model: every goal is conditioned on as it is).
+  double share = 0.5;  ///< In (0, 1]: split evenly among the undiscovered goals.
+  /// How likely a position is to sound like nothing heard yet. 0 (default): certain where x lies
+  /// outside every component's X-novelty region (d²_X above the χ² quantile), never elsewhere.
+  /// > 0: a Dirichlet-process predictive with this concentration α (pseudo-samples spread
+  /// uniformly over the workspace), p_new(x) = α U(x) / (α U(x) + Σₖ spₖ N(x; μ_X,k, Σ_XX,k)), so
+  /// sparsely sampled ground keeps some chance of a new sound (an ablation: no better on the
+  /// development worlds, twice the scoring time).
+  double concentration = 0;
+};
+
+/// True for each goal that some component's mean sound (over the S dimensions, the complement of
+/// `x_dims`) lies within `radius` of; all true if radius is 0.
+std::vector<char> DiscoveredGoals(const IncrementalGmm& model, const Indices& x_dims,
+                                  const std::vector<Vector>& goals, double radius);
+
 class EntropyScorer {
  public:
   /// Throws std::invalid_argument if the model is empty, x_dims are invalid or not ascending,
   /// or a goal has the wrong size or non-finite entries. Copies what it needs from `model`.
+  /// With `search` on, `workspace` is the box whose flat prior stands for an undiscovered goal.
   EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::vector<Vector> goals,
                 WeightOptions weights = {},
-                SoundPrediction prediction = SoundPrediction::kMostResponsible);
+                SoundPrediction prediction = SoundPrediction::kMostResponsible,
+                GoalSearch search = {}, const Box* workspace = nullptr);
 
   /// H̄(X|S=G) of the model as it is.
   double entropy() const { return entropy_; }
   /// ŝ(x), eq. (4), over the S dimensions (same rule as PredictOutput).
   Vector PredictSound(const Vector& x);
+  /// P(err(S, g) < ε | x) under the model's predictive p(S|x) = Σₖ wₖ(x) N(S; mₖ(x), ·), each
+  /// component's conditional taken at its mean mₖ(x): Σₖ wₖ(x) [‖mₖ(x) − g‖ < ε] with wₖ(x) the
+  /// X-marginal responsibilities. Where one position sounds two ways (a note whose perception has
+  /// two variants), this is the share of the way that matches g, where ŝ(x) gives all or nothing.
+  double ProbabilityNear(const Vector& x, const Vector& g, double epsilon);
+  /// True if x lies inside the X-novelty region (d²_X within the χ²_{d_X} quantile of the novelty
+  /// test) of a component whose mean sound is within ε of g: x is where the robot has heard g.
+  bool WhereHeard(const Vector& x, const Vector& g, double epsilon);
   /// H̄(X|S=G) after a simulated update with the joint sample (x, s).
   double EntropyAfter(const Vector& x, const Vector& s);
-  /// entropy() − EntropyAfter(x, ŝ(x)): expected decrease of predictive entropy.
+  /// entropy() − EntropyAfter(x, ŝ(x)): expected decrease of predictive entropy. With a goal
+  /// search and undiscovered goals, at a position no component covers in X (d²_X above the χ²
+  /// quantile of the novelty test for every component) the expectation also takes the outcomes
+  /// "one of the undiscovered goals sounds here" (GoalSearch::share).
   double Score(const Vector& x);
 
   int dim_x() const { return dim_x_; }
@@ -76,11 +123,16 @@ class EntropyScorer {
   };
   void ScreenX(const Vector& x);
   int BestForSound() const;
-  double EntropyFromTerms(int count);
+  double EntropyFromTerms(int count, const std::vector<char>& discovered);
 
   Indices x_dims_, s_dims_;
   int dim_x_ = 0, dim_s_ = 0, dim_ = 0;
   std::vector<Vector> goals_;
+  GoalSearch search_;
+  double log_volume_ = 0;           // log of the workspace box's volume (an undiscovered goal's H)
+  double x_novelty_threshold_ = 0;  // χ²_{d_X} quantile: a position no component covers
+  std::vector<char> discovered_, discovered_after_;
+  int undiscovered_ = 0;
   WeightOptions weights_;
   SoundPrediction prediction_ = SoundPrediction::kMostResponsible;
   IncrementalGmmOptions options_;
@@ -111,14 +163,6 @@ enum class Strategy {
 Strategy ParseStrategy(const std::string& name);
 std::string ToString(Strategy strategy);
 
-/// An axis-aligned box of positions (the robot's safe workspace), over the X dimensions.
-struct Box {
-  Vector lower, upper;
-  /// Throws std::invalid_argument unless sizes match, entries are finite and lower < upper.
-  void Validate(int dim) const;
-  bool Contains(const Vector& x) const;
-  Vector Clamp(const Vector& x) const;
-};
 
 /// Budget and selection settings for one decision of Algorithm 1.
 struct SelectionOptions {
@@ -135,6 +179,8 @@ struct SelectionOptions {
   WeightOptions weights;
   /// ŝ(x) of the simulated update (x, ŝ(x)).
   SoundPrediction prediction = SoundPrediction::kMostResponsible;
+  /// Undiscovered goals (off by default: the paper's model).
+  GoalSearch search;
 };
 
 struct Selection {
@@ -151,13 +197,16 @@ struct Selection {
 /// the box are redrawn up to 16 times, then clamped into it.
 class GoalSampler {
  public:
+  /// A goal that DiscoveredGoals(…, discovery_radius) calls undiscovered is drawn from the flat
+  /// prior over the box (GoalSearch).
   GoalSampler(const IncrementalGmm& model, const Indices& x_dims, const std::vector<Vector>& goals,
-              Box box, const WeightOptions& weights);
+              Box box, const WeightOptions& weights, double discovery_radius = 0);
   Vector Draw(std::mt19937_64& rng) const;
 
  private:
   Box box_;
-  std::vector<MixtureSampler> samplers_;  // one per goal; empty while the model is empty
+  Vector UniformDraw(std::mt19937_64& rng) const;
+  std::vector<std::optional<MixtureSampler>> samplers_;  // one per goal (none: flat prior); empty while the model is empty
 };
 
 /// err(s_a, s_b) = ‖s_a − s_b‖, eq. (6): how far apart two sound vectors are.

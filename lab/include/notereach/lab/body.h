@@ -42,6 +42,11 @@ struct BodyExperimentOptions {
   int test_reaches = 100;
   double min_time_s = 1.0;
   double max_time_s = 1.5;
+  /// Each body-learning reach is commanded to its target plus an offset uniform in a disc of
+  /// this radius (m), so that the model has seen the commands a correction will give (a
+  /// correction moves the command by about the error it expects, 1–2 cm). 0: command = target.
+  /// 15 mm chosen on the development seeds 11, 12, 13 (+1.2 to +2.8 points within 5 mm).
+  double perturbation_m = 0.015;
   /// The body model's options (its GMM's initial scales set how finely the error field is
   /// resolved).
   engine::BodyModelOptions body = LabBodyModelOptions();

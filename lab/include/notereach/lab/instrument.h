@@ -26,6 +26,20 @@ enum class SoundScale {
   kFixed,
 };
 
+/// How the estimated precision (§IV-D) scores a draw x of p(X|S=g).
+enum class PrecisionEstimate {
+  /// P(err(S, g) < ε | x) under the model's p(S|x) (EntropyScorer::ProbabilityNear): where a key
+  /// sounds two ways to the robot (a note whose perceived sound has two variants across plucks),
+  /// the share of the way that matches the goal. Default (issue 12).
+  kExpected,
+  /// [err(ŝ(x), g) < ε] with ŝ(x) of eq. (4): all or nothing by the single most likely sound
+  /// (before issue 12: 0 for a goal whose key mostly sounds the other variant, real precision 0.85).
+  kPredicted,
+  /// [x lies where the robot has heard g] (EntropyScorer::WhereHeard): inside the X-novelty region
+  /// of a component whose mean sound is within ε of g.
+  kWhereHeard,
+};
+
 /// How the instrument model M_INST = p(X, S) is learnt and explored (paper §III-D, §III-F, §IV-A).
 /// X is the touch position in the keyboard frame the table reports (metres);
 /// S = [BoF, kIoiWeight · IOI] (bag_of_features.h).
@@ -60,6 +74,18 @@ struct InstrumentOptions {
   double epsilon_fraction = 0.5;
   /// ŝ(x) of eq. (4) (exploration's simulated updates, the estimated precision, imitation).
   engine::SoundPrediction sound_prediction = engine::SoundPrediction::kMostResponsible;
+  /// How EstimatedPrecision scores a draw.
+  PrecisionEstimate estimate = PrecisionEstimate::kExpected;
+  /// Looks for goals no component sounds like yet (engine::GoalSearch with radius ε): until one
+  /// is heard, p(X|S=g) is the flat prior and uncharted positions may reveal it. Beyond the paper
+  /// (issue 12: without it a goal that is never heard early is never looked for).
+  bool search_goals = true;
+  double search_share = 0.5;
+  /// If true (default), SampleGoal (acting, evaluation) also gives an undiscovered goal the flat
+  /// prior; false: only exploration's decisions (Choose) see the search (`--goal-search explore`).
+  bool search_in_sampling = true;
+  /// engine::GoalSearch::concentration (0: the hard X-novelty rule; α > 0: `--goal-search soft`).
+  double search_concentration = 0;
   /// Ends exploration by itself once learning has converged (paper §IV-D, Fig. 12): after every
   /// sample the mean estimated precision over the goals (`plateau_draws` draws per goal) is fed
   /// to an engine::PlateauDetector, and Explore stops at its plateau (or at the sample cap).
@@ -101,6 +127,8 @@ class InstrumentLearner {
   const engine::Box& workspace() const { return box_; }
   double epsilon() const { return epsilon_; }
   const InstrumentOptions& options() const { return options_; }
+  /// The goal search the learner uses (radius 0 when search_goals is off).
+  engine::GoalSearch goal_search() const;
 
  private:
   InstrumentOptions options_;

@@ -35,4 +35,22 @@ inline HttpResult Demonstrate(HttpClient& c, const std::string& id, const std::s
   return c.Request("GET", base + "/demonstration", "", Auth(token, false));
 }
 
+/// GET .../model/instrument/samples?goal=&n= until the draws of the current model are ready (the
+/// server draws on a pool: 202 first), or the timeout; the last answer's body.
+inline json CurrentGoalSamples(HttpClient& c, const std::string& id, const std::string& token, int goal, int n,
+                               std::chrono::milliseconds timeout = std::chrono::seconds(30)) {
+  const std::string target = "/api/v1/sessions/" + id + "/model/instrument/samples?goal=" + std::to_string(goal) +
+                             "&n=" + std::to_string(n);
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  json body;
+  while (std::chrono::steady_clock::now() < deadline) {
+    const HttpResult r = c.Request("GET", target, "", Auth(token, false));
+    body = Body(r);
+    if (r.status == 200 && body.value("current", false)) return body;
+    if (r.status != 200 && r.status != 202) return body;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return body;
+}
+
 }  // namespace notereach::server::testing

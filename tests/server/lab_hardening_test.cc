@@ -278,18 +278,129 @@ TEST_F(LabHardening, AnEvaluationIsComputedOffTheIoThreads) {
   (void)saw_stale;  // timing-dependent: the worker may finish first
 }
 
-// Health latency while 8 clients demonstrate and explore on long-note layouts (the probe: p99
-// 1.4 s). The figure is printed; the assertion is the behaviour (no stall of seconds).
+// Draws of p(X|S=g) (up to 5000) were made inside the handler; now on the sampling pool: the
+// first request is accepted (202, Retry-After), the draws are then served at once, current, and
+// after new samples the last ones meanwhile (current false) until the new ones are drawn.
+TEST_F(LabHardening, GoalSamplesAreDrawnOffTheIoThreads) {
+  Start();
+  HttpClient c(port(), 30s);
+  const json s = DemonstratedSession(c, "unimodal", "C:0.5 F:0.5 D:0.5 E:1", false);
+  const std::string id = s["id"], token = s["token"], base = "/api/v1/sessions/" + id;
+  ASSERT_EQ(c.Request("POST", base + "/explore", json{{"samples", 20}, {"candidates", 5}}.dump(), Auth(token)).status, 202);
+  WaitNoJob(c, id, token);
+  const std::string draws = base + "/model/instrument/samples?goal=2&n=5000";
+  const HttpResult first = c.Request("GET", draws, "", Auth(token, false));
+  ASSERT_EQ(first.status, 202) << first.body;  // was 200 after 5000 draws on the I/O thread
+  EXPECT_EQ(first.header("Retry-After"), "1");
+  EXPECT_EQ(Body(first)["status"], "computing");
+  // Asked again at once: still computing (or done), never a second computation queued.
+  const auto poll = [&](bool want_current) {
+    for (int i = 0; i < 500; ++i) {
+      const HttpResult r = c.Request("GET", draws, "", Auth(token, false));
+      EXPECT_TRUE(r.status == 200 || r.status == 202) << r.body;
+      if (r.status == 200 && (Body(r)["current"] == true || !want_current)) return Body(r);
+      std::this_thread::sleep_for(10ms);
+    }
+    return json();
+  };
+  const json ready = poll(true);
+  ASSERT_TRUE(ready.is_object());
+  EXPECT_EQ(ready["positions"].size(), 5000u);
+  EXPECT_EQ(ready["goal"], 2);
+  EXPECT_EQ(ready["samples"], 20);
+  EXPECT_EQ(ready["current"], true);
+  // Deterministic for a model state: asked again, the same draws, current.
+  const json again = Body(c.Request("GET", draws, "", Auth(token, false)));
+  EXPECT_EQ(again, ready);
+  // Another n is another set of draws; a goal out of range is still refused at once.
+  EXPECT_EQ(c.Request("GET", base + "/model/instrument/samples?goal=2&n=10", "", Auth(token, false)).status, 202);
+  EXPECT_EQ(c.Request("GET", base + "/model/instrument/samples?goal=4", "", Auth(token, false)).status, 400);
+  // New samples: the last draws are served (current false) while the new ones are drawn.
+  ASSERT_EQ(c.Request("POST", base + "/explore", json{{"samples", 2}, {"candidates", 5}}.dump(), Auth(token)).status, 202);
+  WaitNoJob(c, id, token);
+  const HttpResult stale = c.Request("GET", draws, "", Auth(token, false));
+  ASSERT_EQ(stale.status, 200) << stale.body;
+  EXPECT_EQ(Body(stale)["current"], false);
+  EXPECT_EQ(Body(stale)["samples"], 20);
+  const json fresh = poll(true);
+  EXPECT_EQ(fresh["samples"], 22);
+  EXPECT_EQ(fresh["positions"].size(), 5000u);
+}
+
+// DELETE of a session whose worker is busy joined the worker on the I/O thread: seconds for a
+// demonstration being heard (it cannot be interrupted). Now the session is deleted at once (204,
+// nothing stored, its tokens unknown) and its worker ends in the background: with one I/O thread
+// the server keeps answering meanwhile, and a shutdown right after finds the worker still busy.
+TEST_F(LabHardening, DeletingADemonstratingSessionDoesNotWaitForItsWorker) {
+  app::LabServerOptions o;
+  o.http.threads = 1;
+  o.shutdown_deadline = 50ms;
+  Start(o);
+  HttpClient c(port(), 30s);
+  const json s = CreateSession(c, {{"layout", LongNoteLayout()}, {"seed", 5}, {"realtime", false}});
+  const std::string id = s["id"], token = s["token"], base = "/api/v1/sessions/" + id;
+  ASSERT_EQ(c.Request("POST", base + "/demonstration", json{{"sequence", "C:10 D:10 E:5"}}.dump(), Auth(token)).status, 202);
+  const HttpResult deleted = c.Request("DELETE", base, "", Auth(token));
+  ASSERT_EQ(deleted.status, 204) << deleted.body;
+  EXPECT_EQ(c.Request("GET", base, "", Auth(token, false)).status, 401);  // its tokens are gone
+  EXPECT_EQ(c.Request("POST", base + "/explore", json{{"samples", 1}}.dump(), Auth(token)).status, 401);
+  EXPECT_EQ(c.Request("GET", "/api/v1/health").status, 200);
+  EXPECT_FALSE(server_->server().store().GetSession(id).has_value());
+  // Another session is served as usual meanwhile.
+  const json other = CreateSession(c, {{"layout", "unimodal"}, {"seed", 6}, {"realtime", false}});
+  EXPECT_EQ(c.Request("GET", "/api/v1/sessions/" + other["id"].get<std::string>(), "", Auth(other["token"], false)).status,
+            200);
+  const bool joined = server_->server().Stop();
+  if (joined) GTEST_SKIP() << "the demonstration was heard before the shutdown on this machine";
+  // Nothing of the deleted session came back (its worker's writes are refused).
+  auto store = store::Store::Open(dir_ / "lab.db");
+  EXPECT_FALSE(store->GetSession(id).has_value());
+  EXPECT_FALSE(store->GetDemonstration(id).has_value());
+  EXPECT_TRUE(store->IntegrityCheck());
+}
+
+// DELETE during an exploration: 204 at once, the job stops, nothing more is stored for it.
+TEST_F(LabHardening, DeletingAnExploringSessionStopsItsJob) {
+  Start();
+  HttpClient c(port(), 30s);
+  const json s = DemonstratedSession(c, "unimodal", "C:0.5 F:0.5 D:0.5 E:1", true);
+  const std::string id = s["id"], token = s["token"], base = "/api/v1/sessions/" + id;
+  ASSERT_EQ(c.Request("POST", base + "/explore", json{{"samples", 200}}.dump(), Auth(token)).status, 202);
+  std::this_thread::sleep_for(1500ms);
+  ASSERT_EQ(c.Request("DELETE", base, "", Auth(token)).status, 204);
+  store::Store& store = server_->server().store();
+  EXPECT_FALSE(store.GetSession(id).has_value());
+  // The worker ends within a physics step; nothing is stored for it meanwhile or after.
+  std::this_thread::sleep_for(500ms);
+  EXPECT_EQ(store.CountSamples(id, "instrument"), 0);
+  EXPECT_FALSE(store.GetDemonstration(id).has_value());
+  // A new session takes its place as usual.
+  const json next = DemonstratedSession(c, "unimodal", "C:0.5 E:0.5", false);
+  EXPECT_EQ(c.Request("POST", "/api/v1/sessions/" + next["id"].get<std::string>() + "/explore",
+                      json{{"samples", 2}, {"candidates", 5}}.dump(), Auth(next["token"]))
+                .status,
+            202);
+  WaitNoJob(c, next["id"], next["token"]);
+}
+
+// Health while 8 clients demonstrate and explore on long-note layouts (the probe: p99 1.4 s, the
+// I/O threads rendering demonstrations). Behaviour, not speed: every health request is answered,
+// health is answered while demonstrations are being heard, every client gets through. The
+// latency is printed; the bar (p99 ≤ 50 ms, release build) is scripts/bench-lab-server.sh's.
 TEST_F(LabHardening, HealthStaysFastWhileEightClientsDemonstrateAndExplore) {
   Start();
   constexpr int kClients = 8;
   std::atomic<bool> done{false};
+  std::atomic<int> demonstrating{0};  // clients whose demonstration was accepted and is not heard yet
   std::vector<double> latencies_ms;
+  int failed = 0, during_demonstrations = 0;
   std::thread probe([&] {
     HttpClient h(port(), 10s);
     while (!done) {
       const auto t0 = Clock::now();
-      h.Request("GET", "/api/v1/health");
+      const bool busy_before = demonstrating > 0;
+      failed += h.Request("GET", "/api/v1/health").status != 200;
+      during_demonstrations += busy_before && demonstrating > 0;
       latencies_ms.push_back(1000 * Seconds(Clock::now() - t0));
       std::this_thread::sleep_until(t0 + 20ms);  // open loop, 50/s
     }
@@ -301,32 +412,38 @@ TEST_F(LabHardening, HealthStaysFastWhileEightClientsDemonstrateAndExplore) {
       HttpClient c(port(), 60s);
       const json s = CreateSession(c, {{"layout", LongNoteLayout()}, {"seed", 11}, {"realtime", true}});
       const std::string id = s["id"], token = s["token"], base = "/api/v1/sessions/" + id;
-      const HttpResult d = Demonstrate(c, id, token, i % 2 ? "C:10 D:5" : "E:5 F:2.5 G:10");
-      EXPECT_EQ(d.status, 200) << d.body;
+      const std::string sequence = i % 2 ? "C:10 D:5" : "E:5 F:2.5 G:10";
+      const HttpResult posted = c.Request("POST", base + "/demonstration", json{{"sequence", sequence}}.dump(), Auth(token));
+      EXPECT_EQ(posted.status, 202) << posted.body;
+      ++demonstrating;
+      const json heard = WaitNoJob(c, id, token);
+      --demonstrating;
+      EXPECT_EQ(heard["phase"], "demonstrated") << heard.dump();
       EXPECT_EQ(c.Request("POST", base + "/explore", json{{"samples", 50}}.dump(), Auth(token)).status, 202);
-      for (int k = 0; k < 20; ++k) {  // a browser: session, evaluation, curves every ~250 ms
+      for (int k = 0; k < 20; ++k) {  // a browser: session, evaluation, curves, draws every ~250 ms
         c.Request("GET", base, "", Auth(token, false));
         c.Request("GET", base + "/evaluation", "", Auth(token, false));
         c.Request("GET", base + "/curves", "", Auth(token, false));
+        c.Request("GET", base + "/model/instrument/samples?goal=0&n=300", "", Auth(token, false));
         std::this_thread::sleep_for(250ms);
       }
       c.Request("POST", base + "/stop", "", Auth(token));
-      WaitNoJob(c, id, token, 30s);
-      ++explored;
+      if (WaitNoJob(c, id, token, 30s)["job"].is_null()) ++explored;
     });
   }
   for (auto& t : clients) t.join();
   done = true;
   probe.join();
   EXPECT_EQ(explored, kClients);
+  EXPECT_EQ(failed, 0);
+  EXPECT_GT(during_demonstrations, 0);  // before: both I/O threads were hearing demonstrations
   std::sort(latencies_ms.begin(), latencies_ms.end());
   ASSERT_FALSE(latencies_ms.empty());
   const double p50 = latencies_ms[latencies_ms.size() / 2];
   const double p99 = latencies_ms[std::min(latencies_ms.size() - 1, latencies_ms.size() * 99 / 100)];
   std::cout << "[ figure ] health while " << kClients << " clients demonstrate and explore (long notes): n "
-            << latencies_ms.size() << ", p50 " << p50 << " ms, p99 " << p99 << " ms, max " << latencies_ms.back()
-            << " ms\n";
-  EXPECT_LT(p99, 500.0);  // no stall of seconds (the bar of 50 ms is for the release build, unloaded)
+            << latencies_ms.size() << " (" << during_demonstrations << " during demonstrations), p50 " << p50
+            << " ms, p99 " << p99 << " ms, max " << latencies_ms.back() << " ms\n";
 }
 
 // ---- item 5: storage failures ------------------------------------------------------------------

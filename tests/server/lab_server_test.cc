@@ -121,7 +121,7 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
   const json curves = Body(c.Request("GET", base + "/curves", "", Auth(token, false)));
   EXPECT_EQ(ComponentMismatch("Curves", curves), "");
   EXPECT_EQ(curves["points"].size(), 60u);
-  const json draws = Body(c.Request("GET", base + "/model/instrument/samples?goal=1&n=50", "", Auth(token, false)));
+  const json draws = CurrentGoalSamples(c, id, token, 1, 50);
   EXPECT_EQ(draws["positions"].size(), 50u);
 
   // Body learning, 20 reaches.

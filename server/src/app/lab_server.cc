@@ -27,8 +27,9 @@ constexpr int kDefaultPageLimit = 100;
 constexpr int kRetryAfterFullS = 30;
 constexpr int kRetryAfterStorageS = 5;
 constexpr int kRetryAfterBusyS = 1;
-// Retry-After (s) of an evaluation being computed.
+// Retry-After (s) of an evaluation, or draws of p(X|S=g), being computed.
 constexpr int kRetryAfterEvaluationS = 1;
+constexpr int kRetryAfterSamplesS = 1;
 
 std::int64_t NowMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
@@ -236,6 +237,19 @@ std::pair<std::shared_ptr<TeachingSession>, LabServer::Role> LabServer::Authoriz
   return {session, role};
 }
 
+void LabServer::PruneRetired() {
+  std::vector<std::shared_ptr<TeachingSession>> finished;  // destroyed outside the lock
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (auto it = retired_.begin(); it != retired_.end();) {
+    if ((*it)->worker_finished()) {
+      finished.push_back(std::move(*it));
+      it = retired_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+}
+
 void LabServer::RequireWritable() {
   // New work is refused while the store cannot write (it would fail on its first sample).
   if (store_->CheckWritable()) return;
@@ -393,6 +407,7 @@ net::Router LabServer::BuildRouter() {
     }
     const json body = BodyObject(r, depth);
     RequireWritable();
+    PruneRetired();
     SessionConfig config;
     try {
       config = DecodeConfig(body);
@@ -445,11 +460,16 @@ net::Router LabServer::BuildRouter() {
     auto authorized = Authorize(r, Role::kInstructor);  // not a structured binding: clang 14 cannot capture one
     auto& session = authorized.first;
     [[maybe_unused]] auto& role = authorized.second;
-    session->Shutdown();
+    // Deleted at once, without waiting for a job: the rows go first (if that fails nothing has
+    // changed: 507/503), then the session takes no new job and its job is asked to stop; its
+    // writes from then on are refused by the store (no such session) and it ends on its own.
     store_->DeleteSession(session->id());
+    session->Close();
+    PruneRetired();
     std::vector<std::shared_ptr<net::WsConnection>> closing;
     {
       std::lock_guard<std::mutex> lock(mutex_);
+      if (!session->worker_finished()) retired_.push_back(session);
       sessions_.erase(session->id());
       for (auto it = tokens_.begin(); it != tokens_.end();) {
         it = it->second.first == session->id() ? tokens_.erase(it) : std::next(it);
@@ -593,7 +613,31 @@ net::Router LabServer::BuildRouter() {
     [[maybe_unused]] auto& role = authorized.second;
     const int goal = static_cast<int>(QueryInt(r, "goal", 0, 0, 1000));
     const int n = static_cast<int>(QueryInt(r, "n", 1000, 1, kMaxGoalDraws));
-    return Guard([&] { return JsonResponse(200, session->GoalSamples(goal, n)); });
+    // Up to 5000 draws: made on the sampling pool, never here. As for evaluations: the last draws
+    // of (goal, n) are served meanwhile ("current": false); before the first, 202 and Retry-After.
+    bool current = false;
+    const std::shared_ptr<const std::string> last = Guard([&] { return session->LastGoalSamples(goal, n, current); });
+    if (!current && session->BeginGoalSamples(goal, n) &&
+        !sampling_pool_->TrySubmit([session, goal, n] { session->ComputeGoalSamples(goal, n); })) {
+      session->ComputeGoalSamplesDropped(goal, n);
+      if (!last) {
+        Response busy = net::Problem(503, "Busy", "too many draws are being computed; try again");
+        busy.headers.emplace_back("Retry-After", std::to_string(kRetryAfterSamplesS));
+        return busy;
+      }
+    }
+    if (!last) {
+      Response resp = JsonResponse(202, {{"status", "computing"}, {"current", false}});
+      resp.headers.emplace_back("Retry-After", std::to_string(kRetryAfterSamplesS));
+      return resp;
+    }
+    Response resp;
+    resp.status = 200;
+    resp.content_type = "application/json";
+    // The stored object, with "current" appended (no re-serialization of thousands of points here).
+    resp.body.reserve(last->size() + 20);
+    resp.body.append(*last, 0, last->size() - 1).append(current ? R"(,"current":true})" : R"(,"current":false})");
+    return resp;
   });
   auto pages = [this](const char* kind, const char* field) {
     return [this, kind, field](Request& r) {
@@ -830,6 +874,7 @@ std::uint16_t LabServer::Start() {
   jo.max_queued = options_.max_queued_experiments;
   runner_ = std::make_unique<jobs::ExperimentRunner>(jo, [this](const jobs::JobUpdate& u) { OnExperimentUpdate(u); });
   pool_ = std::make_unique<WorkPool>(options_.evaluation_threads, static_cast<std::size_t>(options_.max_queued_evaluations));
+  sampling_pool_ = std::make_unique<WorkPool>(options_.sampling_threads, static_cast<std::size_t>(options_.max_queued_samplings));
   http_ = std::make_unique<net::HttpServer>(options_.http, BuildRouter(), BuildWs());
   return http_->Start();
 }
@@ -840,6 +885,8 @@ bool LabServer::Stop() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     for (const auto& [id, s] : sessions_) sessions.push_back(s);
+    sessions.insert(sessions.end(), retired_.begin(), retired_.end());  // deleted, job still ending
+    retired_.clear();
   }
   // Each job stops within a physics step or at its next event, everything acknowledged stored;
   // one that does not by the deadline (a long demonstration being rendered, say) is abandoned.
@@ -849,6 +896,7 @@ bool LabServer::Stop() {
     if (!s->Shutdown(deadline)) abandoned.push_back(s->id());
   }
   if (pool_) pool_->Shutdown();  // drops queued evaluations, waits for running ones
+  if (sampling_pool_) sampling_pool_->Shutdown();
   if (runner_) runner_->Shutdown();
   if (http_) http_->Stop();
   {

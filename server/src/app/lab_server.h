@@ -49,6 +49,10 @@ struct LabServerOptions {
   /// wait; past that GET .../evaluation answers 503 with Retry-After (or the last one computed).
   int evaluation_threads = 1;
   int max_queued_evaluations = 64;
+  /// Threads that draw p(X|S=g) for GET .../model/instrument/samples (milliseconds each, so not
+  /// behind the evaluations' seconds), and how many draws may wait (past that: 503, Retry-After).
+  int sampling_threads = 1;
+  int max_queued_samplings = 256;
 };
 
 /// The OpenAPI description served at /api/v1/openapi.json (server/openapi.json, embedded).
@@ -98,13 +102,16 @@ class LabServer {
   TeachingSession::Emit EmitterFor(const std::string& session_id);
   nlohmann::json Hello(const std::shared_ptr<TeachingSession>& session, Role role) const;
   void OnExperimentUpdate(const jobs::JobUpdate& update);
+  /// Drops the retired sessions whose worker has ended (takes mutex_).
+  void PruneRetired();
   nlohmann::json DescribeExperiment(const store::ExperimentRow& row) const;
 
   LabServerOptions options_;
   std::string instance_;
   std::unique_ptr<store::Store> store_;
   std::unique_ptr<jobs::ExperimentRunner> runner_;
-  std::unique_ptr<WorkPool> pool_;  // evaluations
+  std::unique_ptr<WorkPool> pool_;           // evaluations
+  std::unique_ptr<WorkPool> sampling_pool_;  // draws of p(X|S=g)
   std::unique_ptr<net::HttpServer> http_;
   std::vector<std::pair<std::string, std::string>> router_routes_;
 
@@ -112,6 +119,10 @@ class LabServer {
   std::map<std::string, std::shared_ptr<TeachingSession>> sessions_;
   std::map<std::string, std::pair<std::string, Role>> tokens_;  // token hash → (session, role)
   std::map<std::uint64_t, Follower> followers_;
+  // Deleted sessions whose worker has not ended yet (a job stops within a physics step, a
+  // demonstration being heard only when heard): kept here so that no I/O thread waits for one
+  // (destroying a session joins its worker); dropped once finished (PruneRetired), or by Stop().
+  std::vector<std::shared_ptr<TeachingSession>> retired_;
   std::map<std::string, double> experiment_eta_;  // experiment id → eta (s)
   std::atomic<bool> stopped_{false};
   // Closed by Stop(): sessions' messages are broadcast only while it is open.

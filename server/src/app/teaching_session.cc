@@ -506,6 +506,34 @@ json TeachingSession::GoalSamples(int goal, int n) {
   return {{"goal", goal}, {"samples", p->instrument_samples}, {"positions", std::move(positions)}};
 }
 
+std::shared_ptr<const std::string> TeachingSession::LastGoalSamples(int goal, int n, bool& current) const {
+  std::int64_t version = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!published_->learner) throw Conflict("no demonstration yet: there are no goals");
+    const auto goals = static_cast<int>(published_->learner->goals().size());
+    if (goal < 0 || goal >= goals) throw std::invalid_argument("goal must lie in [0, " + std::to_string(goals - 1) + "]");
+    version = published_->instrument_samples;
+  }
+  const auto entry = goal_samples_.Get(goal, n);
+  current = entry && entry->version == version;
+  return entry ? entry->body : nullptr;
+}
+
+bool TeachingSession::BeginGoalSamples(int goal, int n) { return goal_samples_.Begin(goal, n); }
+
+void TeachingSession::ComputeGoalSamples(int goal, int n) noexcept {
+  try {
+    const json draws = GoalSamples(goal, n);
+    goal_samples_.Put(goal, n, {std::make_shared<const std::string>(draws.dump()), draws["samples"].get<std::int64_t>()});
+  } catch (const std::exception&) {
+    // No such goal any more (a new demonstration) or out of memory: the next request tries again.
+  }
+  goal_samples_.End(goal, n);
+}
+
+void TeachingSession::ComputeGoalSamplesDropped(int goal, int n) { goal_samples_.End(goal, n); }
+
 std::vector<double> TeachingSession::RealPrecisions(const lab::InstrumentLearner& learner, std::mt19937_64& rng) const {
   std::vector<double> out;
   const sim::Oracle oracle(config_.layout);
@@ -699,40 +727,37 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
   // job_mutex_ held by the caller.
   if (running_) throw Conflict("a " + job_kind_ + " job is running: POST stop first");
   if (worker_.joinable()) worker_.join();
-  stop_ = false;
-  running_ = true;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    job_kind_ = kind;
-    job_done_ = 0;
-    job_total_ = total;
-    interrupted_ = false;
-  }
   const std::string phase = kind == "explore"       ? "exploring"
                             : kind == "body"        ? "body"
                             : kind == "demonstrate" ? "demonstrating"
                                                     : "imitating";
+  stop_ = false;
   {
+    // One critical section with Close(): either the session is closed and nothing starts, or the
+    // job starts first and Close()'s stop_ reaches it (worker_finished() is false until it ends).
     std::lock_guard<std::mutex> lock(mutex_);
+    if (closed_) throw Conflict("the session is being deleted");
+    running_ = true;
+    worker_alive_ = true;
+    job_kind_ = kind;
+    job_done_ = 0;
+    job_total_ = total;
+    interrupted_ = false;
     // Where a job that fails goes back to: a failed demonstration leaves the phase as it was.
     end_phase_ = kind == "demonstrate" ? (phase_ == "created" || phase_ == "demonstrated" ? phase_ : "idle") : "idle";
     last_job_.reset();
-  }
-  store_.SetPhase(id_, phase);
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
     phase_ = phase;
   }
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    worker_alive_ = true;
-  }
-  worker_ = std::thread([this, kind, body = std::move(body)] {
+  worker_ = std::thread([this, kind, phase, body = std::move(body)] {
     LowerThisThreadPriority();
     std::string error;
     {
       std::lock_guard<std::mutex> job(job_mutex_);
       try {
+        // Stored by the worker, not the I/O thread that accepted the job: a commit waits for the
+        // store's writer (other sessions' samples) and an fsync. A job that fails to store its
+        // phase fails as any other storage error does (the stream and last_job say so).
+        store_.SetPhase(id_, phase);
         EnsureWorld();
         pace_origin_wall_ = Clock::now();
         pace_origin_sim_s_ = world_->now_s();
@@ -857,6 +882,18 @@ void TeachingSession::StartImitate(int repetitions, bool use_body_model) {
 }
 
 void TeachingSession::Stop() { stop_ = true; }
+
+void TeachingSession::Close() {
+  std::lock_guard<std::mutex> lock(mutex_);  // as Launch checks closed_: no job starts after this
+  closed_ = true;
+  shutting_down_ = true;  // the job's end writes nothing more (no evaluation, no phase)
+  stop_ = true;
+}
+
+bool TeachingSession::worker_finished() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return !worker_alive_;
+}
 
 void TeachingSession::Shutdown() {
   shutting_down_ = true;

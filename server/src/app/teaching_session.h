@@ -19,6 +19,7 @@
 #include <tuple>
 #include <vector>
 
+#include "app/goal_samples.h"
 #include "notereach/engine/body_model.h"
 #include "notereach/lab/instrument.h"
 #include "notereach/lab/world.h"
@@ -121,11 +122,26 @@ class TeachingSession {
   /// Clears the mark of BeginEvaluation() when the computation could not be queued.
   void ComputeEvaluationDropped();
   nlohmann::json Curves() const;
-  /// n draws of p(X|S=g_goal) from the current instrument model.
+  /// n draws of p(X|S=g_goal) from the current instrument model (up to thousands: worker or pool
+  /// threads only). Throws Conflict before the demonstration, std::invalid_argument for a bad goal.
   nlohmann::json GoalSamples(int goal, int n);
+  /// The draws of (goal, n) computed last (a serialized JSON object), if any, and whether they are
+  /// of the current instrument model (cheap: for I/O threads). Validates as GoalSamples does.
+  std::shared_ptr<const std::string> LastGoalSamples(int goal, int n, bool& current) const;
+  /// Marks the draws of (goal, n) as being computed; false if they already are (requests coalesce).
+  bool BeginGoalSamples(int goal, int n);
+  /// GoalSamples() into the cache LastGoalSamples reads, then clears the mark; for a pool thread.
+  void ComputeGoalSamples(int goal, int n) noexcept;
+  /// Clears the mark of BeginGoalSamples() when the computation could not be queued.
+  void ComputeGoalSamplesDropped(int goal, int n);
   std::uint64_t instrument_fingerprint() const;
   std::uint64_t body_fingerprint() const;
   bool busy() const { return running_.load(); }
+  /// For DELETE: no job starts any more, and a running one is asked to stop; returns at once.
+  /// The session must be kept (not destroyed) until worker_finished(), which is when destroying
+  /// it no longer waits for anything.
+  void Close();
+  bool worker_finished() const;
 
  private:
   struct Published;  // immutable view of the models, swapped after each sample
@@ -183,6 +199,8 @@ class TeachingSession {
   std::vector<nlohmann::json> curve_;  // {"sample","real","estimated"} per instrument sample
   std::optional<int> plateau_at_;
   bool evaluating_ = false;  // an evaluation is queued or being computed (BeginEvaluation)
+  bool closed_ = false;      // Close(): no job may start
+  GoalSampleCache goal_samples_;
   // The last evaluation and the model counts it was computed at (self-evaluation simulates the
   // planner: costly, so computed once per model state, normally by the worker at a job's end).
   std::optional<nlohmann::json> evaluation_;

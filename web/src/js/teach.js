@@ -15,6 +15,8 @@ import { percent, median, fractionAbove, progressFraction } from '../lib/stats.j
 const $ = (id) => document.getElementById(id);
 const kScatterEverySamples = 5;
 const kScatterN = 300;
+const kScatterPollMs = 200;   // draws being computed: ask again this soon (they take milliseconds)
+const kScatterPolls = 25;
 const kStoreKey = 'notereach.sessions';
 const kDemonstrationPollMs = 250; // while the server hears a demonstration (202)
 const kDemonstrationPolls = 480;  // 2 min: the longest demonstration takes ≈ 10 s
@@ -205,7 +207,17 @@ async function refreshScatter(force) {
   scatterBusy = true;
   try {
     dispatch({ type: 'scatter-refreshed' });
-    const replies = await Promise.all(d.goals.map((g, i) => api('GET', `/api/v1/sessions/${session.id}/model/instrument/samples?goal=${g.index ?? i}&n=${kScatterN}`, { token: session.token })));
+    // The server draws off its I/O threads: 202 until the first draws of a goal are ready (then
+    // the last ones while newer are drawn).
+    const draws = async (goal) => {
+      for (let k = 0; k < kScatterPolls; ++k) {
+        const r = await api('GET', `/api/v1/sessions/${session.id}/model/instrument/samples?goal=${goal}&n=${kScatterN}`, { token: session.token });
+        if (r && r.status !== 'computing') return r;
+        await new Promise((resolve) => setTimeout(resolve, kScatterPollMs));
+      }
+      return {};
+    };
+    const replies = await Promise.all(d.goals.map((g, i) => draws(g.index ?? i)));
     replies.forEach((r, i) => scatterData.set(i, r.positions ?? []));
     scatterVersion += 1;
     if (!frame) frame = requestAnimationFrame(render);

@@ -7,7 +7,9 @@
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
+#include <string_view>
 #include <thread>
+#include <vector>
 
 #include "net/http_server.h"
 #include "server/net_test_client.h"
@@ -293,6 +295,98 @@ TEST_F(NetWebSocketTest, ApplicationCloseSendsItsCode) {
   EXPECT_EQ(client.close_code(), 1008);
   EXPECT_EQ(client.close_reason(), "bad token");
   EXPECT_TRUE(recorder_.WaitClosed(connection->id()));
+}
+
+// Raw client frames for the protocol-error tests: FIN, the opcode, masked with the zero key
+// (valid) unless `masked` is false (a protocol error from a client, RFC 6455 §5.1).
+std::string ClientFrame(std::uint8_t opcode, std::string_view payload, bool masked = true, std::size_t announced = 0) {
+  const std::size_t length = announced != 0 ? announced : payload.size();
+  std::string f(1, static_cast<char>(0x80 | opcode));
+  const char mask_bit = masked ? static_cast<char>(0x80) : 0;
+  if (length < 126) {
+    f.push_back(static_cast<char>(mask_bit | static_cast<char>(length)));
+  } else {
+    f.push_back(static_cast<char>(mask_bit | 126));
+    f.push_back(static_cast<char>(length >> 8));
+    f.push_back(static_cast<char>(length & 0xff));
+  }
+  if (masked) f.append(4, '\0');
+  return f.append(payload);
+}
+
+// A raw connection upgraded to a WebSocket on `path` (the server's 101 read and discarded).
+std::unique_ptr<testing::RawConnection> RawUpgrade(std::uint16_t port, const std::string& path) {
+  auto c = std::make_unique<testing::RawConnection>(port, 3s);
+  if (!c->connected()) return nullptr;
+  c->Send("GET " + path + " HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(port) +
+          "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\nSec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\n"
+          "Sec-WebSocket-Version: 13\r\n\r\n");
+  bool closed = false;
+  const std::string reply = c->ReadAll(300ms, &closed);
+  if (closed || reply.rfind("HTTP/1.1 101", 0) != 0) return nullptr;
+  return c;
+}
+
+// The fuzz_ws refusals: a connection that ends on a protocol error right after a close the server
+// started (a binary frame → 1003, then a frame Beast rejects, in one burst) was never released —
+// Beast 1.74's read (failing the frame) and close (waiting for the read) each waited for the
+// other — so its per-address slot stayed taken and one address was refused after
+// max_connections_per_address such runs. Every one must be released, and a new one accepted.
+TEST_F(NetWebSocketTest, ProtocolErrorsAfterACloseReleaseTheirConnection) {
+  ServerOptions options;
+  options.limits.max_connections_per_address = 4;
+  options.limits.ws_close_timeout = 200ms;
+  Start(options);
+  const std::vector<std::string> second = {
+      ClientFrame(0x1, "unmasked", /*masked=*/false),   // protocol error
+      ClientFrame(0x1, "bad \xff\xfe utf-8"),           // 1007
+      ClientFrame(0x9, std::string(126, 'p')),           // control frame too long
+      ClientFrame(0x3, "reserved opcode"),               // protocol error
+      ClientFrame(0x8, std::string("\x03\xe8\xff", 3)),  // close with invalid UTF-8 reason
+  };
+  constexpr int kRuns = 12;  // 3 × the per-address cap
+  for (int i = 0; i < kRuns; ++i) {
+    const std::string path = "/api/v1/sessions/p" + std::to_string(i) + "/stream";
+    auto c = RawUpgrade(running_.port, path);
+    ASSERT_TRUE(c) << "run " << i << ": upgrade refused (a connection of an earlier run still counted)";
+    const auto connection = recorder_.WaitOpen(path);
+    ASSERT_TRUE(connection);
+    ASSERT_TRUE(c->Send(ClientFrame(0x2, "\x01\x02") + second[static_cast<std::size_t>(i) % second.size()]));
+    EXPECT_TRUE(c->WaitClosed(3s)) << "run " << i;
+    EXPECT_TRUE(recorder_.WaitClosed(connection->id())) << "run " << i << ": the end was never reported";
+  }
+  // Nothing left open.
+  for (int i = 0; i < 100 && running_.server->Metrics()["connections"]["open"] != 0; ++i) std::this_thread::sleep_for(20ms);
+  EXPECT_EQ(running_.server->Metrics()["connections"]["open"], 0);
+  EXPECT_EQ(running_.server->Metrics()["websockets"]["open"], 0);
+  WsClient client;
+  EXPECT_FALSE(client.Connect(running_.port, "/api/v1/sessions/after/stream"));
+}
+
+// The same wait, with the close started by the application while the server reads a text frame's
+// payload that turns out not to be UTF-8: the connection is released all the same (its socket
+// within the close timeout; the connection, and its slot, a close timeout later).
+TEST_F(NetWebSocketTest, AnApplicationCloseDuringABadFrameReleasesTheConnection) {
+  ServerOptions options;
+  options.limits.ws_close_timeout = 200ms;
+  Start(options);
+  auto c = RawUpgrade(running_.port, "/api/v1/sessions/mid/stream");
+  ASSERT_TRUE(c);
+  auto connection = recorder_.WaitOpen("/api/v1/sessions/mid/stream");
+  ASSERT_TRUE(connection);
+  const std::uint64_t id = connection->id();
+  // A text frame of 200 bytes, 10 of them sent: the server waits inside the frame's payload.
+  ASSERT_TRUE(c->Send(ClientFrame(0x1, "0123456789", true, 200)));
+  std::this_thread::sleep_for(200ms);
+  connection->Close(1000, "bye");
+  connection.reset();  // the application lets go, as the lab server does once told of the end
+  std::this_thread::sleep_for(100ms);
+  ASSERT_TRUE(c->Send(std::string(190, '\xff')));  // the rest: not UTF-8
+  EXPECT_TRUE(c->WaitClosed(3s));
+  EXPECT_TRUE(recorder_.WaitClosed(id));
+  for (int i = 0; i < 100 && running_.server->Metrics()["connections"]["open"] != 0; ++i) std::this_thread::sleep_for(20ms);
+  EXPECT_EQ(running_.server->Metrics()["connections"]["open"], 0);
+  EXPECT_EQ(running_.server->Metrics()["websockets"]["open"], 0);
 }
 
 }  // namespace

@@ -74,6 +74,7 @@ nlohmann::json ServerMetrics::ToJson() const {
                        {"rejected_per_address", get(connections_rejected_per_address)}}},
       {"guards", {{"refused_host", get(refused_host)}, {"refused_origin", get(refused_origin)}}},
       {"websockets", {{"open", get(ws_open)}, {"total", get(ws_total)}, {"dropped_slow", get(ws_dropped_slow)},
+                      {"released_stuck", get(ws_stuck_released)},
                       {"messages_in", get(ws_messages_in)}, {"messages_out", get(ws_messages_out)}}},
       {"ws_queue", {{"messages", get(ws_queue_messages)}, {"bytes", get(ws_queue_bytes)},
                     {"peak_messages", get(ws_queue_peak_messages)}, {"peak_bytes", get(ws_queue_peak_bytes)}}},

@@ -36,6 +36,7 @@ class ServerMetrics {
   std::atomic<std::int64_t> ws_open{0};
   std::atomic<std::uint64_t> ws_total{0};
   std::atomic<std::uint64_t> ws_dropped_slow{0};       // closed with 1013
+  std::atomic<std::uint64_t> ws_stuck_released{0};     // released with operations Beast never completed
   std::atomic<std::uint64_t> ws_messages_in{0};
   std::atomic<std::uint64_t> ws_messages_out{0};
   std::atomic<std::int64_t> ws_queue_messages{0};      // all clients' queues together

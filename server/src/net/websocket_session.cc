@@ -27,7 +27,7 @@ WebSocketSession::WebSocketSession(beast::tcp_stream&& stream, std::shared_ptr<S
       slot_(std::move(slot)),
       id_(id),
       executor_(stream.get_executor()),
-      ws_(std::move(stream)),
+      ws_(std::in_place, std::move(stream)),
       close_timer_(executor_),
       lag_timer_(executor_),
       upgrade_(std::move(upgrade)) {}
@@ -46,29 +46,30 @@ void WebSocketSession::Run(http::request<http::string_body> upgrade) {
 void WebSocketSession::DoAccept(http::request<http::string_body> upgrade) {
   const Limits& limits = state_->options.limits;
   // The websocket stream runs its own timers; the TCP stream's must be off.
-  beast::get_lowest_layer(ws_).expires_never();
+  beast::get_lowest_layer(*ws_).expires_never();
   websocket::stream_base::timeout timeouts{};
   timeouts.handshake_timeout = limits.handshake_timeout;
   timeouts.idle_timeout = limits.idle_timeout;
   timeouts.keep_alive_pings = true;
-  ws_.set_option(timeouts);
+  ws_->set_option(timeouts);
   websocket::permessage_deflate deflate;
   deflate.server_enable = false;
   deflate.client_enable = false;
-  ws_.set_option(deflate);
-  ws_.read_message_max(limits.max_ws_message_bytes);
+  ws_->set_option(deflate);
+  ws_->read_message_max(limits.max_ws_message_bytes);
   if (limits.ws_send_buffer_bytes > 0) {
     // The kernel would otherwise absorb MiBs for a client that does not read, hiding its lag.
     beast::error_code ec;
-    beast::get_lowest_layer(ws_).socket().set_option(asio::socket_base::send_buffer_size(limits.ws_send_buffer_bytes), ec);
+    beast::get_lowest_layer(*ws_).socket().set_option(asio::socket_base::send_buffer_size(limits.ws_send_buffer_bytes), ec);
   }
-  ws_.auto_fragment(false);
-  ws_.set_option(websocket::stream_base::decorator(
+  ws_->auto_fragment(false);
+  ws_->set_option(websocket::stream_base::decorator(
       [](websocket::response_type& res) { res.set(http::field::server, "notereach"); }));
-  ws_.async_accept(upgrade, beast::bind_front_handler(&WebSocketSession::OnAccept, shared_from_this()));
+  ws_->async_accept(upgrade, beast::bind_front_handler(&WebSocketSession::OnAccept, shared_from_this()));
 }
 
 void WebSocketSession::OnAccept(beast::error_code ec) {
+  if (!ws_) return;
   if (ec) return Fail(ec, "accept");
   ServerMetrics& metrics = state_->metrics;
   metrics.ws_open.fetch_add(1, std::memory_order_relaxed);
@@ -88,11 +89,13 @@ void WebSocketSession::OnAccept(beast::error_code ec) {
 }
 
 void WebSocketSession::DoRead() {
-  ws_.async_read(buffer_, beast::bind_front_handler(&WebSocketSession::OnRead, shared_from_this()));
+  reading_ = true;
+  ws_->async_read(buffer_, beast::bind_front_handler(&WebSocketSession::OnRead, shared_from_this()));
 }
 
 void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
-  if (ec) {
+  reading_ = false;
+  if (ec || !ws_) {
     // Too big a message: the stream has already sent close 1009.
     Fail(ec, "read");
     close_timer_.cancel();
@@ -100,10 +103,12 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
     DiscardQueue();
     return Finish();
   }
-  if (!ws_.got_text()) {
+  if (!ws_->got_text()) {
     buffer_.consume(buffer_.size());
-    DoClose(static_cast<std::uint16_t>(websocket::close_code::unknown_data), "binary frames are not supported");
-    return DoRead();  // until the peer answers the close
+    // No read after our own close: the close reads until the peer's close frame by itself. (With
+    // a read as well, Beast 1.74 can deadlock: a read that fails a frame waits for the close's
+    // write lock while the close waits for the read's lock — the fuzz_ws slot leak.)
+    return DoClose(static_cast<std::uint16_t>(websocket::close_code::unknown_data), "binary frames are not supported");
   }
   state_->metrics.ws_messages_in.fetch_add(1, std::memory_order_relaxed);
   if (!close_started_ && state_->ws.message) {
@@ -116,6 +121,8 @@ void WebSocketSession::OnRead(beast::error_code ec, std::size_t /*bytes*/) {
     }
   }
   buffer_.consume(buffer_.size());
+  // The handler may have asked to close (posted): then the close does the reading (see above).
+  if (closing_.load()) return;
   DoRead();
 }
 
@@ -157,7 +164,7 @@ void WebSocketSession::Shutdown() {
   closing_ = true;
   asio::post(executor_, [self = shared_from_this()] {
     if (!self->opened_.load()) {
-      beast::get_lowest_layer(self->ws_).close();  // still in the handshake
+      if (self->ws_) beast::get_lowest_layer(*self->ws_).close();  // still in the handshake
       return;
     }
     self->DoClose(static_cast<std::uint16_t>(websocket::close_code::going_away), "server shutting down");
@@ -188,7 +195,7 @@ std::optional<WebSocketSession::Clock::time_point> WebSocketSession::OldestUndel
 void WebSocketSession::PruneDelivered() {
   if (in_kernel_.empty()) return;
   int unsent = 0;  // written but not acknowledged by the peer (TIOCOUTQ = SIOCOUTQ for TCP)
-  if (::ioctl(beast::get_lowest_layer(ws_).socket().native_handle(), TIOCOUTQ, &unsent) != 0 || unsent <= 0) {
+  if (::ioctl(beast::get_lowest_layer(*ws_).socket().native_handle(), TIOCOUTQ, &unsent) != 0 || unsent <= 0) {
     in_kernel_.clear();  // all acknowledged (or unknown: then only the queue counts)
     return;
   }
@@ -227,21 +234,24 @@ void WebSocketSession::DropSlow(const char* why, std::chrono::milliseconds close
 void WebSocketSession::DoWrite() {
   writing_ = true;
   ArmLagTimer();
-  ws_.text(true);
-  ws_.async_write(asio::buffer(*queue_.front().text),
+  ws_->text(true);
+  ws_->async_write(asio::buffer(*queue_.front().text),
                   beast::bind_front_handler(&WebSocketSession::OnWrite, shared_from_this()));
 }
 
 void WebSocketSession::OnWrite(beast::error_code ec, std::size_t /*bytes*/) {
   writing_ = false;
+  if (queue_.empty()) return;  // released meanwhile (OnCloseStuck)
   const std::size_t size = queue_.front().text->size();
   const Clock::time_point queued = queue_.front().queued;
   Release(size);
   queue_.pop_front();
+  if (!ws_) return DiscardQueue();  // released (OnCloseStuck)
   if (ec) {
     Fail(ec, "write");
     DiscardQueue();
-    beast::get_lowest_layer(ws_).close();  // ends the read loop, which reports the close
+    beast::get_lowest_layer(*ws_).close();  // ends the read loop, which reports the close
+    if (!reading_ && close_started_) Finish();  // no read loop: the close was doing the reading
     return;
   }
   state_->metrics.ws_messages_out.fetch_add(1, std::memory_order_relaxed);
@@ -273,17 +283,42 @@ void WebSocketSession::DoClose(std::uint16_t code, std::string reason, std::chro
   close_timer_.expires_after(close_timeout);
   close_timer_.async_wait(beast::bind_front_handler(&WebSocketSession::OnCloseTimeout, shared_from_this()));
   if (reason.size() > kMaxCloseReasonBytes) reason.resize(kMaxCloseReasonBytes);
-  ws_.async_close(websocket::close_reason(static_cast<websocket::close_code>(code), reason),
-                  beast::bind_front_handler(&WebSocketSession::OnClose, shared_from_this()));
+  ws_->async_close(websocket::close_reason(static_cast<websocket::close_code>(code), reason),
+                   beast::bind_front_handler(&WebSocketSession::OnClose, shared_from_this()));
 }
 
 void WebSocketSession::OnClose(beast::error_code ec) {
   if (ec) Fail(ec, "close");
+  // Without a read loop (a close started from it), the end is the close's.
+  if (!reading_) {
+    close_timer_.cancel();
+    Finish();
+  }
 }
 
 void WebSocketSession::OnCloseTimeout(beast::error_code ec) {
-  if (ec || finished_.load()) return;  // cancelled: the connection ended in time
-  beast::get_lowest_layer(ws_).close();
+  if (ec || finished_.load() || !ws_) return;  // cancelled: the connection ended in time
+  beast::get_lowest_layer(*ws_).close();
+  // Closing the socket completes every operation waiting on it at once. One that has not
+  // completed a close timeout later waits inside Beast for another (see OnRead): then nothing
+  // will ever complete it (OnCloseStuck).
+  close_timer_.expires_after(state_->options.limits.ws_close_timeout);
+  close_timer_.async_wait(beast::bind_front_handler(&WebSocketSession::OnCloseStuck, shared_from_this()));
+}
+
+void WebSocketSession::OnCloseStuck(beast::error_code ec) {
+  if (ec || finished_.load() || !ws_) return;
+  // Beast 1.74 (websocket/impl/read.hpp, close.hpp): a close started while the read was inside a
+  // frame's payload, and that frame then failed (not UTF-8, say), leaves the read waiting for the
+  // close's write lock and the close waiting for the read's lock. Their handlers hold this
+  // session, and the stream holds them: destroying the stream destroys them (never invoked),
+  // which releases the session and its connection slot.
+  state_->metrics.ws_stuck_released.fetch_add(1, std::memory_order_relaxed);
+  log::Write(log::Level::kWarn, "WebSocket operations stuck after the socket closed; released", {{"ws", id_}});
+  Finish();
+  ws_.reset();
+  writing_ = false;  // a write waiting in Beast went with the stream: its message is released here
+  DiscardQueue();
 }
 
 void WebSocketSession::Finish() {

@@ -63,6 +63,7 @@ class WebSocketSession : public Session,
   void DoClose(std::uint16_t code, std::string reason, std::chrono::milliseconds close_timeout);
   void OnClose(beast::error_code ec);
   void OnCloseTimeout(beast::error_code ec);
+  void OnCloseStuck(beast::error_code ec);
   /// Drops every queued message except one being written.
   void DiscardQueue();
   void Release(std::size_t bytes);
@@ -74,7 +75,8 @@ class WebSocketSession : public Session,
   ConnectionSlot slot_;
   const std::uint64_t id_;
   asio::any_io_executor executor_;  // the connection's strand
-  websocket::stream<beast::tcp_stream> ws_;
+  // Reset only to release operations Beast will never complete (OnCloseStuck).
+  std::optional<websocket::stream<beast::tcp_stream>> ws_;
   beast::flat_buffer buffer_;
   asio::steady_timer close_timer_;
   asio::steady_timer lag_timer_;
@@ -86,6 +88,7 @@ class WebSocketSession : public Session,
   std::deque<std::pair<std::uint64_t, Clock::time_point>> in_kernel_;
   std::uint64_t bytes_written_ = 0;  // frame bytes of the messages written so far
   bool writing_ = false;
+  bool reading_ = false;  // a read is outstanding (after our own close none is started)
   bool lag_armed_ = false;
   bool close_started_ = false;
   // Any thread.

@@ -38,9 +38,7 @@ for preset in "${presets[@]}"; do
       bash scripts/test-web.sh build/dev/server/notereach ;;
     fuzz)
       # NOTEREACH_FUZZ_TARGETS="wav layout model" skips the lab server's harnesses (and their build).
-      # ws is left out until the per-address slot of a WebSocket that ends on a protocol error is
-      # released (its corpus alone opens more connections than one address may hold): scripts/fuzz.sh runs it.
-      read -r -a fuzz_targets <<<"${NOTEREACH_FUZZ_TARGETS:-wav layout model http}"
+      read -r -a fuzz_targets <<<"${NOTEREACH_FUZZ_TARGETS:-wav layout model http ws}"
       NOTEREACH_FUZZ_JOBS=2 bash scripts/fuzz.sh "${NOTEREACH_FUZZ_SECONDS:-20}" "${fuzz_targets[@]}" ;;
     *) echo "test.sh: unknown preset '$preset'" >&2; exit 2 ;;
   esac

@@ -18,8 +18,8 @@ namespace notereach::fuzz {
 
 /// Marker written into <tmp>/secret.txt, outside the web root: seeing it in a reply is a bug.
 inline constexpr std::string_view kSecretMarker = "NOTEREACH-FUZZ-SECRET-7f3a";
-/// How long a reply may take before the harness declares the server stuck (and aborts). Under
-/// ASan a demonstration renders and perceives audio on the I/O thread (issue 14, item 2).
+/// How long a reply may take before the harness declares the server stuck (and aborts). Domain
+/// work runs off the I/O threads (issue 14, item 2), but under ASan a loaded machine is slow.
 inline constexpr int kReplyTimeoutS = 20;
 
 struct FuzzLab {

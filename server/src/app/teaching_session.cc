@@ -7,6 +7,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "app/session_records.h"
 #include "app/work_pool.h"
 #include "notereach/engine/progress.h"
 #include "notereach/lab/body.h"
@@ -34,21 +35,16 @@ std::int64_t NowMs() {
       .count();
 }
 
-json Point(const Eigen::Vector2d& p) { return json::array({p.x(), p.y()}); }
-
-Eigen::Vector2d ToPoint(const json& j) { return {j.at(0).get<double>(), j.at(1).get<double>()}; }
-
-json Vec(const Eigen::VectorXd& v) {
-  json a = json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
-  return a;
-}
-
-Eigen::VectorXd ToVec(const json& j) {
-  Eigen::VectorXd v(static_cast<Eigen::Index>(j.size()));
-  for (std::size_t i = 0; i < j.size(); ++i) v[static_cast<Eigen::Index>(i)] = j[i].get<double>();
-  return v;
-}
+using records::BodySampleFrom;
+using records::BodySampleJson;
+using records::DeadlineSampleFrom;
+using records::DeadlineSampleJson;
+using records::Point;
+using records::ResidualsFrom;
+using records::ResidualsJson;
+using records::ToPoint;
+using records::ToVec;
+using records::Vec;
 
 double Mean(const std::vector<double>& v) {
   if (v.empty()) return 0;
@@ -106,116 +102,7 @@ lab::ImitationOptions SessionImitationOptions() {
   return o;
 }
 
-json BodySampleJson(const engine::BodySample& s) {
-  return {{"start", Point(s.start)},
-          {"goal", Point(s.goal)},
-          {"reached", Point(s.reached)},
-          {"movement_time_s", s.movement_time_s},
-          {"time_s", s.time_s},
-          {"error_mm", 1000 * s.position_error().norm()}};
-}
-
-engine::BodySample BodySampleFrom(const json& j) {
-  engine::BodySample s;
-  s.start = ToPoint(j.at("start"));
-  s.goal = ToPoint(j.at("goal"));
-  s.reached = ToPoint(j.at("reached"));
-  s.movement_time_s = j.at("movement_time_s").get<double>();
-  s.time_s = j.at("time_s").get<double>();
-  return s;
-}
-
-json DeadlineSampleJson(const engine::DeadlineSample& s) {
-  return {{"start", Point(s.start)},
-          {"goal", Point(s.goal)},
-          {"movement_time_s", s.movement_time_s},
-          {"deadline_s", s.deadline_s},
-          {"touch", Point(s.touch)},
-          {"error_mm", 1000 * s.position_error().norm()}};
-}
-
-// The body model's prequential residuals: [start x, y, goal x, y, T, τ, error x, y] each.
-json ResidualsJson(const std::vector<engine::DeadlineResidual>& residuals) {
-  json out = json::array();
-  for (const engine::DeadlineResidual& r : residuals) {
-    out.push_back({r.start.x(), r.start.y(), r.goal.x(), r.goal.y(), r.movement_time_s, r.deadline_s, r.error.x(),
-                   r.error.y()});
-  }
-  return out;
-}
-
-std::vector<engine::DeadlineResidual> ResidualsFrom(const json& j) {
-  std::vector<engine::DeadlineResidual> out;
-  for (const json& r : j) {
-    const std::vector<double> v = r.get<std::vector<double>>();
-    if (v.size() != 8) throw std::runtime_error("a stored deadline residual has " + std::to_string(v.size()) + " numbers, not 8");
-    out.push_back({{v[0], v[1]}, {v[2], v[3]}, v[4], v[5], {v[6], v[7]}});
-  }
-  return out;
-}
-
-engine::DeadlineSample DeadlineSampleFrom(const json& j) {
-  engine::DeadlineSample s;
-  s.start = ToPoint(j.at("start"));
-  s.goal = ToPoint(j.at("goal"));
-  s.movement_time_s = j.at("movement_time_s").get<double>();
-  s.deadline_s = j.at("deadline_s").get<double>();
-  s.touch = ToPoint(j.at("touch"));
-  return s;
-}
-
 }  // namespace
-
-// ---------------------------------------------------------------------------------------------
-// Configuration
-
-json EncodeConfig(const SessionConfig& c) {
-  return {{"layout", c.custom_layout ? EncodeLayout(c.layout) : json(c.layout_name)},
-          {"timbre", sim::TimbreName(c.timbre)},
-          {"seed", c.seed},
-          {"realtime", c.realtime}};
-}
-
-SessionConfig DecodeConfig(const json& j) {
-  if (!j.is_object()) throw std::invalid_argument("the session must be a JSON object");
-  static const std::set<std::string> known = {"layout", "timbre", "seed", "realtime"};
-  for (const auto& [key, value] : j.items()) {
-    if (!known.count(key)) throw std::invalid_argument("unknown field '" + key.substr(0, 40) + "'");
-  }
-  SessionConfig c;
-  const json layout = j.value("layout", json("unimodal"));
-  if (layout.is_string()) {
-    const std::string name = layout.get<std::string>();
-    if (name != "unimodal" && name != "multimodal") {
-      throw std::invalid_argument("layout must be \"unimodal\", \"multimodal\" or a layout object");
-    }
-    c.layout_name = name;
-    c.layout = sim::BuiltinLayout(name);
-  } else if (layout.is_object()) {
-    c.layout = DecodeLayout(layout);  // throws std::invalid_argument with the field
-    c.layout_name = c.layout.name.empty() ? "custom" : c.layout.name;
-    c.custom_layout = true;
-  } else {
-    throw std::invalid_argument("layout must be a name or a layout object");
-  }
-  const json timbre = j.value("timbre", json("guitar"));
-  if (!timbre.is_string()) throw std::invalid_argument("timbre must be \"guitar\" or \"banjo\"");
-  try {
-    c.timbre = sim::ParseTimbre(timbre.get<std::string>());
-  } catch (const std::exception&) {
-    throw std::invalid_argument("timbre must be \"guitar\" or \"banjo\"");
-  }
-  const json seed = j.value("seed", json(1));
-  if (!seed.is_number_integer() || seed.get<std::int64_t>() < 0 ||
-      seed.get<std::int64_t>() > (std::int64_t{1} << 53)) {
-    throw std::invalid_argument("seed must be an integer in [0, 2^53]");
-  }
-  c.seed = seed.get<std::uint64_t>();
-  const json realtime = j.value("realtime", json(true));
-  if (!realtime.is_boolean()) throw std::invalid_argument("realtime must be true or false");
-  c.realtime = realtime.get<bool>();
-  return c;
-}
 
 // ---------------------------------------------------------------------------------------------
 // Published models: what readers see, swapped atomically after each sample.

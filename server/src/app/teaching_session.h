@@ -20,27 +20,13 @@
 #include <vector>
 
 #include "app/goal_samples.h"
+#include "app/session_records.h"
 #include "notereach/engine/body_model.h"
 #include "notereach/lab/instrument.h"
 #include "notereach/lab/world.h"
 #include "store/store.h"
 
 namespace notereach::server::app {
-
-/// What a session is made of; fixed at creation.
-struct SessionConfig {
-  std::string layout_name;  ///< "unimodal", "multimodal" or the custom layout's name.
-  sim::Layout layout;
-  sim::Timbre timbre = sim::Timbre::kGuitar;
-  std::uint64_t seed = 1;
-  /// Paces the simulation against the wall clock (music at its real speed); false runs as fast
-  /// as it can (simulated time only).
-  bool realtime = true;
-  bool custom_layout = false;
-};
-nlohmann::json EncodeConfig(const SessionConfig& config);
-/// Throws std::invalid_argument naming the bad field.
-SessionConfig DecodeConfig(const nlohmann::json& j);
 
 /// A client request the session cannot honour in its current state (→ 409).
 struct Conflict : std::runtime_error {

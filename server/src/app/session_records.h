@@ -1,0 +1,51 @@
+#pragma once
+// The codecs of what a teaching session stores (LevelDB's one-file-per-format rule): its
+// configuration (the sessions row) and the JSON of its body samples, deadline samples and
+// residuals (sample and snapshot payloads). Every writer and reader goes through these.
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "notereach/engine/body_model.h"
+#include "notereach/sim/keyboard.h"
+#include "notereach/sim/synth.h"
+
+namespace notereach::server::app {
+
+/// What a session is made of; fixed at creation.
+struct SessionConfig {
+  std::string layout_name;  ///< "unimodal", "multimodal" or the custom layout's name.
+  sim::Layout layout;
+  sim::Timbre timbre = sim::Timbre::kGuitar;
+  std::uint64_t seed = 1;
+  /// Paces the simulation against the wall clock (music at its real speed); false runs as fast
+  /// as it can (simulated time only).
+  bool realtime = true;
+  bool custom_layout = false;
+};
+nlohmann::json EncodeConfig(const SessionConfig& config);
+/// Throws std::invalid_argument naming the bad field.
+SessionConfig DecodeConfig(const nlohmann::json& j);
+
+namespace records {
+
+/// [x, y] ↔ a point; [v0, v1, ...] ↔ a vector (at() throws nlohmann's out_of_range on a short array).
+nlohmann::json Point(const Eigen::Vector2d& p);
+Eigen::Vector2d ToPoint(const nlohmann::json& j);
+nlohmann::json Vec(const Eigen::VectorXd& v);
+Eigen::VectorXd ToVec(const nlohmann::json& j);
+
+nlohmann::json BodySampleJson(const engine::BodySample& s);
+engine::BodySample BodySampleFrom(const nlohmann::json& j);
+nlohmann::json DeadlineSampleJson(const engine::DeadlineSample& s);
+engine::DeadlineSample DeadlineSampleFrom(const nlohmann::json& j);
+/// The body model's prequential residuals: [start x, y, goal x, y, T, τ, error x, y] each.
+nlohmann::json ResidualsJson(const std::vector<engine::DeadlineResidual>& residuals);
+/// Throws std::runtime_error for a residual of another size.
+std::vector<engine::DeadlineResidual> ResidualsFrom(const nlohmann::json& j);
+
+}  // namespace records
+}  // namespace notereach::server::app

@@ -2,8 +2,10 @@
 # Installs what is missing, builds, and runs every test (the README's second quick-start command
 # and what CI runs):
 #   dev        warnings as errors; the whole suite (engine, sim, lab, server incl. crash and load)
-#   asan-ubsan the whole suite under ASan/UBSan (the load tests last, alone and shorter)
-#   tsan       the server's concurrency tests under ThreadSanitizer
+#   asan-ubsan the test binaries (no benchmarks) and the suite under ASan/UBSan, but for the tests
+#              whose paths other tests already run under the sanitizers (see below); the load
+#              tests last, alone and shorter
+#   tsan       the server's concurrency tests under ThreadSanitizer (their binary only)
 #   web        the browser lab: unit tests, Dockerfile check, end-to-end in Debian's chromium
 #   fuzz       the libFuzzer harnesses of tests/fuzz (clang), a short run of each from the kept
 #              corpus (NOTEREACH_FUZZ_SECONDS, default 20 s each, two at a time)
@@ -21,17 +23,24 @@ for preset in "${presets[@]}"; do
       bash scripts/build.sh dev
       ctest --preset dev --output-on-failure ;;
     asan-ubsan)
-      bash scripts/build.sh asan-ubsan
-      # ImitationShort (the short imitation experiment, a minute in the dev build) is the dev
-      # stage's: under the sanitizers it would take ten.
-      ctest --preset asan-ubsan --output-on-failure -E 'LabLoad|ImitationShort'
+      cmake --preset asan-ubsan >/dev/null
+      cmake --build --preset asan-ubsan -j "${NOTEREACH_JOBS:-$(nproc)}" \
+        --target engine_tests sim_tests lab_tests server_tests notereach
+      # Left to the dev stage, since their code runs under the sanitizers in other tests and here
+      # they would only repeat it (3.6 of this stage's 19 min of test CPU time at 6bf5bbc):
+      # ImitationShort (a minute in the dev build, ten here); LabCrash (kill -9 cycles: a killed
+      # child reports nothing; restoring is LabServerTest.Restart*); HealthStaysFast (8 real-time
+      # clients on the paths of FullTeachingFlow and the evaluation and draw tests); determinism
+      # over thread counts (the same runs twice); SoundSeparation on two more data sets.
+      ctest --preset asan-ubsan --output-on-failure \
+        -E 'LabLoad|ImitationShort|LabCrash|HealthStaysFast|IndependentOfThreadCount|DeterministicWhateverTheThreadCount|SoundSeparation.BothTimbresMixed|SoundSeparation.MultimodalHalves'
       # The load tests alone (nothing else competing for the cores), shorter: 5 s of wrk, 15 s of
       # 100 followers of a real-time session.
       NOTEREACH_LOAD_WRK_S=5 NOTEREACH_LOAD_WS_S=15 ctest --preset asan-ubsan --output-on-failure -j 1 -R 'LabLoad' ;;
     tsan)
       cmake --preset tsan >/dev/null
-      cmake --build --preset tsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target server_tests
-      TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" build/tsan/tests/server_tests \
+      cmake --build --preset tsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target server_concurrency_tests
+      TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" build/tsan/tests/server_concurrency_tests \
         --gtest_filter='*Concurren*:StoreConcurrencyTest.*:NetWebSocketTest.*:NetServerTest.*:LabServerTest.FullTeachingFlow*:LabServerTest.ConflictsAreReportedNotQueued:ExperimentRunner.CancelKillsARunningChild' ;;
     web)
       [[ -x build/dev/server/notereach ]] || bash scripts/build.sh dev

@@ -40,6 +40,24 @@ if(TARGET server_tests)
   target_compile_definitions(server_tests PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
 endif()
 
+# The server's concurrency tests alone, for the tsan stage of scripts/test.sh (which runs only
+# these): building every server test under ThreadSanitizer compiled three times the test code it
+# ran. Not built by default (the dev and sanitizer stages run them inside server_tests).
+set(concurrency_sources server/store_concurrency_test.cc server/net_server_test.cc server/net_websocket_test.cc
+                        server/lab_server_test.cc server/jobs_test.cc server/net_test_client.cc)
+list(TRANSFORM concurrency_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+add_executable(server_concurrency_tests EXCLUDE_FROM_ALL ${concurrency_sources})
+target_link_libraries(server_concurrency_tests PRIVATE server SQLite::SQLite3 OpenSSL::Crypto Boost::headers
+                                                       GTest::gtest GTest::gtest_main)
+target_include_directories(server_concurrency_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/server/src)
+target_compile_definitions(server_concurrency_tests PRIVATE
+  NOTEREACH_SOURCE_DIR="${PROJECT_SOURCE_DIR}" NOTEREACH_BINARY="$<TARGET_FILE:notereach>"
+  BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
+notereach_target_options(server_concurrency_tests)
+notereach_precompile(server_concurrency_tests <gtest/gtest.h> <nlohmann/json.hpp> <filesystem> <functional> <map>
+                     <memory> <optional> <string> <vector> <chrono> <thread>)
+add_dependencies(server_concurrency_tests notereach)
+
 # Google Benchmark binary (timings live here, not in tests).
 file(GLOB bench_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cc)
 if(bench_sources)

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "app/request_fields.h"
 #include "log/log.h"
 #include "notereach/server/json_codec.h"
 #include "notereach/sim/keyboard.h"
@@ -27,8 +28,9 @@ constexpr int kDefaultPageLimit = 100;
 constexpr int kRetryAfterFullS = 30;
 constexpr int kRetryAfterStorageS = 5;
 constexpr int kRetryAfterBusyS = 1;
-// Retry-After (s) of an evaluation being computed.
+// Retry-After (s) of an evaluation, or draws of p(X|S=g), being computed.
 constexpr int kRetryAfterEvaluationS = 1;
+constexpr int kRetryAfterSamplesS = 1;
 
 std::int64_t NowMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
@@ -43,116 +45,7 @@ Response JsonResponse(int status, const json& body) {
   return r;
 }
 
-// A request body as a JSON object (an empty body is {}). 415 for another content type (also with
-// an empty body: a form's empty post is not {}), 400 for bad JSON (invalid UTF-8, too deep,
-// trailing garbage) or a non-object. The transport refuses a POST without the type before this.
-json BodyObject(const Request& r, int max_depth) {
-  if (!(r.body.empty() && r.content_type.empty()) && !net::IsJsonMediaType(r.content_type)) {
-    throw HttpError(415, "Unsupported Media Type", "send the body as application/json");
-  }
-  if (r.body.empty()) return json::object();
-  json j;
-  try {
-    j = ParseJson(r.body, max_depth);
-  } catch (const std::exception& e) {
-    throw HttpError(400, "Bad JSON", e.what());
-  }
-  if (!j.is_object()) throw HttpError(400, "Bad JSON", "the body must be a JSON object");
-  return j;
-}
-
-void OnlyFields(const json& j, const std::set<std::string>& known) {
-  for (const auto& [key, value] : j.items()) {
-    if (!known.count(key)) throw HttpError(400, "Unknown field", "unknown field '" + key.substr(0, 40) + "'");
-  }
-}
-
-long IntField(const json& j, const std::string& key, long fallback, long lo, long hi) {
-  if (!j.contains(key)) return fallback;
-  const json& v = j[key];
-  if (v.is_number_integer() || (v.is_number_float() && std::isfinite(v.get<double>()) &&
-                                v.get<double>() == std::floor(v.get<double>()) && std::abs(v.get<double>()) < 1e15)) {
-    const double d = v.get<double>();
-    if (d >= static_cast<double>(lo) && d <= static_cast<double>(hi)) return static_cast<long>(d);
-  }
-  throw HttpError(400, "Bad field", key + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-}
-
-double NumberField(const json& j, const std::string& key, double fallback, double lo, double hi) {
-  if (!j.contains(key)) return fallback;
-  const json& v = j[key];
-  if (v.is_number() && std::isfinite(v.get<double>()) && v.get<double>() >= lo && v.get<double>() <= hi) return v.get<double>();
-  throw HttpError(400, "Bad field", key + " must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-}
-
-bool BoolField(const json& j, const std::string& key, bool fallback) {
-  if (!j.contains(key)) return fallback;
-  if (!j[key].is_boolean()) throw HttpError(400, "Bad field", key + " must be true or false");
-  return j[key].get<bool>();
-}
-
-long QueryInt(const Request& r, const std::string& key, long fallback, long lo, long hi) {
-  const auto it = r.query.find(key);
-  if (it == r.query.end() || it->second.empty()) return fallback;
-  try {
-    std::size_t used = 0;
-    const long v = std::stol(it->second, &used);
-    if (used == it->second.size() && v >= lo && v <= hi) return v;
-  } catch (const std::exception&) {
-  }
-  throw HttpError(400, "Bad query", key + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-}
-
 std::string Bearer(const std::string& authorization) { return net::BearerToken(authorization); }
-
-std::vector<sim::Sound> DemonstrationNotes(const json& body) {
-  OnlyFields(body, {"sequence", "notes"});
-  if (body.contains("sequence") == body.contains("notes")) {
-    throw HttpError(400, "Bad demonstration", "give either \"sequence\" or \"notes\"");
-  }
-  try {
-    if (body.contains("sequence")) {
-      if (!body["sequence"].is_string() || body["sequence"].get_ref<const std::string&>().size() > 4096) {
-        throw HttpError(400, "Bad demonstration", "sequence must be a string like \"C:0.5 F:0.5 D:0.5 E:1\"");
-      }
-      return sim::ParseSequence(body["sequence"].get<std::string>());
-    }
-    const json& notes = body["notes"];
-    if (!notes.is_array() || notes.empty() || notes.size() > 256) {
-      throw HttpError(400, "Bad demonstration", "notes must be a non-empty array of {\"note\",\"duration\"}");
-    }
-    std::vector<sim::Sound> out;
-    for (std::size_t i = 0; i < notes.size(); ++i) {
-      const json& n = notes[i];
-      const std::string where = "notes[" + std::to_string(i) + "]";
-      if (!n.is_object() || !n.contains("note") || !n["note"].is_string() || !n.contains("duration") ||
-          !n["duration"].is_number() || n.size() != 2) {
-        throw HttpError(400, "Bad demonstration", where + " must be {\"note\": \"C\", \"duration\": 0.5}");
-      }
-      const double d = n["duration"].get<double>();
-      if (!std::isfinite(d) || d <= 0 || d > 10) throw HttpError(400, "Bad demonstration", where + ".duration must lie in (0, 10] s");
-      const std::string note = n["note"].get<std::string>();
-      if (!sim::IsValidNote(note)) throw HttpError(400, "Bad demonstration", where + ".note: unknown note (A..G with optional # or b)");
-      out.push_back(sim::Sound{note, d});
-    }
-    return out;
-  } catch (const HttpError&) {
-    throw;
-  } catch (const std::invalid_argument& e) {
-    throw HttpError(400, "Bad demonstration", e.what());
-  }
-}
-
-engine::Strategy ParseStrategy(const json& j) {
-  if (j.contains("strategy") && !j["strategy"].is_string()) {
-    throw HttpError(400, "Bad field", "strategy must be \"random\", \"prior\" or \"posterior\"");
-  }
-  const std::string s = j.value("strategy", std::string("prior"));
-  if (s == "random") return engine::Strategy::kRandom;
-  if (s == "prior") return engine::Strategy::kPrior;
-  if (s == "posterior") return engine::Strategy::kPosterior;
-  throw HttpError(400, "Bad field", "strategy must be \"random\", \"prior\" or \"posterior\"");
-}
 
 // Session errors → problems.
 template <typename F>
@@ -234,6 +127,19 @@ std::pair<std::shared_ptr<TeachingSession>, LabServer::Role> LabServer::Authoriz
     throw HttpError(403, "Forbidden", "an observer token may only read this session");
   }
   return {session, role};
+}
+
+void LabServer::PruneRetired() {
+  std::vector<std::shared_ptr<TeachingSession>> finished;  // destroyed outside the lock
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (auto it = retired_.begin(); it != retired_.end();) {
+    if ((*it)->worker_finished()) {
+      finished.push_back(std::move(*it));
+      it = retired_.erase(it);
+    } else {
+      ++it;
+    }
+  }
 }
 
 void LabServer::RequireWritable() {
@@ -393,6 +299,7 @@ net::Router LabServer::BuildRouter() {
     }
     const json body = BodyObject(r, depth);
     RequireWritable();
+    PruneRetired();
     SessionConfig config;
     try {
       config = DecodeConfig(body);
@@ -445,11 +352,16 @@ net::Router LabServer::BuildRouter() {
     auto authorized = Authorize(r, Role::kInstructor);  // not a structured binding: clang 14 cannot capture one
     auto& session = authorized.first;
     [[maybe_unused]] auto& role = authorized.second;
-    session->Shutdown();
+    // Deleted at once, without waiting for a job: the rows go first (if that fails nothing has
+    // changed: 507/503), then the session takes no new job and its job is asked to stop; its
+    // writes from then on are refused by the store (no such session) and it ends on its own.
     store_->DeleteSession(session->id());
+    session->Close();
+    PruneRetired();
     std::vector<std::shared_ptr<net::WsConnection>> closing;
     {
       std::lock_guard<std::mutex> lock(mutex_);
+      if (!session->worker_finished()) retired_.push_back(session);
       sessions_.erase(session->id());
       for (auto it = tokens_.begin(); it != tokens_.end();) {
         it = it->second.first == session->id() ? tokens_.erase(it) : std::next(it);
@@ -593,7 +505,31 @@ net::Router LabServer::BuildRouter() {
     [[maybe_unused]] auto& role = authorized.second;
     const int goal = static_cast<int>(QueryInt(r, "goal", 0, 0, 1000));
     const int n = static_cast<int>(QueryInt(r, "n", 1000, 1, kMaxGoalDraws));
-    return Guard([&] { return JsonResponse(200, session->GoalSamples(goal, n)); });
+    // Up to 5000 draws: made on the sampling pool, never here. As for evaluations: the last draws
+    // of (goal, n) are served meanwhile ("current": false); before the first, 202 and Retry-After.
+    bool current = false;
+    const std::shared_ptr<const std::string> last = Guard([&] { return session->LastGoalSamples(goal, n, current); });
+    if (!current && session->BeginGoalSamples(goal, n) &&
+        !sampling_pool_->TrySubmit([session, goal, n] { session->ComputeGoalSamples(goal, n); })) {
+      session->ComputeGoalSamplesDropped(goal, n);
+      if (!last) {
+        Response busy = net::Problem(503, "Busy", "too many draws are being computed; try again");
+        busy.headers.emplace_back("Retry-After", std::to_string(kRetryAfterSamplesS));
+        return busy;
+      }
+    }
+    if (!last) {
+      Response resp = JsonResponse(202, {{"status", "computing"}, {"current", false}});
+      resp.headers.emplace_back("Retry-After", std::to_string(kRetryAfterSamplesS));
+      return resp;
+    }
+    Response resp;
+    resp.status = 200;
+    resp.content_type = "application/json";
+    // The stored object, with "current" appended (no re-serialization of thousands of points here).
+    resp.body.reserve(last->size() + 20);
+    resp.body.append(*last, 0, last->size() - 1).append(current ? R"(,"current":true})" : R"(,"current":false})");
+    return resp;
   });
   auto pages = [this](const char* kind, const char* field) {
     return [this, kind, field](Request& r) {
@@ -830,6 +766,7 @@ std::uint16_t LabServer::Start() {
   jo.max_queued = options_.max_queued_experiments;
   runner_ = std::make_unique<jobs::ExperimentRunner>(jo, [this](const jobs::JobUpdate& u) { OnExperimentUpdate(u); });
   pool_ = std::make_unique<WorkPool>(options_.evaluation_threads, static_cast<std::size_t>(options_.max_queued_evaluations));
+  sampling_pool_ = std::make_unique<WorkPool>(options_.sampling_threads, static_cast<std::size_t>(options_.max_queued_samplings));
   http_ = std::make_unique<net::HttpServer>(options_.http, BuildRouter(), BuildWs());
   return http_->Start();
 }
@@ -840,6 +777,8 @@ bool LabServer::Stop() {
   {
     std::lock_guard<std::mutex> lock(mutex_);
     for (const auto& [id, s] : sessions_) sessions.push_back(s);
+    sessions.insert(sessions.end(), retired_.begin(), retired_.end());  // deleted, job still ending
+    retired_.clear();
   }
   // Each job stops within a physics step or at its next event, everything acknowledged stored;
   // one that does not by the deadline (a long demonstration being rendered, say) is abandoned.
@@ -849,6 +788,7 @@ bool LabServer::Stop() {
     if (!s->Shutdown(deadline)) abandoned.push_back(s->id());
   }
   if (pool_) pool_->Shutdown();  // drops queued evaluations, waits for running ones
+  if (sampling_pool_) sampling_pool_->Shutdown();
   if (runner_) runner_->Shutdown();
   if (http_) http_->Stop();
   {

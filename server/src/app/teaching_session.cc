@@ -7,6 +7,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "app/session_records.h"
 #include "app/work_pool.h"
 #include "notereach/engine/progress.h"
 #include "notereach/lab/body.h"
@@ -34,21 +35,16 @@ std::int64_t NowMs() {
       .count();
 }
 
-json Point(const Eigen::Vector2d& p) { return json::array({p.x(), p.y()}); }
-
-Eigen::Vector2d ToPoint(const json& j) { return {j.at(0).get<double>(), j.at(1).get<double>()}; }
-
-json Vec(const Eigen::VectorXd& v) {
-  json a = json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v[i]);
-  return a;
-}
-
-Eigen::VectorXd ToVec(const json& j) {
-  Eigen::VectorXd v(static_cast<Eigen::Index>(j.size()));
-  for (std::size_t i = 0; i < j.size(); ++i) v[static_cast<Eigen::Index>(i)] = j[i].get<double>();
-  return v;
-}
+using records::BodySampleFrom;
+using records::BodySampleJson;
+using records::DeadlineSampleFrom;
+using records::DeadlineSampleJson;
+using records::Point;
+using records::ResidualsFrom;
+using records::ResidualsJson;
+using records::ToPoint;
+using records::ToVec;
+using records::Vec;
 
 double Mean(const std::vector<double>& v) {
   if (v.empty()) return 0;
@@ -106,116 +102,7 @@ lab::ImitationOptions SessionImitationOptions() {
   return o;
 }
 
-json BodySampleJson(const engine::BodySample& s) {
-  return {{"start", Point(s.start)},
-          {"goal", Point(s.goal)},
-          {"reached", Point(s.reached)},
-          {"movement_time_s", s.movement_time_s},
-          {"time_s", s.time_s},
-          {"error_mm", 1000 * s.position_error().norm()}};
-}
-
-engine::BodySample BodySampleFrom(const json& j) {
-  engine::BodySample s;
-  s.start = ToPoint(j.at("start"));
-  s.goal = ToPoint(j.at("goal"));
-  s.reached = ToPoint(j.at("reached"));
-  s.movement_time_s = j.at("movement_time_s").get<double>();
-  s.time_s = j.at("time_s").get<double>();
-  return s;
-}
-
-json DeadlineSampleJson(const engine::DeadlineSample& s) {
-  return {{"start", Point(s.start)},
-          {"goal", Point(s.goal)},
-          {"movement_time_s", s.movement_time_s},
-          {"deadline_s", s.deadline_s},
-          {"touch", Point(s.touch)},
-          {"error_mm", 1000 * s.position_error().norm()}};
-}
-
-// The body model's prequential residuals: [start x, y, goal x, y, T, τ, error x, y] each.
-json ResidualsJson(const std::vector<engine::DeadlineResidual>& residuals) {
-  json out = json::array();
-  for (const engine::DeadlineResidual& r : residuals) {
-    out.push_back({r.start.x(), r.start.y(), r.goal.x(), r.goal.y(), r.movement_time_s, r.deadline_s, r.error.x(),
-                   r.error.y()});
-  }
-  return out;
-}
-
-std::vector<engine::DeadlineResidual> ResidualsFrom(const json& j) {
-  std::vector<engine::DeadlineResidual> out;
-  for (const json& r : j) {
-    const std::vector<double> v = r.get<std::vector<double>>();
-    if (v.size() != 8) throw std::runtime_error("a stored deadline residual has " + std::to_string(v.size()) + " numbers, not 8");
-    out.push_back({{v[0], v[1]}, {v[2], v[3]}, v[4], v[5], {v[6], v[7]}});
-  }
-  return out;
-}
-
-engine::DeadlineSample DeadlineSampleFrom(const json& j) {
-  engine::DeadlineSample s;
-  s.start = ToPoint(j.at("start"));
-  s.goal = ToPoint(j.at("goal"));
-  s.movement_time_s = j.at("movement_time_s").get<double>();
-  s.deadline_s = j.at("deadline_s").get<double>();
-  s.touch = ToPoint(j.at("touch"));
-  return s;
-}
-
 }  // namespace
-
-// ---------------------------------------------------------------------------------------------
-// Configuration
-
-json EncodeConfig(const SessionConfig& c) {
-  return {{"layout", c.custom_layout ? EncodeLayout(c.layout) : json(c.layout_name)},
-          {"timbre", sim::TimbreName(c.timbre)},
-          {"seed", c.seed},
-          {"realtime", c.realtime}};
-}
-
-SessionConfig DecodeConfig(const json& j) {
-  if (!j.is_object()) throw std::invalid_argument("the session must be a JSON object");
-  static const std::set<std::string> known = {"layout", "timbre", "seed", "realtime"};
-  for (const auto& [key, value] : j.items()) {
-    if (!known.count(key)) throw std::invalid_argument("unknown field '" + key.substr(0, 40) + "'");
-  }
-  SessionConfig c;
-  const json layout = j.value("layout", json("unimodal"));
-  if (layout.is_string()) {
-    const std::string name = layout.get<std::string>();
-    if (name != "unimodal" && name != "multimodal") {
-      throw std::invalid_argument("layout must be \"unimodal\", \"multimodal\" or a layout object");
-    }
-    c.layout_name = name;
-    c.layout = sim::BuiltinLayout(name);
-  } else if (layout.is_object()) {
-    c.layout = DecodeLayout(layout);  // throws std::invalid_argument with the field
-    c.layout_name = c.layout.name.empty() ? "custom" : c.layout.name;
-    c.custom_layout = true;
-  } else {
-    throw std::invalid_argument("layout must be a name or a layout object");
-  }
-  const json timbre = j.value("timbre", json("guitar"));
-  if (!timbre.is_string()) throw std::invalid_argument("timbre must be \"guitar\" or \"banjo\"");
-  try {
-    c.timbre = sim::ParseTimbre(timbre.get<std::string>());
-  } catch (const std::exception&) {
-    throw std::invalid_argument("timbre must be \"guitar\" or \"banjo\"");
-  }
-  const json seed = j.value("seed", json(1));
-  if (!seed.is_number_integer() || seed.get<std::int64_t>() < 0 ||
-      seed.get<std::int64_t>() > (std::int64_t{1} << 53)) {
-    throw std::invalid_argument("seed must be an integer in [0, 2^53]");
-  }
-  c.seed = seed.get<std::uint64_t>();
-  const json realtime = j.value("realtime", json(true));
-  if (!realtime.is_boolean()) throw std::invalid_argument("realtime must be true or false");
-  c.realtime = realtime.get<bool>();
-  return c;
-}
 
 // ---------------------------------------------------------------------------------------------
 // Published models: what readers see, swapped atomically after each sample.
@@ -506,6 +393,34 @@ json TeachingSession::GoalSamples(int goal, int n) {
   return {{"goal", goal}, {"samples", p->instrument_samples}, {"positions", std::move(positions)}};
 }
 
+std::shared_ptr<const std::string> TeachingSession::LastGoalSamples(int goal, int n, bool& current) const {
+  std::int64_t version = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!published_->learner) throw Conflict("no demonstration yet: there are no goals");
+    const auto goals = static_cast<int>(published_->learner->goals().size());
+    if (goal < 0 || goal >= goals) throw std::invalid_argument("goal must lie in [0, " + std::to_string(goals - 1) + "]");
+    version = published_->instrument_samples;
+  }
+  const auto entry = goal_samples_.Get(goal, n);
+  current = entry && entry->version == version;
+  return entry ? entry->body : nullptr;
+}
+
+bool TeachingSession::BeginGoalSamples(int goal, int n) { return goal_samples_.Begin(goal, n); }
+
+void TeachingSession::ComputeGoalSamples(int goal, int n) noexcept {
+  try {
+    const json draws = GoalSamples(goal, n);
+    goal_samples_.Put(goal, n, {std::make_shared<const std::string>(draws.dump()), draws["samples"].get<std::int64_t>()});
+  } catch (const std::exception&) {
+    // No such goal any more (a new demonstration) or out of memory: the next request tries again.
+  }
+  goal_samples_.End(goal, n);
+}
+
+void TeachingSession::ComputeGoalSamplesDropped(int goal, int n) { goal_samples_.End(goal, n); }
+
 std::vector<double> TeachingSession::RealPrecisions(const lab::InstrumentLearner& learner, std::mt19937_64& rng) const {
   std::vector<double> out;
   const sim::Oracle oracle(config_.layout);
@@ -699,40 +614,37 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
   // job_mutex_ held by the caller.
   if (running_) throw Conflict("a " + job_kind_ + " job is running: POST stop first");
   if (worker_.joinable()) worker_.join();
-  stop_ = false;
-  running_ = true;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    job_kind_ = kind;
-    job_done_ = 0;
-    job_total_ = total;
-    interrupted_ = false;
-  }
   const std::string phase = kind == "explore"       ? "exploring"
                             : kind == "body"        ? "body"
                             : kind == "demonstrate" ? "demonstrating"
                                                     : "imitating";
+  stop_ = false;
   {
+    // One critical section with Close(): either the session is closed and nothing starts, or the
+    // job starts first and Close()'s stop_ reaches it (worker_finished() is false until it ends).
     std::lock_guard<std::mutex> lock(mutex_);
+    if (closed_) throw Conflict("the session is being deleted");
+    running_ = true;
+    worker_alive_ = true;
+    job_kind_ = kind;
+    job_done_ = 0;
+    job_total_ = total;
+    interrupted_ = false;
     // Where a job that fails goes back to: a failed demonstration leaves the phase as it was.
     end_phase_ = kind == "demonstrate" ? (phase_ == "created" || phase_ == "demonstrated" ? phase_ : "idle") : "idle";
     last_job_.reset();
-  }
-  store_.SetPhase(id_, phase);
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
     phase_ = phase;
   }
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    worker_alive_ = true;
-  }
-  worker_ = std::thread([this, kind, body = std::move(body)] {
+  worker_ = std::thread([this, kind, phase, body = std::move(body)] {
     LowerThisThreadPriority();
     std::string error;
     {
       std::lock_guard<std::mutex> job(job_mutex_);
       try {
+        // Stored by the worker, not the I/O thread that accepted the job: a commit waits for the
+        // store's writer (other sessions' samples) and an fsync. A job that fails to store its
+        // phase fails as any other storage error does (the stream and last_job say so).
+        store_.SetPhase(id_, phase);
         EnsureWorld();
         pace_origin_wall_ = Clock::now();
         pace_origin_sim_s_ = world_->now_s();
@@ -857,6 +769,18 @@ void TeachingSession::StartImitate(int repetitions, bool use_body_model) {
 }
 
 void TeachingSession::Stop() { stop_ = true; }
+
+void TeachingSession::Close() {
+  std::lock_guard<std::mutex> lock(mutex_);  // as Launch checks closed_: no job starts after this
+  closed_ = true;
+  shutting_down_ = true;  // the job's end writes nothing more (no evaluation, no phase)
+  stop_ = true;
+}
+
+bool TeachingSession::worker_finished() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return !worker_alive_;
+}
 
 void TeachingSession::Shutdown() {
   shutting_down_ = true;

@@ -31,7 +31,7 @@ Engine (JSON in and out; FILE may be '-' for stdin/stdout):
   gmm fit       --in CSV [--out FILE] [--model FILE] (--scale S1,S2,.. | --scale-all S)
                 [--novelty Q] [--prune-age N] [--prune-support S] [--refactor-every N]
                 stream the CSV's rows through the incremental learner, write the model
-  gmm condition --model FILE --given I,J,.. --values V,W,.. [--mapping posterior|compressed]
+  gmm condition --model FILE --given I,J,.. --values V,W,.. [--mapping compressed|clamped|posterior]
                 [--decades K] [--out FILE]     conditional mixture p(rest | given = values)
   gmm sample    --model FILE [-n N] [--seed S] [--given .. --values ..] [--out FILE]
                 draws as CSV (from the conditional if --given is set)
@@ -82,9 +82,7 @@ std::string Dump(const json& j) { return j.dump(2) + "\n"; }
 
 engine::WeightOptions ParseWeights(const Options& o) {
   engine::WeightOptions w;
-  const std::string mapping = o.get("mapping", "compressed");
-  if (mapping == "posterior") w.mapping = engine::WeightMapping::kPosterior;
-  else if (mapping != "compressed") throw UsageError("--mapping must be 'posterior' or 'compressed'");
+  w.mapping = cli::ParseWeightMapping(o.get("mapping", "compressed"), "mapping");
   w.range_decades = o.number("decades", 10);
   if (!(w.range_decades > 0)) throw UsageError("--decades must be positive");
   return w;

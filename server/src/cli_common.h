@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "notereach/engine/gaussian_mixture.h"
 #include "notereach/server/csv.h"
 
 namespace notereach::server::cli {
@@ -19,6 +20,15 @@ namespace notereach::server::cli {
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+/// The weight mapping named `name` (clamped, compressed or posterior), for option --`option`: one
+/// parser for `gmm --mapping` and the experiments' `--weights`.
+inline engine::WeightMapping ParseWeightMapping(const std::string& name, const std::string& option) {
+  if (name == "clamped") return engine::WeightMapping::kClampedRange;
+  if (name == "compressed") return engine::WeightMapping::kCompressedRange;
+  if (name == "posterior") return engine::WeightMapping::kPosterior;
+  throw UsageError("--" + option + " must be clamped, compressed or posterior");
+}
 
 /// --key value / --key=value options, checked against the command's known set.
 class Options {

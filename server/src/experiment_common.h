@@ -59,14 +59,6 @@ class ProgressBar {
   std::mutex mutex_;
 };
 
-/// The weight mapping named `name` (clamped, compressed or posterior), for option --`option`.
-inline engine::WeightMapping ParseWeightMapping(const std::string& name, const std::string& option) {
-  if (name == "clamped") return engine::WeightMapping::kClampedRange;
-  if (name == "compressed") return engine::WeightMapping::kCompressedRange;
-  if (name == "posterior") return engine::WeightMapping::kPosterior;
-  throw UsageError("--" + option + " must be clamped, compressed or posterior");
-}
-
 /// Options every experiment takes: --runs --samples --seed --layout --timbre --goals --budget
 /// (candidates per decision, deterministic) or --budget-ms (wall time per decision, anytime)
 /// --eval-draws --jobs.

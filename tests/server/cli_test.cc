@@ -105,6 +105,14 @@ TEST_F(CliTest, ConditionScoreSampleEntropyAgreeWithEngine) {
     EXPECT_NEAR(cond.weights[std::size_t(k)], expect.weights[std::size_t(k)], 1e-12);
     EXPECT_LT((cond.components[std::size_t(k)].mean - expect.components[std::size_t(k)].mean).norm(), 1e-12);
   }
+  // The experiments' mapping names serve gmm --mapping too (one parser).
+  const Result clamped = RunCommand({"gmm", "condition", "--model", model, "--given", "2", "--values", "0.1", "--mapping", "clamped"});
+  ASSERT_EQ(clamped.code, 0) << clamped.err;
+  const engine::GaussianMixture cc = DecodeMixture(ParseJson(clamped.out));
+  const engine::GaussianMixture ce = engine::Condition(gmm, {2}, engine::Vector::Constant(1, 0.1),
+                                                       engine::WeightOptions{.mapping = engine::WeightMapping::kClampedRange});
+  ASSERT_EQ(cc.size(), ce.size());
+  for (int k = 0; k < cc.size(); ++k) EXPECT_NEAR(cc.weights[std::size_t(k)], ce.weights[std::size_t(k)], 1e-12);
   const std::string points = Write("points.csv", "0,0,0\n4,-4,0.2\n");
   const Result s = RunCommand({"gmm", "score", "--model", model, "--in", points});
   ASSERT_EQ(s.code, 0) << s.err;
@@ -157,6 +165,7 @@ TEST_F(CliTest, BadInputGivesOneClearErrorLine) {
       {{"gmm", "condition", "--model", model, "--given", "0", "--values", "inf"}, ""},
       {{"gmm", "condition", "--model", model, "--given", "0,1,2", "--values", "1,2,3"}, ""},
       {{"gmm", "condition", "--model", deep_file, "--given", "0", "--values", "1"}, ""},
+      {{"gmm", "condition", "--model", model, "--given", "2", "--values", "0.1", "--mapping", "bogus"}, ""},
       {{"gmm", "score", "--model", broken, "--in", "-"}, "1,2,3\n"},
       {{"gmm", "score", "--model", wrong, "--in", "-"}, "1,2,3\n"},
       {{"gmm", "score", "--model", nan_model, "--in", "-"}, "1\n"},

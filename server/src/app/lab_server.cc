@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "app/request_fields.h"
@@ -83,6 +84,17 @@ json ExperimentOptionsEcho(const store::ExperimentRow& row) {
   } catch (const std::exception&) {
     return json::object();
   }
+}
+
+
+// The answer while a result computed on a pool is not current: nullopt when an older one can be
+// served; else 503 if the pool refused the work, 202 if it is being computed (Retry-After both).
+std::optional<Response> NotReady(bool refused, bool have_last, int retry_after_s, const std::string& what) {
+  if (have_last) return std::nullopt;
+  Response resp = refused ? net::Problem(503, "Busy", "too many " + what + " are being computed; try again")
+                          : JsonResponse(202, {{"status", "computing"}, {"current", false}});
+  resp.headers.emplace_back("Retry-After", std::to_string(retry_after_s));
+  return resp;
 }
 
 }  // namespace
@@ -476,19 +488,12 @@ net::Router LabServer::BuildRouter() {
     // one is served meanwhile ("current": false); before the first, 202 and Retry-After.
     bool current = false;
     const std::optional<json> last = Guard([&] { return session->LastEvaluation(current); });
+    bool refused = false;
     if (!current && session->BeginEvaluation() && !pool_->TrySubmit([session] { session->ComputeEvaluation(); })) {
       session->ComputeEvaluationDropped();
-      if (!last) {
-        Response busy = net::Problem(503, "Busy", "too many evaluations are being computed; try again");
-        busy.headers.emplace_back("Retry-After", std::to_string(kRetryAfterEvaluationS));
-        return busy;
-      }
+      refused = true;
     }
-    if (!last) {
-      Response resp = JsonResponse(202, {{"status", "computing"}, {"current", false}});
-      resp.headers.emplace_back("Retry-After", std::to_string(kRetryAfterEvaluationS));
-      return resp;
-    }
+    if (auto wait = NotReady(refused, last.has_value(), kRetryAfterEvaluationS, "evaluations")) return *wait;
     json e = *last;
     e["current"] = current;
     return JsonResponse(200, e);
@@ -509,20 +514,13 @@ net::Router LabServer::BuildRouter() {
     // of (goal, n) are served meanwhile ("current": false); before the first, 202 and Retry-After.
     bool current = false;
     const std::shared_ptr<const std::string> last = Guard([&] { return session->LastGoalSamples(goal, n, current); });
+    bool refused = false;
     if (!current && session->BeginGoalSamples(goal, n) &&
         !sampling_pool_->TrySubmit([session, goal, n] { session->ComputeGoalSamples(goal, n); })) {
       session->ComputeGoalSamplesDropped(goal, n);
-      if (!last) {
-        Response busy = net::Problem(503, "Busy", "too many draws are being computed; try again");
-        busy.headers.emplace_back("Retry-After", std::to_string(kRetryAfterSamplesS));
-        return busy;
-      }
+      refused = true;
     }
-    if (!last) {
-      Response resp = JsonResponse(202, {{"status", "computing"}, {"current", false}});
-      resp.headers.emplace_back("Retry-After", std::to_string(kRetryAfterSamplesS));
-      return resp;
-    }
+    if (auto wait = NotReady(refused, last != nullptr, kRetryAfterSamplesS, "draws")) return *wait;
     Response resp;
     resp.status = 200;
     resp.content_type = "application/json";

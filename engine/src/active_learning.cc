@@ -239,14 +239,11 @@ double EntropyScorer::Score(const Vector& x) {
   // How likely x is to sound like nothing heard yet (EntropyAfter screened x: d2x_, log_resp_).
   double p_new = 1;
   if (search_.concentration > 0) {
-    // log(spₖ N(x; μ_X, Σ_XX)) = log_resp_[k] − (d_X/2) log 2π; the background α / volume.
-    const double log_background = std::log(search_.concentration) - log_volume_;
-    double top = log_background;
-    for (double l : log_resp_) top = std::max(top, l - 0.5 * dim_x_ * kLog2Pi);
-    double sum = 0;
-    for (double l : log_resp_) sum += std::exp(l - 0.5 * dim_x_ * kLog2Pi - top);
-    const double background = std::exp(log_background - top);
-    p_new = background / (background + sum);
+    // Rule of succession at x: n(x) = Σₖ spₖ exp(−½ d²_X,k) plucks were heard around x (each
+    // component's X-kernel peaks at 1), and the next one there is new with α / (α + n(x)).
+    double n = 0;
+    for (std::size_t k = 0; k < caches_.size(); ++k) n += caches_[k].support * std::exp(-0.5 * d2x_[k]);
+    p_new = search_.concentration / (search_.concentration + n);
   } else {
     for (double d2 : d2x_) {
       if (d2 <= x_novelty_threshold_) return entropy_ - after;
@@ -513,6 +510,33 @@ FilteredPositions SampleFilteredPositions(const IncrementalGmm& model, const Ind
   return out;
 }
 
+ReachMemory::ReachMemory(double scale) {
+  if (!(scale > 0) || !std::isfinite(scale)) Fail("ReachMemory: scale must be positive and finite");
+  inv_two_var_ = 0.5 / (scale * scale);
+}
+
+void ReachMemory::Add(const Vector& aim, const Vector& touch) {
+  if (aim.size() == 0 || aim.size() != touch.size() || !aim.allFinite() || !touch.allFinite() ||
+      (!aims_.empty() && aim.size() != aims_[0].size())) {
+    Fail("ReachMemory::Add: aim and touch must be finite positions of one size");
+  }
+  aims_.push_back(aim);
+  misses_.push_back(touch - aim);
+}
+
+Vector ReachMemory::PredictTouch(const Vector& aim) const {
+  if (aims_.empty()) return aim;
+  if (aim.size() != aims_[0].size() || !aim.allFinite()) Fail("ReachMemory::PredictTouch: bad aim");
+  Vector miss = Vector::Zero(aim.size());
+  double total = kPriorWeight;
+  for (std::size_t i = 0; i < aims_.size(); ++i) {
+    const double w = std::exp(-(aim - aims_[i]).squaredNorm() * inv_two_var_);
+    miss += w * misses_[i];
+    total += w;
+  }
+  return aim + miss / total;
+}
+
 Selection SelectNextPosition(const IncrementalGmm& model, const Indices& x_dims,
                              const std::vector<Vector>& goals, const Box& box,
                              const SelectionOptions& options, std::mt19937_64& rng) {
@@ -562,7 +586,8 @@ Selection SelectNextPosition(const IncrementalGmm& model, const Indices& x_dims,
       break;
     }
     const Vector x = sampler ? sampler->Draw(rng) : uniform_in_box();
-    const double score = scorer.Score(x);
+    const double score =
+        scorer.Score(options.reaches ? Vector(options.reaches->PredictTouch(x).cwiseMax(box.lower).cwiseMin(box.upper)) : x);
     ++out.candidates_scored;
     // Gumbel-max: arg max of score/τ + G, G ~ Gumbel(0,1), is a draw of softmax(score/τ).
     const double u = std::max(uniform(rng), std::numeric_limits<double>::min());

@@ -43,7 +43,8 @@ InstrumentLearner::InstrumentLearner(std::vector<Eigen::VectorXd> goals, const s
     : options_(std::move(options)),
       goals_(CheckedGoals(std::move(goals))),
       epsilon_(Epsilon(goals_, options_.epsilon_fraction)),
-      model_(ModelOptions(options_, static_cast<int>(goals_[0].size()), epsilon_)) {
+      model_(ModelOptions(options_, static_cast<int>(goals_[0].size()), epsilon_)),
+      reaches_(options_.scale_x_m) {
   box_.lower = Eigen::Vector2d::Zero();
   box_.upper = Eigen::Vector2d(layout.width_m, layout.height_m);
 }
@@ -62,6 +63,11 @@ void InstrumentLearner::AddSample(const Eigen::Vector2d& x_K, const Eigen::Vecto
   Eigen::VectorXd z(2 + sound.size());
   z << x_K, sound;
   model_.Update(z);
+}
+
+void InstrumentLearner::NoteReach(const Eigen::Vector2d& aimed_K, const Eigen::Vector2d& touched_K) {
+  if (!aimed_K.allFinite() || !touched_K.allFinite()) throw std::invalid_argument("InstrumentLearner::NoteReach: positions must be finite");
+  reaches_.Add(aimed_K, touched_K);
 }
 
 void InstrumentLearner::RestoreModel(engine::IncrementalGmm model) {
@@ -83,6 +89,7 @@ engine::Selection InstrumentLearner::Choose(std::mt19937_64& rng,
   s.keep_candidates = options_.keep_candidates;
   s.prediction = options_.sound_prediction;
   s.search = goal_search();
+  if (options_.predict_touch) s.reaches = &reaches_;
   if (s.max_candidates == 0 && !s.deadline) s.max_candidates = 1;
   return engine::SelectNextPosition(model_, kXDims, goals_, box_, s, rng);
 }
@@ -151,8 +158,10 @@ int Explore(SimWorld& world, InstrumentLearner& learner, int samples,
   }
   engine::Selection last_selection;
   Reach last_reach;
+  bool reached = false;
   while (learnt < samples) {
     const Beat beat = world.BeginEvent();
+    if (reached) learner.NoteReach(last_reach.goal_K, beat.touch_K);
     touched[beat.event.index] = {beat.touch_K, beat.event.sound};
     for (const HeardEvent& h : beat.heard) {
       const auto it = touched.find(h.index);
@@ -180,6 +189,7 @@ int Explore(SimWorld& world, InstrumentLearner& learner, int samples,
     world.Think(o.candidates == 0 ? last_selection.elapsed_s : o.think_s);
     const double start = std::max(world.now_s(), world.arm_free_s());
     last_reach = world.ReachTo(last_selection.position, world.event_end_s() - start - o.reach_margin_s);
+    reached = true;
     world.WaitUntilEnd();
   }
   return learnt;

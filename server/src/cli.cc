@@ -65,6 +65,7 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html i
   experiment calibration [same options]   predicted vs observed success (Brier, reliability)
   learner ablations (every experiment): [--weights clamped|compressed|posterior] [--sound-scale goals|fixed]
                 [--sound-prediction responsible|peak] [--goal-search on|explore|soft|off]
+                [--touch-prediction off|on]
                 [--estimate expected|predicted|where-heard]
 Benchmarks:
   bench engine  [--budget-ms 300] [--components 50] [--dim-s 39] [--seed 1] [--out FILE]

@@ -104,6 +104,9 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   e.instrument.search_goals = search != "off";
   if (search == "soft") e.instrument.search_concentration = 1;
   if (search == "explore") e.instrument.search_in_sampling = false;
+  const std::string touch = o.get("touch-prediction", "off");
+  if (touch != "on" && touch != "off") throw UsageError("--touch-prediction must be on or off");
+  e.instrument.predict_touch = touch == "on";
   return e;
 }
 
@@ -147,6 +150,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
                            : (i.estimate == lab::PrecisionEstimate::kPredicted ? "predicted" : "where-heard")},
           {"goal_search", !i.search_goals ? "off"
                           : (!i.search_in_sampling ? "explore" : (i.search_concentration > 0 ? "soft" : "on"))},
+          {"touch_prediction", i.predict_touch ? "on" : "off"},
           {"weights", i.weights.mapping == engine::WeightMapping::kClampedRange
                           ? "clamped"
                           : (i.weights.mapping == engine::WeightMapping::kPosterior ? "posterior" : "compressed")}};
@@ -155,7 +159,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
 /// The option names CommonOptions reads, plus --out.
 inline std::set<std::string> CommonOptionNames() {
   return {"runs",       "samples", "seed", "layout", "timbre",      "goals",           "budget",
-          "budget-ms", "eval-draws", "jobs", "out",  "sound-scale", "sound-prediction", "weights", "estimate", "goal-search"};
+          "budget-ms", "eval-draws", "jobs", "out",  "sound-scale", "sound-prediction", "weights", "estimate", "goal-search", "touch-prediction"};
 }
 
 int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostream& err);

@@ -125,7 +125,11 @@ CalibrationResult Calibrate(Controller& controller, std::mt19937_64& rng,
       controller.Wait(o.dwell_s);
       touch_K = controller.table().Touch(controller.arm().p_RF().head<2>(), rng);
       if ((touch_K - target_K).norm() <= o.guidance_tolerance_m) break;
-      command_R += R_RK_guess * (target_K - touch_K);
+      // A correction that would leave the table ends the guidance: this touch is the point's
+      // (before, Reach threw and such a world could not be built).
+      const Eigen::Vector2d next_R = command_R + R_RK_guess * (target_K - touch_K);
+      if (!controller.table().OnSurface(next_R)) break;
+      command_R = next_R;
     }
     result.points_R.push_back(controller.EstimateFingertip());
     result.points_K.push_back(touch_K);

@@ -177,5 +177,80 @@ TEST(EntropyScorer, ProbabilityNearIsTheShareOfTheMatchingVariant) {
   EXPECT_THROW(scorer.ProbabilityNear(Vector::Zero(3), variant, 0.5), std::invalid_argument);
 }
 
+
+// ReachMemory: Nadaraya–Watson with prior weight w₀ on "no miss", checked in closed form.
+TEST(ReachMemory, PredictsTheKernelWeightedMissShrunkTowardsTheAim) {
+  ReachMemory m(0.01);
+  const Vector a = (Vector(2) << 0.1, 0.1).finished(), miss = (Vector(2) << -0.02, -0.03).finished();
+  EXPECT_TRUE(m.PredictTouch(a).isApprox(a));  // nothing learnt: the touch is the aim
+  m.Add(a, a + miss);
+  // At the aim the kernel weight is 1: miss / (1 + w₀).
+  EXPECT_LT((m.PredictTouch(a) - (a + miss / (1 + ReachMemory::kPriorWeight))).norm(), 1e-12);
+  // One scale away the weight is e^{-1/2}.
+  const Vector b = a + (Vector(2) << 0.01, 0).finished();
+  const double w = std::exp(-0.5);
+  EXPECT_LT((m.PredictTouch(b) - (b + w * miss / (w + ReachMemory::kPriorWeight))).norm(), 1e-12);
+  // Far away the touch is the aim again.
+  const Vector far = (Vector(2) << 0.3, 0.0).finished();
+  EXPECT_LT((m.PredictTouch(far) - far).norm(), 1e-9);
+  // Two reaches: an independent weighted average.
+  const Vector a2 = (Vector(2) << 0.105, 0.1).finished(), miss2 = (Vector(2) << 0.01, 0).finished();
+  m.Add(a2, a2 + miss2);
+  const Vector x = (Vector(2) << 0.102, 0.101).finished();
+  const double w1 = std::exp(-(x - a).squaredNorm() / (2 * 1e-4)), w2 = std::exp(-(x - a2).squaredNorm() / (2 * 1e-4));
+  EXPECT_LT((m.PredictTouch(x) - (x + (w1 * miss + w2 * miss2) / (w1 + w2 + ReachMemory::kPriorWeight))).norm(), 1e-12);
+  EXPECT_EQ(m.size(), 2);
+}
+
+TEST(ReachMemory, RefusesBadInput) {
+  EXPECT_THROW(ReachMemory(0), std::invalid_argument);
+  EXPECT_THROW(ReachMemory(std::nan("")), std::invalid_argument);
+  ReachMemory m(0.01);
+  EXPECT_THROW(m.Add(Vector::Zero(2), Vector::Zero(3)), std::invalid_argument);
+  EXPECT_THROW(m.Add(Vector::Zero(2), (Vector(2) << 0, std::nan("")).finished()), std::invalid_argument);
+  m.Add(Vector::Zero(2), Vector::Zero(2));
+  EXPECT_THROW(m.Add(Vector::Zero(3), Vector::Zero(3)), std::invalid_argument);
+  EXPECT_THROW(m.PredictTouch(Vector::Zero(3)), std::invalid_argument);
+}
+
+// Issue 12, strategies: at a corner the arm cannot reach, every aim lands on a key already heard.
+// Algorithm 1 scoring aims as touches kept aiming at the uncharted corner (dev run: 20 reaches in
+// a row); scored at the predicted touch, the corner is worth what the key it lands on is worth.
+TEST(GoalSearch, AnUnreachableCornerIsNotAimedAtAgainAndAgain) {
+  std::mt19937_64 rng(5);
+  IncrementalGmm model = EmptyModel();
+  // Six columns × three rows of 5 cm keys, each heard all over; the top-right one never reached.
+  std::uniform_real_distribution<double> within(-0.025, 0.025);
+  for (int round = 0; round < 6; ++round) {
+    for (int c = 0; c < 6; ++c) {
+      for (int r = 0; r < 3; ++r) {
+        if (c == 5 && r == 2) continue;
+        const double s0 = c, s1 = r;
+        model.Update((Vector(4) << 0.025 + 0.05 * c + within(rng), 0.025 + 0.05 * r + within(rng), s0, s1).finished());
+      }
+    }
+  }
+  const std::vector<Vector> goals = {Vector::Zero(2), (Vector(2) << 0, 9).finished()};  // one unheard
+  ReachMemory reaches(0.015);
+  auto in_corner = [](const Vector& x) { return x[0] > 0.25 && x[1] > 0.1; };
+  for (int i = 0; i < 12; ++i) {  // aims in the corner land on the key to its left
+    const Vector aim = (Vector(2) << 0.255 + 0.04 * (i % 4) / 3, 0.105 + 0.04 * (i / 4) / 2).finished();
+    reaches.Add(aim, (Vector(2) << 0.225, 0.125).finished());
+  }
+  SelectionOptions s{.strategy = Strategy::kPrior, .max_candidates = 200, .weights = {.mapping = WeightMapping::kClampedRange}};
+  s.search = {.radius = 0.5, .share = 0.5};
+  int corner_as_aim = 0, corner_predicted = 0;
+  for (int t = 0; t < 20; ++t) {
+    corner_as_aim += in_corner(SelectNextPosition(model, kX, goals, Keyboard(), s, rng).position);
+    SelectionOptions with = s;
+    with.reaches = &reaches;
+    corner_predicted += in_corner(SelectNextPosition(model, kX, goals, Keyboard(), with, rng).position);
+  }
+  std::cout << "corner chosen " << corner_as_aim << " of 20 scoring aims, " << corner_predicted
+            << " scoring predicted touches\n";
+  EXPECT_GE(corner_as_aim, 4);  // its area is 5.6 % of the keyboard: 1.1 of 20 by chance
+  EXPECT_LE(corner_predicted, 1);
+}
+
 }  // namespace
 }  // namespace notereach::engine

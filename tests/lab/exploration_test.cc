@@ -79,6 +79,14 @@ TEST(InstrumentLearner, KeysOfOneNoteWithOtherLengthsDoNotShareAComponent) {
   EXPECT_EQ(mixed(SoundScale::kFromGoals), 0);
 }
 
+// Calibration's guidance corrected this world's command off the table, and Reach threw: the
+// world of run 20 of `experiment strategies --seed 757445` could not be built.
+TEST(SimWorld, CalibrationGuidanceThatWouldLeaveTheTableStops) {
+  WorldOptions w;
+  w.seed = RunSeed(757445, 20);
+  EXPECT_NO_THROW(SimWorld(w, LearnWorldBof(w)));
+}
+
 TEST(SimWorld, EventsFollowTheObjectAndPerceptionIsOneStepBehind) {
   SimWorld world(WorldOptions{}, Bof());
   const Beat first = world.BeginEvent();

@@ -50,10 +50,9 @@ struct GoalSearch {
   double share = 0.5;  ///< In (0, 1]: split evenly among the undiscovered goals.
   /// How likely a position is to sound like nothing heard yet. 0 (default): certain where x lies
   /// outside every component's X-novelty region (d²_X above the χ² quantile), never elsewhere.
-  /// > 0: a Dirichlet-process predictive with this concentration α (pseudo-samples spread
-  /// uniformly over the workspace), p_new(x) = α U(x) / (α U(x) + Σₖ spₖ N(x; μ_X,k, Σ_XX,k)), so
-  /// sparsely sampled ground keeps some chance of a new sound (an ablation: no better on the
-  /// development worlds, twice the scoring time).
+  /// > 0: a rule of succession, p_new(x) = α / (α + n(x)) with n(x) = Σₖ spₖ exp(−½ d²_X,k) the
+  /// plucks heard around x: a key heard a few times may still sound like a goal heard only in the
+  /// demonstration (a perceptual variant), one heard often hardly.
   double concentration = 0;
 };
 
@@ -164,6 +163,26 @@ Strategy ParseStrategy(const std::string& name);
 std::string ToString(Strategy strategy);
 
 
+/// Where a reach aimed at x lands, learnt from the reaches made so far (beyond the paper: Algorithm 1
+/// assumes the touch is the aim, but at the keyboard's corners the arm stops centimetres short, and
+/// a simulated update at an aim it never reaches rewards aiming there for ever). Nadaraya–Watson
+/// regression of the miss (touch − aim) with a Gaussian kernel of width `scale`, shrunk towards no
+/// miss by a prior weight of kPriorWeight: far from every past aim the touch is predicted at the aim.
+class ReachMemory {
+ public:
+  static constexpr double kPriorWeight = 0.1;
+  /// Throws std::invalid_argument unless scale is positive and finite.
+  explicit ReachMemory(double scale);
+  /// Throws std::invalid_argument for non-finite or mismatched positions.
+  void Add(const Vector& aim, const Vector& touch);
+  Vector PredictTouch(const Vector& aim) const;
+  int size() const { return static_cast<int>(aims_.size()); }
+
+ private:
+  double inv_two_var_;
+  std::vector<Vector> aims_, misses_;
+};
+
 /// Budget and selection settings for one decision of Algorithm 1.
 struct SelectionOptions {
   Strategy strategy = Strategy::kPrior;
@@ -181,6 +200,9 @@ struct SelectionOptions {
   SoundPrediction prediction = SoundPrediction::kMostResponsible;
   /// Undiscovered goals (off by default: the paper's model).
   GoalSearch search;
+  /// If set, active strategies score a candidate aim x at the touch predicted for it (clamped into
+  /// the box); the chosen position is still the aim. Null (default): touch = aim, as in the paper.
+  const ReachMemory* reaches = nullptr;
 };
 
 struct Selection {

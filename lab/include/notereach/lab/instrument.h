@@ -84,6 +84,12 @@ struct InstrumentOptions {
   /// If true (default), SampleGoal (acting, evaluation) also gives an undiscovered goal the flat
   /// prior; false: only exploration's decisions (Choose) see the search (`--goal-search explore`).
   bool search_in_sampling = true;
+  /// Exploration scores an aim at the touch its past reaches predict (engine::ReachMemory), not at
+  /// the aim itself. Beyond the paper (issue 12: at corners the arm never reaches, Algorithm 1
+  /// aimed there again and again). Off by default (the paper's touch = aim): it raises late
+  /// precision on the development worlds but slowed the first 60 samples of the short strategies
+  /// check (README, third round).
+  bool predict_touch = false;
   /// engine::GoalSearch::concentration (0: the hard X-novelty rule; α > 0: `--goal-search soft`).
   double search_concentration = 0;
   /// Ends exploration by itself once learning has converged (paper §IV-D, Fig. 12): after every
@@ -104,6 +110,10 @@ class InstrumentLearner {
   InstrumentLearner(std::vector<Eigen::VectorXd> goals, const sim::Layout& layout, InstrumentOptions options = {});
 
   void AddSample(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound);
+  /// A reach aimed at `aimed_K` touched `touched_K`: with predict_touch, Choose scores later aims
+  /// at the touch this predicts for them (engine::ReachMemory, kernel width scale_x_m).
+  void NoteReach(const Eigen::Vector2d& aimed_K, const Eigen::Vector2d& touched_K);
+  const engine::ReachMemory& reaches() const { return reaches_; }
   /// Replaces the model by a restored one (a snapshot); throws std::invalid_argument if its
   /// dimension is not 2 + the goals' size.
   void RestoreModel(engine::IncrementalGmm model);
@@ -136,6 +146,7 @@ class InstrumentLearner {
   engine::Box box_;
   double epsilon_ = 0;
   engine::IncrementalGmm model_;
+  engine::ReachMemory reaches_;
 };
 
 /// One sample of the exploration: where the robot touched and what it heard.

@@ -22,4 +22,12 @@ ReachResult ReachWorld::Reach(const Eigen::Vector2d& p_KG, double movement_time_
   return ReachKeyboard(*controller_, calibration_.map, p_KG, movement_time_s, rng_);
 }
 
+Eigen::Vector2d ReachWorld::ClampCommand(const Eigen::Vector2d& p_KC, double margin_m) const {
+  return sim::ClampCommand(*controller_, calibration_.map, p_KC, margin_m);
+}
+
+ReachResult ReachWorld::Command(const Eigen::Vector2d& p_KC, double movement_time_s, double margin_m) {
+  return ReachKeyboardCommand(*controller_, calibration_.map, p_KC, movement_time_s, margin_m, rng_);
+}
+
 }  // namespace notereach::sim

@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -145,6 +146,71 @@ ReachResult ReachKeyboard(Controller& controller, const AffineCalibration& calib
     throw std::invalid_argument(msg.str());
   }
   return controller.Reach(calibration.ToRobot(p_KG), movement_time_s, rng);
+}
+
+double DistanceOutsideKeyboard(const Layout& layout, const Eigen::Vector2d& p_K) {
+  if (!p_K.allFinite()) return std::numeric_limits<double>::infinity();
+  const double dx = std::max({0.0, -p_K.x(), p_K.x() - layout.width_m});
+  const double dy = std::max({0.0, -p_K.y(), p_K.y() - layout.height_m});
+  return std::hypot(dx, dy);
+}
+
+Eigen::Vector2d ClampCommand(const Layout& layout, const Eigen::Vector2d& p_K, double margin_m) {
+  if (!p_K.allFinite() || !(margin_m >= 0)) {
+    std::ostringstream msg;
+    msg << "ClampCommand: point " << Fmt(p_K) << " and margin " << margin_m
+        << " m must be finite, the margin non-negative";
+    throw std::invalid_argument(msg.str());
+  }
+  const Eigen::Vector2d on(std::clamp(p_K.x(), 0.0, layout.width_m), std::clamp(p_K.y(), 0.0, layout.height_m));
+  const Eigen::Vector2d out = p_K - on;
+  const double d = out.norm();
+  return d <= margin_m ? p_K : Eigen::Vector2d(on + (margin_m / d) * out);
+}
+
+Eigen::Vector2d ClampCommand(const Controller& controller, const AffineCalibration& calibration,
+                             const Eigen::Vector2d& p_K, double margin_m) {
+  const Layout& l = controller.table().layout();
+  const Eigen::Vector2d p = ClampCommand(l, p_K, margin_m);
+  if (controller.Accepts(calibration.ToRobot(p))) return p;
+  const Eigen::Vector2d on(std::clamp(p.x(), 0.0, l.width_m), std::clamp(p.y(), 0.0, l.height_m));
+  double lo = 0, hi = 1;  // on + lo·(p − on) is accepted (or the keyboard point), hi is not
+  while ((hi - lo) * (p - on).norm() > 1e-4) {
+    const double mid = 0.5 * (lo + hi);
+    (controller.Accepts(calibration.ToRobot(on + mid * (p - on))) ? lo : hi) = mid;
+  }
+  return on + lo * (p - on);
+}
+
+ReachResult ReachKeyboardCommand(Controller& controller, const AffineCalibration& calibration,
+                                 const Eigen::Vector2d& p_KC, double movement_time_s,
+                                 double margin_m, std::mt19937_64& rng) {
+  const Table& table = controller.table();
+  const Layout& l = table.layout();
+  const double surface = table.options().surface_margin_m;
+  if (!(margin_m >= 0 && margin_m <= surface)) {
+    std::ostringstream msg;
+    msg << "ReachKeyboardCommand: command margin " << margin_m << " m must lie in [0, " << surface
+        << "] m (the table surface beyond the keyboard)";
+    throw std::invalid_argument(msg.str());
+  }
+  const double outside = DistanceOutsideKeyboard(l, p_KC);
+  if (!(outside <= margin_m + 1e-9)) {
+    std::ostringstream msg;
+    msg << "ReachKeyboardCommand: command " << Fmt(p_KC) << " (K) lies " << outside
+        << " m outside the keyboard [0, " << l.width_m << "] × [0, " << l.height_m
+        << "] m, beyond the command margin " << margin_m << " m";
+    throw std::invalid_argument(msg.str());
+  }
+  const Eigen::Vector2d p_RC = calibration.ToRobot(p_KC);
+  if (outside > 0 && !controller.Accepts(p_RC)) {
+    std::ostringstream msg;
+    msg << "ReachKeyboardCommand: command " << Fmt(p_KC) << " (K), " << outside
+        << " m outside the keyboard (within the margin " << margin_m
+        << " m), maps to the goal " << Fmt(p_RC) << " (R), which the controller refuses (off the table or out of reach)";
+    throw std::invalid_argument(msg.str());
+  }
+  return controller.Reach(p_RC, movement_time_s, rng);
 }
 
 }  // namespace notereach::sim

@@ -101,6 +101,11 @@ Eigen::Vector2d Controller::EstimateFingertip() const {
   return FingertipOnTable(options_.nominal, arm_.joint_positions());
 }
 
+bool Controller::Accepts(const Eigen::Vector2d& p_RG) const {
+  return p_RG.allFinite() && table_.OnSurface(p_RG) &&
+         IsReachable(options_.nominal, p_RG, arm_.joint_positions()[2], options_.reach_margin_m);
+}
+
 void Controller::Validate(const Eigen::Vector2d& p_RG, double T) const {
   const ControllerOptions& o = options_;
   if (!p_RG.allFinite()) {

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 #include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "notereach/sim/arm_world.h"
@@ -126,6 +127,108 @@ TEST(CalibrationOnTheArm, MiscalibratedArmLeavesAResidual) {
   CalibrationOptions inset;
   inset.corner_inset_m = 0.07;
   EXPECT_THROW(Calibrate(world.controller(), world.rng(), inset), std::invalid_argument);
+}
+
+// Commands, unlike goals, may lie a bounded margin outside the keyboard (issue 12 item 5: where
+// the arm stops short of the bottom edge, the correction aims past it).
+TEST(KeyboardCommand, DistanceOutsideAndClampIntoTheMargin) {
+  const Layout l = Unimodal();  // 0.28 × 0.12 m
+  EXPECT_EQ(DistanceOutsideKeyboard(l, {0.1, 0.05}), 0.0);
+  EXPECT_EQ(DistanceOutsideKeyboard(l, {0.0, 0.12}), 0.0);
+  EXPECT_NEAR(DistanceOutsideKeyboard(l, {0.1, -0.01}), 0.01, 1e-15);
+  EXPECT_NEAR(DistanceOutsideKeyboard(l, {0.31, 0.05}), 0.03, 1e-15);
+  EXPECT_NEAR(DistanceOutsideKeyboard(l, {-0.03, -0.04}), 0.05, 1e-15);
+  EXPECT_TRUE(std::isinf(DistanceOutsideKeyboard(l, {NAN, 0.0})));
+  EXPECT_EQ(ClampCommand(l, {0.1, -0.01}, 0.03), Eigen::Vector2d(0.1, -0.01));
+  EXPECT_TRUE(ClampCommand(l, {0.1, -0.05}, 0.03).isApprox(Eigen::Vector2d(0.1, -0.03)));
+  const Eigen::Vector2d corner = ClampCommand(l, {-0.1, -0.1}, 0.03);
+  EXPECT_NEAR(DistanceOutsideKeyboard(l, corner), 0.03, 1e-12);
+  EXPECT_NEAR(corner.x(), corner.y(), 1e-15);
+  EXPECT_EQ(ClampCommand(l, {0.1, -0.05}, 0.0), Eigen::Vector2d(0.1, 0.0));
+  EXPECT_THROW(ClampCommand(l, {0.1, NAN}, 0.03), std::invalid_argument);
+  EXPECT_THROW(ClampCommand(l, {0.1, 0.0}, -0.01), std::invalid_argument);
+}
+
+ReachWorldOptions ExactArmWorld() {
+  ReachWorldOptions o;
+  o.miscalibrated = false;
+  o.table_placement_error = PlanarPose::Identity();
+  o.table.touch_noise_m = 0;
+  return o;
+}
+
+TEST(KeyboardCommand, JustBeyondTheBottomEdgeIsReachedNotRefused) {
+  ReachWorld world(ExactArmWorld());
+  std::mt19937_64 rng(3);
+  const Eigen::Vector2d command(0.14, -0.01);
+  // As a goal it is refused (a goal must be on the keyboard)...
+  EXPECT_THROW(world.Reach(command, 1.5), std::invalid_argument);
+  // ...as a command within the margin it is reached: the fingertip ends beyond the edge, the
+  // object (and so the touch) stays on it.
+  const ReachResult r = world.Command(command, 1.5, 0.03);
+  EXPECT_TRUE(r.p_RG.isApprox(world.calibration().map.ToRobot(command), 1e-12));
+  EXPECT_LT(r.p_KF.y(), -0.004) << r.p_KF.transpose();
+  EXPECT_NEAR(r.p_KF.x(), 0.14, 0.006);
+  EXPECT_NEAR(r.p_KT.y(), 0.0, 1e-8);
+  // The same through the free function, with the world's calibration.
+  const ReachResult again = ReachKeyboardCommand(world.controller(), world.calibration().map, command, 1.5, 0.03, rng);
+  EXPECT_LT(again.p_KF.y(), -0.004);
+}
+
+// Why a margin alone is not enough: the controller refuses nominal goals off the table surface
+// (6 cm around the keyboard, in truth), and the robot's arm model is centimetres off at the
+// keyboard's sides, so in this world a command 3 cm past the right edge maps to a goal 7.4 cm past
+// it. ClampCommand with the controller pulls such a command back until it is accepted; every
+// clamped command is reached, and an unclamped one is refused with the reason.
+TEST(KeyboardCommand, CommandsAreClampedToWhatTheControllerAccepts) {
+  ReachWorldOptions o;
+  o.seed = 13;
+  ReachWorld world(o);
+  const Layout& l = world.table().layout();
+  const double m = 0.0299, d = m / std::sqrt(2.0);
+  const Eigen::Vector2d bottom(0.5 * l.width_m, -m), right(l.width_m + m, 0.5 * l.height_m);
+  EXPECT_EQ(world.ClampCommand(bottom, 0.03), bottom);  // accepted as it is
+  const Eigen::Vector2d right_clamped = world.ClampCommand(right, 0.03);
+  EXPECT_GT(right_clamped.x(), l.width_m + 0.005);
+  EXPECT_LT(right_clamped.x(), l.width_m + 0.025);
+  EXPECT_NEAR(right_clamped.y(), right.y(), 1e-12);
+  try {
+    world.Command(right, 1.0, 0.03);
+    ADD_FAILURE() << "no exception for the right-edge command";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("which the controller refuses"), std::string::npos) << e.what();
+  }
+  for (const Eigen::Vector2d& c :
+       {bottom, right, Eigen::Vector2d(0.5 * l.width_m, l.height_m + m), Eigen::Vector2d(-m, 0.5 * l.height_m),
+        Eigen::Vector2d(-d, -d), Eigen::Vector2d(l.width_m + d, -d), Eigen::Vector2d(-d, l.height_m + d),
+        Eigen::Vector2d(l.width_m + d, l.height_m + d), Eigen::Vector2d(0.1, 0.05)}) {
+    const Eigen::Vector2d clamped = world.ClampCommand(c, 0.03);
+    EXPECT_LE(DistanceOutsideKeyboard(l, clamped), 0.03);
+    EXPECT_NO_THROW(world.Command(clamped, 1.0, 0.03)) << c.transpose() << " -> " << clamped.transpose();
+  }
+  EXPECT_EQ(world.ClampCommand({0.1, 0.05}, 0.03), Eigen::Vector2d(0.1, 0.05));
+}
+
+TEST(KeyboardCommand, BeyondTheMarginIsRefusedWithTheDistance) {
+  ReachWorld world(ExactArmWorld());
+  const double time_before_s = world.arm().time_s();
+  auto expect_error = [&](const Eigen::Vector2d& command, double margin_m, const std::string& fragment) {
+    try {
+      world.Command(command, 1.0, margin_m);
+      ADD_FAILURE() << "no exception for command " << command.transpose() << ", margin " << margin_m;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+    }
+  };
+  expect_error({0.14, -0.035}, 0.03, "lies 0.035 m outside the keyboard [0, 0.28] × [0, 0.12] m, beyond the command margin 0.03 m");
+  expect_error({0.32, 0.05}, 0.03, "beyond the command margin 0.03 m");
+  expect_error({0.14, -0.001}, 0.0, "beyond the command margin 0 m");
+  expect_error({0.14, NAN}, 0.03, "outside the keyboard");
+  expect_error({0.14, 0.05}, -0.01, "command margin -0.01 m must lie in [0, 0.06] m");
+  expect_error({0.14, 0.05}, 0.07, "command margin 0.07 m must lie in [0, 0.06] m");
+  expect_error({0.14, 0.05}, NAN, "must lie in");
+  // The arm did not move for any of these.
+  EXPECT_EQ(world.arm().time_s(), time_before_s);
 }
 
 }  // namespace

@@ -54,6 +54,10 @@ class ReachWorld {
 
   /// ReachKeyboard() through this world's calibration and generator.
   ReachResult Reach(const Eigen::Vector2d& p_KG, double movement_time_s);
+  /// ReachKeyboardCommand(): a command up to margin_m outside the keyboard.
+  ReachResult Command(const Eigen::Vector2d& p_KC, double movement_time_s, double margin_m);
+  /// ClampCommand() with this world's controller and calibration.
+  Eigen::Vector2d ClampCommand(const Eigen::Vector2d& p_KC, double margin_m) const;
 
  private:
   ReachWorldOptions options_;

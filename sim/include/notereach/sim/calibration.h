@@ -91,4 +91,33 @@ ReachResult ReachKeyboard(Controller& controller, const AffineCalibration& calib
                           const Eigen::Vector2d& p_KG, double movement_time_s,
                           std::mt19937_64& rng);
 
+/// How far (m) a point lies outside the keyboard [0, width] × [0, height] (0 on it; the Euclidean
+/// distance to the rectangle otherwise; +∞ if not finite).
+double DistanceOutsideKeyboard(const Layout& layout, const Eigen::Vector2d& p_K);
+
+/// The point of the keyboard grown by margin_m (a rounded rectangle) nearest to p_K: p_K itself if
+/// it lies within margin_m of the keyboard, else the point margin_m out from the keyboard point
+/// nearest to it. Throws std::invalid_argument if p_K is not finite or margin_m is negative.
+Eigen::Vector2d ClampCommand(const Layout& layout, const Eigen::Vector2d& p_K, double margin_m);
+
+/// ClampCommand(layout, p_K, margin_m), then, if the controller would refuse the command (its
+/// nominal goal calibration.ToRobot(·) off the table surface or out of reach: the robot's arm model
+/// is centimetres off at the keyboard's sides, so a command 2 cm past a side edge can map to a goal
+/// more than the surface's 6 cm past it), the farthest point towards it from the nearest keyboard
+/// point that the controller accepts (bisection to 0.1 mm). On the keyboard: p_K unchanged.
+Eigen::Vector2d ClampCommand(const Controller& controller, const AffineCalibration& calibration,
+                             const Eigen::Vector2d& p_K, double margin_m);
+
+/// A reach to a *command* in keyboard coordinates, which unlike a goal may lie up to `margin_m`
+/// outside the keyboard: where the arm stops short of a goal near an edge, the command that lands
+/// on it lies beyond the edge (a body-model correction, issue 12 item 5). The fingertip may end
+/// there too; the object stays on the keyboard (the touch reads the edge). The margin must lie in
+/// [0, the table's surface_margin_m] (the surface is the arm's workspace on the table, the
+/// controller refuses goals off it). Throws std::invalid_argument for an invalid margin, a
+/// non-finite command, a command more than margin_m (+1 nm) outside the keyboard (with its distance), or
+/// if the controller rejects the command (ClampCommand with the controller avoids that).
+ReachResult ReachKeyboardCommand(Controller& controller, const AffineCalibration& calibration,
+                                 const Eigen::Vector2d& p_KC, double movement_time_s,
+                                 double margin_m, std::mt19937_64& rng);
+
 }  // namespace notereach::sim

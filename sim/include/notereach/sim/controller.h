@@ -173,6 +173,9 @@ class Controller {
   /// time and max_wall_s of wall time (then ReachOverrun); throws ReachInterrupted within one
   /// physics step of the interrupt returning true.
   ReachResult Reach(const Eigen::Vector2d& p_RG, double movement_time_s, std::mt19937_64& rng);
+  /// True if Reach would accept the goal p_RG (finite, on the table surface, inside the nominal
+  /// reach at the present pitch), whatever T.
+  bool Accepts(const Eigen::Vector2d& p_RG) const;
 
   /// Called after every physics step of Reach and Wait with the arm's simulated time and the
   /// true fingertip on the table plane (R), e.g. to know where the object is when a note starts

@@ -1,5 +1,6 @@
 #include "notereach/lab/body.h"
 
+#include <cmath>
 #include <stdexcept>
 
 #include "parallel.h"
@@ -27,10 +28,36 @@ void LearnBody(SimWorld& world, engine::BodyModel& body, int reaches, double min
   }
 }
 
+bool TouchAtEdge(const sim::Layout& layout, const Eigen::Vector2d& touch_K, double edge_m) {
+  return touch_K.x() <= edge_m || touch_K.y() <= edge_m || touch_K.x() >= layout.width_m - edge_m ||
+         touch_K.y() >= layout.height_m - edge_m;
+}
+
+void PractiseBody(SimWorld& world, engine::BodyModel& body, int reaches, const BodyPracticeOptions& o,
+                  const std::function<Eigen::Vector2d(std::mt19937_64&)>& target, std::mt19937_64& rng,
+                  std::vector<engine::BodySample>* training, std::vector<bool>* learnt) {
+  std::uniform_real_distribution<double> t(o.min_time_s, o.max_time_s), unit(-1.0, 1.0);
+  for (int i = 0; i < reaches; ++i) {
+    Eigen::Vector2d offset;
+    do offset = Eigen::Vector2d(unit(rng), unit(rng));
+    while (offset.squaredNorm() > 1);
+    const Eigen::Vector2d goal = world.oracle().Clamp(target(rng));
+    const double time_s = t(rng);
+    const Eigen::Vector2d aim = o.corrected ? body.CorrectedGoal(world.touch_K(), goal, time_s) : goal;
+    // ReachTo clamps the command into the keyboard grown by the world's command margin.
+    const engine::BodySample sample = ToBodySample(world.ReachTo(aim + o.perturbation_m * offset, time_s));
+    const bool learn = !(o.edge_touch_m >= 0 && TouchAtEdge(world.options().layout, sample.reached, o.edge_touch_m));
+    if (learn) body.Add(sample);
+    if (training) training->push_back(sample);
+    if (learnt) learnt->push_back(learn);
+  }
+}
+
 namespace {
 
 BodyRun OneBodyRun(const BodyExperimentOptions& o, int run) {
-  const ExperimentOptions& c = o.common;
+  ExperimentOptions c = o.common;
+  c.command_margin_m = o.command_margin_m;
   RunSetup setup = SetUpRun(c, run, c.instrument.strategy);
   SimWorld& world = *setup.world;
   InstrumentLearner& learner = *setup.learner;
@@ -41,17 +68,10 @@ BodyRun OneBodyRun(const BodyExperimentOptions& o, int run) {
   BodyRun out;
   out.run = run;
   out.seed = setup.seed;
-  {
-    std::uniform_real_distribution<double> t(o.min_time_s, o.max_time_s), unit(-1.0, 1.0);
-    for (int i = 0; i < o.body_reaches; ++i) {
-      Eigen::Vector2d offset;
-      do offset = Eigen::Vector2d(unit(rng), unit(rng));
-      while (offset.squaredNorm() > 1);
-      const Eigen::Vector2d goal = world.oracle().Clamp(target(rng) + o.perturbation_m * offset);
-      out.training.push_back(ToBodySample(world.ReachTo(goal, t(rng))));
-      body.Add(out.training.back());
-    }
-  }
+  PractiseBody(world, body, o.body_reaches,
+               BodyPracticeOptions{.min_time_s = o.min_time_s, .max_time_s = o.max_time_s, .perturbation_m = o.perturbation_m,
+                                   .corrected = o.practise_corrected, .edge_touch_m = o.edge_touch_m},
+               target, rng, &out.training, &out.learnt);
 
   std::uniform_real_distribution<double> t(o.min_time_s, o.max_time_s);
   const double comfortable = world.controller_options().comfortable_movement_time_s;
@@ -87,8 +107,10 @@ BodyRun OneBodyRun(const BodyExperimentOptions& o, int run) {
 
 std::vector<BodyRun> RunBodyExperiment(const BodyExperimentOptions& o, const ProgressFn& progress) {
   if (o.common.runs < 1 || o.body_reaches < 0 || o.test_reaches < 1 || !(o.min_time_s > 0) ||
-      !(o.max_time_s >= o.min_time_s) || !(o.perturbation_m >= 0 && o.perturbation_m <= 0.1)) {
-    throw std::invalid_argument("body: need runs >= 1, test reaches >= 1, 0 < min time <= max time and a perturbation in [0, 0.1] m");
+      !(o.max_time_s >= o.min_time_s) || !(o.perturbation_m >= 0 && o.perturbation_m <= 0.1) ||
+      !(o.command_margin_m >= 0 && o.command_margin_m <= 0.06) || std::isnan(o.edge_touch_m)) {
+    throw std::invalid_argument("body: need runs >= 1, test reaches >= 1, 0 < min time <= max time, a perturbation in [0, 0.1] m, "
+                                "a command margin in [0, 0.06] m and an edge distance that is a number");
   }
   std::vector<BodyRun> runs(static_cast<std::size_t>(o.common.runs));
   ParallelFor(o.common.runs, o.common.jobs, progress, [&](int i) { runs[static_cast<std::size_t>(i)] = OneBodyRun(o, i); });

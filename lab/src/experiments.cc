@@ -152,6 +152,7 @@ RunSetup SetUpRun(const ExperimentOptions& o, int run, engine::Strategy strategy
   w.layout = o.layout;
   w.timbre = o.timbre;
   w.seed = setup.seed = RunSeed(o.seed, run);
+  w.command_margin_m = o.command_margin_m;
   setup.world = std::make_unique<SimWorld>(w, bof ? std::move(bof) : LearnWorldBof(w));
   setup.sequence = sim::ParseSequence(o.goals);
   const std::vector<HeardEvent> heard = setup.world->Listen(setup.sequence);

@@ -20,6 +20,11 @@ SimWorld::SimWorld(WorldOptions options, std::shared_ptr<const BagOfFeatures> bo
       synth_(options_.timbre),
       ears_(sim::kSynthSampleRateHz) {
   if (!bof_) throw std::invalid_argument("SimWorld: no bag-of-features model");
+  const double surface = reach_world_->table().options().surface_margin_m;
+  if (!(options_.command_margin_m >= 0 && options_.command_margin_m <= surface)) {
+    throw std::invalid_argument("SimWorld: command_margin_m " + std::to_string(options_.command_margin_m) +
+                                " must lie in [0, " + std::to_string(surface) + "] m");
+  }
   latency_s_ = ears_.max_latency_s() + 0.005;
   sim::Controller& controller = reach_world_->controller();
   controller.set_step_observer([this](double t, const Eigen::Vector2d& p_RF) {
@@ -74,7 +79,8 @@ Reach SimWorld::ReachTo(const Eigen::Vector2d& goal_K, double movement_time_s) {
   const sim::ControllerOptions& co = reach_world_->controller().options();
   Reach r;
   r.start_K = rest_touch_K_;
-  r.goal_K = clock_.oracle().Clamp(goal_K);
+  const double margin = options_.command_margin_m;
+  r.goal_K = margin > 0 ? reach_world_->ClampCommand(goal_K, margin) : clock_.oracle().Clamp(goal_K);
   r.movement_time_s = std::clamp(movement_time_s, co.min_movement_time_s, co.max_movement_time_s);
   r.start_s = std::max(clock_.now_s(), arm_free_s_);
   trajectory_.clear();
@@ -87,7 +93,8 @@ Reach SimWorld::ReachTo(const Eigen::Vector2d& goal_K, double movement_time_s) {
     arm_free_s_ = r.start_s + stopped.time_to_done_s;
   };
   try {
-    r.result = reach_world_->Reach(r.goal_K, r.movement_time_s);
+    r.result = margin > 0 ? reach_world_->Command(r.goal_K, r.movement_time_s, margin)
+                          : reach_world_->Reach(r.goal_K, r.movement_time_s);
   } catch (const sim::ReachInterrupted& e) {
     rest_at(e.result);
     throw Interrupted();

@@ -57,6 +57,7 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html i
                 real vs estimated precision, their derivatives and correlation, plateaus (Fig. 12)
   experiment body [common options] [--body-reaches 300] [--position-scale 0.02] [--test-reaches 100] [--min-time 1]
                 [--max-time 1.5] [--perturbation-mm 15] [--inputs approach|start] [--diagnose 1]
+                [--command-margin-mm 30] [--practice corrected|target] [--edge-mm 2]
                 reaching errors without and with the body model (Fig. 9)
   experiment imitation [common options] [--body-reaches 300] [--attempts 120] [--candidates 16]
                 [--self-draws 40] [--practice-learns 1] [--residual-prior 2] [--recalibrate 1]

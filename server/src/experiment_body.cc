@@ -9,7 +9,7 @@ namespace fs = std::filesystem;
 
 int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& err) {
   std::set<std::string> names = CommonOptionNames();
-  names.insert({"body-reaches", "test-reaches", "min-time", "max-time", "position-scale", "approach-scale", "inputs", "diagnose", "perturbation-mm"});
+  names.insert({"body-reaches", "test-reaches", "min-time", "max-time", "position-scale", "approach-scale", "inputs", "diagnose", "perturbation-mm", "command-margin-mm", "practice", "edge-mm"});
   const Options o(args, 2, names);
   lab::BodyExperimentOptions b;
   b.common = CommonOptions(o, io);
@@ -22,6 +22,17 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
   const double perturbation_mm = o.number("perturbation-mm", 1e3 * b.perturbation_m);
   if (!(perturbation_mm >= 0 && perturbation_mm <= 100)) throw UsageError("--perturbation-mm must lie in [0, 100]");
   b.perturbation_m = perturbation_mm / 1e3;
+  const double margin_mm = o.number("command-margin-mm", 1e3 * b.command_margin_m);
+  if (!(margin_mm >= 0 && margin_mm <= 60)) throw UsageError("--command-margin-mm must lie in [0, 60]");
+  b.command_margin_m = margin_mm / 1e3;
+  if (o.has("practice")) {
+    const std::string practice = o.get("practice");
+    if (practice != "corrected" && practice != "target") throw UsageError("--practice must be corrected or target");
+    b.practise_corrected = practice == "corrected";
+  }
+  const double edge_mm = o.number("edge-mm", 1e3 * b.edge_touch_m);
+  if (!(edge_mm <= 10)) throw UsageError("--edge-mm must be at most 10 (negative: learn from every reach)");
+  b.edge_touch_m = edge_mm / 1e3;
   if (o.has("inputs")) {
     const std::string inputs = o.get("inputs");
     if (inputs == "start") {
@@ -70,7 +81,7 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
     std::ostringstream t, tr;
     t << "run,reach,start_x,start_y,goal_x,goal_y,T,pred_dx,pred_dy,plain_dx,plain_dy,cstart_x,cstart_y,cmd_x,cmd_y,"
          "corr_dx,corr_dy\n";
-    tr << "run,i,start_x,start_y,goal_x,goal_y,T,dx,dy,dt\n";
+    tr << "run,i,start_x,start_y,goal_x,goal_y,T,dx,dy,dt,learnt\n";
     for (const lab::BodyRun& r : runs) {
       for (std::size_t i = 0; i < r.tests.size(); ++i) {
         const lab::BodyTest& d = r.tests[i];
@@ -90,7 +101,7 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
                          s.position_error().y(), s.time_error_s()}) {
           tr << "," << Fmt(v, 7);
         }
-        tr << "\n";
+        tr << "," << (i < r.learnt.size() && r.learnt[i] ? 1 : 0) << "\n";
       }
     }
     io.Write((out / "diagnose_tests.csv").string(), t.str());
@@ -106,6 +117,8 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
   summary["config"] = {{"runs", b.common.runs}, {"instrument_samples", b.common.samples}, {"seed", b.common.seed},
                        {"layout", b.common.layout.name}, {"body_reaches", b.body_reaches}, {"test_reaches", b.test_reaches},
                        {"movement_time_s", {b.min_time_s, b.max_time_s}}, {"perturbation_mm", 1e3 * b.perturbation_m},
+                       {"command_margin_mm", 1e3 * b.command_margin_m}, {"practice", b.practise_corrected ? "corrected" : "target"},
+                       {"edge_mm", 1e3 * b.edge_touch_m},
                        {"body_inputs", b.body.inputs == engine::BodyInputs::kApproach ? "approach" : "start"},
                        {"body_initial_scale", std::vector<double>(b.body.gmm.initial_scale.data(),
                                                                   b.body.gmm.initial_scale.data() + b.body.gmm.initial_scale.size())}};

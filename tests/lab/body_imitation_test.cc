@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <iostream>
+#include <random>
+#include <stdexcept>
+#include <string>
 
 #include "notereach/engine/statistics.h"
 
@@ -27,6 +30,7 @@ TEST(BodyExperiment, CorrectionsShrinkReachingErrors) {
   // The diagnosis records every test target and training reach, consistent with the errors.
   ASSERT_EQ(runs[0].tests.size(), 30u);
   ASSERT_EQ(runs[0].training.size(), 120u);
+  ASSERT_EQ(runs[0].learnt.size(), 120u);
   for (std::size_t i = 0; i < runs[0].tests.size(); ++i) {
     const BodyTest& d = runs[0].tests[i];
     EXPECT_NEAR(1e3 * d.error_corrected.norm(), runs[0].error_with_mm[i], 1e-9);
@@ -59,6 +63,77 @@ TEST(Body, ReachesBecomeBodySamples) {
   EXPECT_EQ(s.reached, r.result.p_KT);
   EXPECT_DOUBLE_EQ(s.movement_time_s, 1.0);
   EXPECT_DOUBLE_EQ(s.time_error_s(), r.result.time_error_s());
+}
+
+// Issue 12 item 5: a command (not a goal) may lie a bounded margin past the keyboard's edge.
+TEST(SimWorldCommand, AMarginLetsCommandsPastTheEdgeAndNoFurther) {
+  static const auto bof = LearnWorldBof(WorldOptions{});
+  SimWorld clamped(WorldOptions{}, bof);
+  EXPECT_TRUE(clamped.ReachTo({0.14, -0.01}, 1.5).goal_K.isApprox(Eigen::Vector2d(0.14, 0.0)));  // as before
+  WorldOptions w;
+  w.command_margin_m = 0.03;
+  SimWorld world(w, bof);
+  const Reach past = world.ReachTo({0.14, -0.01}, 1.5);
+  EXPECT_EQ(past.goal_K, Eigen::Vector2d(0.14, -0.01));
+  EXPECT_GE(past.result.p_KT.y(), 0.0);  // the touch stays on the keyboard
+  EXPECT_LT(past.result.p_KF.y(), 0.005);
+  EXPECT_TRUE(world.ReachTo({0.14, -0.05}, 1.5).goal_K.isApprox(Eigen::Vector2d(0.14, -0.03)));
+  EXPECT_EQ(world.ReachTo({0.1, 0.05}, 1.5).goal_K, Eigen::Vector2d(0.1, 0.05));
+  w.command_margin_m = 0.1;
+  try {
+    SimWorld too_far(w, bof);
+    ADD_FAILURE() << "a 10 cm command margin was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("command_margin_m"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Body, TouchesAtTheEdgeMayBeCensored) {
+  const sim::Layout l = sim::Unimodal();
+  EXPECT_TRUE(TouchAtEdge(l, {0.1, 0.0}, kLabEdgeTouchM));
+  EXPECT_TRUE(TouchAtEdge(l, {0.1, 0.0015}, kLabEdgeTouchM));
+  EXPECT_TRUE(TouchAtEdge(l, {0.2795, 0.05}, kLabEdgeTouchM));
+  EXPECT_FALSE(TouchAtEdge(l, {0.1, 0.0025}, kLabEdgeTouchM));
+  EXPECT_FALSE(TouchAtEdge(l, {0.1, 0.0}, -1.0));
+}
+
+// Where the arm stops short of the keyboard's bottom edge by 1–2 cm (run 0 of dev seed 13), goals
+// along that edge: the lab's body learning (commands past the edge, practice at its own
+// corrections, no learning from touches at the edge) lands corrected reaches within 5 mm far more
+// often than the previous one (commands clamped onto the keyboard, practice at the targets).
+TEST(BodyPractice, CorrectionsAtTheBottomEdgeLandWithin5mmMoreOften) {
+  WorldOptions w;
+  w.seed = RunSeed(13, 0);
+  const auto bof = LearnWorldBof(w);
+  auto within5 = [&](double margin_m, const BodyPracticeOptions& practice) {
+    WorldOptions wm = w;
+    wm.command_margin_m = margin_m;
+    SimWorld world(wm, bof);
+    engine::BodyModel body(LabBodyModelOptions());
+    std::mt19937_64 rng(5);
+    const auto edge_goal = [](std::mt19937_64& g) {
+      return Eigen::Vector2d(std::uniform_real_distribution<double>(0.06, 0.22)(g),
+                             std::uniform_real_distribution<double>(0.0, 0.012)(g));
+    };
+    PractiseBody(world, body, 150, practice, edge_goal, rng);
+    int hits = 0;
+    const int n = 40;
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector2d start(std::uniform_real_distribution<double>(0.04, 0.24)(rng),
+                                  std::uniform_real_distribution<double>(0.03, 0.11)(rng));
+      const Eigen::Vector2d goal = edge_goal(rng);
+      const double T = std::uniform_real_distribution<double>(1.0, 1.5)(rng);
+      world.ReachTo(start, 1.5);
+      const Reach r = world.ReachTo(body.CorrectedGoal(world.touch_K(), goal, T), T);
+      hits += (r.result.p_KT - goal).norm() <= 0.005;
+    }
+    return static_cast<double>(hits) / n;
+  };
+  const double before = within5(0.0, {.corrected = false, .edge_touch_m = -1});
+  const double after = within5(kLabCommandMarginM, {});
+  std::cout << "bottom edge, within 5 mm corrected: before " << before << ", after " << after << "\n";
+  EXPECT_GE(after, before + 0.2);
+  EXPECT_GE(after, 0.7);
 }
 
 // Short version of `experiment imitation`: every attempt is a pair of G^PW, outcomes are

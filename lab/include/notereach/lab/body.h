@@ -36,17 +36,60 @@ inline constexpr double kLabStartScaleM = 0.03;
 /// engine's.
 engine::BodyModelOptions LabBodyModelOptions();
 
+/// How far outside the keyboard the lab commands reaches in body learning and corrections
+/// (WorldOptions::command_margin_m): where the arm stops short of the bottom edge by 1–2 cm, the
+/// correction must aim past it (on the dev seeds 11, 12, 13 the corrections asked for up to 25 mm
+/// beyond; the engine caps a correction at 5 cm). Half the table's 6 cm surface margin, so that the
+/// command stays on the surface whatever the calibration error.
+inline constexpr double kLabCommandMarginM = 0.03;
+/// A touch this close to the keyboard's edge may be censored: the object cannot leave the
+/// keyboard, so a fingertip that ends beyond the edge reads as the edge (plus ≈1 mm of noise,
+/// clamped). Such a reach gives only a bound on its error, not the error: body learning does not
+/// learn from it. 2 mm = 2 σ of the touch noise.
+inline constexpr double kLabEdgeTouchM = 0.002;
+
+/// True if the touch lies within edge_m of the keyboard's edge (TouchAtEdge(...) → maybe censored).
+bool TouchAtEdge(const sim::Layout& layout, const Eigen::Vector2d& touch_K, double edge_m);
+
+/// Body learning of the lab, one reach at a time (what `experiment body` practises).
+struct BodyPracticeOptions {
+  double min_time_s = 1.0;
+  double max_time_s = 1.5;
+  /// The command is the aim plus an offset uniform in a disc of this radius (m).
+  double perturbation_m = 0.015;
+  /// The aim is the body model's correction for the target (CorrectedGoal from where the arm
+  /// rests), so the model practises the commands it will give, beyond the edge too; false: the
+  /// target itself.
+  bool corrected = true;
+  /// Reaches whose touch is within this of the edge are not learnt from (TouchAtEdge); < 0: all are.
+  double edge_touch_m = kLabEdgeTouchM;
+};
+
+/// `reaches` practice reaches to targets drawn by `target` (each clamped onto the keyboard), the
+/// commands clamped as the world allows (WorldOptions::command_margin_m). Every reach is appended
+/// to `training` (if given) and whether it was learnt from to `learnt` (if given).
+void PractiseBody(SimWorld& world, engine::BodyModel& body, int reaches, const BodyPracticeOptions& options,
+                  const std::function<Eigen::Vector2d(std::mt19937_64&)>& target, std::mt19937_64& rng,
+                  std::vector<engine::BodySample>* training = nullptr, std::vector<bool>* learnt = nullptr);
+
 struct BodyExperimentOptions {
   ExperimentOptions common;
   int body_reaches = 300;
   int test_reaches = 100;
   double min_time_s = 1.0;
   double max_time_s = 1.5;
-  /// Each body-learning reach is commanded to its target plus an offset uniform in a disc of
-  /// this radius (m), so that the model has seen the commands a correction will give (a
-  /// correction moves the command by about the error it expects, 1–2 cm). 0: command = target.
+  /// Each body-learning reach is commanded to its aim (the model's correction for its target,
+  /// or the target itself: practise_corrected) plus an offset uniform in a disc of this radius
+  /// (m), so that the model has seen the commands around those a correction will give. 0: none.
   /// 15 mm chosen on the development seeds 11, 12, 13 (+1.2 to +2.8 points within 5 mm).
   double perturbation_m = 0.015;
+  /// Body learning aims at the model's own correction (BodyPracticeOptions::corrected).
+  bool practise_corrected = true;
+  /// Touches this close to the edge are not learnt from (BodyPracticeOptions::edge_touch_m).
+  double edge_touch_m = kLabEdgeTouchM;
+  /// Commands (practice and corrections) may lie this far outside the keyboard
+  /// (WorldOptions::command_margin_m; overrides common.command_margin_m). 0: clamped onto it.
+  double command_margin_m = kLabCommandMarginM;
   /// The body model's options (its GMM's initial scales set how finely the error field is
   /// resolved).
   engine::BodyModelOptions body = LabBodyModelOptions();
@@ -72,8 +115,9 @@ struct BodyRun {
   std::vector<double> time_error_without_s, time_error_with_s;
   /// Per test target, the details (same order as error_with_mm).
   std::vector<BodyTest> tests;
-  /// The body-learning reaches, in order.
+  /// The body-learning reaches, in order, and whether each was learnt from (not at the edge).
   std::vector<engine::BodySample> training;
+  std::vector<bool> learnt;
 };
 
 std::vector<BodyRun> RunBodyExperiment(const BodyExperimentOptions& options, const ProgressFn& progress = {});

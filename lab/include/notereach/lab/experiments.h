@@ -30,6 +30,8 @@ struct ExperimentOptions {
   double target_precision = 0.6;
   /// Records a ModelDiagnosis after every sample (oracle-side, for diagnosis only; slower).
   bool diagnose = false;
+  /// WorldOptions::command_margin_m of every run's world (0: commands clamped onto the keyboard).
+  double command_margin_m = 0;
 };
 
 /// Oracle-side diagnosis of the instrument model after one sample, FOR DIAGNOSIS ONLY: it uses the

@@ -26,6 +26,10 @@ struct WorldOptions {
   /// Random events heard to learn the bag-of-features model before anything else.
   int bof_events = 200;
   BofOptions bof;
+  /// How far outside the keyboard ReachTo may command the arm (sim::ReachKeyboardCommand): 0
+  /// clamps every command onto the keyboard; more lets a correction aim past an edge the arm
+  /// stops short of. At most the table's surface margin (6 cm).
+  double command_margin_m = 0;
 };
 
 /// The BoF model a world with these options learns (what SimWorld(options) builds).
@@ -90,7 +94,8 @@ class SimWorld {
   /// Charges `dt_s` of thinking to the clock.
   void Think(double dt_s) { clock_.Advance(dt_s); }
   /// Commands a reach to goal_K in T; it starts when the arm is free (never before now_s()).
-  /// The goal is clamped onto the keyboard, T into the controller's allowed range.
+  /// The command is clamped onto the keyboard (Oracle::Clamp) or, with a command margin, into the
+  /// keyboard grown by it and accepted by the controller (sim::ClampCommand); T into the controller's allowed range.
   Reach ReachTo(const Eigen::Vector2d& goal_K, double movement_time_s);
   /// Blocks (advances simulated time) until the current event ends.
   void WaitUntilEnd() { clock_.WaitUntilEnd(); }

@@ -239,10 +239,12 @@ double EntropyScorer::Score(const Vector& x) {
   // How likely x is to sound like nothing heard yet (EntropyAfter screened x: d2x_, log_resp_).
   double p_new = 1;
   if (search_.concentration > 0) {
-    // Rule of succession at x: n(x) = Σₖ spₖ exp(−½ d²_X,k) plucks were heard around x (each
-    // component's X-kernel peaks at 1), and the next one there is new with α / (α + n(x)).
+    // Rule of succession at x: n(x) plucks were heard around x, and the next one there sounds
+    // like nothing heard yet with α / (α + n(x)).
     double n = 0;
-    for (std::size_t k = 0; k < caches_.size(); ++k) n += caches_[k].support * std::exp(-0.5 * d2x_[k]);
+    for (const Cache& c : caches_) {
+      n += c.support * std::exp(-0.5 * ((x - c.mean.head(dim_x_)).array().square() / init_var_.head(dim_x_).array()).sum());
+    }
     p_new = search_.concentration / (search_.concentration + n);
   } else {
     for (double d2 : d2x_) {

@@ -80,7 +80,8 @@ Reach SimWorld::ReachTo(const Eigen::Vector2d& goal_K, double movement_time_s) {
   Reach r;
   r.start_K = rest_touch_K_;
   const double margin = options_.command_margin_m;
-  r.goal_K = margin > 0 ? reach_world_->ClampCommand(goal_K, margin) : clock_.oracle().Clamp(goal_K);
+  // Onto the keyboard (grown by the margin), and pulled in where the controller would refuse it.
+  r.goal_K = reach_world_->ClampCommand(margin > 0 ? goal_K : clock_.oracle().Clamp(goal_K), margin);
   r.movement_time_s = std::clamp(movement_time_s, co.min_movement_time_s, co.max_movement_time_s);
   r.start_s = std::max(clock_.now_s(), arm_free_s_);
   trajectory_.clear();

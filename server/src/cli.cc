@@ -65,7 +65,7 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html i
                 success per pairwise goal without and with the body model (Fig. 15; multimodal)
   experiment calibration [same options]   predicted vs observed success (Brier, reliability)
   learner ablations (every experiment): [--weights clamped|compressed|posterior] [--sound-scale goals|fixed]
-                [--sound-prediction responsible|peak] [--goal-search on|explore|soft|off]
+                [--sound-prediction responsible|peak] [--goal-search on|hard|explore|off]
                 [--touch-prediction off|on]
                 [--estimate expected|predicted|where-heard]
 Benchmarks:

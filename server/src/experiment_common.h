@@ -99,10 +99,10 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   else if (estimate == "where-heard") e.instrument.estimate = lab::PrecisionEstimate::kWhereHeard;
   else throw UsageError("--estimate must be expected, predicted or where-heard");
   const std::string search = o.get("goal-search", "on");
-  if (search != "on" && search != "off" && search != "soft" && search != "explore")
-    throw UsageError("--goal-search must be on, soft, explore or off");
+  if (search != "on" && search != "off" && search != "hard" && search != "explore")
+    throw UsageError("--goal-search must be on, hard, explore or off");
   e.instrument.search_goals = search != "off";
-  if (search == "soft") e.instrument.search_concentration = 1;
+  if (search == "hard") e.instrument.search_concentration = 0;
   if (search == "explore") e.instrument.search_in_sampling = false;
   const std::string touch = o.get("touch-prediction", "off");
   if (touch != "on" && touch != "off") throw UsageError("--touch-prediction must be on or off");
@@ -149,7 +149,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
                            ? "expected"
                            : (i.estimate == lab::PrecisionEstimate::kPredicted ? "predicted" : "where-heard")},
           {"goal_search", !i.search_goals ? "off"
-                          : (!i.search_in_sampling ? "explore" : (i.search_concentration > 0 ? "soft" : "on"))},
+                          : (!i.search_in_sampling ? "explore" : (i.search_concentration > 0 ? "on" : "hard"))},
           {"touch_prediction", i.predict_touch ? "on" : "off"},
           {"weights", i.weights.mapping == engine::WeightMapping::kClampedRange
                           ? "clamped"

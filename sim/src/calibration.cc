@@ -126,11 +126,12 @@ CalibrationResult Calibrate(Controller& controller, std::mt19937_64& rng,
       controller.Wait(o.dwell_s);
       touch_K = controller.table().Touch(controller.arm().p_RF().head<2>(), rng);
       if ((touch_K - target_K).norm() <= o.guidance_tolerance_m) break;
-      // A correction that would leave the table ends the guidance: this touch is the point's
-      // (before, Reach threw and such a world could not be built).
-      const Eigen::Vector2d next_R = command_R + R_RK_guess * (target_K - touch_K);
-      if (!controller.table().OnSurface(next_R)) break;
-      command_R = next_R;
+      // A correction that would leave the table is halved until it does not (with a poor guess
+      // of the rotation the full step overshoots: Reach threw and such a world could not be built).
+      Eigen::Vector2d step_R = R_RK_guess * (target_K - touch_K);
+      while (!controller.table().OnSurface(command_R + step_R) && step_R.norm() > 1e-4) step_R *= 0.5;
+      if (!controller.table().OnSurface(command_R + step_R)) break;
+      command_R += step_R;
     }
     result.points_R.push_back(controller.EstimateFingertip());
     result.points_K.push_back(touch_K);
@@ -178,6 +179,19 @@ Eigen::Vector2d ClampCommand(const Controller& controller, const AffineCalibrati
   const Eigen::Vector2d p = ClampCommand(l, p_K, margin_m);
   if (controller.Accepts(calibration.ToRobot(p))) return p;
   const Eigen::Vector2d on(std::clamp(p.x(), 0.0, l.width_m), std::clamp(p.y(), 0.0, l.height_m));
+  if (!controller.Accepts(calibration.ToRobot(on))) {
+    // Even the keyboard point is refused: where the arm model is centimetres off (a corner of
+    // some worlds), the controller's check of the nominal goal against the table fails. Pull it
+    // towards the keyboard's centre until accepted.
+    const Eigen::Vector2d centre(0.5 * l.width_m, 0.5 * l.height_m);
+    if (!controller.Accepts(calibration.ToRobot(centre))) return p;  // Reach will say why
+    double lo = 0, hi = 1;  // centre + lo·(on − centre) is accepted, hi is not
+    while ((hi - lo) * (on - centre).norm() > 1e-4) {
+      const double mid = 0.5 * (lo + hi);
+      (controller.Accepts(calibration.ToRobot(centre + mid * (on - centre))) ? lo : hi) = mid;
+    }
+    return centre + lo * (on - centre);
+  }
   double lo = 0, hi = 1;  // on + lo·(p − on) is accepted (or the keyboard point), hi is not
   while ((hi - lo) * (p - on).norm() > 1e-4) {
     const double mid = 0.5 * (lo + hi);

@@ -79,12 +79,26 @@ TEST(InstrumentLearner, KeysOfOneNoteWithOtherLengthsDoNotShareAComponent) {
   EXPECT_EQ(mixed(SoundScale::kFromGoals), 0);
 }
 
-// Calibration's guidance corrected this world's command off the table, and Reach threw: the
-// world of run 20 of `experiment strategies --seed 757445` could not be built.
-TEST(SimWorld, CalibrationGuidanceThatWouldLeaveTheTableStops) {
-  WorldOptions w;
-  w.seed = RunSeed(757445, 20);
-  EXPECT_NO_THROW(SimWorld(w, LearnWorldBof(w)));
+// Worlds where reaching the keyboard failed. Run 20 of `experiment strategies --seed 757445`:
+// calibration's guidance corrected a command off the table and Reach threw, so the world could not
+// be built (stopping the guidance there instead left a calibration so far off that reaching the
+// left edge threw). Run 4 of `--seed 972389`: the arm model is centimetres off at the top-right
+// corner, and the controller refused the corner's nominal goal as off the table.
+TEST(SimWorld, EveryCornerOfTheKeyboardIsReachedInWorldsThatOnceRefusedIt) {
+  for (const auto& [seed, run] : {std::pair<std::uint64_t, int>{757445, 20}, {972389, 4}}) {
+    WorldOptions w;
+    w.seed = RunSeed(seed, run);
+    std::unique_ptr<SimWorld> world;
+    ASSERT_NO_THROW(world = std::make_unique<SimWorld>(w, LearnWorldBof(w))) << seed;
+    const sim::Layout& l = w.layout;
+    for (const Eigen::Vector2d& corner : {Eigen::Vector2d(0, 0), Eigen::Vector2d(l.width_m, 0),
+                                         Eigen::Vector2d(0, l.height_m), Eigen::Vector2d(l.width_m, l.height_m),
+                                         Eigen::Vector2d(0, 0.5 * l.height_m)}) {
+      Reach r;
+      ASSERT_NO_THROW(r = world->ReachTo(corner, 1.0)) << seed << ": " << corner.transpose();
+      EXPECT_LT((r.result.p_KT - corner).norm(), 0.05) << seed << ": " << corner.transpose();
+    }
+  }
 }
 
 TEST(SimWorld, EventsFollowTheObjectAndPerceptionIsOneStepBehind) {

@@ -50,9 +50,11 @@ struct GoalSearch {
   double share = 0.5;  ///< In (0, 1]: split evenly among the undiscovered goals.
   /// How likely a position is to sound like nothing heard yet. 0 (default): certain where x lies
   /// outside every component's X-novelty region (d²_X above the χ² quantile), never elsewhere.
-  /// > 0: a rule of succession, p_new(x) = α / (α + n(x)) with n(x) = Σₖ spₖ exp(−½ d²_X,k) the
-  /// plucks heard around x: a key heard a few times may still sound like a goal heard only in the
-  /// demonstration (a perceptual variant), one heard often hardly.
+  /// > 0: a rule of succession on the evidence, p_new(x) = α / (α + n(x)) with n(x) =
+  /// Σₖ spₖ exp(−½ ‖(x − μ_X,k) / σ₀‖²), σ₀ the initial X scale: the plucks heard near x, each
+  /// component's counted at its mean. The hard rule's regions (and a kernel of each component's
+  /// own covariance) reach over the neighbouring keys, so a key whose neighbours were heard
+  /// counted as charted and was never tried (issue 12).
   double concentration = 0;
 };
 

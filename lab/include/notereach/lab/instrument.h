@@ -90,8 +90,9 @@ struct InstrumentOptions {
   /// precision on the development worlds but slowed the first 60 samples of the short strategies
   /// check (README, third round).
   bool predict_touch = false;
-  /// engine::GoalSearch::concentration (0: the hard X-novelty rule; α > 0: `--goal-search soft`).
-  double search_concentration = 0;
+  /// engine::GoalSearch::concentration: α of the rule of succession (default 1, third round of
+  /// issue 12); 0 is the second round's hard X-novelty rule (`--goal-search hard`).
+  double search_concentration = 1;
   /// Ends exploration by itself once learning has converged (paper §IV-D, Fig. 12): after every
   /// sample the mean estimated precision over the goals (`plateau_draws` draws per goal) is fed
   /// to an engine::PlateauDetector, and Explore stops at its plateau (or at the sample cap).

@@ -252,5 +252,36 @@ TEST(GoalSearch, AnUnreachableCornerIsNotAimedAtAgainAndAgain) {
   EXPECT_LE(corner_predicted, 1);
 }
 
+
+// The rule of succession (GoalSearch::concentration > 0) in closed form: Score(x) = H − [(1 − w)
+// H_after(x, ŝ(x)) + w · mean over undiscovered goals of H_after(x, g)], w = share · α / (α + n(x)),
+// n(x) = Σₖ spₖ exp(−½ ‖(x − μ_X,k) / σ₀‖²) computed here from the model's components.
+TEST(GoalSearch, RuleOfSuccessionMatchesItsClosedForm) {
+  std::mt19937_64 rng(6);
+  const IncrementalGmm model = TwoKeys(rng);
+  const std::vector<Vector> goals = {Vector::Zero(2), (Vector(2) << 0, 3).finished(), (Vector(2) << 4, 4).finished()};
+  const double alpha = 1.5, share = 0.5;
+  const GoalSearch search{.radius = 0.5, .share = share, .concentration = alpha};
+  const WeightOptions w{.mapping = WeightMapping::kClampedRange};
+  const Vector sigma0 = model.options().initial_scale.head(2);
+  const Box box = Keyboard();
+  for (const Vector& x : {(Vector(2) << 0.05, 0.05).finished(), (Vector(2) << 0.07, 0.06).finished(),
+                          (Vector(2) << 0.2, 0.1).finished()}) {
+    double n = 0;
+    for (const ComponentState& c : model.components()) {
+      n += c.support * std::exp(-0.5 * ((x - c.gaussian.mean.head(2)).array() / sigma0.array()).square().sum());
+    }
+    const double weight = share * alpha / (alpha + n);
+    EntropyScorer a(model, kX, goals, w, SoundPrediction::kMostResponsible, search, &box);
+    const double h = a.entropy();
+    const Vector s = a.PredictSound(x);
+    const double after_s = a.EntropyAfter(x, s);
+    const double after_found = 0.5 * (a.EntropyAfter(x, goals[1]) + a.EntropyAfter(x, goals[2]));
+    EntropyScorer b(model, kX, goals, w, SoundPrediction::kMostResponsible, search, &box);
+    EXPECT_NEAR(b.Score(x), h - ((1 - weight) * after_s + weight * after_found), 1e-9) << x.transpose();
+  }
+}
+
+
 }  // namespace
 }  // namespace notereach::engine

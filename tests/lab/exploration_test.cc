@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <bit>
 #include <iostream>
 #include <set>
@@ -243,6 +244,37 @@ TEST(Experiments, StrategiesRunsAreIndependentOfThreadCount) {
   for (std::size_t i = 0; i < one.size(); ++i) {
     EXPECT_EQ(one[i].strategy, two[i].strategy);
     EXPECT_EQ(one[i].real_precision, two[i].real_precision);
+  }
+}
+
+
+// Issue 12, strategies: in these dev worlds (seed 11, runs 0 and 1, the paper's goals) the key of
+// one goal lay inside its neighbours' X-novelty regions, so the hard rule counted it as charted,
+// never touched it and the goal stayed unheard for 80 samples. The rule of succession (default)
+// hears every goal well before.
+TEST(Experiments, EveryGoalIsHeardWhereTheHardRuleLeftOneUnheard) {
+  for (int run : {0, 1}) {
+    int heard_all_at[2] = {-1, -1};
+    for (int rule = 0; rule < 2; ++rule) {
+      ExperimentOptions o;
+      o.seed = 11;
+      if (rule == 0) o.instrument.search_concentration = 0;  // the hard rule
+      RunSetup setup = SetUpRun(o, run, engine::Strategy::kPrior);
+      Explore(*setup.world, *setup.learner, 80, [&](const ExplorationStep& step) {
+        const InstrumentLearner& l = *setup.learner;
+        const std::vector<char> d = engine::DiscoveredGoals(l.model(), {0, 1}, l.goals(), l.epsilon());
+        if (std::count(d.begin(), d.end(), 0) == 0) {
+          heard_all_at[rule] = step.sample;
+          return false;
+        }
+        return true;
+      });
+    }
+    std::cout << "run " << run << ": every goal heard at sample " << heard_all_at[0] << " (hard rule), "
+              << heard_all_at[1] << " (rule of succession)\n";
+    EXPECT_EQ(heard_all_at[0], -1) << run;
+    EXPECT_GT(heard_all_at[1], 0) << run;
+    EXPECT_LE(heard_all_at[1], 60) << run;
   }
 }
 

@@ -176,28 +176,26 @@ Eigen::Vector2d ClampCommand(const Layout& layout, const Eigen::Vector2d& p_K, d
 Eigen::Vector2d ClampCommand(const Controller& controller, const AffineCalibration& calibration,
                              const Eigen::Vector2d& p_K, double margin_m) {
   const Layout& l = controller.table().layout();
-  const Eigen::Vector2d p = ClampCommand(l, p_K, margin_m);
-  if (controller.Accepts(calibration.ToRobot(p))) return p;
-  const Eigen::Vector2d on(std::clamp(p.x(), 0.0, l.width_m), std::clamp(p.y(), 0.0, l.height_m));
-  if (!controller.Accepts(calibration.ToRobot(on))) {
-    // Even the keyboard point is refused: where the arm model is centimetres off (a corner of
-    // some worlds), the controller's check of the nominal goal against the table fails. Pull it
-    // towards the keyboard's centre until accepted.
-    const Eigen::Vector2d centre(0.5 * l.width_m, 0.5 * l.height_m);
-    if (!controller.Accepts(calibration.ToRobot(centre))) return p;  // Reach will say why
-    double lo = 0, hi = 1;  // centre + lo·(on − centre) is accepted, hi is not
-    while ((hi - lo) * (on - centre).norm() > 1e-4) {
+  const auto accepts = [&](const Eigen::Vector2d& q) { return controller.Accepts(calibration.ToRobot(q)); };
+  // The last point of the segment from `from` (accepted) towards `to` that is accepted, to 0.1 mm.
+  const auto bisect = [&](const Eigen::Vector2d& from, const Eigen::Vector2d& to) {
+    double lo = 0, hi = 1;
+    while ((hi - lo) * (to - from).norm() > 1e-4) {
       const double mid = 0.5 * (lo + hi);
-      (controller.Accepts(calibration.ToRobot(centre + mid * (on - centre))) ? lo : hi) = mid;
+      (accepts(from + mid * (to - from)) ? lo : hi) = mid;
     }
-    return centre + lo * (on - centre);
-  }
-  double lo = 0, hi = 1;  // on + lo·(p − on) is accepted (or the keyboard point), hi is not
-  while ((hi - lo) * (p - on).norm() > 1e-4) {
-    const double mid = 0.5 * (lo + hi);
-    (controller.Accepts(calibration.ToRobot(on + mid * (p - on))) ? lo : hi) = mid;
-  }
-  return on + lo * (p - on);
+    return Eigen::Vector2d(from + lo * (to - from));
+  };
+  const Eigen::Vector2d p = ClampCommand(l, p_K, margin_m);
+  if (accepts(p)) return p;
+  const Eigen::Vector2d on(std::clamp(p.x(), 0.0, l.width_m), std::clamp(p.y(), 0.0, l.height_m));
+  if (accepts(on)) return bisect(on, p);
+  // Even the keyboard point is refused: where the arm model is centimetres off (a corner of some
+  // worlds), the controller's check of the nominal goal against the table fails. Pull it towards
+  // the keyboard's centre until accepted.
+  const Eigen::Vector2d centre(0.5 * l.width_m, 0.5 * l.height_m);
+  if (!accepts(centre)) return p;  // Reach will say why
+  return bisect(centre, on);
 }
 
 ReachResult ReachKeyboardCommand(Controller& controller, const AffineCalibration& calibration,

@@ -67,7 +67,7 @@ void InstrumentLearner::AddSample(const Eigen::Vector2d& x_K, const Eigen::Vecto
 
 void InstrumentLearner::NoteReach(const Eigen::Vector2d& aimed_K, const Eigen::Vector2d& touched_K) {
   if (!aimed_K.allFinite() || !touched_K.allFinite()) throw std::invalid_argument("InstrumentLearner::NoteReach: positions must be finite");
-  reaches_.Add(aimed_K, touched_K);
+  if (options_.predict_touch) reaches_.Add(aimed_K, touched_K);  // unused otherwise: not kept
 }
 
 void InstrumentLearner::RestoreModel(engine::IncrementalGmm model) {

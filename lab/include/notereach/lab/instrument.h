@@ -112,7 +112,8 @@ class InstrumentLearner {
 
   void AddSample(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound);
   /// A reach aimed at `aimed_K` touched `touched_K`: with predict_touch, Choose scores later aims
-  /// at the touch this predicts for them (engine::ReachMemory, kernel width scale_x_m).
+  /// at the touch this predicts for them (engine::ReachMemory, kernel width scale_x_m); without
+  /// predict_touch nothing is kept.
   void NoteReach(const Eigen::Vector2d& aimed_K, const Eigen::Vector2d& touched_K);
   const engine::ReachMemory& reaches() const { return reaches_; }
   /// Replaces the model by a restored one (a snapshot); throws std::invalid_argument if its

@@ -1,5 +1,6 @@
 #include "notereach/lab/experiments.h"
 
+#include "notereach/lab/teaching_run.h"
 #include "parallel.h"
 
 #include <atomic>
@@ -40,44 +41,43 @@ int TrueKey(const sim::Oracle& oracle, const Eigen::Vector2d& x, const sim::Soun
 }
 
 PrecisionRun OneRun(const ExperimentOptions& o, engine::Strategy strategy, int run, bool estimate, BofCache* cache) {
-  RunSetup setup = SetUpRun(o, run, strategy, cache ? cache->Get(WorldOptions{o.layout, o.timbre, RunSeed(o.seed, run)}) : nullptr);
-  SimWorld& world = *setup.world;
-  InstrumentLearner& learner = *setup.learner;
-  const std::vector<sim::Sound>& sequence = setup.sequence;
-  const std::vector<Eigen::VectorXd>& goals = learner.goals();
+  TeachingRunOptions t;
+  t.world = WorldOptions{o.layout, o.timbre, RunSeed(o.seed, run)};
+  t.world.command_margin_m = o.command_margin_m;
+  t.instrument = o.instrument;
+  t.instrument.strategy = strategy;
+  t.real_draws = o.eval_draws;
+  t.estimated_draws = estimate ? o.eval_draws : 0;
+  TeachingRun teaching(t, cache ? TeachingRun::BofSource([cache](const WorldOptions& w) { return cache->Get(w); })
+                                : TeachingRun::BofSource{});
+  teaching.Demonstrate(sim::ParseSequence(o.goals));
   PrecisionRun out;
   out.strategy = engine::ToString(strategy);
   out.run = run;
-  out.seed = setup.seed;
-  std::mt19937_64 eval(setup.seed * 7919 + 17);
-  std::mt19937_64 diagnosis_rng(setup.seed * 104729 + 3);
+  out.seed = t.world.seed;
+  std::mt19937_64 diagnosis_rng(t.world.seed * 104729 + 3);
   std::vector<Eigen::VectorXd> seen;
   std::vector<int> seen_keys;
-  Explore(world, learner, o.samples, [&](const ExplorationStep& step) {
+  const auto on_sample = [&](const ExploredSample& s) {
+    const ExplorationStep& step = s.step;
     if (o.diagnose) {
       Eigen::VectorXd z(2 + step.sound.size());
       z << step.x_K, step.sound;
       seen.push_back(std::move(z));
-      seen_keys.push_back(TrueKey(world.oracle(), step.x_K, step.truth));
-      out.diagnosis.push_back(DiagnoseModel(learner, seen, seen_keys, 200, diagnosis_rng));
+      seen_keys.push_back(TrueKey(teaching.world().oracle(), step.x_K, step.truth));
+      out.diagnosis.push_back(DiagnoseModel(teaching.instrument(), seen, seen_keys, 200, diagnosis_rng));
     }
-    double real = 0, est = 0;
-    std::vector<double>& real_g = out.real_by_goal.emplace_back();
-    std::vector<double>* est_g = estimate ? &out.estimated_by_goal.emplace_back() : nullptr;
-    for (std::size_t g = 0; g < goals.size(); ++g) {
-      real_g.push_back(RealPrecision(learner, static_cast<int>(g), sequence[g], world.oracle(), o.eval_draws, eval));
-      real += real_g.back();
-      if (estimate) {
-        est_g->push_back(learner.EstimatedPrecision(static_cast<int>(g), o.eval_draws, eval));
-        est += est_g->back();
-      }
+    out.real_by_goal.push_back(s.real);
+    out.real_precision.push_back(s.real_mean);
+    if (estimate) {
+      out.estimated_by_goal.push_back(s.estimated);
+      out.estimated_precision.push_back(s.estimated_mean);
     }
-    real /= static_cast<double>(goals.size());
-    out.real_precision.push_back(real);
-    if (estimate) out.estimated_precision.push_back(est / static_cast<double>(goals.size()));
-    if (out.samples_to_target < 0 && real >= o.target_precision) out.samples_to_target = step.sample;
+    if (out.samples_to_target < 0 && s.real_mean >= o.target_precision) out.samples_to_target = step.sample;
     return true;
-  });
+  };
+  teaching.Explore(o.samples, ExploreSettings{strategy, o.instrument.candidates, o.instrument.think_s},
+                   /*stop_on_plateau=*/false, on_sample);
   return out;
 }
 

@@ -7,6 +7,7 @@
 #include <memory>
 #include <stdexcept>
 
+#include "notereach/lab/teaching_run.h"
 #include "parallel.h"
 
 namespace notereach::lab {
@@ -297,7 +298,8 @@ namespace {
 // instrument sample (the touch at its onset, its sound), as in exploration.
 void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLearner* learn, engine::BodyModel& body,
               int reaches, const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m,
-              const PracticeObserver& on_sample, std::vector<SuccessForecast>* forecasts) {
+              const PracticeObserver& on_sample, std::vector<SuccessForecast>* forecasts,
+              const PracticeHearingObserver& on_heard) {
   if (reaches <= 0) return;
   std::unique_ptr<ReachPlanner> planner;
   std::int64_t planned_at = -1;  // the instrument model's sample count the planner was built for
@@ -317,15 +319,22 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
     if (learn != nullptr) {
       touched[beat.event.index] = beat.touch_K;
       for (const HeardEvent& h : beat.heard) {
+        PracticeHeard heard;
+        heard.event = h.index;
         if (const auto f = forecast.find(h.index); f != forecast.end()) {
           f->second.heard_goal = instrument.IdentifyGoal(h.sound) == f->second.goal;
           forecasts->push_back(f->second);
+          heard.forecast = f->second;
           forecast.erase(f);
         }
-        const auto it = touched.find(h.index);
-        if (it == touched.end()) continue;
-        learn->AddSample(it->second, h.sound);
-        touched.erase(it);
+        if (const auto it = touched.find(h.index); it != touched.end()) {
+          learn->AddSample(it->second, h.sound);
+          heard.learnt = true;
+          heard.x_K = it->second;
+          heard.sound = h.sound;
+          touched.erase(it);
+        }
+        if (on_heard && (heard.learnt || heard.forecast)) on_heard(heard);
       }
     }
     bool go_on = true;
@@ -365,53 +374,52 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
 void PracticeBody(SimWorld& world, const InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
                   const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m,
                   const PracticeObserver& on_sample) {
-  Practice(world, instrument, nullptr, body, reaches, options, rng, perturbation_m, on_sample, nullptr);
+  Practice(world, instrument, nullptr, body, reaches, options, rng, perturbation_m, on_sample, nullptr, {});
 }
 
 void PracticeBodyAndInstrument(SimWorld& world, InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
                                const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m,
-                               const PracticeObserver& on_sample, std::vector<SuccessForecast>* forecasts) {
-  Practice(world, instrument, &instrument, body, reaches, options, rng, perturbation_m, on_sample, forecasts);
+                               const PracticeObserver& on_sample, std::vector<SuccessForecast>* forecasts,
+                               const PracticeHearingObserver& on_heard) {
+  Practice(world, instrument, &instrument, body, reaches, options, rng, perturbation_m, on_sample, forecasts, on_heard);
 }
 
 namespace {
 
 ImitationRun OneImitationRun(const ImitationExperimentOptions& o, int run) {
   const ExperimentOptions& c = o.common;
-  RunSetup setup = SetUpRun(c, run, c.instrument.strategy);
-  SimWorld& world = *setup.world;
-  InstrumentLearner& learner = *setup.learner;
-  const std::vector<sim::Sound>& sequence = setup.sequence;
-  Explore(world, learner, c.samples, {});
-  std::mt19937_64 rng(setup.seed * 131 + 3);
-  engine::BodyModel body(o.body);
+  TeachingRun teaching(TeachingOptions(o, run));
+  teaching.Demonstrate(sim::ParseSequence(c.goals));
+  teaching.Explore(c.samples, ExploreSettings{c.instrument.strategy, c.instrument.candidates, c.instrument.think_s},
+                   /*stop_on_plateau=*/false);
+  teaching.Practise(o.body_reaches);
   ImitationRun out;
-  if (o.practice_learns_instrument) {
-    PracticeBodyAndInstrument(world, learner, body, o.body_reaches, o.imitation, rng, kPracticePerturbationM, {},
-                              &out.practice_forecasts);
-  } else {
-    PracticeBody(world, learner, body, o.body_reaches, o.imitation, rng);
-  }
   out.run = run;
-  out.seed = setup.seed;
-  const int goals = static_cast<int>(learner.goals().size());
-  const SuccessRecalibration recalibration =
-      o.recalibrate ? SuccessRecalibration::Fit(out.practice_forecasts, goals) : SuccessRecalibration{};
-  if (o.self_evaluation_draws > 0) {
-    std::mt19937_64 self_rng(setup.seed * 977 + 5);
-    out.self = EvaluateSelf(learner, body, GoalDurations(learner), world.controller_options(), self_rng,
-                            o.self_evaluation_draws, o.imitation, &recalibration);
-  }
-  ImitationOptions without = o.imitation;
-  without.use_body_model = false;
-  out.without = Imitate(world, learner, body, sequence, without, rng, &out.sequences_without);
-  ImitationOptions with = o.imitation;
-  with.use_body_model = true;
-  out.with = Imitate(world, learner, body, sequence, with, rng, &out.sequences_with, {}, &recalibration);
+  out.seed = teaching.options().world.seed;
+  out.practice_forecasts = teaching.forecasts();
+  if (o.self_evaluation_draws > 0) out.self = teaching.Evaluate();
+  out.without = teaching.Imitate(o.imitation.attempts, /*use_body_model=*/false, &out.sequences_without);
+  out.with = teaching.Imitate(o.imitation.attempts, /*use_body_model=*/true, &out.sequences_with);
   return out;
 }
 
 }  // namespace
+
+TeachingRunOptions TeachingOptions(const ImitationExperimentOptions& o, int run) {
+  const ExperimentOptions& c = o.common;
+  TeachingRunOptions t;
+  t.world.layout = c.layout;
+  t.world.timbre = c.timbre;
+  t.world.seed = RunSeed(c.seed, run);
+  t.world.command_margin_m = c.command_margin_m;
+  t.instrument = c.instrument;
+  t.body = o.body;
+  t.imitation = o.imitation;
+  t.practice_learns_instrument = o.practice_learns_instrument;
+  t.recalibrate = o.recalibrate;
+  t.self_evaluation_draws = o.self_evaluation_draws;
+  return t;
+}
 
 std::vector<ImitationRun> RunImitationExperiment(const ImitationExperimentOptions& o, const ProgressFn& progress) {
   if (o.common.runs < 1 || o.imitation.attempts < 1) throw std::invalid_argument("imitation: need runs >= 1 and attempts >= 1");

@@ -176,9 +176,21 @@ void PracticeBody(SimWorld& world, const InstrumentLearner& instrument, engine::
 /// If `forecasts` is given, it receives, for every practice reach whose next note was heard, the
 /// success the robot forecast for it (EstimateCalibratedSuccess, before learning from it) and
 /// whether the note it heard was the goal: what SuccessRecalibration::Fit learns from.
+/// `on_heard`, if given, sees every event practice heard: the instrument sample it learnt from it
+/// and, for a practice reach into it, the forecast resolved by it (what a journal must keep to
+/// rebuild both the instrument model and the recalibration).
+struct PracticeHeard {
+  int event = 0;                         ///< The event's index in the clock.
+  bool learnt = false;                   ///< An instrument sample was learnt from it:
+  Eigen::Vector2d x_K = Eigen::Vector2d::Zero();  ///< the touch at its onset,
+  Eigen::VectorXd sound;                 ///< and S as heard.
+  std::optional<SuccessForecast> forecast;
+};
+using PracticeHearingObserver = std::function<void(const PracticeHeard&)>;
 void PracticeBodyAndInstrument(SimWorld& world, InstrumentLearner& instrument, engine::BodyModel& body, int reaches,
                                const ImitationOptions& options, std::mt19937_64& rng, double perturbation_m = kPracticePerturbationM,
-                               const PracticeObserver& on_sample = {}, std::vector<SuccessForecast>* forecasts = nullptr);
+                               const PracticeObserver& on_sample = {}, std::vector<SuccessForecast>* forecasts = nullptr,
+                               const PracticeHearingObserver& on_heard = {});
 
 /// Fig. 15: per run, explore, learn the body model, then imitate without and with it.
 struct ImitationExperimentOptions {
@@ -207,5 +219,9 @@ struct ImitationRun {
 };
 
 std::vector<ImitationRun> RunImitationExperiment(const ImitationExperimentOptions& options, const ProgressFn& progress = {});
+
+struct TeachingRunOptions;
+/// The teaching run of run `run` of an imitation experiment (world seed RunSeed(seed, run)).
+TeachingRunOptions TeachingOptions(const ImitationExperimentOptions& options, int run);
 
 }  // namespace notereach::lab

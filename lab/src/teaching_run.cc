@@ -38,12 +38,17 @@ std::vector<double> TeachingRun::goal_durations_s() const {
   return learner_ ? GoalDurations(*learner_) : std::vector<double>{};
 }
 
-std::vector<HeardEvent> TeachingRun::Demonstrate(const std::vector<sim::Sound>& notes, sim::Rendering* audio) {
+std::vector<HeardEvent> TeachingRun::Hear(const std::vector<sim::Sound>& notes, sim::Rendering* audio) {
   std::vector<HeardEvent> heard = world().Listen(notes, audio);
   if (heard.size() != notes.size()) {
     throw std::runtime_error("not heard: heard " + std::to_string(heard.size()) + " events for " +
                              std::to_string(notes.size()) + " notes; try longer notes or fewer repeated ones");
   }
+  return heard;
+}
+
+std::vector<HeardEvent> TeachingRun::Demonstrate(const std::vector<sim::Sound>& notes, sim::Rendering* audio) {
+  std::vector<HeardEvent> heard = Hear(notes, audio);
   std::vector<Eigen::VectorXd> goals;
   for (const HeardEvent& h : heard) goals.push_back(h.sound);
   RestoreDemonstration(notes, std::move(goals));
@@ -71,9 +76,18 @@ void TeachingRun::AddInstrumentSample(const Eigen::Vector2d& x_K, const Eigen::V
   learner_->AddSample(x_K, sound);
 }
 
-void TeachingRun::AddForecast(const SuccessForecast& forecast) {
-  forecasts_.push_back(forecast);
+void TeachingRun::RestoreForecasts(std::vector<SuccessForecast> forecasts) {
+  forecasts_ = std::move(forecasts);
   Refit();
+}
+
+void TeachingRun::ResetModels() {
+  learner_.reset();
+  body_ = engine::BodyModel(options_.body);
+  demonstration_.clear();
+  forecasts_.clear();
+  Refit();
+  plateau_ = engine::PlateauDetector(options_.plateau);
 }
 
 void TeachingRun::AddBodySample(const engine::BodySample& rest, const std::optional<engine::DeadlineSample>& at_deadline) {

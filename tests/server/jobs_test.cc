@@ -615,7 +615,7 @@ TEST(ExperimentRunner, ReportsTheChildsErrorLine) {
   const auto u = rec.WaitFor("unheard", "final");
   ASSERT_TRUE(u);
   EXPECT_EQ(u->status, "failed");
-  EXPECT_EQ(u->error, "notereach: error: the demonstration was heard as 0 events, not 1");
+  EXPECT_EQ(u->error, "notereach: error: not heard: heard 0 events for 1 notes; try longer notes or fewer repeated ones");
   EXPECT_TRUE(u->summary_json.empty());
 }
 

@@ -157,7 +157,11 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
   }
   EXPECT_EQ(attempts, 8);
   EXPECT_EQ(e["sequence"]["repetitions"], 2);
-  EXPECT_EQ(e["samples"], 60);
+  // 60 explored, and what the body job's practice heard (it teaches the instrument model too).
+  const json now = Body(c.Request("GET", base, "", Auth(token, false)));
+  EXPECT_GT(e["samples"].get<int>(), 60);
+  EXPECT_EQ(e["samples"], now["counts"]["instrument_samples"]);
+  EXPECT_EQ(Body(c.Request("GET", base + "/curves", "", Auth(token, false)))["points"].size(), 60u);
 }
 
 TEST_F(LabServerTest, OpenApiDescribesEveryRouteAndNothingElse) {
@@ -264,7 +268,9 @@ TEST_F(LabServerTest, RestartRestoresEveryModelFromSnapshotAndReplay) {
   WaitIdle(c, id, token);
   ASSERT_EQ(c.Request("POST", base + "/body", json{{"reaches", 13}}.dump(), Auth(token)).status, 202);
   const json before = WaitIdle(c, id, token);
-  ASSERT_EQ(before["counts"]["instrument_samples"], 27);
+  // 27 explored and those practice heard (it learns the instrument model from them).
+  const int instrument_samples = before["counts"]["instrument_samples"].get<int>();
+  ASSERT_GT(instrument_samples, 27);
   ASSERT_EQ(before["counts"]["body_samples"], 13);
   const HttpResult evaluation_before = c.Request("GET", base + "/evaluation", "", Auth(token, false));
   ASSERT_EQ(evaluation_before.status, 200) << evaluation_before.body;
@@ -284,7 +290,7 @@ TEST_F(LabServerTest, RestartRestoresEveryModelFromSnapshotAndReplay) {
   auto store = store::Store::Open(dir_ / "lab.db");
   EXPECT_EQ(after["fingerprint"]["instrument"], RebuiltInstrumentFingerprint(*store, id, sim::Unimodal()));
   ASSERT_TRUE(store->LatestSnapshot(id, "instrument"));
-  EXPECT_EQ(store->LatestSnapshot(id, "instrument")->at_seq, 20);
+  EXPECT_EQ(store->LatestSnapshot(id, "instrument")->at_seq, instrument_samples / 10 * 10);
   ASSERT_TRUE(store->LatestSnapshot(id, "body"));
   EXPECT_EQ(store->LatestSnapshot(id, "body")->at_seq, 10);
 }

@@ -431,8 +431,9 @@ net::Router LabServer::BuildRouter() {
     ExploreRequest e;
     e.strategy = ParseStrategy(body);
     e.samples = static_cast<int>(IntField(body, "samples", 200, 1, options_.session_limits.max_samples_per_job));
-    e.candidates = static_cast<int>(IntField(body, "candidates", 0, 1, 100000));
-    e.budget_ms = NumberField(body, "budget_ms", 300, 1, 10000);
+    // Deterministic candidates (the experiments' default) unless an anytime budget is asked for.
+    e.candidates = body.contains("budget_ms") ? 0 : static_cast<int>(IntField(body, "candidates", e.candidates, 1, 100000));
+    e.budget_ms = NumberField(body, "budget_ms", e.budget_ms, 1, 10000);
     e.stop_on_plateau = BoolField(body, "stop_on_plateau", false);
     RequireWritable();
     Guard([&] {
@@ -729,7 +730,7 @@ std::uint16_t LabServer::Start() {
     const std::string id = row.id;
     SessionConfig config;
     try {
-      config = DecodeConfig(json::parse(row.config_json));
+      config = DecodeConfig(json::parse(row.config_json), /*stored=*/true);
     } catch (const std::invalid_argument& e) {
       // Stored before the layout rules of issue 14 (a key no fingertip can hit, say): kept in
       // the database, not served.

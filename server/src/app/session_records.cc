@@ -3,22 +3,27 @@
 #include <set>
 #include <stdexcept>
 
+#include "notereach/lab/experiments.h"
 #include "notereach/server/json_codec.h"
 
 namespace notereach::server::app {
 
 using json = nlohmann::json;
 
+std::uint64_t SessionConfig::world_seed() const { return run ? lab::RunSeed(seed, *run) : seed; }
+
 json EncodeConfig(const SessionConfig& c) {
-  return {{"layout", c.custom_layout ? EncodeLayout(c.layout) : json(c.layout_name)},
-          {"timbre", sim::TimbreName(c.timbre)},
-          {"seed", c.seed},
-          {"realtime", c.realtime}};
+  json j = {{"layout", c.custom_layout ? EncodeLayout(c.layout) : json(c.layout_name)},
+            {"timbre", sim::TimbreName(c.timbre)},
+            {"seed", c.seed},
+            {"realtime", c.realtime}};
+  if (c.run) j["run"] = *c.run;
+  return j;
 }
 
-SessionConfig DecodeConfig(const json& j) {
+SessionConfig DecodeConfig(const json& j, bool stored) {
   if (!j.is_object()) throw std::invalid_argument("the session must be a JSON object");
-  static const std::set<std::string> known = {"layout", "timbre", "seed", "realtime"};
+  static const std::set<std::string> known = {"layout", "timbre", "seed", "realtime", "run"};
   for (const auto& [key, value] : j.items()) {
     if (!known.count(key)) throw std::invalid_argument("unknown field '" + key.substr(0, 40) + "'");
   }
@@ -54,6 +59,13 @@ SessionConfig DecodeConfig(const json& j) {
   const json realtime = j.value("realtime", json(true));
   if (!realtime.is_boolean()) throw std::invalid_argument("realtime must be true or false");
   c.realtime = realtime.get<bool>();
+  if (j.contains("run") || !stored) {
+    const json run = j.value("run", json(0));
+    if (!run.is_number_integer() || run.get<std::int64_t>() < 0 || run.get<std::int64_t>() > 1000000) {
+      throw std::invalid_argument("run must be an integer in [0, 1000000]");
+    }
+    c.run = run.get<int>();
+  }
   return c;
 }
 
@@ -101,6 +113,14 @@ json DeadlineSampleJson(const engine::DeadlineSample& s) {
           {"deadline_s", s.deadline_s},
           {"touch", Point(s.touch)},
           {"error_mm", 1000 * s.position_error().norm()}};
+}
+
+json ForecastJson(const lab::SuccessForecast& f) {
+  return {{"goal", f.goal}, {"estimated", f.estimated}, {"heard_goal", f.heard_goal}};
+}
+
+lab::SuccessForecast ForecastFrom(const json& j) {
+  return {j.at("goal").get<int>(), j.at("estimated").get<double>(), j.at("heard_goal").get<bool>()};
 }
 
 json ResidualsJson(const std::vector<engine::DeadlineResidual>& residuals) {

@@ -5,11 +5,13 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "notereach/engine/body_model.h"
+#include "notereach/lab/self_evaluation.h"
 #include "notereach/sim/keyboard.h"
 #include "notereach/sim/synth.h"
 
@@ -25,10 +27,16 @@ struct SessionConfig {
   /// as it can (simulated time only).
   bool realtime = true;
   bool custom_layout = false;
+  /// The session's world is run `run` of an experiment with this seed (lab::RunSeed(seed, run)):
+  /// `experiment calibration --seed S` run 0 and a session of seed S, run 0 (the default) share
+  /// their world. Empty only for sessions stored before issue 13, whose world seed is `seed`.
+  std::optional<int> run;
+  std::uint64_t world_seed() const;
 };
 nlohmann::json EncodeConfig(const SessionConfig& config);
-/// Throws std::invalid_argument naming the bad field.
-SessionConfig DecodeConfig(const nlohmann::json& j);
+/// Throws std::invalid_argument naming the bad field. A request's config without "run" is run 0;
+/// a `stored` one without it is a session from before runs (world seed = seed).
+SessionConfig DecodeConfig(const nlohmann::json& j, bool stored = false);
 
 namespace records {
 
@@ -42,6 +50,9 @@ nlohmann::json BodySampleJson(const engine::BodySample& s);
 engine::BodySample BodySampleFrom(const nlohmann::json& j);
 nlohmann::json DeadlineSampleJson(const engine::DeadlineSample& s);
 engine::DeadlineSample DeadlineSampleFrom(const nlohmann::json& j);
+/// A forecast practice made and what it heard: {"goal", "estimated", "heard_goal"}.
+nlohmann::json ForecastJson(const lab::SuccessForecast& f);
+lab::SuccessForecast ForecastFrom(const nlohmann::json& j);
 /// The body model's prequential residuals: [start x, y, goal x, y, T, τ, error x, y] each.
 nlohmann::json ResidualsJson(const std::vector<engine::DeadlineResidual>& residuals);
 /// Throws std::runtime_error for a residual of another size.

@@ -39,6 +39,7 @@ using records::BodySampleFrom;
 using records::BodySampleJson;
 using records::DeadlineSampleFrom;
 using records::DeadlineSampleJson;
+using records::ForecastFrom;
 using records::Point;
 using records::ResidualsFrom;
 using records::ResidualsJson;
@@ -87,18 +88,17 @@ std::shared_ptr<const lab::BagOfFeatures> CachedBof(const lab::WorldOptions& o, 
   return future.get();
 }
 
-lab::InstrumentOptions SessionInstrumentOptions() {
-  lab::InstrumentOptions o;
-  o.keep_candidates = 64;
-  return o;
-}
-
-// The planner of a teaching session decides within a note in real time: fewer candidates and
-// landing draws than the experiments' defaults (which score offline).
-lab::ImitationOptions SessionImitationOptions() {
-  lab::ImitationOptions o;
-  o.candidates = 6;
-  o.end_samples = 12;
+// A session's teaching run: the experiments' defaults (lab::TeachingRunOptions, those of
+// `experiment calibration`), run `config.run` of its seed, the precision measured after every
+// sample as the session's limits say, and candidates kept for display.
+lab::TeachingRunOptions SessionRunOptions(const SessionConfig& config, const SessionLimits& limits) {
+  lab::TeachingRunOptions o;
+  o.world.layout = config.layout;
+  o.world.timbre = config.timbre;
+  o.world.seed = config.world_seed();
+  o.instrument.keep_candidates = 64;
+  o.real_draws = limits.eval_draws_real;
+  o.estimated_draws = limits.eval_draws_estimated;
   return o;
 }
 
@@ -110,14 +110,15 @@ lab::ImitationOptions SessionImitationOptions() {
 struct TeachingSession::Published {
   std::shared_ptr<const lab::InstrumentLearner> learner;  // null before the demonstration
   std::shared_ptr<const engine::BodyModel> body;
-  std::int64_t instrument_samples = 0, body_samples = 0, trials = 0;
+  std::int64_t instrument_samples = 0, body_samples = 0, trials = 0, demonstrations = 0;
   std::vector<sim::Sound> demonstration;
   std::vector<double> goal_durations_s;
+  lab::SuccessRecalibration recalibration;
   sim::ControllerOptions controller;
 
   // What an evaluation is computed from: it stays valid while these are unchanged.
-  std::tuple<std::int64_t, std::int64_t, std::int64_t> evaluation_key() const {
-    return {instrument_samples, body_samples, trials};
+  std::tuple<std::int64_t, std::int64_t, std::int64_t, std::int64_t> evaluation_key() const {
+    return {instrument_samples, body_samples, trials, demonstrations};
   }
 };
 
@@ -128,37 +129,36 @@ TeachingSession::TeachingSession(std::string id, SessionConfig config, store::St
       store_(store),
       emit_(std::move(emit)),
       limits_(limits),
-      body_(std::make_unique<engine::BodyModel>(lab::LabBodyModelOptions())),
       eval_rng_(config_.seed * 0x9e3779b97f4a7c15ull + 17) {
+  const std::string key = config_.custom_layout ? EncodeLayout(config_.layout).dump() : config_.layout_name;
+  run_ = std::make_unique<lab::TeachingRun>(SessionRunOptions(config_, limits_),
+                                            [key](const lab::WorldOptions& o) { return CachedBof(o, key); });
   Publish();
 }
 
 TeachingSession::~TeachingSession() { Shutdown(); }
 
 void TeachingSession::EnsureWorld() {
-  if (world_) return;
-  lab::WorldOptions o;
-  o.layout = config_.layout;
-  o.timbre = config_.timbre;
-  o.seed = config_.seed;
-  const std::string key = config_.custom_layout ? EncodeLayout(config_.layout).dump() : config_.layout_name;
-  world_ = std::make_unique<lab::SimWorld>(o, CachedBof(o, key));
+  if (interrupt_set_) return;
   // Every event and every physics step of a reach asks: a stop is honoured within a step, even
   // by a loop that never reaches a sample (exploration that hears nothing, issue 14).
-  world_->set_interrupt([this] { return stop_.load(std::memory_order_relaxed); });
+  run_->world().set_interrupt([this] { return stop_.load(std::memory_order_relaxed); });
+  interrupt_set_ = true;
 }
 
 void TeachingSession::Publish() {
   auto p = std::make_shared<Published>();
-  if (learner_) p->learner = std::make_shared<const lab::InstrumentLearner>(*learner_);
-  p->body = std::make_shared<const engine::BodyModel>(*body_);
+  if (run_->demonstrated()) p->learner = std::make_shared<const lab::InstrumentLearner>(run_->instrument());
+  p->body = std::make_shared<const engine::BodyModel>(run_->body());
   p->instrument_samples = instrument_seq_;
   p->body_samples = body_seq_;
   p->trials = trial_seq_;
-  p->demonstration = demonstration_;
-  p->goal_durations_s = goal_durations_s_;
+  p->demonstrations = demonstrations_;
+  p->demonstration = run_->demonstration();
+  p->goal_durations_s = run_->goal_durations_s();
+  p->recalibration = run_->recalibration();
   p->controller = sim::ControllerOptions{};
-  if (world_) p->controller = world_->controller_options();
+  if (run_->has_world()) p->controller = run_->world().controller_options();
   std::lock_guard<std::mutex> lock(mutex_);
   published_ = std::move(p);
 }
@@ -182,10 +182,7 @@ void TeachingSession::Restore() {
 void TeachingSession::ResyncIfNeeded() {
   // job_mutex_ held, no job running.
   if (!resync_) return;
-  learner_.reset();
-  body_ = std::make_unique<engine::BodyModel>(lab::LabBodyModelOptions());
-  demonstration_.clear();
-  goal_durations_s_.clear();
+  run_->ResetModels();
   RestoreLocked();  // throws StoreError if the store cannot be read either; resync_ stays set
   resync_ = false;
 }
@@ -197,15 +194,13 @@ void TeachingSession::RestoreLocked() {
     const json g = json::parse(demo->goals_json);
     std::vector<Eigen::VectorXd> goals;
     for (const json& v : g.at("goals")) goals.push_back(ToVec(v));
-    demonstration_ = sim::ParseSequence(demo->sequence);
-    goal_durations_s_.clear();
-    for (const auto& v : goals) goal_durations_s_.push_back(lab::IoiSeconds(v));
-    learner_ = std::make_unique<lab::InstrumentLearner>(goals, config_.layout, SessionInstrumentOptions());
+    run_->RestoreDemonstration(sim::ParseSequence(demo->sequence), std::move(goals));
+    demonstrations_ = std::max<std::int64_t>(demonstrations_, 1);
   }
   std::int64_t after = 0;
-  if (learner_) {
+  if (run_->demonstrated()) {
     if (const auto snap = store_.LatestSnapshot(id_, "instrument")) {
-      learner_->RestoreModel(DecodeModel(json::parse(snap->state_json)));
+      run_->RestoreInstrumentModel(DecodeModel(json::parse(snap->state_json)));
       after = snap->at_seq;
     }
   }
@@ -215,14 +210,17 @@ void TeachingSession::RestoreLocked() {
     if (rows.empty()) break;
     for (const auto& r : rows) {
       const json p = json::parse(r.payload_json);
-      if (learner_) learner_->AddSample(Eigen::Vector2d(p.at("x").get<double>(), p.at("y").get<double>()), ToVec(p.at("sound")));
+      if (run_->demonstrated()) run_->AddInstrumentSample(Eigen::Vector2d(p.at("x").get<double>(), p.at("y").get<double>()), ToVec(p.at("sound")));
       instrument_seq_ = r.seq;
     }
   }
-  // The curve comes from every stored sample (each carries the precisions measured after it).
+  // The curve comes from every stored exploration sample (each carries the precisions measured
+  // after it); the recalibration from every forecast practice resolved (kept with the sample
+  // practice learnt from the same note).
   std::vector<json> curve;
   engine::PlateauDetector plateau;
   std::optional<int> plateau_at;
+  std::vector<lab::SuccessForecast> forecasts;
   for (std::int64_t cursor = 0;;) {
     const auto rows = store_.Samples(id_, "instrument", cursor, 500);
     if (rows.empty()) break;
@@ -230,11 +228,15 @@ void TeachingSession::RestoreLocked() {
       const json p = json::parse(r.payload_json);
       if (p.contains("real_mean")) {
         curve.push_back({{"sample", r.seq}, {"real", p["real_mean"]}, {"estimated", p["estimated_mean"]}});
-        if (plateau.Add(p["estimated_mean"].get<double>()) && !plateau_at) plateau_at = static_cast<int>(r.seq);
+        const double estimated = p["estimated_mean"].get<double>();
+        if (plateau.Add(estimated) && !plateau_at) plateau_at = static_cast<int>(r.seq);
+        run_->RestoreEstimatedPrecision(estimated);
       }
+      if (p.contains("forecast")) forecasts.push_back(ForecastFrom(p["forecast"]));
       cursor = r.seq;
     }
   }
+  if (run_->demonstrated()) run_->RestoreForecasts(std::move(forecasts));
   std::int64_t body_after = 0;
   const auto snap = store_.LatestSnapshot(id_, "body");
   const json snapped = snap ? json::parse(snap->state_json) : json();
@@ -249,7 +251,7 @@ void TeachingSession::RestoreLocked() {
     state.deadline_residuals = ResidualsFrom(stored.at("deadline_residuals"));
     state.options.gmm = state.gmm.options;  // as stored (the encoded models carry their options)
     state.options.deadline_gmm = state.deadline_gmm.options;
-    body_ = std::make_unique<engine::BodyModel>(engine::BodyModel::FromState(std::move(state)));
+    run_->RestoreBody(engine::BodyModel::FromState(std::move(state)));
     body_after = snap->at_seq;
   }
   body_seq_ = body_after;
@@ -258,8 +260,8 @@ void TeachingSession::RestoreLocked() {
     if (rows.empty()) break;
     for (const auto& r : rows) {
       const json p = json::parse(r.payload_json);
-      body_->Add(BodySampleFrom(p));
-      if (p.contains("deadline")) body_->AddAtDeadline(DeadlineSampleFrom(p["deadline"]));
+      run_->AddBodySample(BodySampleFrom(p), p.contains("deadline") ? std::optional(DeadlineSampleFrom(p["deadline"]))
+                                                                    : std::nullopt);
       body_seq_ = r.seq;
     }
   }
@@ -267,7 +269,7 @@ void TeachingSession::RestoreLocked() {
   std::string phase = row->phase;
   bool interrupted = false;
   if (phase == "exploring" || phase == "body" || phase == "imitating" || phase == "demonstrating") {
-    phase = phase != "demonstrating" ? "idle" : demonstration_.empty() ? "created" : "demonstrated";
+    phase = phase != "demonstrating" ? "idle" : !run_->demonstrated() ? "created" : "demonstrated";
     interrupted = true;
     try {
       store_.SetPhase(id_, phase);
@@ -317,6 +319,8 @@ json TeachingSession::Describe() const {
   j["layout_name"] = config_.layout_name;
   j["timbre"] = sim::TimbreName(config_.timbre);
   j["seed"] = config_.seed;
+  j["run"] = config_.run ? json(*config_.run) : json(nullptr);
+  j["world_seed"] = config_.world_seed();
   j["realtime"] = config_.realtime;
   j["counts"] = {{"instrument_samples", p->instrument_samples}, {"body_samples", p->body_samples}, {"trials", p->trials}};
   j["fingerprint"] = {{"instrument", Hex16(p->learner ? p->learner->model().Fingerprint() : 0)},
@@ -421,15 +425,6 @@ void TeachingSession::ComputeGoalSamples(int goal, int n) noexcept {
 
 void TeachingSession::ComputeGoalSamplesDropped(int goal, int n) { goal_samples_.End(goal, n); }
 
-std::vector<double> TeachingSession::RealPrecisions(const lab::InstrumentLearner& learner, std::mt19937_64& rng) const {
-  std::vector<double> out;
-  const sim::Oracle oracle(config_.layout);
-  for (std::size_t g = 0; g < learner.goals().size(); ++g) {
-    out.push_back(lab::RealPrecision(learner, static_cast<int>(g), demonstration_[g], oracle, limits_.eval_draws_real, rng));
-  }
-  return out;
-}
-
 std::optional<json> TeachingSession::LastEvaluation(bool& current) const {
   std::lock_guard<std::mutex> lock(mutex_);
   if (!published_->learner) throw Conflict("no demonstration yet: nothing to evaluate");
@@ -502,16 +497,9 @@ json TeachingSession::Evaluation() {
                      {"real_precision", lab::RealPrecision(learner, g, p->demonstration[static_cast<std::size_t>(g)], oracle,
                                                            limits_.eval_draws_real, rng)}});
   }
-  lab::SelfEvaluation self;
-  if (learner.model().empty()) {
-    for (int g = 0; g < n; ++g) {
-      self.pairs.push_back({g, (g + 1) % n, 0.0, "unknown: I have not explored the keyboard yet"});
-    }
-    self.sequence_text = "unknown: I have not explored the keyboard yet";
-  } else {
-    // 40 draws per pair, as the experiments (self_evaluation_draws), with the session's planner.
-    self = lab::EvaluateSelf(learner, *p->body, p->goal_durations_s, p->controller, rng, 40, SessionImitationOptions());
-  }
+  // What `experiment calibration` scores for the same models (its planner, draws, recalibration).
+  const lab::SelfEvaluation self =
+      lab::EvaluateTeaching(run_->options(), learner, *p->body, p->recalibration, p->controller);
   json pairs = json::array();
   for (const lab::PairEstimate& e : self.pairs) {
     const auto k = static_cast<std::size_t>(e.from);
@@ -578,11 +566,7 @@ void TeachingSession::StartDemonstration(const std::vector<sim::Sound>& notes) {
 void TeachingSession::RunDemonstrate(const std::vector<sim::Sound>& notes) {
   // Rendering and perceiving take seconds for long notes: the worker does it, never an I/O thread.
   sim::Rendering audio;
-  const std::vector<lab::HeardEvent> heard = world_->Listen(notes, &audio);
-  if (heard.size() != notes.size()) {
-    throw std::runtime_error("not heard: heard " + std::to_string(heard.size()) + " events for " +
-                             std::to_string(notes.size()) + " notes; try longer notes or fewer repeated ones");
-  }
+  const std::vector<lab::HeardEvent> heard = run_->Hear(notes, &audio);
   std::vector<Eigen::VectorXd> goals;
   json goals_json = json::array(), onsets = json::array();
   for (const auto& h : heard) {
@@ -590,16 +574,12 @@ void TeachingSession::RunDemonstrate(const std::vector<sim::Sound>& notes) {
     goals_json.push_back(Vec(h.sound));
     onsets.push_back(h.onset_s);
   }
-  auto learner = std::make_unique<lab::InstrumentLearner>(goals, config_.layout, SessionInstrumentOptions());
-  if (learner_) learner->RestoreModel(learner_->model());  // p(X, S) does not depend on the goals
   const std::vector<std::uint8_t> wav = sim::EncodeWav16(audio.samples, static_cast<int>(audio.sample_rate_hz));
   store_.PutDemonstration(store::DemonstrationRow{id_, sim::FormatSequence(notes),
                                                   json{{"goals", goals_json}, {"onsets", onsets}}.dump(),
                                                   std::string(wav.begin(), wav.end())});
-  learner_ = std::move(learner);  // committed
-  demonstration_ = notes;
-  goal_durations_s_.clear();
-  for (const auto& g : goals) goal_durations_s_.push_back(lab::IoiSeconds(g));
+  run_->RestoreDemonstration(notes, std::move(goals));  // committed
+  ++demonstrations_;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     end_phase_ = "demonstrated";
@@ -647,7 +627,7 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
         store_.SetPhase(id_, phase);
         EnsureWorld();
         pace_origin_wall_ = Clock::now();
-        pace_origin_sim_s_ = world_->now_s();
+        pace_origin_sim_s_ = run_->world().now_s();
         body();
       } catch (const lab::Interrupted&) {
         // Stopped inside an event or a reach: everything committed so far stays; not an error.
@@ -664,7 +644,7 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
     // The evaluation at the end of every job is kept (the history of what the robot believed);
     // not on shutdown, which must end quickly (the next start computes it on demand).
     try {
-      if (learner_ && !demonstration_.empty() && !shutting_down_) {
+      if (run_->demonstrated() && !shutting_down_) {
         store_.PutEvaluation(store::EvaluationRow{id_, instrument_seq_, Evaluation().dump(), NowMs()});
       }
     } catch (const std::exception& e) {
@@ -738,7 +718,7 @@ void TeachingSession::StartExplore(const ExploreRequest& r) {
   std::unique_lock<std::mutex> job(job_mutex_, std::try_to_lock);
   if (!job.owns_lock() || running_) throw Conflict("a job is running: POST stop first");
   ResyncIfNeeded();
-  if (!learner_) throw Conflict("no demonstration yet: POST a demonstration before exploring");
+  if (!run_->demonstrated()) throw Conflict("no demonstration yet: POST a demonstration before exploring");
   if (r.samples < 1 || r.samples > limits_.max_samples_per_job) {
     throw std::invalid_argument("samples must lie in [1, " + std::to_string(limits_.max_samples_per_job) + "]");
   }
@@ -759,12 +739,12 @@ void TeachingSession::StartImitate(int repetitions, bool use_body_model) {
   std::unique_lock<std::mutex> job(job_mutex_, std::try_to_lock);
   if (!job.owns_lock() || running_) throw Conflict("a job is running: POST stop first");
   ResyncIfNeeded();
-  if (!learner_) throw Conflict("no demonstration yet: nothing to imitate");
-  if (learner_->model().empty()) throw Conflict("the robot has not explored yet: POST explore first");
+  if (!run_->demonstrated()) throw Conflict("no demonstration yet: nothing to imitate");
+  if (run_->instrument().model().empty()) throw Conflict("the robot has not explored yet: POST explore first");
   if (repetitions < 1 || repetitions > limits_.max_repetitions_per_job) {
     throw std::invalid_argument("repetitions must lie in [1, " + std::to_string(limits_.max_repetitions_per_job) + "]");
   }
-  Launch("imitate", repetitions * static_cast<int>(learner_->goals().size()),
+  Launch("imitate", repetitions * static_cast<int>(run_->instrument().goals().size()),
          [this, repetitions, use_body_model] { RunImitate(repetitions, use_body_model); });
 }
 
@@ -799,8 +779,8 @@ bool TeachingSession::Shutdown(Clock::time_point deadline) {
   return true;
 }
 
-json TeachingSession::StateMessage(double t_s, const Eigen::Vector2d& tip_K) const {
-  sim::ReachWorld& rw = world_->reach_world();
+json TeachingSession::StateMessage(double t_s, const Eigen::Vector2d& tip_K) {
+  sim::ReachWorld& rw = run_->world().reach_world();
   const sim::JointVector q = rw.arm().joint_positions();
   const sim::ArmGeometry g = sim::DesignGeometry();
   // The arm as the robot believes it is (nominal kinematics through its calibration), for display.
@@ -815,7 +795,7 @@ json TeachingSession::StateMessage(double t_s, const Eigen::Vector2d& tip_K) con
           {"t_s", t_s},
           {"joints", json::array({q[0], q[1], q[2]})},
           {"fingertip", Point(tip_K)},
-          {"object", Point(world_->oracle().Clamp(tip_K))},
+          {"object", Point(run_->world().oracle().Clamp(tip_K))},
           {"links", std::move(links)}};
 }
 
@@ -851,56 +831,46 @@ void TeachingSession::PaceUntil(double sim_t_s, const Eigen::Vector2d& from_K, c
   }
 }
 
-void TeachingSession::RunExplore(const ExploreRequest& r) {
-  lab::InstrumentOptions o = learner_->options();
-  o.strategy = r.strategy;
-  o.candidates = r.candidates > 0 ? r.candidates : 0;
-  o.think_s = r.candidates > 0 ? 0.05 : r.budget_ms / 1000;
-  auto learner = std::make_unique<lab::InstrumentLearner>(learner_->goals(), config_.layout, o);
-  learner->RestoreModel(learner_->model());
-  learner_ = std::move(learner);
-  engine::PlateauDetector plateau;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    for (const json& p : curve_) plateau.Add(p["estimated"].get<double>());
+std::int64_t TeachingSession::StoreInstrumentSample(const json& payload) {
+  const std::int64_t seq = instrument_seq_ + 1;
+  std::optional<store::SnapshotRow> snapshot;
+  if (seq % limits_.snapshot_every == 0) {
+    const engine::IncrementalGmm& model = run_->instrument().model();
+    snapshot = store::SnapshotRow{id_, "instrument", seq, EncodeModel(model).dump(), Hex16(model.Fingerprint())};
   }
+  store_.AppendSampleWithSnapshot(store::SampleRow{id_, "instrument", seq, payload.dump(), NowMs()}, snapshot);
+  instrument_seq_ = seq;  // committed
+  return seq;
+}
+
+void TeachingSession::RunExplore(const ExploreRequest& r) {
+  const lab::ExploreSettings settings{r.strategy, r.candidates > 0 ? r.candidates : 0,
+                                      r.candidates > 0 ? lab::InstrumentOptions{}.think_s : r.budget_ms / 1000};
   int done = 0;
-  Eigen::Vector2d last_tip = world_->touch_K();
-  lab::Explore(*world_, *learner_, r.samples, [&](const lab::ExplorationStep& step) {
+  lab::SimWorld& world = run_->world();
+  Eigen::Vector2d last_tip = world.touch_K();
+  run_->Explore(r.samples, settings, r.stop_on_plateau, [&](const lab::ExploredSample& s) {
     ++done;
-    const std::int64_t seq = instrument_seq_ + 1;
-    const std::vector<double> real = RealPrecisions(*learner_, eval_rng_);
-    std::vector<double> estimated;
-    for (std::size_t g = 0; g < learner_->goals().size(); ++g) {
-      estimated.push_back(learner_->EstimatedPrecision(static_cast<int>(g), limits_.eval_draws_estimated, eval_rng_));
-    }
-    const sim::Oracle& oracle = world_->oracle();
-    const auto key = oracle.KeyAt(step.x_K);
+    const lab::ExplorationStep& step = s.step;
+    const auto key = world.oracle().KeyAt(step.x_K);
     json payload = {{"x", step.x_K.x()},
                     {"y", step.x_K.y()},
                     {"sound", Vec(step.sound)},
                     {"heard", step.truth.note.empty() ? json(nullptr) : json(step.truth.note)},
                     {"heard_duration_s", step.truth.duration_s},
                     {"key", key ? json(*key) : json(nullptr)},
-                    {"t_s", world_->now_s()},
+                    {"t_s", world.now_s()},
                     {"scored", step.selection.candidates_scored},
-                    {"real", real},
-                    {"estimated", estimated},
-                    {"real_mean", Mean(real)},
-                    {"estimated_mean", Mean(estimated)}};
-    std::optional<store::SnapshotRow> snapshot;
-    if (seq % limits_.snapshot_every == 0) {
-      snapshot = store::SnapshotRow{id_, "instrument", seq, EncodeModel(learner_->model()).dump(),
-                                    Hex16(learner_->model().Fingerprint())};
-    }
-    store_.AppendSampleWithSnapshot(store::SampleRow{id_, "instrument", seq, payload.dump(), NowMs()}, snapshot);
-    instrument_seq_ = seq;  // committed
-    const bool flat = plateau.Add(Mean(estimated));
+                    {"real", s.real},
+                    {"estimated", s.estimated},
+                    {"real_mean", s.real_mean},
+                    {"estimated_mean", s.estimated_mean}};
+    const std::int64_t seq = StoreInstrumentSample(payload);
     json plateau_at;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      curve_.push_back({{"sample", seq}, {"real", Mean(real)}, {"estimated", Mean(estimated)}});
-      if (flat && !plateau_at_) plateau_at_ = static_cast<int>(seq);
+      curve_.push_back({{"sample", seq}, {"real", s.real_mean}, {"estimated", s.estimated_mean}});
+      if (s.plateau && !plateau_at_) plateau_at_ = static_cast<int>(seq);
       plateau_at = plateau_at_ ? json(*plateau_at_) : json(nullptr);
     }
     Publish();
@@ -911,7 +881,7 @@ void TeachingSession::RunExplore(const ExploreRequest& r) {
     shown["seq"] = seq;
     emit_({{"type", "event"},
            {"index", seq},
-           {"t_s", world_->now_s()},
+           {"t_s", world.now_s()},
            {"note", step.truth.note.empty() ? json(nullptr) : json(step.truth.note)},
            {"duration_s", step.truth.duration_s},
            {"key", key ? json(*key) : json(nullptr)},
@@ -923,38 +893,36 @@ void TeachingSession::RunExplore(const ExploreRequest& r) {
            {"scored", step.selection.candidates_scored},
            {"positions", std::move(cands)},
            {"chosen", step.selection.position.size() == 2 ? Point(Eigen::Vector2d(step.selection.position)) : json(nullptr)},
-           {"time_left_s", o.think_s},
+           {"time_left_s", settings.think_s},
            {"elapsed_s", step.selection.elapsed_s}});
     json goals = json::array();
-    for (std::size_t g = 0; g < real.size(); ++g) {
-      goals.push_back({{"index", g}, {"estimated_precision", estimated[g]}, {"real_precision", real[g]}});
+    for (std::size_t g = 0; g < s.real.size(); ++g) {
+      goals.push_back({{"index", g}, {"estimated_precision", s.estimated[g]}, {"real_precision", s.real[g]}});
     }
-    emit_({{"type", "metrics"}, {"samples", seq}, {"goals", std::move(goals)},
-           {"plateau_at", plateau_at}});
+    emit_({{"type", "metrics"}, {"samples", seq}, {"goals", std::move(goals)}, {"plateau_at", plateau_at}});
     Progress(done, r.samples);
-    PaceUntil(world_->now_s(), last_tip, step.reach.result.p_KT, step.reach.start_s, step.reach.end_s());
+    PaceUntil(world.now_s(), last_tip, step.reach.result.p_KT, step.reach.start_s, step.reach.end_s());
     last_tip = step.reach.result.p_KT;
-    if (r.stop_on_plateau && flat) return false;
     return !stop_;
   });
 }
 
 void TeachingSession::RunBody(int reaches) {
-  std::mt19937_64 rng(config_.seed * 31 + 7 + static_cast<std::uint64_t>(body_seq_));
   int done = 0;
+  lab::SimWorld& world = run_->world();
   // One learnt reach: stored (rest and, when practised in the music, deadline sample), published,
   // streamed, paced.
-  auto learnt = [&](const engine::BodySample& sample, const std::optional<engine::DeadlineSample>& at_deadline,
-                    double end_s) {
+  const auto learnt = [&](const lab::PractisedReach& reach) {
     const std::int64_t seq = body_seq_ + 1;
-    json payload = BodySampleJson(sample);
-    if (at_deadline) payload["deadline"] = DeadlineSampleJson(*at_deadline);
+    json payload = BodySampleJson(reach.rest);
+    if (reach.at_deadline) payload["deadline"] = DeadlineSampleJson(*reach.at_deadline);
     std::optional<store::SnapshotRow> snapshot;
     if (seq % limits_.snapshot_every == 0) {
-      const json state = {{"rest", EncodeModel(body_->model())},
-                          {"deadline", EncodeModel(body_->deadline_model())},
-                          {"deadline_residuals", ResidualsJson(body_->deadline_residuals())}};
-      snapshot = store::SnapshotRow{id_, "body", seq, state.dump(), Hex16(body_->Fingerprint())};
+      const engine::BodyModel& body = run_->body();
+      const json state = {{"rest", EncodeModel(body.model())},
+                          {"deadline", EncodeModel(body.deadline_model())},
+                          {"deadline_residuals", ResidualsJson(body.deadline_residuals())}};
+      snapshot = store::SnapshotRow{id_, "body", seq, state.dump(), Hex16(body.Fingerprint())};
     }
     store_.AppendSampleWithSnapshot(store::SampleRow{id_, "body", seq, payload.dump(), NowMs()}, snapshot);
     body_seq_ = seq;
@@ -965,40 +933,30 @@ void TeachingSession::RunBody(int reaches) {
     shown["seq"] = seq;
     emit_(shown);
     Progress(++done, reaches);
-    PaceUntil(end_s, sample.start, sample.reached, end_s - sample.time_s, end_s);
+    PaceUntil(reach.end_s, reach.rest.start, reach.rest.reached, reach.end_s - reach.rest.time_s, reach.end_s);
     return !stop_;
   };
-  if (learner_ && !learner_->model().empty()) {
-    // Practice in the music (§IV-B): reaches towards the goals, timed by the sequence; each teaches
-    // where the reach ends and where the hand is when the next note starts.
-    lab::ImitationOptions o = SessionImitationOptions();
-    lab::PracticeBody(*world_, *learner_, *body_, reaches, o, rng, lab::kPracticePerturbationM,
-                      [&](const engine::BodySample& rest, const engine::DeadlineSample& at_deadline) {
-                        return learnt(rest, at_deadline, world_->now_s());
-                      });
-    return;
-  }
-  // Nothing explored yet: reaches to uniform targets at comfortable speed (where they end only).
-  std::uniform_real_distribution<double> movement_time(1.0, 1.5), u(0, 1);
-  for (int i = 0; i < reaches && !stop_; ++i) {
-    const Eigen::Vector2d goal(u(rng) * config_.layout.width_m, u(rng) * config_.layout.height_m);
-    const lab::Reach reach = world_->ReachTo(world_->oracle().Clamp(goal), movement_time(rng));
-    const engine::BodySample sample = lab::ToBodySample(reach);
-    body_->Add(sample);
-    if (!learnt(sample, std::nullopt, reach.end_s())) break;
-  }
+  // What practice heard teaches the instrument model (and the recalibration): journaled as
+  // instrument samples, with the forecast the note resolved.
+  const auto heard = [&](const lab::PracticeHeard& h) {
+    if (!h.learnt) return;  // a forecast without its sample: practice ended before it was heard
+    const auto key = world.oracle().KeyAt(h.x_K);
+    json payload = {{"x", h.x_K.x()},   {"y", h.x_K.y()},           {"sound", Vec(h.sound)},
+                    {"key", key ? json(*key) : json(nullptr)}, {"t_s", world.now_s()}, {"source", "practice"}};
+    if (h.forecast) payload["forecast"] = records::ForecastJson(*h.forecast);
+    StoreInstrumentSample(payload);
+  };
+  run_->Practise(reaches, learnt, heard);
 }
 
 void TeachingSession::RunImitate(int repetitions, bool use_body_model) {
-  std::mt19937_64 rng(config_.seed * 131 + 3 + static_cast<std::uint64_t>(trial_seq_));
-  lab::ImitationOptions o = SessionImitationOptions();
-  o.use_body_model = use_body_model && !body_->empty();
-  const int n = static_cast<int>(learner_->goals().size());
-  o.attempts = n;
+  const int n = static_cast<int>(run_->instrument().goals().size());
+  const bool with_body = use_body_model && !run_->body().empty();
   const std::int64_t first_repetition = trial_seq_ / std::max(1, n);
   int done = 0;
-  Eigen::Vector2d last_touch = world_->touch_K();
-  double last_onset = world_->now_s();
+  lab::SimWorld& world = run_->world();
+  Eigen::Vector2d last_touch = world.touch_K();
+  double last_onset = world.now_s();
   // Every note the robot plays is shown as it begins (paced in real time); attempts are stored.
   const auto on_note = [&](const lab::Beat& beat) {
     PaceUntil(beat.event.start_s, last_touch, beat.touch_K, last_onset, beat.event.start_s);
@@ -1014,8 +972,7 @@ void TeachingSession::RunImitate(int repetitions, bool use_body_model) {
   };
   int empty_repetitions = 0;
   for (int rep = 0; rep < repetitions && !stop_; ++rep) {
-    const std::vector<lab::PairAttempt> attempts =
-        lab::Imitate(*world_, *learner_, *body_, demonstration_, o, rng, nullptr, on_note);
+    const std::vector<lab::PairAttempt> attempts = run_->Imitate(n, with_body, nullptr, on_note);
     empty_repetitions += attempts.empty();
     for (const lab::PairAttempt& a : attempts) {
       const std::int64_t seq = trial_seq_ + 1;
@@ -1023,7 +980,7 @@ void TeachingSession::RunImitate(int repetitions, bool use_body_model) {
                             {"to", a.to},
                             {"estimated", a.estimated},
                             {"success", a.success},
-                            {"use_body_model", o.use_body_model},
+                            {"use_body_model", with_body},
                             {"movement_time_s", a.movement_time_s},
                             {"time_available_s", a.time_available_s},
                             {"target", Point(a.target_K)},

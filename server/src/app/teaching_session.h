@@ -23,6 +23,7 @@
 #include "app/session_records.h"
 #include "notereach/engine/body_model.h"
 #include "notereach/lab/instrument.h"
+#include "notereach/lab/teaching_run.h"
 #include "notereach/lab/world.h"
 #include "store/store.h"
 
@@ -36,8 +37,9 @@ struct Conflict : std::runtime_error {
 struct ExploreRequest {
   engine::Strategy strategy = engine::Strategy::kPrior;
   int samples = 200;
-  /// Candidates per decision (deterministic) if > 0, else `budget_ms` of wall time (anytime).
-  int candidates = 0;
+  /// Candidates per decision (deterministic; the experiments' default) if > 0, else `budget_ms`
+  /// of wall time (anytime).
+  int candidates = lab::InstrumentOptions{}.candidates;
   double budget_ms = 300;
   bool stop_on_plateau = false;
 };
@@ -139,12 +141,13 @@ class TeachingSession {
   void RunExplore(const ExploreRequest& request);
   void RunBody(int reaches);
   void RunImitate(int repetitions, bool use_body_model);
+  // Commits one instrument sample (with a model snapshot every snapshot_every samples).
+  std::int64_t StoreInstrumentSample(const nlohmann::json& payload);
   void Publish();  // copies the live models into a new Published (mutex_)
   void Progress(int done, int total, bool finished = false);
   void PaceUntil(double sim_t_s, const Eigen::Vector2d& from_K, const Eigen::Vector2d& to_K, double move_start_s,
                  double move_end_s);
-  nlohmann::json StateMessage(double t_s, const Eigen::Vector2d& tip_K) const;
-  std::vector<double> RealPrecisions(const lab::InstrumentLearner& learner, std::mt19937_64& rng) const;
+  nlohmann::json StateMessage(double t_s, const Eigen::Vector2d& tip_K);
   void SetPhase(const std::string& phase);
 
   const std::string id_;
@@ -155,12 +158,12 @@ class TeachingSession {
 
   // Worker-owned while a job runs (the caller thread owns them when idle, under job_mutex_).
   std::mutex job_mutex_;
-  std::unique_ptr<lab::SimWorld> world_;
-  std::unique_ptr<lab::InstrumentLearner> learner_;
-  std::unique_ptr<engine::BodyModel> body_;
-  std::vector<sim::Sound> demonstration_;  // oracle
-  std::vector<double> goal_durations_s_;
+  // The world and the models: the steps experiments take too (lab::TeachingRun). Rebuilt from the
+  // store by RestoreLocked; its world is built by the first job (EnsureWorld).
+  std::unique_ptr<lab::TeachingRun> run_;
+  bool interrupt_set_ = false;
   std::int64_t instrument_seq_ = 0, body_seq_ = 0, trial_seq_ = 0;
+  std::int64_t demonstrations_ = 0;  // this process's count: a new one makes the evaluation stale
   std::mt19937_64 eval_rng_;
   std::thread worker_;
   std::atomic<bool> running_{false};
@@ -190,7 +193,7 @@ class TeachingSession {
   // The last evaluation and the model counts it was computed at (self-evaluation simulates the
   // planner: costly, so computed once per model state, normally by the worker at a job's end).
   std::optional<nlohmann::json> evaluation_;
-  std::tuple<std::int64_t, std::int64_t, std::int64_t> evaluation_key_{-1, -1, -1};
+  std::tuple<std::int64_t, std::int64_t, std::int64_t, std::int64_t> evaluation_key_{-1, -1, -1, -1};
 };
 
 }  // namespace notereach::server::app

@@ -324,7 +324,10 @@ function wire() {
   $('play').addEventListener('click', play);
   $('explore-form').addEventListener('submit', (ev) => {
     ev.preventDefault();
-    post('explore', { strategy: $('strategy').value, samples: Number($('samples').value), budget_ms: Number($('budget').value) });
+    // Candidates per decision (the experiments' default: reproducible) or an anytime budget in ms.
+    const per = Number($('budget').value);
+    post('explore', { strategy: $('strategy').value, samples: Number($('samples').value),
+      ...($('decide').value === 'budget' ? { budget_ms: per } : { candidates: per }) });
   });
   $('stop').addEventListener('click', () => post('stop'));
   $('body-form').addEventListener('submit', (ev) => {

@@ -87,6 +87,9 @@ class TeachingRun {
   /// does not depend on them; the forecasts, which do, are cleared). Throws std::runtime_error if
   /// they are not heard as one event per note; nothing changes then.
   std::vector<HeardEvent> Demonstrate(const std::vector<sim::Sound>& notes, sim::Rendering* audio = nullptr);
+  /// The first half of Demonstrate: hears `notes` (throws as it does) and changes nothing else, so
+  /// that a journal can commit the goals before RestoreDemonstration makes them the run's.
+  std::vector<HeardEvent> Hear(const std::vector<sim::Sound>& notes, sim::Rendering* audio = nullptr);
   bool demonstrated() const { return learner_ != nullptr; }
   /// Oracle side: what was demonstrated (for real precision and scoring only).
   const std::vector<sim::Sound>& demonstration() const { return demonstration_; }
@@ -121,11 +124,14 @@ class TeachingRun {
   void RestoreDemonstration(const std::vector<sim::Sound>& notes, std::vector<Eigen::VectorXd> goals);
   void RestoreInstrumentModel(engine::IncrementalGmm model);
   void AddInstrumentSample(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound);
-  void AddForecast(const SuccessForecast& forecast);  ///< Refits the recalibration.
+  /// Practice's forecasts so far (replaces them; refits the recalibration once).
+  void RestoreForecasts(std::vector<SuccessForecast> forecasts);
   void RestoreBody(engine::BodyModel body) { body_ = std::move(body); }
   void AddBodySample(const engine::BodySample& rest, const std::optional<engine::DeadlineSample>& at_deadline);
   /// A mean estimated precision measured after an earlier sample (feeds the plateau detector).
   void RestoreEstimatedPrecision(double mean);
+  /// Forgets the demonstration and every model (the world stays), before a restore.
+  void ResetModels();
 
  private:
   void Refit();

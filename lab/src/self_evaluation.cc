@@ -1,6 +1,7 @@
 #include "notereach/lab/self_evaluation.h"
 
 #include <algorithm>
+#include <map>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -159,6 +160,30 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
                          std::to_string(hardest->to + 1);
   }
   return out;
+}
+
+ObservedImitation Observe(const std::vector<TrialOutcome>& trials, int goals) {
+  const auto n = static_cast<std::size_t>(std::max(goals, 0));
+  ObservedImitation o;
+  o.pairs.assign(n, {});
+  o.with_body.assign(n, {});
+  o.without_body.assign(n, {});
+  std::map<std::int64_t, ObservedCounts> repetitions;
+  for (const TrialOutcome& t : trials) {
+    if (t.from < 0 || static_cast<std::size_t>(t.from) >= n) continue;
+    const auto k = static_cast<std::size_t>(t.from);
+    for (ObservedCounts* c : {&o.pairs[k], t.with_body_model ? &o.with_body[k] : &o.without_body[k],
+                              &repetitions[t.repetition]}) {
+      ++c->attempts;
+      c->successes += t.success;
+    }
+  }
+  for (const auto& [repetition, c] : repetitions) {
+    if (c.attempts != goals) continue;
+    ++o.sequences.attempts;
+    o.sequences.successes += c.successes == goals;
+  }
+  return o;
 }
 
 }  // namespace notereach::lab

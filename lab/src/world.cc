@@ -1,6 +1,7 @@
 #include "notereach/lab/world.h"
 
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 namespace notereach::lab {
@@ -120,6 +121,18 @@ std::vector<HeardEvent> SimWorld::Listen(const std::vector<sim::Sound>& sounds, 
   }
   if (audio_out) *audio_out = std::move(audio);
   return out;
+}
+
+ArmPose BelievedArmPose(SimWorld& world) {
+  sim::ReachWorld& rw = world.reach_world();
+  const sim::JointVector q = rw.arm().joint_positions();
+  const sim::ArmGeometry g = sim::DesignGeometry();
+  const double a = q[0], b = q[0] + g.elbow_sign * q[1];
+  const Eigen::Vector2d base_R = g.p_RB_m;
+  const Eigen::Vector2d elbow_R = base_R + g.upper_arm_m * Eigen::Vector2d(std::cos(a), std::sin(a));
+  const Eigen::Vector2d wrist_R = elbow_R + g.forearm_m * Eigen::Vector2d(std::cos(b), std::sin(b));
+  const auto& map = rw.calibration().map;
+  return ArmPose{{q[0], q[1], q[2]}, {map.ToKeyboard(base_R), map.ToKeyboard(elbow_R), map.ToKeyboard(wrist_R)}};
 }
 
 }  // namespace notereach::lab

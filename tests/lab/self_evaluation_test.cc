@@ -257,5 +257,32 @@ TEST(Explore, WithoutPlateauDetectionRunsToTheCap) {
   EXPECT_EQ(learnt, 20);
 }
 
+// Observe's counts against a hand count: 3 goals, two whole repetitions (one all right), one cut
+// short, attempts with and without the body model, and one from an earlier demonstration's goal.
+TEST(Observe, CountsPairsByBodyModelAndWholeRepetitionsOnly) {
+  const std::vector<TrialOutcome> trials = {
+      {0, 1, true, false, 0},  {1, 2, false, false, 0}, {2, 0, true, false, 0},  // whole, failed
+      {0, 1, true, true, 1},   {1, 2, true, true, 1},   {2, 0, true, true, 1},   // whole, all right
+      {0, 1, false, true, 2},  {1, 2, true, true, 2},                           // cut short
+      {5, 0, true, true, 3}};                                                   // goal 5: not counted
+  const ObservedImitation o = Observe(trials, 3);
+  ASSERT_EQ(o.pairs.size(), 3u);
+  EXPECT_EQ(o.pairs[0].attempts, 3);
+  EXPECT_EQ(o.pairs[0].successes, 2);
+  EXPECT_EQ(o.with_body[0].attempts, 2);
+  EXPECT_EQ(o.with_body[0].successes, 1);
+  EXPECT_EQ(o.without_body[0].attempts, 1);
+  EXPECT_EQ(o.without_body[0].successes, 1);
+  EXPECT_EQ(o.pairs[1].successes, 2);
+  EXPECT_EQ(o.without_body[1].successes, 0);
+  EXPECT_EQ(o.pairs[2].attempts, 2);
+  EXPECT_EQ(o.sequences.attempts, 2);
+  EXPECT_EQ(o.sequences.successes, 1);
+  for (std::size_t k = 0; k < 3; ++k) {
+    EXPECT_EQ(o.with_body[k].attempts + o.without_body[k].attempts, o.pairs[k].attempts);
+  }
+  EXPECT_TRUE(Observe({}, 0).pairs.empty());
+}
+
 }  // namespace
 }  // namespace notereach::lab

@@ -100,5 +100,34 @@ TEST(TeachingParity, ASessionAnnouncesWhatTheCalibrationExperimentMeasuredForIts
   std::filesystem::remove_all(dir);
 }
 
+// Issue 13 item 4: a new demonstration makes the evaluation stale at once; the next one is of the
+// new goals (before, GET /evaluation listed the old pairs until more samples were explored).
+TEST(TeachingParity, ANewDemonstrationRefreshesTheEvaluation) {
+  const std::filesystem::path dir = TempDir("refresh");
+  {
+    InProcessServer server(dir);
+    HttpClient c(server.port());
+    const json s = CreateSession(c, {{"layout", "unimodal"}, {"seed", 5}, {"realtime", false}});
+    const std::string id = s["id"], token = s["token"], base = "/api/v1/sessions/" + id;
+    const auto current_pairs = [&]() -> std::size_t {
+      for (int i = 0; i < 600; ++i) {
+        const HttpResult e = c.Request("GET", base + "/evaluation", "", Auth(token, false));
+        if (e.status == 200 && Body(e)["current"] == true) return Body(e)["pairs"].size();
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
+      return 0;
+    };
+    ASSERT_EQ(Demonstrate(c, id, token, "C:0.5 F:0.5 D:0.5 E:1").status, 200);
+    ASSERT_EQ(c.Request("POST", base + "/explore", json{{"samples", 8}, {"candidates", 20}}.dump(), Auth(token)).status, 202);
+    WaitIdle(c, id, token);
+    EXPECT_EQ(current_pairs(), 4u);
+    ASSERT_EQ(Demonstrate(c, id, token, "G:1 A:0.5 B:2").status, 200);
+    const HttpResult stale = c.Request("GET", base + "/evaluation", "", Auth(token, false));
+    if (stale.status == 200) EXPECT_EQ(Body(stale)["pairs"].size() == 4u, Body(stale)["current"] == false);
+    EXPECT_EQ(current_pairs(), 3u);
+  }
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace notereach::server

@@ -71,6 +71,13 @@ SessionConfig DecodeConfig(const json& j, bool stored) {
 
 namespace records {
 
+std::string Hex16(std::uint64_t v) {
+  static const char* digits = "0123456789abcdef";
+  std::string s(16, '0');
+  for (int i = 15; i >= 0; --i, v >>= 4) s[static_cast<std::size_t>(i)] = digits[v & 15];
+  return s;
+}
+
 json Point(const Eigen::Vector2d& p) { return json::array({p.x(), p.y()}); }
 
 Eigen::Vector2d ToPoint(const json& j) { return {j.at(0).get<double>(), j.at(1).get<double>()}; }

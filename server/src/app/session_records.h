@@ -40,6 +40,8 @@ SessionConfig DecodeConfig(const nlohmann::json& j, bool stored = false);
 
 namespace records {
 
+/// 16 lowercase hex digits (model fingerprints).
+std::string Hex16(std::uint64_t v);
 /// [x, y] ↔ a point; [v0, v1, ...] ↔ a vector (at() throws nlohmann's out_of_range on a short array).
 nlohmann::json Point(const Eigen::Vector2d& p);
 Eigen::Vector2d ToPoint(const nlohmann::json& j);

@@ -1,16 +1,13 @@
 #include "app/teaching_session.h"
 
 #include <algorithm>
-#include <cmath>
-#include <future>
 #include <map>
-#include <set>
 #include <stdexcept>
 
+#include "app/bof_cache.h"
 #include "app/session_records.h"
+#include "app/stream_messages.h"
 #include "app/work_pool.h"
-#include "notereach/engine/progress.h"
-#include "notereach/lab/body.h"
 #include "notereach/lab/experiments.h"
 #include "notereach/lab/imitation.h"
 #include "notereach/lab/self_evaluation.h"
@@ -23,70 +20,10 @@ namespace {
 using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-std::string Hex16(std::uint64_t v) {
-  static const char* digits = "0123456789abcdef";
-  std::string s(16, '0');
-  for (int i = 15; i >= 0; --i, v >>= 4) s[static_cast<std::size_t>(i)] = digits[v & 15];
-  return s;
-}
-
-std::int64_t NowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
-using records::BodySampleFrom;
 using records::BodySampleJson;
-using records::DeadlineSampleFrom;
 using records::DeadlineSampleJson;
-using records::ForecastFrom;
 using records::Point;
-using records::ResidualsFrom;
-using records::ResidualsJson;
-using records::ToPoint;
-using records::ToVec;
 using records::Vec;
-
-double Mean(const std::vector<double>& v) {
-  if (v.empty()) return 0;
-  double s = 0;
-  for (double x : v) s += x;
-  return s / static_cast<double>(v.size());
-}
-
-// One BoF model per (layout, timbre, seed): learning it is the slowest part of building a world
-// (seconds on a layout with long notes), and it is a pure function of those (lab::LearnWorldBof).
-// Sessions that need the same one at once wait for one computation.
-std::shared_ptr<const lab::BagOfFeatures> CachedBof(const lab::WorldOptions& o, const std::string& layout_key) {
-  using Bof = std::shared_ptr<const lab::BagOfFeatures>;
-  static std::mutex mutex;
-  static std::map<std::string, std::shared_future<Bof>> cache;
-  const std::string key = layout_key + "|" + sim::TimbreName(o.timbre) + "|" + std::to_string(o.seed);
-  std::promise<Bof> promise;
-  std::shared_future<Bof> future;
-  bool mine = false;
-  {
-    std::lock_guard<std::mutex> lock(mutex);
-    if (auto it = cache.find(key); it != cache.end()) {
-      future = it->second;
-    } else {
-      if (cache.size() > 64) cache.clear();  // bounded; rebuilding is only slow, never wrong
-      future = promise.get_future().share();
-      cache.emplace(key, future);
-      mine = true;
-    }
-  }
-  if (mine) {
-    try {
-      promise.set_value(lab::LearnWorldBof(o));
-    } catch (...) {
-      promise.set_exception(std::current_exception());
-      std::lock_guard<std::mutex> lock(mutex);
-      cache.erase(key);  // a later session tries again
-    }
-  }
-  return future.get();
-}
 
 // A session's teaching run: the experiments' defaults (lab::TeachingRunOptions, those of
 // `experiment calibration`), run `config.run` of its seed, the precision measured after every
@@ -104,24 +41,6 @@ lab::TeachingRunOptions SessionRunOptions(const SessionConfig& config, const Ses
 
 }  // namespace
 
-// ---------------------------------------------------------------------------------------------
-// Published models: what readers see, swapped atomically after each sample.
-
-struct TeachingSession::Published {
-  std::shared_ptr<const lab::InstrumentLearner> learner;  // null before the demonstration
-  std::shared_ptr<const engine::BodyModel> body;
-  std::int64_t instrument_samples = 0, body_samples = 0, trials = 0, demonstrations = 0;
-  std::vector<sim::Sound> demonstration;
-  std::vector<double> goal_durations_s;
-  lab::SuccessRecalibration recalibration;
-  sim::ControllerOptions controller;
-
-  // What an evaluation is computed from: it stays valid while these are unchanged.
-  std::tuple<std::int64_t, std::int64_t, std::int64_t, std::int64_t> evaluation_key() const {
-    return {instrument_samples, body_samples, trials, demonstrations};
-  }
-};
-
 TeachingSession::TeachingSession(std::string id, SessionConfig config, store::Store& store, Emit emit,
                                  SessionLimits limits)
     : id_(std::move(id)),
@@ -129,10 +48,11 @@ TeachingSession::TeachingSession(std::string id, SessionConfig config, store::St
       store_(store),
       emit_(std::move(emit)),
       limits_(limits),
+      journal_(store, id_, limits.snapshot_every),
       eval_rng_(config_.seed * 0x9e3779b97f4a7c15ull + 17) {
   const std::string key = config_.custom_layout ? EncodeLayout(config_.layout).dump() : config_.layout_name;
   run_ = std::make_unique<lab::TeachingRun>(SessionRunOptions(config_, limits_),
-                                            [key](const lab::WorldOptions& o) { return CachedBof(o, key); });
+                                            [key](const lab::WorldOptions& o) { return SharedBof(o, key); });
   Publish();
 }
 
@@ -168,7 +88,7 @@ void TeachingSession::SetPhase(const std::string& phase) {
     std::lock_guard<std::mutex> lock(mutex_);
     phase_ = phase;
   }
-  store_.SetPhase(id_, phase);
+  journal_.SetPhase(phase);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -188,353 +108,30 @@ void TeachingSession::ResyncIfNeeded() {
 }
 
 void TeachingSession::RestoreLocked() {
-  const auto row = store_.GetSession(id_);
-  if (!row) throw std::runtime_error("session " + id_ + " is not stored");
-  if (const auto demo = store_.GetDemonstration(id_)) {
-    const json g = json::parse(demo->goals_json);
-    std::vector<Eigen::VectorXd> goals;
-    for (const json& v : g.at("goals")) goals.push_back(ToVec(v));
-    run_->RestoreDemonstration(sim::ParseSequence(demo->sequence), std::move(goals));
-    demonstrations_ = std::max<std::int64_t>(demonstrations_, 1);
-  }
-  std::int64_t after = 0;
-  if (run_->demonstrated()) {
-    if (const auto snap = store_.LatestSnapshot(id_, "instrument")) {
-      run_->RestoreInstrumentModel(DecodeModel(json::parse(snap->state_json)));
-      after = snap->at_seq;
-    }
-  }
-  instrument_seq_ = after;
-  for (;;) {
-    const auto rows = store_.Samples(id_, "instrument", instrument_seq_, 500);
-    if (rows.empty()) break;
-    for (const auto& r : rows) {
-      const json p = json::parse(r.payload_json);
-      if (run_->demonstrated()) run_->AddInstrumentSample(Eigen::Vector2d(p.at("x").get<double>(), p.at("y").get<double>()), ToVec(p.at("sound")));
-      instrument_seq_ = r.seq;
-    }
-  }
-  // The curve comes from every stored exploration sample (each carries the precisions measured
-  // after it); the recalibration from every forecast practice resolved (kept with the sample
-  // practice learnt from the same note).
-  std::vector<json> curve;
-  engine::PlateauDetector plateau;
-  std::optional<int> plateau_at;
-  std::vector<lab::SuccessForecast> forecasts;
-  for (std::int64_t cursor = 0;;) {
-    const auto rows = store_.Samples(id_, "instrument", cursor, 500);
-    if (rows.empty()) break;
-    for (const auto& r : rows) {
-      const json p = json::parse(r.payload_json);
-      if (p.contains("real_mean")) {
-        curve.push_back({{"sample", r.seq}, {"real", p["real_mean"]}, {"estimated", p["estimated_mean"]}});
-        const double estimated = p["estimated_mean"].get<double>();
-        if (plateau.Add(estimated) && !plateau_at) plateau_at = static_cast<int>(r.seq);
-        run_->RestoreEstimatedPrecision(estimated);
-      }
-      if (p.contains("forecast")) forecasts.push_back(ForecastFrom(p["forecast"]));
-      cursor = r.seq;
-    }
-  }
-  if (run_->demonstrated()) run_->RestoreForecasts(std::move(forecasts));
-  std::int64_t body_after = 0;
-  const auto snap = store_.LatestSnapshot(id_, "body");
-  const json snapped = snap ? json::parse(snap->state_json) : json();
-  // A snapshot written before the body model kept its residuals cannot be continued: then every
-  // stored body sample is replayed, which rebuilds the same model.
-  if (snap && snapped.contains("deadline_residuals")) {
-    const json& stored = snapped;
-    engine::BodyModelState state;
-    state.options = lab::LabBodyModelOptions();
-    state.gmm = DecodeModel(stored.at("rest")).State();
-    state.deadline_gmm = DecodeModel(stored.at("deadline")).State();
-    state.deadline_residuals = ResidualsFrom(stored.at("deadline_residuals"));
-    state.options.gmm = state.gmm.options;  // as stored (the encoded models carry their options)
-    state.options.deadline_gmm = state.deadline_gmm.options;
-    run_->RestoreBody(engine::BodyModel::FromState(std::move(state)));
-    body_after = snap->at_seq;
-  }
-  body_seq_ = body_after;
-  for (;;) {
-    const auto rows = store_.Samples(id_, "body", body_seq_, 500);
-    if (rows.empty()) break;
-    for (const auto& r : rows) {
-      const json p = json::parse(r.payload_json);
-      run_->AddBodySample(BodySampleFrom(p), p.contains("deadline") ? std::optional(DeadlineSampleFrom(p["deadline"]))
-                                                                    : std::nullopt);
-      body_seq_ = r.seq;
-    }
-  }
-  trial_seq_ = store_.CountSamples(id_, "trial");
-  std::string phase = row->phase;
-  bool interrupted = false;
-  if (phase == "exploring" || phase == "body" || phase == "imitating" || phase == "demonstrating") {
-    phase = phase != "demonstrating" ? "idle" : !run_->demonstrated() ? "created" : "demonstrated";
-    interrupted = true;
-    try {
-      store_.SetPhase(id_, phase);
-    } catch (const store::StoreError& e) {
-      if (e.is_constraint()) throw;  // the store cannot write now: it is fixed at the next job
-    }
-  }
+  JournalState restored = journal_.Restore(*run_);
+  if (restored.demonstrated) demonstrations_ = std::max<std::int64_t>(demonstrations_, 1);
+  instrument_seq_ = restored.instrument_samples;
+  body_seq_ = restored.body_samples;
+  trial_seq_ = restored.trials;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    phase_ = phase;
-    interrupted_ = interrupted;
-    curve_ = std::move(curve);
-    plateau_at_ = plateau_at;
+    phase_ = restored.phase;
+    interrupted_ = restored.interrupted;
+    curve_ = std::move(restored.curve);
+    plateau_at_ = restored.plateau_at;
   }
   Publish();
   // The evaluation stored at the end of the last job, if the models have not changed since (a
   // restart need not recompute it on the first request).
-  if (const auto stored = store_.LatestEvaluation(id_)) {
-    const json e = json::parse(stored->json, nullptr, /*allow_exceptions=*/false);
+  if (auto stored = journal_.StoredEvaluation(instrument_seq_, body_seq_, trial_seq_)) {
     std::lock_guard<std::mutex> lock(mutex_);
-    const auto key = published_->evaluation_key();
-    if (e.is_object() && e.value("samples", std::int64_t{-1}) == std::get<0>(key) &&
-        e.value("body_samples", std::int64_t{-1}) == std::get<1>(key) && e.value("trials", std::int64_t{-1}) == std::get<2>(key)) {
-      evaluation_ = e;
-      evaluation_key_ = key;
-    }
+    evaluation_ = std::move(*stored);
+    evaluation_key_ = published_->evaluation_key();
   }
 }
 
 // ---------------------------------------------------------------------------------------------
 // Reads
-
-json TeachingSession::Describe() const {
-  std::shared_ptr<const Published> p;
-  json j;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    p = published_;
-    j["phase"] = phase_;
-    j["job"] = job_kind_.empty() ? json(nullptr) : json{{"kind", job_kind_}, {"done", job_done_}, {"total", job_total_}};
-    j["interrupted"] = interrupted_;
-    j["last_job"] = last_job_ ? *last_job_ : json(nullptr);
-    j["plateau_at"] = plateau_at_ ? json(*plateau_at_) : json(nullptr);
-  }
-  j["id"] = id_;
-  j["layout"] = EncodeLayout(config_.layout);
-  j["layout_name"] = config_.layout_name;
-  j["timbre"] = sim::TimbreName(config_.timbre);
-  j["seed"] = config_.seed;
-  j["run"] = config_.run ? json(*config_.run) : json(nullptr);
-  j["world_seed"] = config_.world_seed();
-  j["realtime"] = config_.realtime;
-  j["counts"] = {{"instrument_samples", p->instrument_samples}, {"body_samples", p->body_samples}, {"trials", p->trials}};
-  j["fingerprint"] = {{"instrument", Hex16(p->learner ? p->learner->model().Fingerprint() : 0)},
-                      {"body", Hex16(p->body->Fingerprint())}};
-  json goals = nullptr;
-  if (!p->demonstration.empty()) {
-    goals = json::array();
-    for (std::size_t i = 0; i < p->demonstration.size(); ++i) {
-      goals.push_back({{"index", i}, {"note", p->demonstration[i].note}, {"duration", p->demonstration[i].duration_s},
-                       {"ioi_s", i < p->goal_durations_s.size() ? p->goal_durations_s[i] : 0.0}});
-    }
-  }
-  j["goals"] = std::move(goals);
-  j["sequence"] = p->demonstration.empty() ? json(nullptr) : json(sim::FormatSequence(p->demonstration));
-  return j;
-}
-
-std::uint64_t TeachingSession::instrument_fingerprint() const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  return published_->learner ? published_->learner->model().Fingerprint() : 0;
-}
-
-std::uint64_t TeachingSession::body_fingerprint() const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  return published_->body->Fingerprint();
-}
-
-json TeachingSession::DescribeDemonstration() const {
-  const auto demo = store_.GetDemonstration(id_);
-  if (!demo) throw Conflict("no demonstration yet: POST one first");
-  const json g = json::parse(demo->goals_json);
-  const auto notes = sim::ParseSequence(demo->sequence);
-  json out;
-  out["sequence"] = demo->sequence;
-  out["notes"] = json::array();
-  out["goals"] = json::array();
-  out["pairs"] = json::array();
-  for (std::size_t i = 0; i < notes.size(); ++i) {
-    out["notes"].push_back({{"note", notes[i].note}, {"duration", notes[i].duration_s}});
-    const json& v = g.at("goals").at(i);
-    out["goals"].push_back({{"index", i}, {"ioi_s", v.back().get<double>() / lab::kIoiWeight}, {"heard_as", notes[i].note}, {"onset_s", g.at("onsets").at(i)}});
-    out["pairs"].push_back(json::array({i, (i + 1) % notes.size()}));
-  }
-  out["wav"] = "/api/v1/sessions/" + id_ + "/demonstration.wav";
-  return out;
-}
-
-std::string TeachingSession::DemonstrationWav() const {
-  const auto demo = store_.GetDemonstration(id_);
-  if (!demo) throw Conflict("no demonstration yet: POST one first");
-  return demo->wav;
-}
-
-json TeachingSession::Curves() const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  json points = json::array();
-  for (const json& p : curve_) points.push_back(p);
-  return {{"points", std::move(points)}, {"plateau_at", plateau_at_ ? json(*plateau_at_) : json(nullptr)}};
-}
-
-json TeachingSession::GoalSamples(int goal, int n) {
-  std::shared_ptr<const Published> p;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    p = published_;
-  }
-  if (!p->learner) throw Conflict("no demonstration yet: there are no goals");
-  if (goal < 0 || goal >= static_cast<int>(p->learner->goals().size())) {
-    throw std::invalid_argument("goal must lie in [0, " + std::to_string(p->learner->goals().size() - 1) + "]");
-  }
-  std::mt19937_64 rng(config_.seed ^ (static_cast<std::uint64_t>(p->instrument_samples) << 20) ^ static_cast<std::uint64_t>(goal));
-  json positions = json::array();
-  for (const auto& x : p->learner->SampleGoal(goal, n, rng)) positions.push_back(Point(x));
-  return {{"goal", goal}, {"samples", p->instrument_samples}, {"positions", std::move(positions)}};
-}
-
-std::shared_ptr<const std::string> TeachingSession::LastGoalSamples(int goal, int n, bool& current) const {
-  std::int64_t version = 0;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (!published_->learner) throw Conflict("no demonstration yet: there are no goals");
-    const auto goals = static_cast<int>(published_->learner->goals().size());
-    if (goal < 0 || goal >= goals) throw std::invalid_argument("goal must lie in [0, " + std::to_string(goals - 1) + "]");
-    version = published_->instrument_samples;
-  }
-  const auto entry = goal_samples_.Get(goal, n);
-  current = entry && entry->version == version;
-  return entry ? entry->body : nullptr;
-}
-
-bool TeachingSession::BeginGoalSamples(int goal, int n) { return goal_samples_.Begin(goal, n); }
-
-void TeachingSession::ComputeGoalSamples(int goal, int n) noexcept {
-  try {
-    const json draws = GoalSamples(goal, n);
-    goal_samples_.Put(goal, n, {std::make_shared<const std::string>(draws.dump()), draws["samples"].get<std::int64_t>()});
-  } catch (const std::exception&) {
-    // No such goal any more (a new demonstration) or out of memory: the next request tries again.
-  }
-  goal_samples_.End(goal, n);
-}
-
-void TeachingSession::ComputeGoalSamplesDropped(int goal, int n) { goal_samples_.End(goal, n); }
-
-std::optional<json> TeachingSession::LastEvaluation(bool& current) const {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (!published_->learner) throw Conflict("no demonstration yet: nothing to evaluate");
-  current = evaluation_ && evaluation_key_ == published_->evaluation_key();
-  return evaluation_;
-}
-
-bool TeachingSession::BeginEvaluation() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (evaluating_) return false;
-  evaluating_ = true;
-  return true;
-}
-
-void TeachingSession::ComputeEvaluation() noexcept {
-  try {
-    Evaluation();
-  } catch (const std::exception&) {
-    // No demonstration any more, or the store cannot be read: the next request tries again.
-  }
-  std::lock_guard<std::mutex> lock(mutex_);
-  evaluating_ = false;
-}
-
-void TeachingSession::ComputeEvaluationDropped() {
-  std::lock_guard<std::mutex> lock(mutex_);
-  evaluating_ = false;
-}
-
-json TeachingSession::Evaluation() {
-  std::shared_ptr<const Published> p;
-  std::optional<int> plateau;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    p = published_;
-    plateau = plateau_at_;
-    if (evaluation_ && evaluation_key_ == p->evaluation_key()) {
-      return *evaluation_;
-    }
-  }
-  if (!p->learner) throw Conflict("no demonstration yet: nothing to evaluate");
-  const lab::InstrumentLearner& learner = *p->learner;
-  std::mt19937_64 rng(config_.seed * 7919 + static_cast<std::uint64_t>(p->instrument_samples));
-  const int n = static_cast<int>(learner.goals().size());
-  // Observed success per pair from the stored trials (oracle side).
-  std::vector<int> attempts(static_cast<std::size_t>(n), 0), successes(static_cast<std::size_t>(n), 0);
-  std::map<std::int64_t, std::pair<int, int>> repetitions;  // repetition → (pairs tried, pairs succeeded)
-  for (std::int64_t cursor = 0;;) {
-    const auto rows = store_.Samples(id_, "trial", cursor, 500);
-    if (rows.empty()) break;
-    for (const auto& r : rows) {
-      const json t = json::parse(r.payload_json);
-      const int from = t.at("from").get<int>();
-      if (from >= 0 && from < n) {
-        ++attempts[static_cast<std::size_t>(from)];
-        successes[static_cast<std::size_t>(from)] += t.at("success").get<bool>();
-        auto& rep = repetitions[t.value("repetition", std::int64_t{0})];
-        ++rep.first;
-        rep.second += t.at("success").get<bool>();
-      }
-      cursor = r.seq;
-    }
-  }
-  const sim::Oracle oracle(config_.layout);
-  json goals = json::array();
-  for (int g = 0; g < n; ++g) {
-    goals.push_back({{"index", g},
-                     {"note", p->demonstration[static_cast<std::size_t>(g)].note},
-                     {"estimated_precision", learner.EstimatedPrecision(g, limits_.eval_draws_estimated, rng)},
-                     {"real_precision", lab::RealPrecision(learner, g, p->demonstration[static_cast<std::size_t>(g)], oracle,
-                                                           limits_.eval_draws_real, rng)}});
-  }
-  // What `experiment calibration` scores for the same models (its planner, draws, recalibration).
-  const lab::SelfEvaluation self =
-      lab::EvaluateTeaching(run_->options(), learner, *p->body, p->recalibration, p->controller);
-  json pairs = json::array();
-  for (const lab::PairEstimate& e : self.pairs) {
-    const auto k = static_cast<std::size_t>(e.from);
-    pairs.push_back({{"from", e.from},
-                     {"to", e.to},
-                     {"estimated_success", e.success},
-                     {"observed_success", attempts[k] ? json(static_cast<double>(successes[k]) / attempts[k]) : json(nullptr)},
-                     {"attempts", attempts[k]},
-                     {"text", e.text}});
-  }
-  int whole = 0, whole_ok = 0;
-  for (const auto& [rep, counts] : repetitions) {
-    if (counts.first == n) {
-      ++whole;
-      whole_ok += counts.second == n;
-    }
-  }
-  json out = {{"samples", p->instrument_samples},
-              {"body_samples", p->body_samples},
-              {"trials", p->trials},
-              {"goals", std::move(goals)},
-              {"pairs", std::move(pairs)},
-              {"sequence",
-               {{"estimated_success", self.sequence_success},
-                {"observed_success", whole ? json(static_cast<double>(whole_ok) / whole) : json(nullptr)},
-                {"repetitions", whole},
-                {"text", self.sequence_text}}},
-              {"plateau_at", plateau ? json(*plateau) : json(nullptr)}};
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    evaluation_ = out;
-    evaluation_key_ = p->evaluation_key();
-  }
-  return out;
-}
 
 // ---------------------------------------------------------------------------------------------
 // Demonstration
@@ -568,16 +165,8 @@ void TeachingSession::RunDemonstrate(const std::vector<sim::Sound>& notes) {
   sim::Rendering audio;
   const std::vector<lab::HeardEvent> heard = run_->Hear(notes, &audio);
   std::vector<Eigen::VectorXd> goals;
-  json goals_json = json::array(), onsets = json::array();
-  for (const auto& h : heard) {
-    goals.push_back(h.sound);
-    goals_json.push_back(Vec(h.sound));
-    onsets.push_back(h.onset_s);
-  }
-  const std::vector<std::uint8_t> wav = sim::EncodeWav16(audio.samples, static_cast<int>(audio.sample_rate_hz));
-  store_.PutDemonstration(store::DemonstrationRow{id_, sim::FormatSequence(notes),
-                                                  json{{"goals", goals_json}, {"onsets", onsets}}.dump(),
-                                                  std::string(wav.begin(), wav.end())});
+  for (const auto& h : heard) goals.push_back(h.sound);
+  journal_.PutDemonstration(notes, heard, sim::EncodeWav16(audio.samples, static_cast<int>(audio.sample_rate_hz)));
   run_->RestoreDemonstration(notes, std::move(goals));  // committed
   ++demonstrations_;
   {
@@ -624,7 +213,7 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
         // Stored by the worker, not the I/O thread that accepted the job: a commit waits for the
         // store's writer (other sessions' samples) and an fsync. A job that fails to store its
         // phase fails as any other storage error does (the stream and last_job say so).
-        store_.SetPhase(id_, phase);
+        journal_.SetPhase(phase);
         EnsureWorld();
         pace_origin_wall_ = Clock::now();
         pace_origin_sim_s_ = run_->world().now_s();
@@ -645,7 +234,7 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
     // not on shutdown, which must end quickly (the next start computes it on demand).
     try {
       if (run_->demonstrated() && !shutting_down_) {
-        store_.PutEvaluation(store::EvaluationRow{id_, instrument_seq_, Evaluation().dump(), NowMs()});
+        journal_.PutEvaluation(instrument_seq_, Evaluation());
       }
     } catch (const std::exception& e) {
       if (error.empty()) error = std::string("evaluation: ") + e.what();
@@ -684,14 +273,15 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
       std::lock_guard<std::mutex> lock(mutex_);
       job_kind_.clear();  // after running_: a client that sees no job may start one
     }
-    if (!error.empty()) emit_({{"type", "error"}, {"title", kind + " failed"}, {"detail", error}});
+    if (!error.empty()) emit_(messages::Error(kind + " failed", error));
     std::string phase_now;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       phase_now = phase_;
     }
-    emit_({{"type", "progress"}, {"job", kind}, {"done", done}, {"total", of}, {"phase", phase_now}, {"finished", true},
-           {"stopped", stopped}});
+    json finished = messages::Progress(kind, done, of, phase_now, true);
+    finished["stopped"] = stopped;
+    emit_(finished);
     std::lock_guard<std::mutex> lock(mutex_);
     worker_alive_ = false;
     finished_.notify_all();
@@ -711,7 +301,7 @@ void TeachingSession::Progress(int done, int total, bool finished) {
     std::lock_guard<std::mutex> lock(mutex_);
     phase = phase_;
   }
-  emit_({{"type", "progress"}, {"job", kind}, {"done", done}, {"total", total}, {"phase", phase}, {"finished", finished}});
+  emit_(messages::Progress(kind, done, total, phase, finished));
 }
 
 void TeachingSession::StartExplore(const ExploreRequest& r) {
@@ -780,23 +370,8 @@ bool TeachingSession::Shutdown(Clock::time_point deadline) {
 }
 
 json TeachingSession::StateMessage(double t_s, const Eigen::Vector2d& tip_K) {
-  sim::ReachWorld& rw = run_->world().reach_world();
-  const sim::JointVector q = rw.arm().joint_positions();
-  const sim::ArmGeometry g = sim::DesignGeometry();
-  // The arm as the robot believes it is (nominal kinematics through its calibration), for display.
-  const double a = q[0], b = q[0] + g.elbow_sign * q[1];
-  const Eigen::Vector2d base_R = g.p_RB_m;
-  const Eigen::Vector2d elbow_R = base_R + g.upper_arm_m * Eigen::Vector2d(std::cos(a), std::sin(a));
-  const Eigen::Vector2d wrist_R = elbow_R + g.forearm_m * Eigen::Vector2d(std::cos(b), std::sin(b));
-  const auto& map = rw.calibration().map;
-  json links = json::array({Point(map.ToKeyboard(base_R)), Point(map.ToKeyboard(elbow_R)),
-                            Point(map.ToKeyboard(wrist_R)), Point(tip_K)});
-  return {{"type", "state"},
-          {"t_s", t_s},
-          {"joints", json::array({q[0], q[1], q[2]})},
-          {"fingertip", Point(tip_K)},
-          {"object", Point(run_->world().oracle().Clamp(tip_K))},
-          {"links", std::move(links)}};
+  lab::SimWorld& world = run_->world();
+  return messages::State(t_s, lab::BelievedArmPose(world), tip_K, world.oracle().Clamp(tip_K));
 }
 
 void TeachingSession::PaceUntil(double sim_t_s, const Eigen::Vector2d& from_K, const Eigen::Vector2d& to_K,
@@ -833,12 +408,7 @@ void TeachingSession::PaceUntil(double sim_t_s, const Eigen::Vector2d& from_K, c
 
 std::int64_t TeachingSession::StoreInstrumentSample(const json& payload) {
   const std::int64_t seq = instrument_seq_ + 1;
-  std::optional<store::SnapshotRow> snapshot;
-  if (seq % limits_.snapshot_every == 0) {
-    const engine::IncrementalGmm& model = run_->instrument().model();
-    snapshot = store::SnapshotRow{id_, "instrument", seq, EncodeModel(model).dump(), Hex16(model.Fingerprint())};
-  }
-  store_.AppendSampleWithSnapshot(store::SampleRow{id_, "instrument", seq, payload.dump(), NowMs()}, snapshot);
+  journal_.AppendInstrument(seq, payload, run_->instrument().model());
   instrument_seq_ = seq;  // committed
   return seq;
 }
@@ -866,40 +436,18 @@ void TeachingSession::RunExplore(const ExploreRequest& r) {
                     {"real_mean", s.real_mean},
                     {"estimated_mean", s.estimated_mean}};
     const std::int64_t seq = StoreInstrumentSample(payload);
-    json plateau_at;
+    std::optional<int> plateau_at;
     {
       std::lock_guard<std::mutex> lock(mutex_);
       curve_.push_back({{"sample", seq}, {"real", s.real_mean}, {"estimated", s.estimated_mean}});
       if (s.plateau && !plateau_at_) plateau_at_ = static_cast<int>(seq);
-      plateau_at = plateau_at_ ? json(*plateau_at_) : json(nullptr);
+      plateau_at = plateau_at_;
     }
     Publish();
-    json shown = payload;
-    shown.erase("sound");
-    shown["type"] = "sample";
-    shown["kind"] = "instrument";
-    shown["seq"] = seq;
-    emit_({{"type", "event"},
-           {"index", seq},
-           {"t_s", world.now_s()},
-           {"note", step.truth.note.empty() ? json(nullptr) : json(step.truth.note)},
-           {"duration_s", step.truth.duration_s},
-           {"key", key ? json(*key) : json(nullptr)},
-           {"phase", "exploring"}});
-    emit_(shown);
-    json cands = json::array();
-    for (const auto& c : step.selection.candidates) cands.push_back(json::array({c[0], c[1]}));
-    emit_({{"type", "candidates"},
-           {"scored", step.selection.candidates_scored},
-           {"positions", std::move(cands)},
-           {"chosen", step.selection.position.size() == 2 ? Point(Eigen::Vector2d(step.selection.position)) : json(nullptr)},
-           {"time_left_s", settings.think_s},
-           {"elapsed_s", step.selection.elapsed_s}});
-    json goals = json::array();
-    for (std::size_t g = 0; g < s.real.size(); ++g) {
-      goals.push_back({{"index", g}, {"estimated_precision", s.estimated[g]}, {"real_precision", s.real[g]}});
-    }
-    emit_({{"type", "metrics"}, {"samples", seq}, {"goals", std::move(goals)}, {"plateau_at", plateau_at}});
+    emit_(messages::Event(seq, world.now_s(), step.truth, step.truth.note.empty(), key, "exploring"));
+    emit_(messages::Sample("instrument", seq, payload));
+    emit_(messages::Candidates(step.selection, settings.think_s));
+    emit_(messages::Metrics(seq, s.real, s.estimated, plateau_at));
     Progress(done, r.samples);
     PaceUntil(world.now_s(), last_tip, step.reach.result.p_KT, step.reach.start_s, step.reach.end_s());
     last_tip = step.reach.result.p_KT;
@@ -916,22 +464,10 @@ void TeachingSession::RunBody(int reaches) {
     const std::int64_t seq = body_seq_ + 1;
     json payload = BodySampleJson(reach.rest);
     if (reach.at_deadline) payload["deadline"] = DeadlineSampleJson(*reach.at_deadline);
-    std::optional<store::SnapshotRow> snapshot;
-    if (seq % limits_.snapshot_every == 0) {
-      const engine::BodyModel& body = run_->body();
-      const json state = {{"rest", EncodeModel(body.model())},
-                          {"deadline", EncodeModel(body.deadline_model())},
-                          {"deadline_residuals", ResidualsJson(body.deadline_residuals())}};
-      snapshot = store::SnapshotRow{id_, "body", seq, state.dump(), Hex16(body.Fingerprint())};
-    }
-    store_.AppendSampleWithSnapshot(store::SampleRow{id_, "body", seq, payload.dump(), NowMs()}, snapshot);
-    body_seq_ = seq;
+    journal_.AppendBody(seq, payload, run_->body());
+    body_seq_ = seq;  // committed
     Publish();
-    json shown = payload;
-    shown["type"] = "sample";
-    shown["kind"] = "body";
-    shown["seq"] = seq;
-    emit_(shown);
+    emit_(messages::Sample("body", seq, payload));
     Progress(++done, reaches);
     PaceUntil(reach.end_s, reach.rest.start, reach.rest.reached, reach.end_s - reach.rest.time_s, reach.end_s);
     return !stop_;
@@ -962,13 +498,8 @@ void TeachingSession::RunImitate(int repetitions, bool use_body_model) {
     PaceUntil(beat.event.start_s, last_touch, beat.touch_K, last_onset, beat.event.start_s);
     last_touch = beat.touch_K;
     last_onset = beat.event.start_s;
-    emit_({{"type", "event"},
-           {"index", beat.event.index},
-           {"t_s", beat.event.start_s},
-           {"note", beat.event.silent() ? json(nullptr) : json(beat.event.sound.note)},
-           {"duration_s", beat.event.sound.duration_s},
-           {"key", beat.event.key ? json(*beat.event.key) : json(nullptr)},
-           {"phase", "imitating"}});
+    emit_(messages::Event(beat.event.index, beat.event.start_s, beat.event.sound, beat.event.silent(), beat.event.key,
+                          "imitating"));
   };
   int empty_repetitions = 0;
   for (int rep = 0; rep < repetitions && !stop_; ++rep) {
@@ -987,22 +518,16 @@ void TeachingSession::RunImitate(int repetitions, bool use_body_model) {
                             {"reached", Point(a.touch_K)},
                             {"error_mm", 1000 * (a.touch_K - a.target_K).norm()},
                             {"repetition", first_repetition + rep}};
-      store_.AppendSample(store::SampleRow{id_, "trial", seq, payload.dump(), NowMs()});
+      journal_.AppendTrial(seq, payload);
       trial_seq_ = seq;
-      json shown = payload;
-      shown["type"] = "sample";
-      shown["kind"] = "trial";
-      shown["seq"] = seq;
-      emit_(shown);
+      emit_(messages::Sample("trial", seq, payload));
       Progress(++done, repetitions * n);
     }
     Publish();
   }
   if (empty_repetitions > 0) {
-    emit_({{"type", "error"},
-           {"title", "No attempts"},
-           {"detail", "in " + std::to_string(empty_repetitions) +
-                          " repetition(s) the robot never found itself on a goal it knows: explore more first"}});
+    emit_(messages::Error("No attempts", "in " + std::to_string(empty_repetitions) +
+                                             " repetition(s) the robot never found itself on a goal it knows: explore more first"));
   }
 }
 

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "app/goal_samples.h"
+#include "app/session_journal.h"
 #include "app/session_records.h"
 #include "notereach/engine/body_model.h"
 #include "notereach/lab/instrument.h"
@@ -132,7 +133,21 @@ class TeachingSession {
   bool worker_finished() const;
 
  private:
-  struct Published;  // immutable view of the models, swapped after each sample
+  // An immutable view of the models and counts, swapped after each sample: what readers see.
+  struct Published {
+    std::shared_ptr<const lab::InstrumentLearner> learner;  // null before the demonstration
+    std::shared_ptr<const engine::BodyModel> body;
+    std::int64_t instrument_samples = 0, body_samples = 0, trials = 0, demonstrations = 0;
+    std::vector<sim::Sound> demonstration;
+    std::vector<double> goal_durations_s;
+    lab::SuccessRecalibration recalibration;
+    sim::ControllerOptions controller;
+
+    // What an evaluation is computed from: it stays valid while these are unchanged.
+    std::tuple<std::int64_t, std::int64_t, std::int64_t, std::int64_t> evaluation_key() const {
+      return {instrument_samples, body_samples, trials, demonstrations};
+    }
+  };
   void EnsureWorld();  // builds world_ (slow: learns the BoF model); worker or caller thread
   void Launch(std::string kind, int total, std::function<void()> body);
   void RunDemonstrate(const std::vector<sim::Sound>& notes);
@@ -141,7 +156,7 @@ class TeachingSession {
   void RunExplore(const ExploreRequest& request);
   void RunBody(int reaches);
   void RunImitate(int repetitions, bool use_body_model);
-  // Commits one instrument sample (with a model snapshot every snapshot_every samples).
+  // Commits one instrument sample (the journal snapshots the model as it says); returns its seq.
   std::int64_t StoreInstrumentSample(const nlohmann::json& payload);
   void Publish();  // copies the live models into a new Published (mutex_)
   void Progress(int done, int total, bool finished = false);
@@ -155,6 +170,7 @@ class TeachingSession {
   store::Store& store_;
   const Emit emit_;
   const SessionLimits limits_;
+  SessionJournal journal_;
 
   // Worker-owned while a job runs (the caller thread owns them when idle, under job_mutex_).
   std::mutex job_mutex_;

@@ -81,6 +81,27 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
                             std::mt19937_64& rng, int draws, const ImitationOptions& imitation,
                             const SuccessRecalibration* recalibration = nullptr);
 
+/// One imitation attempt as the evaluation counts it (what a session journals for each trial).
+struct TrialOutcome {
+  int from = 0, to = 0;
+  bool success = false;  ///< Oracle: the next note was the goal's sound.
+  bool with_body_model = false;
+  std::int64_t repetition = 0;  ///< Attempts of one repetition of the sequence share it.
+};
+struct ObservedCounts {
+  int attempts = 0, successes = 0;
+};
+/// What was observed of the robot's imitation (oracle side).
+struct ObservedImitation {
+  /// Per pair from goal i (G^PW order): every attempt, those with and those without the body model.
+  std::vector<ObservedCounts> pairs, with_body, without_body;
+  /// Repetitions in which every pair was attempted; a success if every attempt was.
+  ObservedCounts sequences;
+};
+/// Counts `trials` of a sequence of `goals` goals; trials from a goal outside [0, goals) (of an
+/// earlier demonstration) are not counted.
+ObservedImitation Observe(const std::vector<TrialOutcome>& trials, int goals);
+
 /// "likely (0.82)" (≥ 0.7), "uncertain (0.55)" (≥ 0.4), "unlikely (0.21)" (below).
 std::string DescribeLikelihood(double p);
 

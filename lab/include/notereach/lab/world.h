@@ -2,6 +2,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <array>
 #include <functional>
 #include <memory>
 #include <stdexcept>
@@ -145,5 +146,13 @@ class SimWorld {
   int heard_count_ = 0;
   std::function<bool()> interrupt_;
 };
+
+/// The arm as the robot believes it is, for display: its joint readings and the shoulder, elbow
+/// and wrist through the nominal kinematics and its calibration, in the keyboard frame.
+struct ArmPose {
+  std::array<double, 3> joints{};
+  std::vector<Eigen::Vector2d> links_K;  ///< Shoulder, elbow, wrist.
+};
+ArmPose BelievedArmPose(SimWorld& world);
 
 }  // namespace notereach::lab

@@ -79,6 +79,34 @@ std::pair<double, double> SuccessRecalibration::Map(int goal) const {
   return maps_[static_cast<std::size_t>(goal)];
 }
 
+namespace {
+
+std::string Format(const char* format, double a, double b = 0, double c = 0) {
+  char text[96];
+  std::snprintf(text, sizeof text, format, a, b, c);
+  return text;
+}
+
+// The verdict on one pair and its reason in words (PairEstimate::text).
+std::string PairReason(const PairEstimate& e, bool found_from, bool found_to, int planned, int draws, double on_time) {
+  const std::string from = std::to_string(e.from + 1), to = std::to_string(e.to + 1);
+  if (!found_to) return "unknown: I have not found where goal " + to + " sounds yet";
+  if (!found_from) return "unknown: I have not found where goal " + from + " sounds yet, so I never start from it";
+  std::string text = DescribeLikelihood(e.success);
+  const std::string timing =
+      planned > 0 ? Format("I have %.2f s and take %.2f ± %.2f s", e.time_available_s, e.reach_time_s, e.reach_time_sd_s)
+                  : std::string("the arm is still moving when goal ") + from + " ends";
+  if (e.success >= 0.4) {
+    return text + ": goal " + to + " at " + Format("%.0f", 100 * e.target_precision) + " % estimated precision; from goal " +
+           from + " " + timing;
+  }
+  if (planned < draws / 2 || on_time < 0.5 * planned) return text + ": " + from + "→" + to + " needs a faster reach than I can make: " + timing;
+  return text + ": my reaches for " + from + "→" + to + " often end off goal " + to + " (" +
+         Format("%.0f", 100 * e.target_precision) + " % estimated precision; " + timing + ")";
+}
+
+}  // namespace
+
 SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::BodyModel& body,
                             const std::vector<double>& goal_durations_s, const sim::ControllerOptions& controller,
                             std::mt19937_64& rng, int draws, const ImitationOptions& imitation,
@@ -105,9 +133,13 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
   out.sequence_success = 1;
   for (int a = 0; a < n; ++a) {
     const int b = (a + 1) % n, prev = (a + n - 1) % n;
-    PairEstimate e{a, b, 0, ""};
+    PairEstimate e{a, b, 0, -1, -1, -1, -1, ""};
+    e.target_precision = out.estimated_precision[static_cast<std::size_t>(b)];
     double success = 0, on_time = 0;
     int planned = 0;
+    // The time the reach has and the time it takes, over the planned draws: Σ, Σ², and the
+    // time-error model's own variance (law of total variance).
+    double tau_sum = 0, take_sum = 0, take_sq = 0, take_var = 0;
     if (found[static_cast<std::size_t>(a)] && found[static_cast<std::size_t>(b)]) {
       for (int d = 0; d < draws; ++d) {
         // The reach into a, from where the robot stood on a's predecessor.
@@ -132,23 +164,31 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
                        : planner.EstimateCalibratedSuccess(start, plan.command, plan.movement_time_s, tau, b,
                                                            imitation.estimate_samples, rng);
         on_time += body.ProbabilityOnTime(start, plan.command, plan.movement_time_s, tau - plan.movement_time_s);
+        const engine::GaussianMixture dt_plan = body.TimeError(start, plan.command, plan.movement_time_s);
+        double mean = 0, second = 0;
+        for (int k = 0; k < dt_plan.size(); ++k) {
+          const double m = dt_plan.components[static_cast<std::size_t>(k)].mean(0);
+          const double v = dt_plan.components[static_cast<std::size_t>(k)].covariance(0, 0);
+          mean += dt_plan.weights[static_cast<std::size_t>(k)] * m;
+          second += dt_plan.weights[static_cast<std::size_t>(k)] * (v + m * m);
+        }
+        const double take = plan.movement_time_s + mean;
+        tau_sum += tau;
+        take_sum += take;
+        take_sq += take * take;
+        take_var += std::max(0.0, second - mean * mean);
         ++planned;
       }
       e.success = success / draws;
     }
-    e.text = DescribeLikelihood(e.success);
-    if (e.success < 0.4) {
-      const std::string pair = std::to_string(a + 1) + "→" + std::to_string(b + 1);
-      if (!found[static_cast<std::size_t>(b)]) {
-        e.text += ": I have not found where goal " + std::to_string(b + 1) + " sounds yet";
-      } else if (!found[static_cast<std::size_t>(a)]) {
-        e.text += ": I have not found where goal " + std::to_string(a + 1) + " sounds yet";
-      } else if (planned < draws / 2 || on_time < 0.5 * planned) {
-        e.text += ": " + pair + " needs a faster reach than I can make";
-      } else {
-        e.text += ": my reaches for " + pair + " often end off goal " + std::to_string(b + 1);
-      }
+    if (planned > 0) {
+      e.time_available_s = tau_sum / planned;
+      e.reach_time_s = take_sum / planned;
+      const double between = std::max(0.0, take_sq / planned - e.reach_time_s * e.reach_time_s);
+      e.reach_time_sd_s = std::sqrt(between + take_var / planned);
     }
+    e.text = PairReason(e, found[static_cast<std::size_t>(a)], found[static_cast<std::size_t>(b)], planned, draws,
+                        on_time);
     out.sequence_success *= e.success;
     out.pairs.push_back(std::move(e));
   }

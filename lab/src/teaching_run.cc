@@ -200,7 +200,7 @@ SelfEvaluation EvaluateTeaching(const TeachingRunOptions& options, const Instrum
   const int n = static_cast<int>(instrument.goals().size());
   if (instrument.model().empty()) {
     const std::string unknown = "unknown: I have not explored the keyboard yet";
-    for (int g = 0; g < n; ++g) self.pairs.push_back({g, (g + 1) % n, 0.0, unknown});
+    for (int g = 0; g < n; ++g) self.pairs.push_back({g, (g + 1) % n, 0.0, -1, -1, -1, -1, unknown});
     self.sequence_text = unknown;
     return self;
   }

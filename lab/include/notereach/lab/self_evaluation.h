@@ -48,8 +48,16 @@ class SuccessRecalibration {
 struct PairEstimate {
   int from = 0, to = 0;  ///< Goal indices (0-based).
   double success = 0;    ///< Estimated probability that the attempt from→to succeeds.
-  /// For an instructor: "likely (0.82)", "uncertain (0.55)", "unlikely (0.21): 2→3 needs a faster
-  /// reach than I can make" (goals numbered from 1).
+  /// Why, in figures (means over the evaluation's draws; −1 where the pair was not planned): the
+  /// estimated precision of goal `to`, the time the reach from `from` has, and the time it takes
+  /// (T + Δt of eqs. 9, 11: mean and standard deviation over the draws and the time-error model).
+  double target_precision = -1;
+  double time_available_s = -1;
+  double reach_time_s = -1, reach_time_sd_s = -1;
+  /// For an instructor, always with its reason (goals numbered from 1): "likely (0.82): goal 2 at
+  /// 91 % estimated precision; from goal 1 I have 0.45 s and take 0.38 ± 0.05 s"; "unlikely (0.21):
+  /// 2→3 needs a faster reach than I can make: I have 0.20 s and take 0.41 ± 0.06 s"; "unknown: I
+  /// have not found where goal 3 sounds yet".
   std::string text;
 };
 

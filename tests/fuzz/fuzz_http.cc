@@ -2,7 +2,7 @@
 // replaced, fuzz_server.h) is written as-is on a fresh loopback connection, which is then
 // half-closed; the harness reads until the server closes. That runs the whole path of a request:
 // Beast's parser under the header and body limits (net/http_session.cc), target parsing,
-// router, the application's handlers (app/lab_server.cc: sessions, demonstrations, jobs,
+// router, the application's handlers (app/*_routes.cc: sessions, demonstrations, jobs,
 // experiments, auth), the store, static files and the WebSocket upgrade check.
 //
 // Bad input is answered, not thrown: every documented refusal is an HTTP status (4xx, 5xx

@@ -1,5 +1,5 @@
 // libFuzzer harness: what a stream client sends over /api/v1/sessions/{id}/stream of a real lab
-// server (net/websocket_session.cc and the application's handler, app/lab_server.cc BuildWs).
+// server (net/websocket_session.cc and the application's handler, app/stream_hub.cc).
 //
 // The first input byte picks the mode, the rest (its substitution tokens @SID@, @TOK@, … replaced, fuzz_server.h) is split
 // at "\n--\n" into at most kMaxMessages text messages:

@@ -1,6 +1,9 @@
 #pragma once
-// The lab server: REST + WebSocket routes of docs/api.md over net::HttpServer, teaching sessions,
-// experiment jobs, auth, and the sqlite store. `notereach serve` runs one.
+// The lab server: owns the sqlite store, the teaching sessions and their tokens, the experiment
+// runner, the work pools and the stream hub, and wires them to net::HttpServer: the REST routes of
+// docs/api.md, one file per resource (service_routes.cc: health, OpenAPI, metrics, layouts;
+// session_routes.cc; experiment_routes.cc), and the WebSocket streams (stream_hub.h).
+// `notereach serve` runs one.
 
 #include <atomic>
 #include <chrono>
@@ -12,6 +15,9 @@
 #include <set>
 #include <string>
 
+#include "app/role.h"
+#include "app/route_table.h"
+#include "app/stream_hub.h"
 #include "app/teaching_session.h"
 #include "app/work_pool.h"
 #include "jobs/experiment_jobs.h"
@@ -78,29 +84,25 @@ class LabServer {
   std::vector<std::pair<std::string, std::string>> routes() const { return router_routes_; }
 
  private:
-  enum class Role { kNone, kObserver, kInstructor };
-  struct Follower {
-    std::shared_ptr<net::WsConnection> connection;
-    std::string session;
-    bool authed = false;
-    Role role = Role::kNone;
-  };
-
   net::Router BuildRouter();
+  // The routes, one function (and file) per resource.
+  void AddServiceRoutes(RouteTable& routes);
+  void AddSessionRoutes(RouteTable& routes);
+  void AddExperimentRoutes(RouteTable& routes);
   /// Throws a StoreError (→ 507/503) while the store cannot write.
   void RequireWritable();
-  /// 401 unless the admin token is sent, when the server has one.
-  void RequireAdminToRead(const net::Request& request) const;
-  net::WsHandlers BuildWs();
+  /// 401 unless the admin token is sent, when the server has one; `what` ends the message
+  /// ("to create sessions").
+  void RequireAdmin(const net::Request& request, const std::string& what) const;
   std::shared_ptr<TeachingSession> Find(const std::string& id);
   /// The session of `request.params["id"]` if the bearer token opens it with at least `need`.
   /// 401 without a valid token, 404 for another session's token or an unknown id, 403 for an
   /// observer on a mutating route.
   std::pair<std::shared_ptr<TeachingSession>, Role> Authorize(const net::Request& request, Role need);
   Role RoleFor(const std::string& session_id, const std::string& token);
-  void Broadcast(const std::string& session_id, const nlohmann::json& message);
-  TeachingSession::Emit EmitterFor(const std::string& session_id);
-  nlohmann::json Hello(const std::shared_ptr<TeachingSession>& session, Role role) const;
+  /// Makes the session of a stored row (its config and token hashes), restored from the store if
+  /// `restore`, and serves it (takes mutex_).
+  std::shared_ptr<TeachingSession> Add(const store::SessionRow& row, const SessionConfig& config, bool restore);
   void OnExperimentUpdate(const jobs::JobUpdate& update);
   /// Drops the retired sessions whose worker has ended (takes mutex_).
   void PruneRetired();
@@ -108,6 +110,7 @@ class LabServer {
 
   LabServerOptions options_;
   std::string instance_;
+  StreamHub streams_;  // before http_, whose WebSocket handlers use it
   std::unique_ptr<store::Store> store_;
   std::unique_ptr<jobs::ExperimentRunner> runner_;
   std::unique_ptr<WorkPool> pool_;           // evaluations
@@ -115,22 +118,15 @@ class LabServer {
   std::unique_ptr<net::HttpServer> http_;
   std::vector<std::pair<std::string, std::string>> router_routes_;
 
-  mutable std::mutex mutex_;  // sessions_, tokens_, followers_
+  mutable std::mutex mutex_;  // sessions_, tokens_, retired_, experiment_eta_
   std::map<std::string, std::shared_ptr<TeachingSession>> sessions_;
   std::map<std::string, std::pair<std::string, Role>> tokens_;  // token hash → (session, role)
-  std::map<std::uint64_t, Follower> followers_;
   // Deleted sessions whose worker has not ended yet (a job stops within a physics step, a
   // demonstration being heard only when heard): kept here so that no I/O thread waits for one
   // (destroying a session joins its worker); dropped once finished (PruneRetired), or by Stop().
   std::vector<std::shared_ptr<TeachingSession>> retired_;
   std::map<std::string, double> experiment_eta_;  // experiment id → eta (s)
   std::atomic<bool> stopped_{false};
-  // Closed by Stop(): sessions' messages are broadcast only while it is open.
-  struct EmitGate {
-    std::mutex mutex;
-    bool open = true;
-  };
-  std::shared_ptr<EmitGate> emit_gate_ = std::make_shared<EmitGate>();
 };
 
 }  // namespace notereach::server::app

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "codec/json_fields.h"
 #include "notereach/server/json_codec.h"
 
 namespace notereach::server::app {
@@ -26,50 +27,22 @@ json BodyObject(const Request& r, int max_depth) {
   return j;
 }
 
-void OnlyFields(const json& j, const std::set<std::string>& known) {
-  for (const auto& [key, value] : j.items()) {
-    if (!known.count(key)) throw HttpError(400, "Unknown field", "unknown field '" + key.substr(0, 40) + "'");
-  }
-}
-
-long IntField(const json& j, const std::string& key, long fallback, long lo, long hi) {
-  if (!j.contains(key)) return fallback;
-  const json& v = j[key];
-  if (v.is_number_integer() || (v.is_number_float() && std::isfinite(v.get<double>()) &&
-                                v.get<double>() == std::floor(v.get<double>()) && std::abs(v.get<double>()) < 1e15)) {
-    const double d = v.get<double>();
-    if (d >= static_cast<double>(lo) && d <= static_cast<double>(hi)) return static_cast<long>(d);
-  }
-  throw HttpError(400, "Bad field", key + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-}
-
-double NumberField(const json& j, const std::string& key, double fallback, double lo, double hi) {
-  if (!j.contains(key)) return fallback;
-  const json& v = j[key];
-  if (v.is_number() && std::isfinite(v.get<double>()) && v.get<double>() >= lo && v.get<double>() <= hi) return v.get<double>();
-  throw HttpError(400, "Bad field", key + " must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
-}
-
-bool BoolField(const json& j, const std::string& key, bool fallback) {
-  if (!j.contains(key)) return fallback;
-  if (!j[key].is_boolean()) throw HttpError(400, "Bad field", key + " must be true or false");
-  return j[key].get<bool>();
-}
-
 long QueryInt(const Request& r, const std::string& key, long fallback, long lo, long hi) {
   const auto it = r.query.find(key);
   if (it == r.query.end() || it->second.empty()) return fallback;
   try {
-    std::size_t used = 0;
-    const long v = std::stol(it->second, &used);
-    if (used == it->second.size() && v >= lo && v <= hi) return v;
-  } catch (const std::exception&) {
+    return static_cast<long>(IntegerText(key, it->second, lo, hi));
+  } catch (const FieldError& e) {
+    throw HttpError(400, "Bad query", e.what());
   }
-  throw HttpError(400, "Bad query", key + " must be an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
 }
 
 std::vector<sim::Sound> DemonstrationNotes(const json& body) {
-  OnlyFields(body, {"sequence", "notes"});
+  try {
+    JsonFields(body).OnlyKnown({"sequence", "notes"});
+  } catch (const UnknownFieldError& e) {
+    throw HttpError(400, "Unknown field", e.what());
+  }
   if (body.contains("sequence") == body.contains("notes")) {
     throw HttpError(400, "Bad demonstration", "give either \"sequence\" or \"notes\"");
   }
@@ -107,14 +80,7 @@ std::vector<sim::Sound> DemonstrationNotes(const json& body) {
 }
 
 engine::Strategy ParseStrategy(const json& j) {
-  if (j.contains("strategy") && !j["strategy"].is_string()) {
-    throw HttpError(400, "Bad field", "strategy must be \"random\", \"prior\" or \"posterior\"");
-  }
-  const std::string s = j.value("strategy", std::string("prior"));
-  if (s == "random") return engine::Strategy::kRandom;
-  if (s == "prior") return engine::Strategy::kPrior;
-  if (s == "posterior") return engine::Strategy::kPosterior;
-  throw HttpError(400, "Bad field", "strategy must be \"random\", \"prior\" or \"posterior\"");
+  return engine::ParseStrategy(JsonFields(j).Choice("strategy", "prior", {"random", "prior", "posterior"}, "strategy"));
 }
 
 }  // namespace notereach::server::app

@@ -1,11 +1,10 @@
 #pragma once
-// The lab server's request fields: a request's JSON body, its integer, number and boolean fields
-// and query parameters, a demonstration's notes and an exploration's strategy, each checked with
-// an HttpError (400/415) that names the field. The routes (lab_server.cc) read requests only
-// through these.
+// The lab server's requests: a request's JSON body, its query parameters, a demonstration's notes
+// and an exploration's strategy, each checked with an HttpError (400/415) that names the field.
+// A body's other fields are read with codec/json_fields.h, whose FieldError the routes turn into
+// 400 (route_table.h). The routes read requests only through these.
 
 #include <nlohmann/json.hpp>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -20,19 +19,12 @@ namespace notereach::server::app {
 /// max_depth, trailing garbage) or a non-object. The transport refuses a POST without the type
 /// before this.
 nlohmann::json BodyObject(const net::Request& r, int max_depth);
-/// 400 naming the first field of `j` not in `known`.
-void OnlyFields(const nlohmann::json& j, const std::set<std::string>& known);
-/// j[key] (fallback if absent): an integer (or an integral number) in [lo, hi], else 400.
-long IntField(const nlohmann::json& j, const std::string& key, long fallback, long lo, long hi);
-/// j[key] (fallback if absent): a finite number in [lo, hi], else 400.
-double NumberField(const nlohmann::json& j, const std::string& key, double fallback, double lo, double hi);
-/// j[key] (fallback if absent): true or false, else 400.
-bool BoolField(const nlohmann::json& j, const std::string& key, bool fallback);
-/// The query parameter `key` (fallback if absent or empty): an integer in [lo, hi], else 400.
+/// The query parameter `key` (fallback if absent or empty): an integer in [lo, hi], else 400
+/// "Bad query".
 long QueryInt(const net::Request& r, const std::string& key, long fallback, long lo, long hi);
 /// The notes of a demonstration request ({"sequence"} or {"notes"}), else 400 naming the note.
 std::vector<sim::Sound> DemonstrationNotes(const nlohmann::json& body);
-/// "strategy" of an explore request ("prior" if absent), else 400.
+/// "strategy" of an explore request ("prior" if absent), else FieldError.
 engine::Strategy ParseStrategy(const nlohmann::json& j);
 
 }  // namespace notereach::server::app

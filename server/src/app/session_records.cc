@@ -1,8 +1,8 @@
 #include "app/session_records.h"
 
-#include <set>
 #include <stdexcept>
 
+#include "codec/json_fields.h"
 #include "notereach/server/json_codec.h"
 
 namespace notereach::server::app {
@@ -18,10 +18,8 @@ json EncodeConfig(const SessionConfig& c) {
 
 SessionConfig DecodeConfig(const json& j) {
   if (!j.is_object()) throw std::invalid_argument("the session must be a JSON object");
-  static const std::set<std::string> known = {"layout", "timbre", "seed", "realtime"};
-  for (const auto& [key, value] : j.items()) {
-    if (!known.count(key)) throw std::invalid_argument("unknown field '" + key.substr(0, 40) + "'");
-  }
+  const JsonFields f(j);
+  f.OnlyKnown({"layout", "timbre", "seed", "realtime"});
   SessionConfig c;
   const json layout = j.value("layout", json("unimodal"));
   if (layout.is_string()) {
@@ -38,22 +36,9 @@ SessionConfig DecodeConfig(const json& j) {
   } else {
     throw std::invalid_argument("layout must be a name or a layout object");
   }
-  const json timbre = j.value("timbre", json("guitar"));
-  if (!timbre.is_string()) throw std::invalid_argument("timbre must be \"guitar\" or \"banjo\"");
-  try {
-    c.timbre = sim::ParseTimbre(timbre.get<std::string>());
-  } catch (const std::exception&) {
-    throw std::invalid_argument("timbre must be \"guitar\" or \"banjo\"");
-  }
-  const json seed = j.value("seed", json(1));
-  if (!seed.is_number_integer() || seed.get<std::int64_t>() < 0 ||
-      seed.get<std::int64_t>() > (std::int64_t{1} << 53)) {
-    throw std::invalid_argument("seed must be an integer in [0, 2^53]");
-  }
-  c.seed = seed.get<std::uint64_t>();
-  const json realtime = j.value("realtime", json(true));
-  if (!realtime.is_boolean()) throw std::invalid_argument("realtime must be true or false");
-  c.realtime = realtime.get<bool>();
+  c.timbre = sim::ParseTimbre(f.Choice("timbre", "guitar", {"guitar", "banjo"}, "timbre"));
+  c.seed = static_cast<std::uint64_t>(f.Integer("seed", 1, 0, std::int64_t{1} << 53));
+  c.realtime = f.Boolean("realtime", true);
   return c;
 }
 

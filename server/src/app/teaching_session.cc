@@ -30,10 +30,7 @@ std::string Hex16(std::uint64_t v) {
   return s;
 }
 
-std::int64_t NowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
+using store::NowMs;  // the one wall clock of stored rows
 
 using records::BodySampleFrom;
 using records::BodySampleJson;

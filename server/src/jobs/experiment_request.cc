@@ -1,14 +1,13 @@
 // ParseExperimentRequest: a POST /api/v1/experiments body → the CLI arguments of the experiment.
 #include <algorithm>
 #include <array>
-#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <map>
 #include <set>
-#include <sstream>
 #include <stdexcept>
 
+#include "codec/json_fields.h"
 #include "jobs/experiment_jobs.h"
 #include "notereach/lab/body.h"
 #include "notereach/lab/experiments.h"
@@ -62,14 +61,7 @@ const std::map<std::string, std::set<std::string>> kOwnFields = {
     {"calibration", {"body_reaches", "attempts", "candidates", "self_draws"}},
 };
 
-[[noreturn]] void Fail(const std::string& message) { throw std::invalid_argument(message); }
-
-// A JSON value as shown in a message: its dump (control characters escaped), shortened.
-std::string Shown(const json& v) {
-  std::string s = v.dump();
-  if (s.size() > kShownChars) s = s.substr(0, kShownChars) + "...";
-  return s;
-}
+[[noreturn]] void Fail(const std::string& message) { throw FieldError(message); }
 
 std::string Join(const std::vector<std::string>& items, const char* sep) {
   std::string out;
@@ -77,133 +69,21 @@ std::string Join(const std::vector<std::string>& items, const char* sep) {
   return out;
 }
 
-// Shortest text that reads back as the same double.
-std::string FormatNumber(double v) {
-  std::array<char, 64> buf{};
-  const auto [end, ec] = std::to_chars(buf.data(), buf.data() + buf.size(), v);
-  if (ec != std::errc()) Fail("cannot format number");
-  return std::string(buf.data(), end);
-}
-
-std::string Range(std::int64_t lo, std::int64_t hi) {
-  return "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
-}
-
-std::int64_t IntegerValue(const std::string& field, const json& v, std::int64_t lo,
-                          std::int64_t hi) {
-  const std::string want = field + ": must be an integer in " + Range(lo, hi) + ", got " + Shown(v);
-  if (!v.is_number()) Fail(want);
-  const double d = v.get<double>();
-  if (!std::isfinite(d) || d < static_cast<double>(lo) || d > static_cast<double>(hi)) Fail(want);
-  if (v.is_number_float()) {
-    if (d != std::floor(d)) Fail(want);
-    return static_cast<std::int64_t>(d);
+void CheckKeys(const JsonFields& f, const json& body, const std::string& name) {
+  if (name == "snapshots" && f.has("samples")) {
+    Fail("samples: does not apply to snapshots (the last of 'stages' sets the run length)");
   }
-  if (v.is_number_unsigned()) {
-    const std::uint64_t u = v.get<std::uint64_t>();
-    if (u > static_cast<std::uint64_t>(hi)) Fail(want);
-    return static_cast<std::int64_t>(u);
-  }
-  const std::int64_t i = v.get<std::int64_t>();
-  if (i < lo || i > hi) Fail(want);
-  return i;
-}
-
-// The body's fields, read by name with defaults; every read names the field in its error.
-class Fields {
- public:
-  explicit Fields(const json& body) : body_(body) {}
-
-  bool has(const std::string& key) const { return body_.contains(key); }
-
-  std::int64_t Integer(const std::string& key, std::int64_t fallback, std::int64_t lo,
-                       std::int64_t hi) const {
-    return has(key) ? IntegerValue(key, body_.at(key), lo, hi) : fallback;
-  }
-
-  // A finite number in (lo, hi] if lo_open, else [lo, hi].
-  double Number(const std::string& key, double fallback, double lo, double hi, bool lo_open) const {
-    if (!has(key)) return fallback;
-    const json& v = body_.at(key);
-    const std::string want = key + ": must be a number in " + (lo_open ? "(" : "[") +
-                             FormatNumber(lo) + ", " + FormatNumber(hi) + "], got " + Shown(v);
-    if (!v.is_number()) Fail(want);
-    const double d = v.get<double>();
-    if (!std::isfinite(d) || d > hi || d < lo || (lo_open && d == lo)) Fail(want);
-    return d;
-  }
-
-  std::string String(const std::string& key, const std::string& fallback,
-                     std::size_t max_chars) const {
-    if (!has(key)) return fallback;
-    const json& v = body_.at(key);
-    if (!v.is_string()) Fail(key + ": must be a string, got " + Shown(v));
-    const std::string s = v.get<std::string>();
-    if (s.size() > max_chars)
-      Fail(key + ": longer than " + std::to_string(max_chars) + " characters");
-    return s;
-  }
-
-  std::string Choice(const std::string& key, const std::string& fallback,
-                     const std::vector<std::string>& allowed, const char* what) const {
-    if (!has(key)) return fallback;
-    const json& v = body_.at(key);
-    if (!v.is_string() ||
-        std::find(allowed.begin(), allowed.end(), v.get<std::string>()) == allowed.end()) {
-      Fail(key + ": unknown " + what + " " + Shown(v) + " (known: " + Join(allowed, ", ") + ")");
-    }
-    return v.get<std::string>();
-  }
-
-  // A list given as a JSON array or as a comma-separated string; each item passed to `item`.
-  template <typename Item>
-  void List(const std::string& key, const char* what, const Item& item) const {
-    const json& v = body_.at(key);
-    if (v.is_array()) {
-      if (v.empty()) Fail(key + ": must list at least one " + what);
-      for (const json& e : v) item(e);
-    } else if (v.is_string()) {
-      const std::string s = v.get<std::string>();
-      std::istringstream parts(s);
-      int n = 0;
-      for (std::string part; std::getline(parts, part, ',');) {
-        if (part.empty()) Fail(key + ": empty item in " + Shown(v));
-        json e = part;
-        // Items of a numeric list arrive as text here.
-        if (!part.empty() &&
-            (std::isdigit(static_cast<unsigned char>(part[0])) || part[0] == '-')) {
-          const json parsed = json::parse(part, nullptr, false);
-          if (!parsed.is_discarded() && parsed.is_number()) e = parsed;
-        }
-        item(e);
-        ++n;
-      }
-      if (n == 0 || s.back() == ',')
-        Fail(key + ": must list at least one " + what + ", got " + Shown(v));
-    } else {
-      Fail(key + ": must be an array or a comma-separated string, got " + Shown(v));
-    }
-  }
-
- private:
-  const json& body_;
-};
-
-void CheckKeys(const json& body, const std::string& name) {
-  const std::set<std::string>& own = kOwnFields.at(name);
+  std::set<std::string> known = kCommonFields;
+  known.insert(kOwnFields.at(name).begin(), kOwnFields.at(name).end());
   for (const auto& [key, value] : body.items()) {
-    (void)value;
-    if (name == "snapshots" && key == "samples") {
-      Fail("samples: does not apply to snapshots (the last of 'stages' sets the run length)");
-    }
-    if (kCommonFields.count(key) || own.count(key)) continue;
+    if (known.count(key)) continue;
     for (const auto& [other, fields] : kOwnFields) {
       if (fields.count(key))
         Fail(key + ": does not apply to experiment " + name + " (it is an option of " + other +
              ")");
     }
-    Fail("unknown field " + Shown(json(key)));
   }
+  f.OnlyKnown(known);
 }
 
 }  // namespace
@@ -221,10 +101,10 @@ ExperimentSpec ParseExperimentRequest(const json& body) {
   if (!body.is_object()) Fail("body: must be a JSON object, got " + Shown(body));
   if (!body.contains("name"))
     Fail("name: missing (one of " + Join({kExperiments.begin(), kExperiments.end()}, ", ") + ")");
-  const Fields f(body);
+  const JsonFields f(body);
   const std::string name =
       f.Choice("name", "", {kExperiments.begin(), kExperiments.end()}, "experiment");
-  CheckKeys(body, name);
+  CheckKeys(f, body, name);
 
   ExperimentSpec spec;
   spec.name = name;
@@ -299,14 +179,14 @@ ExperimentSpec ParseExperimentRequest(const json& body) {
   if (name == "strategies") {
     std::vector<std::string> chosen;
     if (f.has("strategies")) {
-      f.List("strategies", "strategy", [&](const json& e) {
+      for (const json& e : f.List("strategies", "strategy")) {
         if (!e.is_string() || std::find(strategy_names.begin(), strategy_names.end(),
                                         e.get<std::string>()) == strategy_names.end()) {
           Fail("strategies: unknown strategy " + Shown(e) + " (known: random, prior, posterior)");
         }
         const std::string s = e.get<std::string>();
         if (std::find(chosen.begin(), chosen.end(), s) == chosen.end()) chosen.push_back(s);
-      });
+      }
     } else {
       chosen = strategy_names;
     }
@@ -324,12 +204,12 @@ ExperimentSpec ParseExperimentRequest(const json& body) {
     std::vector<int> stages(kDefaultStages.begin(), kDefaultStages.end());
     if (f.has("stages")) {
       stages.clear();
-      f.List("stages", "sample count", [&](const json& e) {
+      for (const json& e : f.List("stages", "sample count")) {
         if (static_cast<int>(stages.size()) >= kMaxStages) {
           Fail("stages: at most " + std::to_string(kMaxStages) + " sample counts");
         }
         stages.push_back(static_cast<int>(IntegerValue("stages", e, 1, kMaxSamples)));
-      });
+      }
     }
     std::sort(stages.begin(), stages.end());
     stages.erase(std::unique(stages.begin(), stages.end()), stages.end());

@@ -10,8 +10,8 @@
 #include "notereach/engine/reference.h"
 #include "notereach/engine/synthetic.h"
 #include "notereach/lab/bag_of_features.h"
-#include "notereach/sim/arm_world.h"
 #include "notereach/sim/audio_features.h"
+#include "notereach/sim/reach_world.h"
 #include "notereach/sim/synth.h"
 
 namespace notereach::server {

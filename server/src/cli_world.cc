@@ -6,8 +6,8 @@
 #include "notereach/engine/statistics.h"
 #include "notereach/lab/bag_of_features.h"
 #include "notereach/server/json_codec.h"
-#include "notereach/sim/arm_world.h"
 #include "notereach/sim/audio_features.h"
+#include "notereach/sim/reach_world.h"
 #include "notereach/sim/synth.h"
 #include "notereach/sim/wav.h"
 

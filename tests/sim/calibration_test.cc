@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "notereach/sim/arm_world.h"
+#include "notereach/sim/reach_world.h"
 
 namespace notereach::sim {
 namespace {

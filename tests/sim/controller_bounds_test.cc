@@ -11,8 +11,8 @@
 #include <stdexcept>
 #include <string>
 
-#include "notereach/sim/arm_world.h"
 #include "notereach/sim/keyboard.h"
+#include "notereach/sim/reach_world.h"
 
 namespace notereach::sim {
 namespace {

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include "notereach/sim/arm_world.h"
 #include "notereach/sim/calibration.h"
+#include "notereach/sim/reach_world.h"
 
 namespace notereach::sim {
 namespace {

@@ -9,7 +9,7 @@
 
 #include "app/session_records.h"
 #include "app/work_pool.h"
-#include "notereach/engine/progress.h"
+#include "notereach/engine/plateau_detector.h"
 #include "notereach/lab/body.h"
 #include "notereach/lab/experiments.h"
 #include "notereach/lab/imitation.h"

@@ -8,7 +8,7 @@
 
 #include "notereach/engine/active_learning.h"
 #include "notereach/engine/incremental_gmm.h"
-#include "notereach/engine/progress.h"
+#include "notereach/engine/plateau_detector.h"
 #include "notereach/lab/world.h"
 
 namespace notereach::lab {

@@ -5,7 +5,7 @@
 #include <optional>
 #include <vector>
 
-#include "notereach/engine/progress.h"
+#include "notereach/engine/plateau_detector.h"
 #include "notereach/lab/experiments.h"
 
 /// The paper's learning-curve experiments: snapshots of p(X|S=g) during exploration (Figs. 7, 8)

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "notereach/lab/bag_of_features.h"
-#include "notereach/sim/arm_world.h"
+#include "notereach/sim/reach_world.h"
 #include "notereach/sim/audio_features.h"
 #include "notereach/sim/event_clock.h"
 #include "notereach/sim/synth.h"

@@ -1,4 +1,4 @@
-#include "notereach/sim/arm_world.h"
+#include "notereach/sim/reach_world.h"
 
 #include <utility>
 

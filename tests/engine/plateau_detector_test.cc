@@ -1,4 +1,4 @@
-#include "notereach/engine/progress.h"
+#include "notereach/engine/plateau_detector.h"
 
 #include <gtest/gtest.h>
 

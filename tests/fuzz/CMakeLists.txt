@@ -25,7 +25,7 @@ target_include_directories(fuzz_wav PRIVATE ${PROJECT_SOURCE_DIR}/sim/include)
 # json_codec.cc needs, from engine and sim, only the Gaussians, the incremental model and the
 # keyboard layouts.
 add_library(fuzz_codec STATIC
-  ${PROJECT_SOURCE_DIR}/server/src/json_codec.cc
+  ${PROJECT_SOURCE_DIR}/server/src/codec/json_codec.cc
   ${PROJECT_SOURCE_DIR}/engine/src/gaussian_mixture.cc
   ${PROJECT_SOURCE_DIR}/engine/src/incremental_gmm.cc
   ${PROJECT_SOURCE_DIR}/engine/src/special_functions.cc

@@ -1,11 +1,10 @@
 #include "app/session_journal.h"
 
-#include <chrono>
 #include <stdexcept>
 #include <utility>
 
 #include "app/session_records.h"
-#include "notereach/engine/progress.h"
+#include "notereach/engine/plateau_detector.h"
 #include "notereach/server/json_codec.h"
 
 namespace notereach::server::app {
@@ -13,10 +12,7 @@ namespace {
 
 using json = nlohmann::json;
 
-std::int64_t NowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
+using store::NowMs;  // the one wall clock of stored rows
 
 // Visits every stored sample of `kind` with seq > after, in order.
 template <typename F>

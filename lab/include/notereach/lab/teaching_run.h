@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "notereach/engine/body_model.h"
-#include "notereach/engine/progress.h"
+#include "notereach/engine/plateau_detector.h"
 #include "notereach/lab/body.h"
 #include "notereach/lab/imitation.h"
 #include "notereach/lab/instrument.h"

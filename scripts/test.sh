@@ -31,9 +31,11 @@ for preset in "${presets[@]}"; do
       # ImitationShort (a minute in the dev build, ten here); LabCrash (kill -9 cycles: a killed
       # child reports nothing; restoring is LabServerTest.Restart*); HealthStaysFast (8 real-time
       # clients on the paths of FullTeachingFlow and the evaluation and draw tests); determinism
-      # over thread counts (the same runs twice); SoundSeparation on two more data sets.
+      # over thread counts (the same runs twice); SoundSeparation on two more data sets;
+      # TeachingParity (a session and an experiment through the same TeachingRun steps, which
+      # TeachingRun.* and FullTeachingFlow run here).
       ctest --preset asan-ubsan --output-on-failure \
-        -E 'LabLoad|ImitationShort|LabCrash|HealthStaysFast|IndependentOfThreadCount|DeterministicWhateverTheThreadCount|SoundSeparation.BothTimbresMixed|SoundSeparation.MultimodalHalves'
+        -E 'LabLoad|ImitationShort|LabCrash|HealthStaysFast|IndependentOfThreadCount|DeterministicWhateverTheThreadCount|SoundSeparation.BothTimbresMixed|SoundSeparation.MultimodalHalves|TeachingParity'
       # The load tests alone (nothing else competing for the cores), shorter: 5 s of wrk, 15 s of
       # 100 followers of a real-time session.
       NOTEREACH_LOAD_WRK_S=5 NOTEREACH_LOAD_WS_S=15 ctest --preset asan-ubsan --output-on-failure -j 1 -R 'LabLoad' ;;

@@ -17,11 +17,17 @@ namespace {
 
 [[noreturn]] void Fail(const std::string& what) { throw std::invalid_argument(what); }
 
+constexpr double kMinScale = 1e-100, kMaxScale = 1e100;
+
 void ValidateOptions(const IncrementalGmmOptions& o) {
   const auto d = o.initial_scale.size();
   if (d == 0) Fail("IncrementalGmm: initial_scale is empty (it fixes the dimension)");
-  if (!o.initial_scale.allFinite() || !(o.initial_scale.array() > 0).all()) {
-    Fail("IncrementalGmm: initial_scale must be positive and finite in every dimension");
+  // Scales are squared (variances), inverted (whitening) and scaled by 1e-3 (the default floor):
+  // outside [kMinScale, kMaxScale] these under- or overflow and a covariance stops being positive
+  // definite (fuzz_model: an initial scale of 2e-320 made the floor 0 and its inverse infinite).
+  if (!o.initial_scale.allFinite() || !(o.initial_scale.array() >= kMinScale).all() ||
+      !(o.initial_scale.array() <= kMaxScale).all()) {
+    Fail("IncrementalGmm: initial_scale must lie in [1e-100, 1e100] in every dimension");
   }
   if (o.min_scale.size() != 0) {
     if (o.min_scale.size() != d) {
@@ -29,8 +35,9 @@ void ValidateOptions(const IncrementalGmmOptions& o) {
       msg << "IncrementalGmm: min_scale has " << o.min_scale.size() << " entries, expected " << d;
       Fail(msg.str());
     }
-    if (!o.min_scale.allFinite() || !(o.min_scale.array() > 0).all()) {
-      Fail("IncrementalGmm: min_scale must be positive and finite");
+    if (!o.min_scale.allFinite() || !(o.min_scale.array() >= kMinScale).all() ||
+        !(o.min_scale.array() <= kMaxScale).all()) {
+      Fail("IncrementalGmm: min_scale must lie in [1e-100, 1e100]");
     }
   }
   if (!(o.novelty_quantile > 0 && o.novelty_quantile < 1)) {

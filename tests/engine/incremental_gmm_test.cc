@@ -230,5 +230,30 @@ TEST(IncrementalGmm, RejectsBadSamplesAndOptionsWithoutChange) {
   EXPECT_THROW(IncrementalGmm{bad}, std::invalid_argument);
 }
 
+// fuzz_model (1-hour run, stop 20): a decoded model with an initial scale of 2e-320 (denormal)
+// had a default floor of 2e-323, whose square is 0 and inverse infinite; its first refactor then
+// aborted in the eigen-solver. Scales outside [1e-100, 1e100] are refused up front; at the bounds
+// a model learns and refactors.
+TEST(IncrementalGmm, RefusesScalesThatUnderOrOverflowAndWorksAtTheBounds) {
+  for (double scale : {2.01e-320, 1e-101, 1e101}) {
+    IncrementalGmmOptions o = Options(2, 1.0);
+    o.initial_scale[1] = scale;
+    EXPECT_THROW(IncrementalGmm{o}, std::invalid_argument) << scale;
+    o = Options(2, 1.0);
+    o.min_scale = Vector::Constant(2, scale);
+    EXPECT_THROW(IncrementalGmm{o}, std::invalid_argument) << scale;
+  }
+  for (double scale : {1e-100, 1e100}) {
+    IncrementalGmmOptions o = Options(2, 1.0);
+    o.initial_scale = Vector::Constant(2, scale);
+    IncrementalGmm model(o);
+    model.Update(Vector::Zero(2));
+    model.Update(Vector::Constant(2, scale));
+    model.Update(Vector::Constant(2, 1e3 * scale));
+    model.Refactor();
+    for (const auto& c : model.components()) EXPECT_TRUE(std::isfinite(c.gaussian.log_det_covariance)) << scale;
+  }
+}
+
 }  // namespace
 }  // namespace notereach::engine

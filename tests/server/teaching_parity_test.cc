@@ -123,7 +123,9 @@ TEST(TeachingParity, ANewDemonstrationRefreshesTheEvaluation) {
     EXPECT_EQ(current_pairs(), 4u);
     ASSERT_EQ(Demonstrate(c, id, token, "G:1 A:0.5 B:2").status, 200);
     const HttpResult stale = c.Request("GET", base + "/evaluation", "", Auth(token, false));
-    if (stale.status == 200) EXPECT_EQ(Body(stale)["pairs"].size() == 4u, Body(stale)["current"] == false);
+    if (stale.status == 200) {
+      EXPECT_EQ(Body(stale)["pairs"].size() == 4u, Body(stale)["current"] == false);
+    }
     EXPECT_EQ(current_pairs(), 3u);
   }
   std::filesystem::remove_all(dir);

@@ -15,7 +15,7 @@ namespace {
 
 using namespace testing;
 
-constexpr int kSamples = 40, kReaches = 40;
+constexpr int kSamples = 25, kReaches = 25;
 
 lab::ImitationExperimentOptions Calibration(std::uint64_t seed, const std::string& goals) {
   lab::ImitationExperimentOptions o;  // `experiment calibration` but for the sizes

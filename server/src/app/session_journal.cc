@@ -87,10 +87,7 @@ std::optional<json> SessionJournal::StoredEvaluation(std::int64_t instrument_sam
 
 std::vector<lab::TrialOutcome> SessionJournal::Trials() {
   std::vector<lab::TrialOutcome> out;
-  ForEachSample(store_, id_, "trial", 0, [&](std::int64_t, const json& t) {
-    out.push_back({t.at("from").get<int>(), t.at("to").get<int>(), t.at("success").get<bool>(),
-                   t.value("use_body_model", false), t.value("repetition", std::int64_t{0})});
-  });
+  ForEachSample(store_, id_, "trial", 0, [&](std::int64_t, const json& t) { out.push_back(records::TrialOutcomeFrom(t)); });
   return out;
 }
 
@@ -119,16 +116,14 @@ JournalState SessionJournal::Restore(lab::TeachingRun& run) {
   engine::PlateauDetector plateau;
   std::vector<lab::SuccessForecast> forecasts;
   ForEachSample(store_, id_, "instrument", 0, [&](std::int64_t seq, const json& p) {
-    if (s.demonstrated && seq > after) {
-      run.AddInstrumentSample(records::ToPoint(json::array({p.at("x"), p.at("y")})), records::ToVec(p.at("sound")));
+    const records::InstrumentRecord r = records::InstrumentRecordFrom(p);
+    if (s.demonstrated && seq > after) run.AddInstrumentSample(r.x_K, r.sound);
+    if (r.explored) {
+      s.curve.push_back({{"sample", seq}, {"real", r.real_mean}, {"estimated", r.estimated_mean}});
+      if (plateau.Add(r.estimated_mean) && !s.plateau_at) s.plateau_at = static_cast<int>(seq);
+      if (s.demonstrated) run.RestoreEstimatedPrecision(r.estimated_mean);
     }
-    if (p.contains("real_mean")) {
-      const double estimated = p["estimated_mean"].get<double>();
-      s.curve.push_back({{"sample", seq}, {"real", p["real_mean"]}, {"estimated", estimated}});
-      if (plateau.Add(estimated) && !s.plateau_at) s.plateau_at = static_cast<int>(seq);
-      if (s.demonstrated) run.RestoreEstimatedPrecision(estimated);
-    }
-    if (p.contains("forecast")) forecasts.push_back(records::ForecastFrom(p["forecast"]));
+    if (r.forecast) forecasts.push_back(*r.forecast);
     s.instrument_samples = seq;
   });
   if (s.demonstrated) run.RestoreForecasts(std::move(forecasts));

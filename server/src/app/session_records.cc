@@ -102,6 +102,66 @@ json DeadlineSampleJson(const engine::DeadlineSample& s) {
           {"error_mm", 1000 * s.position_error().norm()}};
 }
 
+json InstrumentRecordJson(const InstrumentRecord& r) {
+  json j = {{"x", r.x_K.x()}, {"y", r.x_K.y()}, {"sound", Vec(r.sound)}};
+  if (r.explored) {
+    j["heard"] = r.heard.note.empty() ? json(nullptr) : json(r.heard.note);
+    j["heard_duration_s"] = r.heard.duration_s;
+  }
+  j["key"] = r.key ? json(*r.key) : json(nullptr);
+  j["t_s"] = r.t_s;
+  if (r.explored) {
+    j["scored"] = r.scored;
+    j["real"] = r.real;
+    j["estimated"] = r.estimated;
+    j["real_mean"] = r.real_mean;
+    j["estimated_mean"] = r.estimated_mean;
+  } else {
+    j["source"] = "practice";
+    if (r.forecast) j["forecast"] = ForecastJson(*r.forecast);
+  }
+  return j;
+}
+
+InstrumentRecord InstrumentRecordFrom(const json& j) {
+  InstrumentRecord r;
+  r.x_K = {j.at("x").get<double>(), j.at("y").get<double>()};
+  r.sound = ToVec(j.at("sound"));
+  if (const auto k = j.find("key"); k != j.end() && k->is_number_integer()) r.key = k->get<int>();
+  r.t_s = j.value("t_s", 0.0);
+  r.explored = j.contains("real_mean");  // stored before practice learnt samples: all explored
+  if (r.explored) {
+    const json heard = j.value("heard", json(nullptr));
+    r.heard = {heard.is_string() ? heard.get<std::string>() : std::string(), j.value("heard_duration_s", 0.0)};
+    r.scored = j.value("scored", 0);
+    r.real = j.value("real", std::vector<double>{});
+    r.estimated = j.value("estimated", std::vector<double>{});
+    r.real_mean = j.at("real_mean").get<double>();
+    r.estimated_mean = j.at("estimated_mean").get<double>();
+  }
+  if (const auto f = j.find("forecast"); f != j.end()) r.forecast = ForecastFrom(*f);
+  return r;
+}
+
+json TrialJson(const lab::PairAttempt& a, bool use_body_model, std::int64_t repetition) {
+  return {{"from", a.from},
+          {"to", a.to},
+          {"estimated", a.estimated},
+          {"success", a.success},
+          {"use_body_model", use_body_model},
+          {"movement_time_s", a.movement_time_s},
+          {"time_available_s", a.time_available_s},
+          {"target", Point(a.target_K)},
+          {"reached", Point(a.touch_K)},
+          {"error_mm", 1000 * (a.touch_K - a.target_K).norm()},
+          {"repetition", repetition}};
+}
+
+lab::TrialOutcome TrialOutcomeFrom(const json& t) {
+  return {t.at("from").get<int>(), t.at("to").get<int>(), t.at("success").get<bool>(), t.value("use_body_model", false),
+          t.value("repetition", std::int64_t{0})};
+}
+
 json ForecastJson(const lab::SuccessForecast& f) {
   return {{"goal", f.goal}, {"estimated", f.estimated}, {"heard_goal", f.heard_goal}};
 }

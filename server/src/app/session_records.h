@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "notereach/engine/body_model.h"
+#include "notereach/lab/imitation.h"
 #include "notereach/lab/self_evaluation.h"
 #include "notereach/sim/keyboard.h"
 #include "notereach/sim/synth.h"
@@ -52,6 +53,32 @@ nlohmann::json BodySampleJson(const engine::BodySample& s);
 engine::BodySample BodySampleFrom(const nlohmann::json& j);
 nlohmann::json DeadlineSampleJson(const engine::DeadlineSample& s);
 engine::DeadlineSample DeadlineSampleFrom(const nlohmann::json& j);
+/// A stored instrument sample (kind "instrument"): what the journal replays (x, S, the forecast
+/// practice resolved with it, the precisions measured after it) and what the stream shows with it
+/// (oracle side, for display: what sounded, the key). The one definition of its JSON.
+struct InstrumentRecord {
+  Eigen::Vector2d x_K = Eigen::Vector2d::Zero();
+  Eigen::VectorXd sound;
+  std::optional<int> key;  ///< Oracle: the key under x.
+  double t_s = 0;          ///< Clock time it was learnt.
+  /// Exploration: what sounded (oracle; empty note: silence), the candidates scored, the real and
+  /// estimated precision per goal after it and their means.
+  bool explored = true;
+  sim::Sound heard;
+  int scored = 0;
+  std::vector<double> real, estimated;
+  double real_mean = 0, estimated_mean = 0;
+  /// Practice ("source": "practice"): the forecast this note resolved, if any.
+  std::optional<lab::SuccessForecast> forecast;
+};
+nlohmann::json InstrumentRecordJson(const InstrumentRecord& r);
+/// Throws nlohmann's exceptions on a payload without x, y or sound.
+InstrumentRecord InstrumentRecordFrom(const nlohmann::json& j);
+
+/// A stored imitation attempt (kind "trial").
+nlohmann::json TrialJson(const lab::PairAttempt& a, bool use_body_model, std::int64_t repetition);
+lab::TrialOutcome TrialOutcomeFrom(const nlohmann::json& j);
+
 /// A forecast practice made and what it heard: {"goal", "estimated", "heard_goal"}.
 nlohmann::json ForecastJson(const lab::SuccessForecast& f);
 lab::SuccessForecast ForecastFrom(const nlohmann::json& j);

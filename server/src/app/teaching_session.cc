@@ -22,8 +22,6 @@ using Clock = std::chrono::steady_clock;
 
 using records::BodySampleJson;
 using records::DeadlineSampleJson;
-using records::Point;
-using records::Vec;
 
 // A session's teaching run: the experiments' defaults (lab::TeachingRunOptions, those of
 // `experiment calibration`), run `config.run` of its seed, the precision measured after every
@@ -423,18 +421,18 @@ void TeachingSession::RunExplore(const ExploreRequest& r) {
     ++done;
     const lab::ExplorationStep& step = s.step;
     const auto key = world.oracle().KeyAt(step.x_K);
-    json payload = {{"x", step.x_K.x()},
-                    {"y", step.x_K.y()},
-                    {"sound", Vec(step.sound)},
-                    {"heard", step.truth.note.empty() ? json(nullptr) : json(step.truth.note)},
-                    {"heard_duration_s", step.truth.duration_s},
-                    {"key", key ? json(*key) : json(nullptr)},
-                    {"t_s", world.now_s()},
-                    {"scored", step.selection.candidates_scored},
-                    {"real", s.real},
-                    {"estimated", s.estimated},
-                    {"real_mean", s.real_mean},
-                    {"estimated_mean", s.estimated_mean}};
+    records::InstrumentRecord record;
+    record.x_K = step.x_K;
+    record.sound = step.sound;
+    record.key = key;
+    record.t_s = world.now_s();
+    record.heard = step.truth;
+    record.scored = step.selection.candidates_scored;
+    record.real = s.real;
+    record.estimated = s.estimated;
+    record.real_mean = s.real_mean;
+    record.estimated_mean = s.estimated_mean;
+    const json payload = records::InstrumentRecordJson(record);
     const std::int64_t seq = StoreInstrumentSample(payload);
     std::optional<int> plateau_at;
     {
@@ -476,11 +474,14 @@ void TeachingSession::RunBody(int reaches) {
   // instrument samples, with the forecast the note resolved.
   const auto heard = [&](const lab::PracticeHeard& h) {
     if (!h.learnt) return;  // a forecast without its sample: practice ended before it was heard
-    const auto key = world.oracle().KeyAt(h.x_K);
-    json payload = {{"x", h.x_K.x()},   {"y", h.x_K.y()},           {"sound", Vec(h.sound)},
-                    {"key", key ? json(*key) : json(nullptr)}, {"t_s", world.now_s()}, {"source", "practice"}};
-    if (h.forecast) payload["forecast"] = records::ForecastJson(*h.forecast);
-    StoreInstrumentSample(payload);
+    records::InstrumentRecord record;
+    record.explored = false;
+    record.x_K = h.x_K;
+    record.sound = h.sound;
+    record.key = world.oracle().KeyAt(h.x_K);
+    record.t_s = world.now_s();
+    record.forecast = h.forecast;
+    StoreInstrumentSample(records::InstrumentRecordJson(record));
   };
   run_->Practise(reaches, learnt, heard);
 }
@@ -507,17 +508,7 @@ void TeachingSession::RunImitate(int repetitions, bool use_body_model) {
     empty_repetitions += attempts.empty();
     for (const lab::PairAttempt& a : attempts) {
       const std::int64_t seq = trial_seq_ + 1;
-      const json payload = {{"from", a.from},
-                            {"to", a.to},
-                            {"estimated", a.estimated},
-                            {"success", a.success},
-                            {"use_body_model", with_body},
-                            {"movement_time_s", a.movement_time_s},
-                            {"time_available_s", a.time_available_s},
-                            {"target", Point(a.target_K)},
-                            {"reached", Point(a.touch_K)},
-                            {"error_mm", 1000 * (a.touch_K - a.target_K).norm()},
-                            {"repetition", first_repetition + rep}};
+      const json payload = records::TrialJson(a, with_body, first_repetition + rep);
       journal_.AppendTrial(seq, payload);
       trial_seq_ = seq;
       emit_(messages::Sample("trial", seq, payload));

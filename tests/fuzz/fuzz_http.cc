@@ -43,9 +43,10 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  MaybePrintStats();
   const std::string input = Substitute(std::string_view(reinterpret_cast<const char*>(data), size));
   const int fd = Connect();
-  if (fd < 0) Fail("cannot connect (server gone?)", input, "");
+  if (fd < 0) Fail(("cannot connect (server gone?): " + Diagnose()).c_str(), input, "");
   SendAll(fd, input);  // the server may close early (a 4xx before the whole body): not an error
   ::shutdown(fd, SHUT_WR);
   bool timed_out = false;

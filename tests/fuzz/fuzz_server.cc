@@ -10,10 +10,13 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 
 #include "app/lab_server.h"
@@ -54,6 +57,9 @@ std::string Request(std::string_view method, std::string_view target, std::strin
 // The lab's port, set as soon as it listens (the fixture's own set-up requests connect before the
 // fixture is complete, so they cannot go through Lab()).
 std::uint16_t g_port = 0;
+// Connect()'s failures, for Diagnose().
+int g_last_connect_errno = 0;
+std::uint64_t g_connect_failures = 0;
 
 struct Fixture {
   fs::path dir;
@@ -186,10 +192,81 @@ int Connect() {
   addr.sin_port = htons(g_port != 0 ? g_port : Lab().port);
   addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
+    const int connect_errno = errno;
+    g_last_connect_errno = connect_errno;
+    ++g_connect_failures;
     ::close(fd);
+    errno = connect_errno;
     return -1;
   }
   return fd;
+}
+
+std::string Diagnose() {
+  std::ostringstream out;
+  out << "connect failures " << g_connect_failures << ", last errno " << g_last_connect_errno << " ("
+      << (g_last_connect_errno != 0 ? std::strerror(g_last_connect_errno) : "none") << ")";
+  std::error_code ec;
+  std::size_t fds = 0;
+  for (auto it = fs::directory_iterator("/proc/self/fd", ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    ++fds;
+  }
+  out << "; open fds " << fds;
+  // /proc/net/tcp: "sl local rem st ...", addresses as HEX_IP:HEX_PORT, st in hex (tcp_states.h).
+  static const char* const kStates[] = {"?",         "ESTABLISHED", "SYN_SENT", "SYN_RECV", "FIN_WAIT1", "FIN_WAIT2",
+                                        "TIME_WAIT", "CLOSE",       "CLOSE_WAIT", "LAST_ACK", "LISTEN",  "CLOSING",
+                                        "NEW_SYN_RECV"};
+  const std::uint16_t port = g_port;
+  std::map<std::string, int> server_side, client_side;
+  std::ifstream tcp("/proc/net/tcp");
+  std::string line;
+  std::getline(tcp, line);  // header
+  while (std::getline(tcp, line)) {
+    std::istringstream fields(line);
+    std::string sl, local, remote, state;
+    fields >> sl >> local >> remote >> state;
+    const auto port_of = [](const std::string& address) {
+      const auto colon = address.find(':');
+      return colon == std::string::npos ? 0UL : std::strtoul(address.c_str() + colon + 1, nullptr, 16);
+    };
+    const unsigned long st = std::strtoul(state.c_str(), nullptr, 16);
+    const std::string name = st < std::size(kStates) ? kStates[st] : state;
+    if (port_of(local) == port) ++server_side[name];
+    if (port_of(remote) == port) ++client_side[name];
+  }
+  const auto print = [&](const char* what, const std::map<std::string, int>& counts) {
+    out << "; " << what << " sockets:";
+    if (counts.empty()) out << " none";
+    for (const auto& [name, n] : counts) out << " " << name << "=" << n;
+  };
+  print("server-side", server_side);
+  print("client-side", client_side);
+  // The server's own view; a raw connect so that a refused connection cannot abort here.
+  const int fd = Connect();
+  if (fd < 0) {
+    out << "; metrics: cannot connect (" << std::strerror(errno) << ")";
+    return out.str();
+  }
+  SendAll(fd, "GET /api/v1/metrics HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  ::shutdown(fd, SHUT_WR);
+  bool timed_out = false;
+  const std::string reply = ReadToEnd(fd, &timed_out);
+  ::close(fd);
+  try {
+    const json m = json::parse(Body(reply));
+    out << "; server connections " << m.at("connections").dump() << ", websockets " << m.at("websockets").dump();
+  } catch (const std::exception&) {
+    out << "; metrics: no answer (" << (timed_out ? "timed out" : reply.empty() ? "closed" : reply.substr(0, 80))
+        << ")";
+  }
+  return out.str();
+}
+
+void MaybePrintStats() {
+  constexpr std::uint64_t kStatsEvery = 10'000;
+  static std::uint64_t calls = 0;
+  if (++calls % kStatsEvery == 0) std::fprintf(stderr, "fuzz_server: after %llu inputs: %s\n",
+                                                static_cast<unsigned long long>(calls), Diagnose().c_str());
 }
 
 bool SendAll(int fd, std::string_view bytes) {
@@ -226,7 +303,7 @@ void CheckNoSecret(std::string_view replies) {
 
 std::string Exchange(std::string_view raw_request) {
   const int fd = Connect();
-  if (fd < 0) Die("cannot connect to the lab server");
+  if (fd < 0) Die("cannot connect to the lab server: " + Diagnose());
   SendAll(fd, raw_request);
   ::shutdown(fd, SHUT_WR);
   bool timed_out = false;

@@ -38,8 +38,15 @@ std::string Substitute(std::string_view text);
 /// it: jobs and stored samples accumulate).
 void Tidy(std::string_view input, std::string_view replies);
 
-/// A connected TCP socket to the lab, with kReplyTimeoutS send/receive timeouts; -1 on failure.
+/// A connected TCP socket to the lab, with kReplyTimeoutS send/receive timeouts; -1 on failure
+/// (errno is then connect()'s).
 int Connect();
+/// For a failure report: the last connect() errno, this process's open descriptors, the
+/// loopback TCP sockets of the lab's port by state (server side and client side, from
+/// /proc/net/tcp) and the server's connection gauges (GET /api/v1/metrics, if it answers).
+std::string Diagnose();
+/// Every kStatsEvery calls, prints one Diagnose() line to stderr (trends in a long run's log).
+void MaybePrintStats();
 /// Writes all of `bytes` (MSG_NOSIGNAL); false if the server closed or reset the connection.
 bool SendAll(int fd, std::string_view bytes);
 /// Reads until EOF, a reset, or the timeout. *timed_out says whether the timeout ended it.

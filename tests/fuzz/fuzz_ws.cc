@@ -25,6 +25,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -93,7 +94,8 @@ class Reader {
     }
   }
 
-  /// The bytes after the HTTP upgrade response; false if the server refused (or said nothing).
+  /// The bytes after the HTTP upgrade response; false if the server refused (or said nothing:
+  /// errno is then 0 for a close, else recv()'s).
   bool ReadUpgrade(std::string* response) {
     for (;;) {
       const auto end = buffer_.find("\r\n\r\n");
@@ -105,6 +107,7 @@ class Reader {
       char chunk[4096];
       const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
       if (n <= 0) {
+        if (n == 0) errno = 0;
         *response = buffer_;
         return false;
       }
@@ -157,7 +160,7 @@ std::unique_ptr<Connection> Open(bool with_token) {
   const FuzzLab& lab = Lab();
   auto c = std::make_unique<Connection>();
   c->fd = Connect();
-  if (c->fd < 0) Fail("cannot connect (server gone?)", "");
+  if (c->fd < 0) Fail("cannot connect (server gone?): " + Diagnose(), "");
   c->reader = std::make_unique<Reader>(c->fd);
   std::string target = "/api/v1/sessions/" + lab.session_id + "/stream";
   if (with_token) target += "?token=" + lab.token;
@@ -166,8 +169,16 @@ std::unique_ptr<Connection> Open(bool with_token) {
                               "\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n"
                               "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nSec-WebSocket-Version: 13\r\n\r\n";
   std::string response;
-  if (!SendAll(c->fd, upgrade) || !c->reader->ReadUpgrade(&response)) {
-    Fail("WebSocket upgrade refused:\n" + response, "");
+  if (!SendAll(c->fd, upgrade)) Fail("cannot send the WebSocket upgrade: " + std::string(std::strerror(errno)), "");
+  if (!c->reader->ReadUpgrade(&response)) {
+    const int read_errno = errno;
+    const char* how = !response.empty()                                  ? "answered"
+                      : read_errno == EAGAIN || read_errno == EWOULDBLOCK ? "timed out"
+                      : read_errno == 0                                   ? "closed"
+                                                                          : "recv failed";
+    Fail("WebSocket upgrade refused (" + std::string(how) + ", errno " + std::to_string(read_errno) + " " +
+             std::strerror(read_errno) + "): " + Diagnose() + "\n" + response,
+         "");
   }
   return c;
 }
@@ -212,6 +223,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
+  MaybePrintStats();
   const int mode = data[0] % 3;
   const std::string input = Substitute(std::string_view(reinterpret_cast<const char*>(data) + 1, size - 1));
   if (mode == 2) {

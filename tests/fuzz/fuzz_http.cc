@@ -54,7 +54,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   ::close(fd);
   if (timed_out) Fail("no reply and no close within the timeout", input, reply);
   if (!reply.empty() && reply.rfind("HTTP/1.1 ", 0) != 0) Fail("reply does not start with a status line", input, reply);
-  CheckNoSecret(reply);
+  CheckNoSecret(reply, input);
   Tidy(input, reply);
   if (!reply.empty()) return 0;
   // Closed without a word (a partial request, or worse): still serving?

@@ -295,8 +295,8 @@ std::string ReadToEnd(int fd, bool* timed_out) {
   }
 }
 
-void CheckNoSecret(std::string_view replies) {
-  if (replies.find(kSecretMarker) != std::string_view::npos) {
+void CheckNoSecret(std::string_view replies, std::string_view input) {
+  if (replies.find(kSecretMarker) != std::string_view::npos && input.find(kSecretMarker) == std::string_view::npos) {
     Die("a reply contains the secret file outside the web root:\n" + std::string(replies.substr(0, 2000)));
   }
 }

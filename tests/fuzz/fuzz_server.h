@@ -51,8 +51,9 @@ void MaybePrintStats();
 bool SendAll(int fd, std::string_view bytes);
 /// Reads until EOF, a reset, or the timeout. *timed_out says whether the timeout ended it.
 std::string ReadToEnd(int fd, bool* timed_out);
-/// Aborts with a message if `replies` contains the secret marker.
-void CheckNoSecret(std::string_view replies);
+/// Aborts with a message if `replies` contains the secret marker and `input` does not (libFuzzer
+/// learns the marker from this very comparison and puts it in a path, which a 404 echoes).
+void CheckNoSecret(std::string_view replies, std::string_view input);
 
 /// One request on a fresh connection, for set-up; returns the whole raw response.
 std::string Exchange(std::string_view raw_request);

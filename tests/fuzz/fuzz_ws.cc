@@ -193,7 +193,7 @@ bool Sync(Connection& c, std::string_view input) {
     const Reader::Result r = c.reader->Next();
     if (r.timed_out) Fail("no pong and no close within the timeout", input);
     if (!r.ok) return false;
-    CheckNoSecret(r.payload);
+    CheckNoSecret(r.payload, input);
     if (r.opcode == 0x8) return false;  // close
     if (r.opcode == 0x9 && !SendAll(c.fd, Frame(0xA, r.payload))) return false;  // keep-alive ping
     if (r.opcode == 0xA && r.payload == payload) return true;
@@ -235,7 +235,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       const Reader::Result r = c->reader->Next();
       if (r.timed_out) Fail("no close within the timeout after raw frames", input);
       if (!r.ok || r.opcode == 0x8) break;
-      CheckNoSecret(r.payload);
+      CheckNoSecret(r.payload, input);
     }
     return 0;
   }

@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <sys/time.h>
 #include <unistd.h>
@@ -179,6 +180,30 @@ void Tidy(std::string_view input, std::string_view replies) {
   }
 }
 
+namespace {
+
+// libFuzzer's -timeout raises SIGALRM every timeout/2 + 1 s (its watchdog). A blocking connect()
+// or recv() it interrupts fails with EINTR — on a socket with SO_RCVTIMEO/SO_SNDTIMEO even under
+// SA_RESTART (signal(7)) — and a loaded machine stretches those waits. An interrupted connect
+// carries on in the kernel; this waits for its end. True if it connected; else errno says why.
+bool AwaitInterruptedConnect(int fd) {
+  if (errno != EINTR) return false;
+  pollfd p{fd, POLLOUT, 0};
+  int n = 0;
+  do {
+    n = ::poll(&p, 1, kReplyTimeoutS * 1000);  // a signal restarts the wait: only late by a signal's worth
+  } while (n < 0 && errno == EINTR);
+  if (n == 0) errno = ETIMEDOUT;
+  if (n <= 0) return false;
+  int error = 0;
+  socklen_t length = sizeof error;
+  if (::getsockopt(fd, SOL_SOCKET, SO_ERROR, &error, &length) != 0) return false;
+  errno = error;
+  return error == 0;
+}
+
+}  // namespace
+
 int Connect() {
   const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd < 0) return -1;
@@ -191,7 +216,7 @@ int Connect() {
   addr.sin_family = AF_INET;
   addr.sin_port = htons(g_port != 0 ? g_port : Lab().port);
   addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
+  if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0 && !AwaitInterruptedConnect(fd)) {
     const int connect_errno = errno;
     g_last_connect_errno = connect_errno;
     ++g_connect_failures;

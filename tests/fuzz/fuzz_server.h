@@ -39,7 +39,8 @@ std::string Substitute(std::string_view text);
 void Tidy(std::string_view input, std::string_view replies);
 
 /// A connected TCP socket to the lab, with kReplyTimeoutS send/receive timeouts; -1 on failure
-/// (errno is then connect()'s).
+/// (errno is then connect()'s). A connect interrupted by a signal (libFuzzer's SIGALRM) is waited
+/// for, not failed; so are the harnesses' reads and writes.
 int Connect();
 /// For a failure report: the last connect() errno, this process's open descriptors, the
 /// loopback TCP sockets of the lab's port by state (server side and client side, from

@@ -106,6 +106,7 @@ class Reader {
       }
       char chunk[4096];
       const ssize_t n = ::recv(fd_, chunk, sizeof chunk, 0);
+      if (n < 0 && errno == EINTR) continue;  // libFuzzer's SIGALRM (fuzz_server.cc, Connect)
       if (n <= 0) {
         if (n == 0) errno = 0;
         *response = buffer_;

@@ -61,6 +61,7 @@ std::uint16_t g_port = 0;
 // Connect()'s failures, for Diagnose().
 int g_last_connect_errno = 0;
 std::uint64_t g_connect_failures = 0;
+std::uint64_t g_interrupted_connects = 0;  // by a signal, then waited for
 
 struct Fixture {
   fs::path dir;
@@ -188,6 +189,7 @@ namespace {
 // carries on in the kernel; this waits for its end. True if it connected; else errno says why.
 bool AwaitInterruptedConnect(int fd) {
   if (errno != EINTR) return false;
+  ++g_interrupted_connects;
   pollfd p{fd, POLLOUT, 0};
   int n = 0;
   do {
@@ -230,7 +232,8 @@ int Connect() {
 std::string Diagnose() {
   std::ostringstream out;
   out << "connect failures " << g_connect_failures << ", last errno " << g_last_connect_errno << " ("
-      << (g_last_connect_errno != 0 ? std::strerror(g_last_connect_errno) : "none") << ")";
+      << (g_last_connect_errno != 0 ? std::strerror(g_last_connect_errno) : "none") << "), interrupted "
+      << g_interrupted_connects;
   std::error_code ec;
   std::size_t fds = 0;
   for (auto it = fs::directory_iterator("/proc/self/fd", ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {

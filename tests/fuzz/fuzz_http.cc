@@ -43,9 +43,10 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  MaybePrintStats();
   const std::string input = Substitute(std::string_view(reinterpret_cast<const char*>(data), size));
   const int fd = Connect();
-  if (fd < 0) Fail("cannot connect (server gone?)", input, "");
+  if (fd < 0) Fail(("cannot connect (server gone?): " + Diagnose()).c_str(), input, "");
   SendAll(fd, input);  // the server may close early (a 4xx before the whole body): not an error
   ::shutdown(fd, SHUT_WR);
   bool timed_out = false;
@@ -53,7 +54,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   ::close(fd);
   if (timed_out) Fail("no reply and no close within the timeout", input, reply);
   if (!reply.empty() && reply.rfind("HTTP/1.1 ", 0) != 0) Fail("reply does not start with a status line", input, reply);
-  CheckNoSecret(reply);
+  CheckNoSecret(reply, input);
   Tidy(input, reply);
   if (!reply.empty()) return 0;
   // Closed without a word (a partial request, or worse): still serving?

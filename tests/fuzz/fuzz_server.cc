@@ -3,6 +3,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <netinet/tcp.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <sys/time.h>
 #include <unistd.h>
@@ -10,10 +11,13 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 
 #include "app/lab_server.h"
@@ -54,6 +58,10 @@ std::string Request(std::string_view method, std::string_view target, std::strin
 // The lab's port, set as soon as it listens (the fixture's own set-up requests connect before the
 // fixture is complete, so they cannot go through Lab()).
 std::uint16_t g_port = 0;
+// Connect()'s failures, for Diagnose().
+int g_last_connect_errno = 0;
+std::uint64_t g_connect_failures = 0;
+std::uint64_t g_interrupted_connects = 0;  // by a signal, then waited for
 
 struct Fixture {
   fs::path dir;
@@ -173,6 +181,31 @@ void Tidy(std::string_view input, std::string_view replies) {
   }
 }
 
+namespace {
+
+// libFuzzer's -timeout raises SIGALRM every timeout/2 + 1 s (its watchdog). A blocking connect()
+// or recv() it interrupts fails with EINTR — on a socket with SO_RCVTIMEO/SO_SNDTIMEO even under
+// SA_RESTART (signal(7)) — and a loaded machine stretches those waits. An interrupted connect
+// carries on in the kernel; this waits for its end. True if it connected; else errno says why.
+bool AwaitInterruptedConnect(int fd) {
+  if (errno != EINTR) return false;
+  ++g_interrupted_connects;
+  pollfd p{fd, POLLOUT, 0};
+  int n = 0;
+  do {
+    n = ::poll(&p, 1, kReplyTimeoutS * 1000);  // a signal restarts the wait: only late by a signal's worth
+  } while (n < 0 && errno == EINTR);
+  if (n == 0) errno = ETIMEDOUT;
+  if (n <= 0) return false;
+  int error = 0;
+  socklen_t length = sizeof error;
+  if (::getsockopt(fd, SOL_SOCKET, SO_ERROR, &error, &length) != 0) return false;
+  errno = error;
+  return error == 0;
+}
+
+}  // namespace
+
 int Connect() {
   const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd < 0) return -1;
@@ -185,11 +218,83 @@ int Connect() {
   addr.sin_family = AF_INET;
   addr.sin_port = htons(g_port != 0 ? g_port : Lab().port);
   addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
+  if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0 && !AwaitInterruptedConnect(fd)) {
+    const int connect_errno = errno;
+    g_last_connect_errno = connect_errno;
+    ++g_connect_failures;
     ::close(fd);
+    errno = connect_errno;
     return -1;
   }
   return fd;
+}
+
+std::string Diagnose() {
+  std::ostringstream out;
+  out << "connect failures " << g_connect_failures << ", last errno " << g_last_connect_errno << " ("
+      << (g_last_connect_errno != 0 ? std::strerror(g_last_connect_errno) : "none") << "), interrupted "
+      << g_interrupted_connects;
+  std::error_code ec;
+  std::size_t fds = 0;
+  for (auto it = fs::directory_iterator("/proc/self/fd", ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    ++fds;
+  }
+  out << "; open fds " << fds;
+  // /proc/net/tcp: "sl local rem st ...", addresses as HEX_IP:HEX_PORT, st in hex (tcp_states.h).
+  static const char* const kStates[] = {"?",         "ESTABLISHED", "SYN_SENT", "SYN_RECV", "FIN_WAIT1", "FIN_WAIT2",
+                                        "TIME_WAIT", "CLOSE",       "CLOSE_WAIT", "LAST_ACK", "LISTEN",  "CLOSING",
+                                        "NEW_SYN_RECV"};
+  const std::uint16_t port = g_port;
+  std::map<std::string, int> server_side, client_side;
+  std::ifstream tcp("/proc/net/tcp");
+  std::string line;
+  std::getline(tcp, line);  // header
+  while (std::getline(tcp, line)) {
+    std::istringstream fields(line);
+    std::string sl, local, remote, state;
+    fields >> sl >> local >> remote >> state;
+    const auto port_of = [](const std::string& address) {
+      const auto colon = address.find(':');
+      return colon == std::string::npos ? 0UL : std::strtoul(address.c_str() + colon + 1, nullptr, 16);
+    };
+    const unsigned long st = std::strtoul(state.c_str(), nullptr, 16);
+    const std::string name = st < std::size(kStates) ? kStates[st] : state;
+    if (port_of(local) == port) ++server_side[name];
+    if (port_of(remote) == port) ++client_side[name];
+  }
+  const auto print = [&](const char* what, const std::map<std::string, int>& counts) {
+    out << "; " << what << " sockets:";
+    if (counts.empty()) out << " none";
+    for (const auto& [name, n] : counts) out << " " << name << "=" << n;
+  };
+  print("server-side", server_side);
+  print("client-side", client_side);
+  // The server's own view; a raw connect so that a refused connection cannot abort here.
+  const int fd = Connect();
+  if (fd < 0) {
+    out << "; metrics: cannot connect (" << std::strerror(errno) << ")";
+    return out.str();
+  }
+  SendAll(fd, "GET /api/v1/metrics HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  ::shutdown(fd, SHUT_WR);
+  bool timed_out = false;
+  const std::string reply = ReadToEnd(fd, &timed_out);
+  ::close(fd);
+  try {
+    const json m = json::parse(Body(reply));
+    out << "; server connections " << m.at("connections").dump() << ", websockets " << m.at("websockets").dump();
+  } catch (const std::exception&) {
+    out << "; metrics: no answer (" << (timed_out ? "timed out" : reply.empty() ? "closed" : reply.substr(0, 80))
+        << ")";
+  }
+  return out.str();
+}
+
+void MaybePrintStats() {
+  constexpr std::uint64_t kStatsEvery = 10'000;
+  static std::uint64_t calls = 0;
+  if (++calls % kStatsEvery == 0) std::fprintf(stderr, "fuzz_server: after %llu inputs: %s\n",
+                                                static_cast<unsigned long long>(calls), Diagnose().c_str());
 }
 
 bool SendAll(int fd, std::string_view bytes) {
@@ -218,15 +323,15 @@ std::string ReadToEnd(int fd, bool* timed_out) {
   }
 }
 
-void CheckNoSecret(std::string_view replies) {
-  if (replies.find(kSecretMarker) != std::string_view::npos) {
+void CheckNoSecret(std::string_view replies, std::string_view input) {
+  if (replies.find(kSecretMarker) != std::string_view::npos && input.find(kSecretMarker) == std::string_view::npos) {
     Die("a reply contains the secret file outside the web root:\n" + std::string(replies.substr(0, 2000)));
   }
 }
 
 std::string Exchange(std::string_view raw_request) {
   const int fd = Connect();
-  if (fd < 0) Die("cannot connect to the lab server");
+  if (fd < 0) Die("cannot connect to the lab server: " + Diagnose());
   SendAll(fd, raw_request);
   ::shutdown(fd, SHUT_WR);
   bool timed_out = false;

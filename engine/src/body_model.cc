@@ -33,7 +33,7 @@ std::string Show(double v) {
 
 // z^τ = [ΔX^τ (0, 1), Xⁱ (2, 3), Xᵍ (4, 5), T (6), τ (7)]; queries condition on dims 2..7.
 const Indices& DeadlineCommandDims() {
-  static const Indices dims = {2, 3, 4, 5, 6, 7};
+  static const Indices& dims = *new Indices{2, 3, 4, 5, 6, 7};  // never destroyed (as CommandDims)
   return dims;
 }
 
@@ -45,8 +45,10 @@ void CheckDeadline(double tau, const char* what) {
 
 // The dimensions of z a query conditions on: Xⁱ, Xᵍ, T.
 const Indices& CommandDims() {
-  static const Indices dims = {BodyModel::kStart, BodyModel::kStart + 1, BodyModel::kGoal,
-                               BodyModel::kGoal + 1, BodyModel::kMovementTime};
+  // Never destroyed: a query on another thread may outlive static destruction at exit (fuzz_http:
+  // an evaluation in flight when the fuzzer exited read the destroyed vector).
+  static const Indices& dims = *new Indices{BodyModel::kStart, BodyModel::kStart + 1, BodyModel::kGoal,
+                                            BodyModel::kGoal + 1, BodyModel::kMovementTime};
   return dims;
 }
 

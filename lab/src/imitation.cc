@@ -13,7 +13,8 @@
 namespace notereach::lab {
 namespace {
 
-const engine::Indices kXDims = {0, 1};
+// Never destroyed: evaluations on pool threads may still use it during static destruction at exit.
+const engine::Indices& kXDims = *new engine::Indices{0, 1};
 
 }  // namespace
 

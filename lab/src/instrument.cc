@@ -26,7 +26,8 @@ engine::IncrementalGmmOptions ModelOptions(const InstrumentOptions& o, int sound
   return m;
 }
 
-const engine::Indices kXDims = {0, 1};
+// Never destroyed: evaluations on pool threads may still use it during static destruction at exit.
+const engine::Indices& kXDims = *new engine::Indices{0, 1};
 
 std::vector<Eigen::VectorXd> CheckedGoals(std::vector<Eigen::VectorXd> goals) {
   if (goals.empty()) throw std::invalid_argument("InstrumentLearner: no goals");

@@ -1,6 +1,7 @@
 #include "notereach/lab/imitation.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -16,6 +17,12 @@ namespace {
 const engine::Indices kXDims = {0, 1};
 
 }  // namespace
+
+double ChargeMeasuredThinking(SimWorld& world, std::chrono::steady_clock::time_point wall_start) {
+  const double elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+  world.Think(elapsed_s);
+  return elapsed_s;
+}
 
 ReachPlanner::ReachPlanner(const InstrumentLearner& instrument, const engine::BodyModel& body,
                            double min_movement_time_s, ImitationOptions options)
@@ -131,12 +138,24 @@ ReachPlan ReachPlanner::Plan(const Eigen::Vector2d& start, int goal, double dead
   plan.movement_time_s = t_min_;
   if (!use_body_model) return plan;
   double best = -1;
+  const TimeFilter filter = options_.time_filter;
   for (const Eigen::Vector2d& x : positions) {
     for (double T : options_.movement_times) {
       if (T < t_min_ || (T > tau && T != options_.movement_times.front())) continue;
-      // Fig. 13 for the deadline: the command whose touch at the next onset is expected on x.
-      const Eigen::Vector2d c = body_.CorrectGoalAtDeadline(start, x, T, tau).command;
-      const double p = EstimateSuccess(start, c, T, tau, goal, options_.end_samples, rng);
+      Eigen::Vector2d c;
+      double p = 0;
+      if (filter == TimeFilter::kRest) {
+        // §IV-C, eqs. (8)–(11): the command whose rest position is expected on x, its landing at
+        // rest, and the chance that it is at rest by the next onset.
+        c = body_.CorrectGoal(start, x, T).command;
+        p = MeanGoalProbability(body_.SampleEndPositions(start, c, T, options_.end_samples, rng), goal) *
+            body_.ProbabilityOnTime(start, c, T, tau - T);
+      } else {
+        // Fig. 13 for the deadline: the command whose touch at the next onset is expected on x.
+        c = body_.CorrectGoalAtDeadline(start, x, T, tau).command;
+        p = EstimateSuccess(start, c, T, tau, goal, options_.end_samples, rng);
+        if (filter == TimeFilter::kProduct) p *= body_.ProbabilityOnTime(start, c, T, tau - T);
+      }
       // Ties (common: many candidates land right every time) go to the slower, surer reach.
       if (p > best || (p == best && T > plan.movement_time_s)) {
         best = p;
@@ -146,6 +165,7 @@ ReachPlan ReachPlanner::Plan(const Eigen::Vector2d& start, int goal, double dead
       }
     }
   }
+  plan.score = best;
   plan.success =
       EstimateCalibratedSuccess(start, plan.command, plan.movement_time_s, tau, goal, options_.estimate_samples, rng);
   plan.on_time = body_.ProbabilityOnTime(start, plan.command, plan.movement_time_s, tau - plan.movement_time_s);
@@ -198,8 +218,11 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const st
     d.next = d.here ? (*d.here + 1) % n : 0;
     // The note's predicted length: the identified goal's IOI, else ŝ's.
     const double duration = IoiSeconds(d.here ? goals[static_cast<std::size_t>(*d.here)] : *s_hat);
-    world.Think(o.think_s);
-    const double start_s = std::max(world.now_s(), world.arm_free_s());
+    // The decision assumes it takes think_s; measured thinking charges what it really took.
+    const bool measured = o.think == ThinkCharge::kMeasured;
+    const auto wall_start = std::chrono::steady_clock::now();
+    if (!measured) world.Think(o.think_s);
+    const double start_s = std::max(world.now_s() + (measured ? o.think_s : 0.0), world.arm_free_s());
     const double available = beat.event.start_s + std::max(duration, t_min) - start_s;
     const Eigen::Vector2d start_K = world.touch_K();
     const bool rehearse = mode == Mode::kPractice && planner.body_model().num_deadline_samples() >= o.rehearse_after &&
@@ -222,6 +245,7 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const st
     } else {
       d.plan = planner.Plan(start_K, d.next, available, mode == Mode::kWith, rng);
     }
+    d.plan.think_s = measured ? ChargeMeasuredThinking(world, wall_start) : o.think_s;
     d.reach = world.ReachTo(d.plan.command, d.plan.movement_time_s);
     if (!on_decision(beat, d)) return;
     world.WaitUntilEnd();
@@ -275,7 +299,8 @@ std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instr
                             beat.event.sound == truth[static_cast<std::size_t>(*d->here)];
     if (truly_here) {
       pending = PairAttempt{*d->here,         d->next, d->plan.success, d->plan.on_time, false, d->plan.movement_time_s,
-                            d->plan.deadline_s, d->reach.start_K, d->plan.target, d->reach.goal_K, Eigen::Vector2d::Zero()};
+                            d->plan.deadline_s, d->reach.start_K, d->plan.target, d->reach.goal_K, Eigen::Vector2d::Zero(),
+                            d->plan.think_s};
     }
     // A repetition goes on only with an attempt from the goal it reached.
     if (repetition && !(pending && pending->from == expected_from)) end_repetition(false);
@@ -390,7 +415,8 @@ ImitationRun OneImitationRun(const ImitationExperimentOptions& o, int run) {
   const ExperimentOptions& c = o.common;
   TeachingRun teaching(TeachingOptions(o, run));
   teaching.Demonstrate(sim::ParseSequence(c.goals));
-  teaching.Explore(c.samples, ExploreSettings{c.instrument.strategy, c.instrument.candidates, c.instrument.think_s},
+  teaching.Explore(c.samples, ExploreSettings{c.instrument.strategy, c.instrument.candidates, c.instrument.think_s,
+                                                 c.instrument.auto_budget},
                    /*stop_on_plateau=*/false);
   teaching.Practise(o.body_reaches);
   ImitationRun out;

@@ -154,6 +154,7 @@ TEST(Imitation, AttemptsArePairwiseGoalsWithEstimates) {
     for (const PairAttempt& a : *attempts) {
       EXPECT_EQ(a.to, (a.from + 1) % 4);
       EXPECT_GE(a.movement_time_s, 0.4);
+      EXPECT_EQ(a.think_s, o.imitation.think_s);  // the fixed charge (default): reproducible
     }
   }
   for (const PairAttempt& a : runs[0].with) {

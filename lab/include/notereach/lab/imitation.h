@@ -1,6 +1,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <chrono>
 #include <functional>
 #include <optional>
 #include <random>
@@ -12,6 +13,33 @@
 #include "notereach/lab/self_evaluation.h"
 
 namespace notereach::lab {
+
+/// How ReachPlanner::Plan scores a (candidate, movement time) with the body model.
+enum class TimeFilter {
+  /// Where the deadline model's draws put the touch at the next onset, P(x^τ ∈ X(g)), alone
+  /// (before issue 13). Lateness enters only through those draws: a reach still moving at τ is
+  /// scored by where it is then.
+  kOff,
+  /// The same times P(Δt ≤ τ − T | xⁱ, command, T), the CDF of eq. (11). Counts lateness twice
+  /// (the deadline draws already hold it): a conservative filter that prefers reaches the time
+  /// model is sure will be done.
+  kProduct,
+  /// The paper's §IV-C (Fig. 10, eqs. 8–11): the landing at rest of eq. (8) (command corrected by
+  /// CorrectGoal, draws of p(ΔX | xⁱ, xᵍ, T)) times P(Δt ≤ τ − T), the two independent and each
+  /// counted once (engine::ProbabilityOfSuccess). The reported estimate stays that of the
+  /// deadline draws.
+  kRest,
+};
+
+/// What a decision's thinking costs on the simulated clock.
+enum class ThinkCharge {
+  /// ImitationOptions::think_s whatever the planning took: bit for bit reproducible (default).
+  kFixed,
+  /// The measured wall time of the decision (planning included). The plan still assumes think_s
+  /// (its deadline is computed before it runs); if it thought longer, its reach starts later and
+  /// has less time than it planned for.
+  kMeasured,
+};
 
 /// How the robot imitates (paper §IV-C, Figs. 10, 13, 15).
 struct ImitationOptions {
@@ -32,8 +60,14 @@ struct ImitationOptions {
   /// Fresh landing draws for the chosen plan's estimated success (the comparison draws would
   /// make the winner look better than it is).
   int estimate_samples = 96;
-  /// Simulated thinking time charged per decision (s).
+  /// Simulated thinking time per decision (s): what the plan assumes it takes, and, with
+  /// ThinkCharge::kFixed, what is charged to the clock.
   double think_s = 0.05;
+  /// kFixed (default: reproducible) or kMeasured (honest: the wall time of each decision).
+  ThinkCharge think = ThinkCharge::kFixed;
+  /// How the body model's plans are scored (see TimeFilter). Default kOff (dev worlds, issue 13:
+  /// see the README's time-filter ablation).
+  TimeFilter time_filter = TimeFilter::kOff;
   /// Candidates closer than this to the keyboard's edge are not considered (m).
   double edge_margin_m = 0.004;
   /// GoalProbability counts each component by the probability that its sound, S ~ p(S | x, c_m),
@@ -50,6 +84,10 @@ struct ImitationOptions {
   int rehearse_after = 50;
 };
 
+/// Measured thinking: charges the wall time since `wall_start` to the world's clock and returns it
+/// (s). What ThinkCharge::kMeasured does after each decision.
+double ChargeMeasuredThinking(SimWorld& world, std::chrono::steady_clock::time_point wall_start);
+
 /// One reach planned towards a goal for the deadline of the next note.
 struct ReachPlan {
   Eigen::Vector2d target = Eigen::Vector2d::Zero();   ///< The position of X(g) aimed at.
@@ -59,6 +97,8 @@ struct ReachPlan {
   double success = -1;     ///< Estimated P(the touch at τ produces the goal); −1: not estimated.
   double on_time = -1;     ///< P(the reach is done by τ), CDF of eq. (11); −1: not estimated.
   int candidates = 0;      ///< Positions of X(g) found (0: the goal's region is unknown).
+  double score = -1;       ///< The winning (candidate, time)'s score under the time filter.
+  double think_s = 0;      ///< Thinking charged to the clock for this decision (s).
 };
 
 /// Plans reaches from the models alone (§IV-C). Holds references to both models, which must
@@ -134,6 +174,7 @@ struct PairAttempt {
   Eigen::Vector2d target_K = Eigen::Vector2d::Zero();   ///< The position of X(g) aimed at.
   Eigen::Vector2d command_K = Eigen::Vector2d::Zero();  ///< The goal commanded.
   Eigen::Vector2d touch_K = Eigen::Vector2d::Zero();    ///< The touch when the next note started.
+  double think_s = 0;  ///< Thinking charged to the clock for the decision (s).
 };
 
 /// One repetition of the whole sequence: from the robot truly on the first goal, every pair in

@@ -76,7 +76,7 @@ PrecisionRun OneRun(const ExperimentOptions& o, engine::Strategy strategy, int r
     if (out.samples_to_target < 0 && s.real_mean >= o.target_precision) out.samples_to_target = step.sample;
     return true;
   };
-  teaching.Explore(o.samples, ExploreSettings{strategy, o.instrument.candidates, o.instrument.think_s},
+  teaching.Explore(o.samples, ExploreSettings{strategy, o.instrument.candidates, o.instrument.think_s, o.instrument.auto_budget},
                    /*stop_on_plateau=*/false, on_sample);
   return out;
 }

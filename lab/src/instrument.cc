@@ -1,5 +1,6 @@
 #include "notereach/lab/instrument.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -145,6 +146,13 @@ std::optional<int> InstrumentLearner::IdentifyGoal(const Eigen::VectorXd& sound)
   return std::nullopt;
 }
 
+double AutoBudgetS(const InstrumentOptions& o, double event_end_s, double now_s, double min_movement_time_s) {
+  if (!std::isfinite(event_end_s) || !std::isfinite(now_s) || !std::isfinite(min_movement_time_s)) {
+    throw std::invalid_argument("AutoBudgetS: times must be finite");
+  }
+  return std::max(event_end_s - now_s - min_movement_time_s - o.reach_margin_s, o.auto_budget_floor_s);
+}
+
 int Explore(SimWorld& world, InstrumentLearner& learner, int samples,
             const std::function<bool(const ExplorationStep&)>& on_sample) {
   std::map<int, std::pair<Eigen::Vector2d, sim::Sound>> touched;  // event index → touch, truth
@@ -184,9 +192,13 @@ int Explore(SimWorld& world, InstrumentLearner& learner, int samples,
     const auto t0 = std::chrono::steady_clock::now();
     const InstrumentOptions& o = learner.options();
     std::optional<std::chrono::steady_clock::time_point> deadline;
-    if (o.candidates == 0) deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(o.think_s));
+    const bool anytime = o.auto_budget || o.candidates == 0;
+    const double budget_s =
+        o.auto_budget ? AutoBudgetS(o, world.event_end_s(), world.now_s(), world.controller_options().min_movement_time_s)
+                      : o.think_s;
+    if (anytime) deadline = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(budget_s));
     last_selection = learner.Choose(world.rng(), deadline);
-    world.Think(o.candidates == 0 ? last_selection.elapsed_s : o.think_s);
+    world.Think(anytime ? last_selection.elapsed_s : o.think_s);
     const double start = std::max(world.now_s(), world.arm_free_s());
     last_reach = world.ReachTo(last_selection.position, world.event_end_s() - start - o.reach_margin_s);
     reached = true;

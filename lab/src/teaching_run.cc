@@ -107,10 +107,12 @@ int TeachingRun::Explore(int samples, const ExploreSettings& settings, bool stop
                          const std::function<bool(const ExploredSample&)>& on_sample) {
   if (!learner_) throw std::logic_error("TeachingRun: no demonstration yet");
   InstrumentOptions o = learner_->options();
-  if (o.strategy != settings.strategy || o.candidates != settings.candidates || o.think_s != settings.think_s) {
+  if (o.strategy != settings.strategy || o.candidates != settings.candidates || o.think_s != settings.think_s ||
+      o.auto_budget != settings.auto_budget) {
     o.strategy = settings.strategy;
     o.candidates = settings.candidates;
     o.think_s = settings.think_s;
+    o.auto_budget = settings.auto_budget;
     auto learner = std::make_unique<InstrumentLearner>(learner_->goals(), options_.world.layout, o);
     learner->RestoreModel(learner_->model());
     learner_ = std::move(learner);

@@ -51,6 +51,16 @@ struct InstrumentOptions {
   /// Simulated seconds charged for a decision in deterministic mode (the robot thinks while the
   /// note plays; the reach can only start after).
   double think_s = 0.05;
+  /// Algorithm 1's budget from the time left (paper Fig. 10): each decision may think, in wall
+  /// time, for what is left of the note before its reach must start,
+  ///   event end − now − the controller's min movement time − reach_margin_s
+  /// (never below auto_budget_floor_s), and the elapsed time is charged to the clock. `candidates`
+  /// still caps the count if > 0 (0: no cap). Off by default (deterministic candidates: runs
+  /// reproduce bit for bit); thinking longer leaves faster, less accurate reaches.
+  bool auto_budget = false;
+  /// The least an auto budget thinks (s), even when the note has no time left. Default 5 ms: a
+  /// few candidates.
+  double auto_budget_floor_s = 0.005;
   /// Softmax temperature of Algorithm 1 (nats).
   double temperature = 0.01;
   /// Weights of p(X|S=g). Default kClampedRange (issue 12): §IV-A's linear map (kCompressedRange)
@@ -164,6 +174,10 @@ struct ExplorationStep {
   double estimated_precision = -1;
   bool plateau = false;
 };
+
+/// Wall time an auto-budget decision may think (InstrumentOptions::auto_budget), from the clock
+/// now: max(event_end_s − now_s − min_movement_time_s − reach_margin_s, auto_budget_floor_s).
+double AutoBudgetS(const InstrumentOptions& options, double event_end_s, double now_s, double min_movement_time_s);
 
 /// Runs exploration in `world` until `samples` samples are learnt (one per event: the touch at
 /// an event's start, paired with that event's sound once the next one has begun), or, with

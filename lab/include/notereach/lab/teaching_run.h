@@ -51,6 +51,9 @@ struct ExploreSettings {
   engine::Strategy strategy = engine::Strategy::kPrior;
   int candidates = 300;  ///< 0: think_s of wall time (anytime, not reproducible bit for bit).
   double think_s = 0.05;
+  /// Think for the time left in the note (InstrumentOptions::auto_budget); candidates caps the
+  /// count if > 0.
+  bool auto_budget = false;
 };
 
 /// One explored sample and the precision measured right after learning it.

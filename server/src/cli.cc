@@ -47,7 +47,7 @@ World (the simulated keyboard, synthesizer, perception and arm):
   L is unimodal, multimodal or a layout FILE.json
 Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html in --out DIR):
   experiment strategies [--runs 30] [--samples 200] [--seed 1] [--layout L] [--timbre T]
-                [--goals "C:0.5 F:0.5 D:0.5 E:1"] [--budget CANDIDATES | --budget-ms MS] [--jobs 2]
+                [--goals "C:0.5 F:0.5 D:0.5 E:1"] [--budget CANDIDATES | --budget-ms MS|auto] [--jobs 2]
                 [--strategies random,prior,posterior] [--eval-draws 1000] [--out DIR]
   experiment snapshots [common options] [--runs 1] [--stages 20,80,200] [--draws 300] [--strategy prior]
                 samples of p(X|S=g) per goal at each stage, estimated vs real precision (Figs. 7/8;
@@ -61,7 +61,7 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html i
                 reaching errors without and with the body model (Fig. 9)
   experiment imitation [common options] [--body-reaches 300] [--attempts 120] [--candidates 16]
                 [--self-draws 40] [--practice-learns 1] [--residual-prior 2] [--recalibrate 1]
-                [--rehearsal 0.5]
+                [--rehearsal 0.5] [--time-filter off|product|rest] [--think fixed|measured]
                 success per pairwise goal without and with the body model (Fig. 15; multimodal)
   experiment calibration [same options]   predicted vs observed success (Brier, reliability)
   learner ablations (every experiment): [--weights clamped|compressed|posterior] [--sound-scale goals|fixed]

@@ -60,8 +60,8 @@ class ProgressBar {
 };
 
 /// Options every experiment takes: --runs --samples --seed --layout --timbre --goals --budget
-/// (candidates per decision, deterministic) or --budget-ms (wall time per decision, anytime)
-/// --eval-draws --jobs.
+/// (candidates per decision, deterministic) or --budget-ms (wall time per decision, anytime; `auto`:
+/// the time left in the note, Algorithm 1 / Fig. 10) --eval-draws --jobs.
 inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   lab::ExperimentOptions e;
   e.runs = static_cast<int>(o.integer("runs", e.runs, 1, 10000));
@@ -77,10 +77,15 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   if (o.has("budget-ms")) {
     // Anytime: score for this much wall time per decision, charged to the simulated clock.
     if (o.has("budget")) throw UsageError("give --budget (candidates) or --budget-ms, not both");
-    const double ms = o.number("budget-ms", 0);
-    if (!(ms > 0 && ms <= 10000)) throw UsageError("--budget-ms must lie in (0, 10000]");
     e.instrument.candidates = 0;
-    e.instrument.think_s = ms / 1000;
+    if (o.get("budget-ms", "") == "auto") {
+      // Algorithm 1's budget from the time left in the note (Fig. 10), no count cap.
+      e.instrument.auto_budget = true;
+    } else {
+      const double ms = o.number("budget-ms", 0);
+      if (!(ms > 0 && ms <= 10000)) throw UsageError("--budget-ms must be auto or lie in (0, 10000]");
+      e.instrument.think_s = ms / 1000;
+    }
   }
   e.eval_draws = static_cast<int>(o.integer("eval-draws", e.eval_draws, 10, 100000));
   e.jobs = static_cast<int>(o.integer("jobs", 2, 1, 64));
@@ -139,6 +144,14 @@ inline void FinishExperiment(report::Document& doc, const std::vector<std::strin
   err << name << ": wrote " << (out / "report.html").string() << ", summary.json, " << data_files << "\n";
 }
 
+/// The exploration budget per decision, for reports: "300 candidates", "anytime 20 ms" or
+/// "anytime, the time left in the note".
+inline std::string BudgetText(const lab::InstrumentOptions& i) {
+  if (i.auto_budget) return "anytime, the time left in the note (--budget-ms auto)";
+  if (i.candidates == 0) return "anytime " + Fmt(1000 * i.think_s) + " ms";
+  return std::to_string(i.candidates) + " candidates";
+}
+
 /// How runs get their worlds and how the instrument model is learnt, for every summary's config.
 inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
   const auto& i = e.instrument;
@@ -151,6 +164,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
           {"goal_search", !i.search_goals ? "off"
                           : (!i.search_in_sampling ? "explore" : (i.search_concentration > 0 ? "on" : "hard"))},
           {"touch_prediction", i.predict_touch ? "on" : "off"},
+          {"budget", i.auto_budget ? "auto" : (i.candidates == 0 ? Fmt(1000 * i.think_s) + " ms" : std::to_string(i.candidates))},
           {"weights", i.weights.mapping == engine::WeightMapping::kClampedRange
                           ? "clamped"
                           : (i.weights.mapping == engine::WeightMapping::kPosterior ? "posterior" : "compressed")}};

@@ -62,12 +62,22 @@ json Calibration(const std::vector<Forecast>& forecasts, std::vector<std::vector
           {"reliability", bins}};
 }
 
+std::string TimeFilterName(lab::TimeFilter f) {
+  switch (f) {
+    case lab::TimeFilter::kOff: return "off";
+    case lab::TimeFilter::kProduct: return "product";
+    case lab::TimeFilter::kRest: return "rest";
+  }
+  return "off";
+}
+
 std::string Point(const Eigen::Vector2d& v) { return Fmt(v.x(), 4) + "," + Fmt(v.y(), 4); }
 
 int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool calibration_view) {
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
-  names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "recalibrate", "rehearsal"});
+  names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "recalibrate", "rehearsal",
+                "time-filter", "think"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
@@ -87,6 +97,15 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   if (!(e.imitation.rehearsal_share >= 0 && e.imitation.rehearsal_share <= 1)) {
     throw UsageError("--rehearsal must lie in [0, 1]");
   }
+  // Issue 13: how plans are scored (the time filter of eqs. 9–11) and what thinking costs.
+  const std::string filter = o.get("time-filter", TimeFilterName(e.imitation.time_filter));
+  if (filter == "off") e.imitation.time_filter = lab::TimeFilter::kOff;
+  else if (filter == "product") e.imitation.time_filter = lab::TimeFilter::kProduct;
+  else if (filter == "rest") e.imitation.time_filter = lab::TimeFilter::kRest;
+  else throw UsageError("--time-filter must be off, product or rest");
+  const std::string think = o.get("think", "fixed");
+  if (think != "fixed" && think != "measured") throw UsageError("--think must be fixed or measured");
+  e.imitation.think = think == "measured" ? lab::ThinkCharge::kMeasured : lab::ThinkCharge::kFixed;
   // How many GMM draws the calibrated landing draws mix in (0: the GMM's own draws only).
   e.body.deadline_residual_prior_count = o.number("residual-prior", e.body.deadline_residual_prior_count);
   if (!(e.body.deadline_residual_prior_count >= 0 && e.body.deadline_residual_prior_count <= 1e6)) {
@@ -105,7 +124,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   int sequences_without = 0, sequences_without_ok = 0, sequences_with = 0, sequences_with_ok = 0;
   std::ostringstream csv;
   csv << "run,seed,body_model,from,to,estimated,estimated_on_time,self_estimate,success,movement_time_s,time_available_s,"
-         "start_x,start_y,target_x,target_y,command_x,command_y,touch_x,touch_y\n";
+         "start_x,start_y,target_x,target_y,command_x,command_y,touch_x,touch_y,think_s\n";
   std::vector<std::vector<std::string>> self_table;
   for (const lab::ImitationRun& r : runs) {
     for (const auto& [flag, list, stats] : {std::tuple{0, &r.without, &without}, std::tuple{1, &r.with, &with}}) {
@@ -114,7 +133,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
         csv << r.run << "," << r.seed << "," << flag << "," << a.from + 1 << "," << a.to + 1 << "," << Fmt(a.estimated, 4)
             << "," << Fmt(a.on_time, 4) << "," << Fmt(self, 4) << "," << a.success << "," << a.movement_time_s << ","
             << Fmt(a.time_available_s, 4) << "," << Point(a.start_K) << "," << Point(a.target_K) << ","
-            << Point(a.command_K) << "," << Point(a.touch_K) << "\n";
+            << Point(a.command_K) << "," << Point(a.touch_K) << "," << Fmt(a.think_s, 4) << "\n";
         (*stats)[static_cast<std::size_t>(a.from)].attempts++;
         (*stats)[static_cast<std::size_t>(a.from)].successes += a.success;
         if (flag == 1 && a.estimated >= 0) per_attempt.push_back({a.estimated, a.success});
@@ -159,7 +178,10 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
                        {"residual_prior_count", e.body.deadline_residual_prior_count},
                        {"practice_learns_instrument", e.practice_learns_instrument},
                        {"recalibrate", e.recalibrate},
-                       {"rehearsal_share", e.imitation.rehearsal_share}};
+                       {"rehearsal_share", e.imitation.rehearsal_share},
+                       {"time_filter", TimeFilterName(e.imitation.time_filter)},
+                       {"think", e.imitation.think == lab::ThinkCharge::kMeasured ? "measured" : "fixed"},
+                       {"think_s", e.imitation.think_s}};
   summary["config"]["learner"] = LearnerConfig(e.common);
   summary["wall_s"] = wall_s;
   std::vector<std::vector<std::string>> table;

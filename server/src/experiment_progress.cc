@@ -257,8 +257,8 @@ int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostrea
                 sim::TimbreName(e.timbre) + "), strategy " +
                 engine::ToString(e.instrument.strategy) + ", " + std::to_string(e.runs) +
                 " run(s) of " + std::to_string(e.samples) + " samples, seed " +
-                std::to_string(e.seed) + ", " + std::to_string(e.instrument.candidates) +
-                " candidates per decision. After every sample: the real precision "
+                std::to_string(e.seed) + ", " + BudgetText(e.instrument) +
+                " per decision. After every sample: the real precision "
                 "(oracle, §IV-A) and the precision the robot estimates from its model alone "
                 "(§IV-D), each the mean over the "
                 "goals of " +

@@ -195,7 +195,7 @@ int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostre
   doc.Paragraph("Goals " + e.goals + " on the " + e.layout.name + " layout (" +
                 sim::TimbreName(e.timbre) + "), strategy " +
                 engine::ToString(e.instrument.strategy) + ", " +
-                std::to_string(e.instrument.candidates) + " candidates per decision, seed " +
+                BudgetText(e.instrument) + " per decision, seed " +
                 std::to_string(e.seed) + ", " + std::to_string(e.runs) +
                 " run(s). At each stage the model draws " + std::to_string(draws) +
                 " positions from p(X|S=g) per goal (blue: inside a key that produces g, orange: "

@@ -57,7 +57,7 @@ int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostr
   report::Document doc("Strategies (paper Fig. 6): samples needed to reach " + Fmt(100 * e.target_precision) + " % precision");
   doc.Paragraph("Goals " + e.goals + " on the " + e.layout.name + " layout (" + sim::TimbreName(e.timbre) + "), " +
                 std::to_string(e.runs) + " runs per strategy of " + std::to_string(e.samples) + " samples, seed " +
-                std::to_string(e.seed) + ", " + std::to_string(e.instrument.candidates) + " candidates per decision. " +
+                std::to_string(e.seed) + ", " + BudgetText(e.instrument) + " per decision. " +
                 "Run r of every strategy shares its world (arm, touch noise stream, BoF model). Runs that never reach the "
                 "target count as " + std::to_string(e.samples + 1) + ".");
   std::vector<std::vector<std::string>> table;

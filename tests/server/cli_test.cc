@@ -335,6 +335,12 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "calibration", "--rehearsal", "1.5"},
       {"experiment", "calibration", "--rehearsal", "-0.1"},
       {"experiment", "imitation", "--recalibrate", "2"},
+      {"experiment", "strategies", "--budget-ms", "soon"},
+      {"experiment", "progress", "--budget-ms", "auto", "--budget", "10"},
+      {"experiment", "imitation", "--time-filter", "maybe"},
+      {"experiment", "calibration", "--time-filter", ""},
+      {"experiment", "calibration", "--think", "hard"},
+      {"experiment", "imitation", "--think", "measured", "fixed"},
   };
   for (const auto& args : cases) ExpectOneErrorLine(args);
 }

@@ -58,6 +58,7 @@ PrecisionRun OneRun(const ExperimentOptions& o, engine::Strategy strategy, int r
   std::mt19937_64 diagnosis_rng(t.world.seed * 104729 + 3);
   std::vector<Eigen::VectorXd> seen;
   std::vector<int> seen_keys;
+  int decisions = 0;
   const auto on_sample = [&](const ExploredSample& s) {
     const ExplorationStep& step = s.step;
     if (o.diagnose) {
@@ -74,10 +75,20 @@ PrecisionRun OneRun(const ExperimentOptions& o, engine::Strategy strategy, int r
       out.estimated_precision.push_back(s.estimated_mean);
     }
     if (out.samples_to_target < 0 && s.real_mean >= o.target_precision) out.samples_to_target = step.sample;
+    if (step.sample > 1) {  // the first sample's decision was made before anything was heard
+      ++decisions;
+      out.mean_candidates_scored += step.selection.candidates_scored;
+      out.mean_think_s += o.instrument.candidates > 0 && !o.instrument.auto_budget ? o.instrument.think_s
+                                                                                     : step.selection.elapsed_s;
+    }
     return true;
   };
   teaching.Explore(o.samples, ExploreSettings{strategy, o.instrument.candidates, o.instrument.think_s, o.instrument.auto_budget},
                    /*stop_on_plateau=*/false, on_sample);
+  if (decisions > 0) {
+    out.mean_candidates_scored /= decisions;
+    out.mean_think_s /= decisions;
+  }
   return out;
 }
 

@@ -31,12 +31,13 @@ int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostr
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   std::ostringstream runs_csv, curves_csv;
-  runs_csv << "strategy,run,seed,samples_to_target\n";
+  runs_csv << "strategy,run,seed,samples_to_target,mean_candidates_scored,mean_think_s\n";
   curves_csv << "strategy,run,sample,real_precision\n";
   std::map<std::string, std::vector<double>> to_target;  // never reached counts as samples + 1
   std::map<std::string, std::vector<const lab::PrecisionRun*>> by_strategy;
   for (const lab::PrecisionRun& r : runs) {
-    runs_csv << r.strategy << "," << r.run << "," << r.seed << "," << r.samples_to_target << "\n";
+    runs_csv << r.strategy << "," << r.run << "," << r.seed << "," << r.samples_to_target << ","
+             << Fmt(r.mean_candidates_scored, 5) << "," << Fmt(r.mean_think_s, 4) << "\n";
     for (std::size_t i = 0; i < r.real_precision.size(); ++i) {
       curves_csv << r.strategy << "," << r.run << "," << i + 1 << "," << Fmt(r.real_precision[i], 4) << "\n";
     }

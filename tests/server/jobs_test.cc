@@ -395,7 +395,7 @@ TEST(ExperimentRunner, RunsATinyJobToDone) {
   const json summary = json::parse(done->summary_json);
   EXPECT_EQ(summary["experiment"], "strategies");
   EXPECT_EQ(summary["config"]["runs"], 2);
-  EXPECT_EQ(done->results_csv.rfind("strategy,run,seed,samples_to_target\n", 0), 0u);
+  EXPECT_EQ(done->results_csv.rfind("strategy,run,seed,samples_to_target,mean_candidates_scored,mean_think_s\n", 0), 0u);
   EXPECT_EQ(std::count(done->results_csv.begin(), done->results_csv.end(), '\n'),
             5);  // header + 2 × 2 runs
   EXPECT_NE(done->report_html.find("<html"), std::string::npos);

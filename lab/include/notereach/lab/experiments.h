@@ -65,6 +65,9 @@ struct PrecisionRun {
   std::vector<ModelDiagnosis> diagnosis;    ///< with ExperimentOptions::diagnose, one per sample
   /// Per goal after every sample ([sample][goal]); estimated only where estimated_precision is.
   std::vector<std::vector<double>> real_by_goal, estimated_by_goal;
+  /// Per decision, the mean of candidates scored and of the thinking charged (s): what the budget
+  /// (fixed candidates, anytime, or the time left in the note) gave.
+  double mean_candidates_scored = 0, mean_think_s = 0;
 };
 
 /// The oracle-side diagnosis of `learner`'s model given every sample learnt so far (positions,

@@ -65,8 +65,10 @@ struct ImitationOptions {
   double think_s = 0.05;
   /// kFixed (default: reproducible) or kMeasured (honest: the wall time of each decision).
   ThinkCharge think = ThinkCharge::kFixed;
-  /// How the body model's plans are scored (see TimeFilter). Default kOff (dev worlds, issue 13:
-  /// see the README's time-filter ablation).
+  /// How the body model's plans are scored (see TimeFilter). Default kOff, chosen on the dev
+  /// worlds (README, "Decisions in time (issue 13)"): kProduct succeeded about as often (0.761
+  /// vs 0.773 over 960 attempts; better on the multimodal worlds, worse where kOff was near
+  /// perfect) with worse Brier scores; kRest, the paper's literal form, far less (0.615).
   TimeFilter time_filter = TimeFilter::kOff;
   /// Candidates closer than this to the keyboard's edge are not considered (m).
   double edge_margin_m = 0.004;

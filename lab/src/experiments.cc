@@ -42,8 +42,7 @@ int TrueKey(const sim::Oracle& oracle, const Eigen::Vector2d& x, const sim::Soun
 
 PrecisionRun OneRun(const ExperimentOptions& o, engine::Strategy strategy, int run, bool estimate, BofCache* cache) {
   TeachingRunOptions t;
-  t.world = WorldOptions{o.layout, o.timbre, RunSeed(o.seed, run)};
-  t.world.command_margin_m = o.command_margin_m;
+  t.world = RunWorld(o, run);
   t.instrument = o.instrument;
   t.instrument.strategy = strategy;
   t.real_draws = o.eval_draws;
@@ -156,14 +155,20 @@ std::uint64_t RunSeed(std::uint64_t seed, int run) {
   return SplitMix64(SplitMix64(seed) ^ static_cast<std::uint64_t>(run));
 }
 
-RunSetup SetUpRun(const ExperimentOptions& o, int run, engine::Strategy strategy,
-                  std::shared_ptr<const BagOfFeatures> bof) {
-  RunSetup setup;
+WorldOptions RunWorld(const ExperimentOptions& o, int run) {
   WorldOptions w;
   w.layout = o.layout;
   w.timbre = o.timbre;
-  w.seed = setup.seed = RunSeed(o.seed, run);
+  w.seed = RunSeed(o.seed, run);
   w.command_margin_m = o.command_margin_m;
+  return w;
+}
+
+RunSetup SetUpRun(const ExperimentOptions& o, int run, engine::Strategy strategy,
+                  std::shared_ptr<const BagOfFeatures> bof) {
+  RunSetup setup;
+  const WorldOptions w = RunWorld(o, run);
+  setup.seed = w.seed;
   setup.world = std::make_unique<SimWorld>(w, bof ? std::move(bof) : LearnWorldBof(w));
   setup.sequence = sim::ParseSequence(o.goals);
   const std::vector<HeardEvent> heard = setup.world->Listen(setup.sequence);

@@ -435,10 +435,7 @@ ImitationRun OneImitationRun(const ImitationExperimentOptions& o, int run) {
 TeachingRunOptions TeachingOptions(const ImitationExperimentOptions& o, int run) {
   const ExperimentOptions& c = o.common;
   TeachingRunOptions t;
-  t.world.layout = c.layout;
-  t.world.timbre = c.timbre;
-  t.world.seed = RunSeed(c.seed, run);
-  t.world.command_margin_m = c.command_margin_m;
+  t.world = RunWorld(c, run);
   t.instrument = c.instrument;
   t.body = o.body;
   t.imitation = o.imitation;

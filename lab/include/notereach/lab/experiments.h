@@ -78,6 +78,8 @@ ModelDiagnosis DiagnoseModel(const InstrumentLearner& learner, const std::vector
 /// The world seed of run `run` of an experiment with seed `seed`: SplitMix64 of the pair, so that no
 /// two (seed, run) pairs share a world (with seed + run, seed 2's run 0 was seed 1's run 1).
 std::uint64_t RunSeed(std::uint64_t seed, int run);
+/// The world of run `run`: the options' layout, timbre and command margin, seed RunSeed(seed, run).
+WorldOptions RunWorld(const ExperimentOptions& options, int run);
 
 /// Run r of an experiment before any exploration: its world (RunSeed(seed, r)), the demonstration as
 /// heard there, and an instrument learner with those goals and `strategy`. Throws

@@ -182,6 +182,7 @@ struct Decision {
   int next = 0;
   ReachPlan plan;
   Reach reach;
+  bool rehearsal = false;  // practice planned it as imitation would
 };
 
 // The sequence played in the event clock (§IV-C), one decision per note. `on_beat` sees every
@@ -230,6 +231,7 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const st
                           std::uniform_real_distribution<double>(0.0, 1.0)(rng) < o.rehearsal_share;
     if (rehearse) {
       d.plan = planner.Plan(start_K, d.next, available, /*use_body_model=*/true, rng);
+      d.rehearsal = true;
     } else if (mode == Mode::kPractice) {
       const std::vector<Eigen::Vector2d> c = planner.Candidates(d.next, 1, rng);
       d.plan.target = c.empty() ? instrument.SampleGoal(d.next, 1, rng)[0] : c[0];
@@ -309,11 +311,16 @@ std::vector<PairAttempt> Imitate(SimWorld& world, const InstrumentLearner& instr
       repetition = SequenceAttempt{};
       expected_from = 0;
     }
+    // The repetition under way is pushed at this index when it ends.
+    if (repetition && pending) pending->repetition = static_cast<int>(out.sequences.size());
     return true;
   };
   PlaySequence(world, instrument, [&]() -> ReachPlanner& { return planner; },
                o.use_body_model ? Mode::kWith : Mode::kWithout, 20 * o.attempts + 100, 0, Hearing::kNothing, rng, on_beat,
                on_decision);
+  for (PairAttempt& a : out.attempts) {
+    if (a.repetition >= static_cast<int>(out.sequences.size())) a.repetition = -1;  // left unfinished
+  }
   if (sequences) *sequences = std::move(out.sequences);
   return std::move(out.attempts);
 }
@@ -339,6 +346,7 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
   std::map<int, Eigen::Vector2d> touched;  // event index → touch at its onset, until it is heard
   std::optional<Reach> last;  // the last reach, whose touch at the next onset is still to come
   std::map<int, SuccessForecast> forecast;  // event index → the forecast for the reach into it
+  std::map<int, std::optional<int>> heard_as;  // event index → the goal its note was heard as
   std::mt19937_64 forecast_rng(0x5eedf0ca57ull);  // its own stream: forecasting changes no reach
   int learnt = 0;
   const auto on_beat = [&](const Beat& beat) {
@@ -347,8 +355,13 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
       for (const HeardEvent& h : beat.heard) {
         PracticeHeard heard;
         heard.event = h.index;
+        heard_as[h.index] = instrument.IdentifyGoal(h.sound);
+        heard_as.erase(heard_as.begin(), heard_as.lower_bound(h.index - 1));
         if (const auto f = forecast.find(h.index); f != forecast.end()) {
-          f->second.heard_goal = instrument.IdentifyGoal(h.sound) == f->second.goal;
+          const int n = static_cast<int>(instrument.goals().size());
+          f->second.heard_goal = heard_as[h.index] == f->second.goal;
+          const auto before = heard_as.find(h.index - 1);
+          f->second.from_previous_goal = before != heard_as.end() && before->second == (f->second.goal + n - 1) % n;
           forecasts->push_back(f->second);
           heard.forecast = f->second;
           forecast.erase(f);
@@ -385,7 +398,7 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
       const double tau = std::max(beat.event.end_s - r.start_s, 1e-3);
       const double p = current().EstimateCalibratedSuccess(r.start_K, r.goal_K, r.movement_time_s, tau, d->next,
                                                            options.estimate_samples, forecast_rng);
-      forecast[beat.event.index + 1] = SuccessForecast{d->next, p, false};
+      forecast[beat.event.index + 1] = SuccessForecast{d->next, p, false, d->rehearsal};
     }
     return true;
   };

@@ -38,7 +38,8 @@ double Logit(double p) {
 
 }  // namespace
 
-SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast>& forecasts, int goals) {
+SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast>& forecasts, int goals,
+                                               RecalibrationData data) {
   if (goals < 0) throw std::invalid_argument("SuccessRecalibration: goals must be >= 0");
   SuccessRecalibration out;
   out.maps_.assign(static_cast<std::size_t>(goals), {0.0, 1.0});
@@ -46,14 +47,25 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
     if (f.goal < 0 || f.goal >= goals) throw std::invalid_argument("SuccessRecalibration: goal out of range");
     if (!(f.estimated >= 0 && f.estimated <= 1)) throw std::invalid_argument("SuccessRecalibration: forecast outside [0, 1]");
   }
+  const auto chosen = [data](const SuccessForecast& f) {
+    switch (data) {
+      case RecalibrationData::kAll: return true;
+      case RecalibrationData::kRehearsals: return f.rehearsal;
+      case RecalibrationData::kRehearsalsFromPrevious: return f.rehearsal && f.from_previous_goal;
+    }
+    return true;
+  };
+  std::vector<int> count(static_cast<std::size_t>(goals), 0);
+  for (const SuccessForecast& f : forecasts) count[static_cast<std::size_t>(f.goal)] += chosen(f);
   for (int g = 0; g < goals; ++g) {
+    const bool only_chosen = count[static_cast<std::size_t>(g)] >= kMinRehearsalForecasts;
     // Minimise −Σ log-likelihood + ½a² + ½(b − 1)²: convex, Newton from the identity.
     Eigen::Vector2d theta(0.0, 1.0);
     for (int iteration = 0; iteration < 50; ++iteration) {
       Eigen::Vector2d gradient(theta[0], theta[1] - 1);
       Eigen::Matrix2d hessian = Eigen::Matrix2d::Identity();
       for (const SuccessForecast& f : forecasts) {
-        if (f.goal != g) continue;
+        if (f.goal != g || (only_chosen && !chosen(f))) continue;
         const Eigen::Vector2d x(1.0, Logit(f.estimated));
         const double q = 1 / (1 + std::exp(-theta.dot(x)));
         gradient += (q - (f.heard_goal ? 1.0 : 0.0)) * x;
@@ -90,9 +102,11 @@ std::string Format(const char* format, double a, double b = 0, double c = 0) {
 // The verdict on one pair and its reason in words (PairEstimate::text).
 std::string PairReason(const PairEstimate& e, bool found_from, bool found_to, int planned, int draws, double on_time) {
   const std::string from = std::to_string(e.from + 1), to = std::to_string(e.to + 1);
-  if (!found_to) return "unknown: I have not found where goal " + to + " sounds yet";
-  if (!found_from) return "unknown: I have not found where goal " + from + " sounds yet, so I never start from it";
   std::string text = DescribeLikelihood(e.success);
+  // Imitation still plays a goal it has no sure place for (where its sound is most likely), so
+  // the estimate is that of what it would play; the reason says why it is not sure.
+  if (!found_to) return text + ": I have not found where goal " + to + " sounds yet (I would try where it most likely is)";
+  if (!found_from) return text + ": I have not found where goal " + from + " sounds yet, so I rarely start from it";
   const std::string timing =
       planned > 0 ? Format("I have %.2f s and take %.2f ± %.2f s", e.time_available_s, e.reach_time_s, e.reach_time_sd_s)
                   : std::string("the arm is still moving when goal ") + from + " ends";
@@ -140,7 +154,7 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
     // The time the reach has and the time it takes, over the planned draws: Σ, Σ², and the
     // time-error model's own variance (law of total variance).
     double tau_sum = 0, take_sum = 0, take_sq = 0, take_var = 0;
-    if (found[static_cast<std::size_t>(a)] && found[static_cast<std::size_t>(b)]) {
+    {
       for (int d = 0; d < draws; ++d) {
         // The reach into a, from where the robot stood on a's predecessor.
         Eigen::Vector2d start = Eigen::Vector2d::Zero();
@@ -212,16 +226,18 @@ ObservedImitation Observe(const std::vector<TrialOutcome>& trials, int goals) {
   for (const TrialOutcome& t : trials) {
     if (t.from < 0 || static_cast<std::size_t>(t.from) >= n) continue;
     const auto k = static_cast<std::size_t>(t.from);
-    for (ObservedCounts* c : {&o.pairs[k], t.with_body_model ? &o.with_body[k] : &o.without_body[k],
-                              &repetitions[t.repetition]}) {
+    for (ObservedCounts* c : {&o.pairs[k], t.with_body_model ? &o.with_body[k] : &o.without_body[k]}) {
       ++c->attempts;
       c->successes += t.success;
     }
+    if (t.repetition >= 0) {
+      ++repetitions[t.repetition].attempts;
+      repetitions[t.repetition].successes += t.success;
+    }
   }
   for (const auto& [repetition, c] : repetitions) {
-    if (c.attempts != goals) continue;
     ++o.sequences.attempts;
-    o.sequences.successes += c.successes == goals;
+    o.sequences.successes += c.attempts == goals && c.successes == goals;
   }
   return o;
 }

@@ -1,7 +1,10 @@
 // `notereach experiment imitation` (paper Fig. 15) and `experiment calibration` (the robot's
 // self-evaluation against what happened): both run explore → body → imitate without and with the
 // body model; they differ in what the report shows.
+#include <array>
+
 #include "experiment_common.h"
+#include "notereach/lab/forecast_scores.h"
 #include "notereach/lab/imitation.h"
 
 namespace notereach::server::cli {
@@ -16,59 +19,56 @@ struct PairStats {
   double rate() const { return attempts ? static_cast<double>(successes) / attempts : 0.0; }
 };
 
-// One prediction and what happened.
-struct Forecast {
-  double p = 0;
-  bool outcome = false;
-};
+using Forecast = lab::ScoredForecast;
 
-// Brier score, the constant predictor at the observed mean, and a reliability table.
+// The scores of lab::ScoreForecasts (10 bins) as the summary keeps them, and the reliability
+// table's non-empty rows.
 json Calibration(const std::vector<Forecast>& forecasts, std::vector<std::vector<std::string>>* table) {
-  const int n = static_cast<int>(forecasts.size());
-  if (n == 0) return {{"predictions", 0}};
-  double brier = 0, mean = 0;
-  for (const Forecast& f : forecasts) {
-    brier += (f.p - f.outcome) * (f.p - f.outcome);
-    mean += f.outcome;
-  }
-  brier /= n;
-  mean /= n;
-  double constant = 0;
-  for (const Forecast& f : forecasts) constant += (mean - f.outcome) * (mean - f.outcome);
-  constant /= n;
+  const lab::ForecastScores s = lab::ScoreForecasts(forecasts);
+  if (s.forecasts == 0) return {{"predictions", 0}};
   json bins = json::array();
-  for (int b = 0; b < 5; ++b) {
-    const double lo = 0.2 * b, hi = 0.2 * (b + 1);
-    int count = 0, ok = 0;
-    double est = 0;
-    for (const Forecast& f : forecasts) {
-      if (f.p < lo || (f.p >= hi && b < 4)) continue;
-      ++count;
-      ok += f.outcome;
-      est += f.p;
-    }
-    bins.push_back({{"estimated_from", lo}, {"estimated_to", hi}, {"predictions", count},
-                    {"mean_estimated", count ? est / count : 0.0}, {"observed", count ? static_cast<double>(ok) / count : 0.0}});
-    if (table) {
-      table->push_back({Fmt(lo, 2) + "–" + Fmt(hi, 2), std::to_string(count), count ? Fmt(est / count) : "–",
-                        count ? Fmt(static_cast<double>(ok) / count) : "–"});
+  for (const lab::ReliabilityBin& b : s.reliability) {
+    bins.push_back({{"estimated_from", b.from}, {"estimated_to", b.to}, {"predictions", b.forecasts},
+                    {"mean_estimated", b.mean_forecast}, {"observed", b.observed}});
+    if (table && b.forecasts > 0) {
+      table->push_back({Fmt(b.from, 2) + "–" + Fmt(b.to, 2), std::to_string(b.forecasts), Fmt(b.mean_forecast),
+                        Fmt(b.observed)});
     }
   }
-  return {{"predictions", n},
-          {"brier", brier},
-          {"brier_constant_predictor", constant},
-          {"observed_mean", mean},
-          {"passes", brier <= 0.2 && brier < constant},
+  return {{"predictions", s.forecasts},
+          {"brier", s.brier},
+          {"brier_constant_predictor", s.brier_constant},
+          {"observed_mean", s.observed_rate},
+          {"ece", s.ece},
+          {"passes", s.brier <= 0.2 && s.brier < s.brier_constant},
           {"reliability", bins}};
 }
 
-std::string TimeFilterName(lab::TimeFilter f) {
-  switch (f) {
-    case lab::TimeFilter::kOff: return "off";
-    case lab::TimeFilter::kProduct: return "product";
-    case lab::TimeFilter::kRest: return "rest";
+// The names of an option's values, both ways (one table per option).
+template <typename E, std::size_t N>
+using NameTable = std::array<std::pair<E, const char*>, N>;
+constexpr NameTable<lab::TimeFilter, 3> kTimeFilters{
+    {{lab::TimeFilter::kOff, "off"}, {lab::TimeFilter::kProduct, "product"}, {lab::TimeFilter::kRest, "rest"}}};
+constexpr NameTable<lab::RecalibrationData, 3> kRecalibrationData{{{lab::RecalibrationData::kAll, "all"},
+                                                                  {lab::RecalibrationData::kRehearsals, "rehearsals"},
+                                                                  {lab::RecalibrationData::kRehearsalsFromPrevious, "from-previous"}}};
+
+template <typename E, std::size_t N>
+std::string NameOf(const NameTable<E, N>& table, E value) {
+  for (const auto& [v, name] : table)
+    if (v == value) return name;
+  return table[0].second;
+}
+
+// The value named `text` for option --`option`, else a UsageError listing the names.
+template <typename E, std::size_t N>
+E ValueNamed(const NameTable<E, N>& table, const std::string& text, const std::string& option) {
+  std::string names;
+  for (std::size_t i = 0; i < N; ++i) {
+    if (text == table[i].second) return table[i].first;
+    names += (i == 0 ? "" : i + 1 == N ? " or " : ", ") + std::string(table[i].second);
   }
-  return "off";
+  throw UsageError("--" + option + " must be " + names);
 }
 
 std::string Point(const Eigen::Vector2d& v) { return Fmt(v.x(), 4) + "," + Fmt(v.y(), 4); }
@@ -77,7 +77,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "recalibrate", "rehearsal",
-                "time-filter", "think"});
+                "time-filter", "think", "recalibrate-on"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
@@ -92,17 +92,17 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   e.self_evaluation_draws = static_cast<int>(o.integer("self-draws", e.self_evaluation_draws, 1, 100000));
   e.practice_learns_instrument = o.integer("practice-learns", 1, 0, 1) == 1;
   e.recalibrate = o.integer("recalibrate", 1, 0, 1) == 1;
+  // What the recalibration learns from: every practice forecast, or those of rehearsals.
+  e.imitation.recalibrate_on = ValueNamed(
+      kRecalibrationData, o.get("recalibrate-on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)), "recalibrate-on");
   // The share of practice reaches planned as imitation plans them.
   e.imitation.rehearsal_share = o.number("rehearsal", e.imitation.rehearsal_share);
   if (!(e.imitation.rehearsal_share >= 0 && e.imitation.rehearsal_share <= 1)) {
     throw UsageError("--rehearsal must lie in [0, 1]");
   }
   // Issue 13: how plans are scored (the time filter of eqs. 9–11) and what thinking costs.
-  const std::string filter = o.get("time-filter", TimeFilterName(e.imitation.time_filter));
-  if (filter == "off") e.imitation.time_filter = lab::TimeFilter::kOff;
-  else if (filter == "product") e.imitation.time_filter = lab::TimeFilter::kProduct;
-  else if (filter == "rest") e.imitation.time_filter = lab::TimeFilter::kRest;
-  else throw UsageError("--time-filter must be off, product or rest");
+  e.imitation.time_filter =
+      ValueNamed(kTimeFilters, o.get("time-filter", NameOf(kTimeFilters, e.imitation.time_filter)), "time-filter");
   const std::string think = o.get("think", "fixed");
   if (think != "fixed" && think != "measured") throw UsageError("--think must be fixed or measured");
   e.imitation.think = think == "measured" ? lab::ThinkCharge::kMeasured : lab::ThinkCharge::kFixed;
@@ -160,11 +160,12 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   io.Write((out / "attempts.csv").string(), csv.str());
   // What the recalibration learnt from: practice's forecasts and what the robot heard.
   std::ostringstream practice_csv;
-  practice_csv << "run,goal,estimated,heard_goal\n";
+  practice_csv << "run,goal,estimated,heard_goal,rehearsal,from_previous_goal\n";
   std::vector<Forecast> practice;
   for (const lab::ImitationRun& r : runs) {
     for (const lab::SuccessForecast& f : r.practice_forecasts) {
-      practice_csv << r.run << "," << f.goal + 1 << "," << Fmt(f.estimated, 4) << "," << f.heard_goal << "\n";
+      practice_csv << r.run << "," << f.goal + 1 << "," << Fmt(f.estimated, 4) << "," << f.heard_goal << ","
+                   << f.rehearsal << "," << f.from_previous_goal << "\n";
       practice.push_back({f.estimated, f.heard_goal});
     }
   }
@@ -178,8 +179,9 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
                        {"residual_prior_count", e.body.deadline_residual_prior_count},
                        {"practice_learns_instrument", e.practice_learns_instrument},
                        {"recalibrate", e.recalibrate},
+                       {"recalibrate_on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)},
                        {"rehearsal_share", e.imitation.rehearsal_share},
-                       {"time_filter", TimeFilterName(e.imitation.time_filter)},
+                       {"time_filter", NameOf(kTimeFilters, e.imitation.time_filter)},
                        {"think", e.imitation.think == lab::ThinkCharge::kMeasured ? "measured" : "fixed"},
                        {"think_s", e.imitation.think_s}};
   summary["config"]["learner"] = LearnerConfig(e.common);
@@ -242,7 +244,8 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
     if (c.value("predictions", 0) == 0) return;
     doc.Paragraph(what + ": Brier score " + Fmt(c["brier"].get<double>()) + " over " +
                   std::to_string(c["predictions"].get<int>()) + " predictions; a constant predictor at the observed mean (" +
-                  Fmt(c["observed_mean"].get<double>()) + ") scores " + Fmt(c["brier_constant_predictor"].get<double>()) + ".");
+                  Fmt(c["observed_mean"].get<double>()) + ") scores " + Fmt(c["brier_constant_predictor"].get<double>()) +
+                  "; expected calibration error " + Fmt(c["ece"].get<double>()) + ".");
     doc.Table({"estimated", "predictions", "mean estimated", "observed"}, rel);
   };
   describe("calibration_sequence", "Whole sequence (the self-evaluation's estimate for one repetition, per run, against each repetition)", rel_sequence);
@@ -265,7 +268,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
     }
     reliability.series.push_back(std::move(points));
   }
-  doc.Figure(reliability, "Observed against estimated success, bins of 0.2 (points on the diagonal are calibrated)");
+  doc.Figure(reliability, "Observed against estimated success, bins of 0.1 (points on the diagonal are calibrated)");
   describe("practice_forecasts",
            "Practice (the success forecast for each practice reach before the robot learnt from it, against whether it "
            "heard the goal; what the recalibration of the estimates above learnt from" +
@@ -284,6 +287,21 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
 }  // namespace
 
 int ExperimentImitation(const std::vector<std::string>& args, Io& io, std::ostream& err) { return Run(args, io, err, false); }
-int ExperimentCalibration(const std::vector<std::string>& args, Io& io, std::ostream& err) { return Run(args, io, err, true); }
+int ExperimentCalibrationWorlds(const std::vector<std::string>& args, const std::string& worlds_path, Io& io,
+                                std::ostream& err, const std::function<int(const std::vector<std::string>&, Io&)>& run_one);
+
+int ExperimentCalibration(const std::vector<std::string>& args, Io& io, std::ostream& err) {
+  for (std::size_t i = 2; i < args.size(); ++i) {
+    std::string worlds;
+    if (args[i] == "--worlds" && i + 1 < args.size()) worlds = args[i + 1];
+    if (args[i].rfind("--worlds=", 0) == 0) worlds = args[i].substr(9);
+    if (args[i] == "--worlds" && i + 1 >= args.size()) throw UsageError("option --worlds needs a value");
+    if (!worlds.empty()) {
+      return ExperimentCalibrationWorlds(args, worlds, io, err,
+                                         [&](const std::vector<std::string>& one, Io& world_io) { return Run(one, world_io, err, true); });
+    }
+  }
+  return Run(args, io, err, true);
+}
 
 }  // namespace notereach::server::cli

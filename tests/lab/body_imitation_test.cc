@@ -162,11 +162,32 @@ TEST(Imitation, AttemptsArePairwiseGoalsWithEstimates) {
     EXPECT_LE(a.estimated, 1.0);
   }
   for (const PairAttempt& a : runs[0].without) EXPECT_LT(a.estimated, 0.0);
-  for (const auto* sequences : {&runs[0].sequences_without, &runs[0].sequences_with}) {
+  for (const auto& [attempts, sequences] : {std::pair{&runs[0].without, &runs[0].sequences_without},
+                                            std::pair{&runs[0].with, &runs[0].sequences_with}}) {
     for (const SequenceAttempt& q : *sequences) {
       EXPECT_LE(q.pairs_succeeded, 4);
       EXPECT_EQ(q.success, q.pairs_succeeded == 4);
     }
+    // Each repetition's attempts (what a session journals and Observe counts): consecutive pairs
+    // from goal 1, its successes then the failure that ended it (none if the next decision was
+    // not an attempt from the goal reached), or all four.
+    for (std::size_t k = 0; k < sequences->size(); ++k) {
+      std::vector<PairAttempt> mine;
+      for (const PairAttempt& a : *attempts)
+        if (a.repetition == static_cast<int>(k)) mine.push_back(a);
+      const SequenceAttempt& q = (*sequences)[k];
+      if (q.success) {
+        ASSERT_EQ(mine.size(), 4u) << "repetition " << k;
+      } else {
+        ASSERT_GE(static_cast<int>(mine.size()), q.pairs_succeeded) << "repetition " << k;
+        ASSERT_LE(static_cast<int>(mine.size()), q.pairs_succeeded + 1) << "repetition " << k;
+      }
+      for (std::size_t i = 0; i < mine.size(); ++i) {
+        EXPECT_EQ(mine[i].from, static_cast<int>(i));
+        EXPECT_EQ(mine[i].success, i < static_cast<std::size_t>(q.pairs_succeeded));
+      }
+    }
+    for (const PairAttempt& a : *attempts) EXPECT_LT(a.repetition, static_cast<int>(sequences->size()));
   }
   // Practice (which listens) left its forecasts, what the recalibration learns from.
   EXPECT_GE(runs[0].practice_forecasts.size(), 50u);

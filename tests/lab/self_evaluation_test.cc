@@ -106,7 +106,8 @@ TEST(SelfEvaluation, SaysWhatItHasNotFoundAndMultipliesThePairs) {
   }
   EXPECT_DOUBLE_EQ(self.sequence_success, product);
   // 2→3 and 3→1 involve goal 3, which the robot never heard.
-  EXPECT_EQ(self.pairs[1].success, 0.0);
+  // Imitation would still try where goal 3 most likely is; nothing sounds like it there.
+  EXPECT_LT(self.pairs[1].success, 0.05);
   EXPECT_NE(self.pairs[1].text.find("I have not found where goal 3 sounds yet"), std::string::npos) << self.pairs[1].text;
   EXPECT_NE(self.pairs[2].text.find("goal 3"), std::string::npos) << self.pairs[2].text;
   EXPECT_NE(self.sequence_text.find("unlikely"), std::string::npos);
@@ -203,6 +204,24 @@ TEST(SuccessRecalibration, FewForecastsFitTheMinimumOfThePenalisedLikelihood) {
   EXPECT_LE(Objective(f, 0, a, b), best + 1e-9);
 }
 
+// Rehearsals (planned as imitation plans) that were too timid, among perturbed reaches that were
+// calibrated: learning from the rehearsals alone sharpens the rehearsals' forecasts; with fewer
+// than kMinRehearsalForecasts of them a goal learns from every forecast.
+TEST(SuccessRecalibration, RehearsalsAloneTeachTheImitationRegime) {
+  std::vector<SuccessForecast> f;
+  for (int i = 0; i < 200; ++i) f.push_back({0, 0.5, i % 2 == 0, false});  // calibrated at 0.5
+  for (int i = 0; i < 40; ++i) f.push_back({0, 0.5, i % 10 != 0, true});   // 90 % at 0.5
+  for (int i = 0; i < kMinRehearsalForecasts - 1; ++i) f.push_back({1, 0.5, true, true});
+  for (int i = 0; i < 40; ++i) f.push_back({1, 0.5, i % 2 == 0, false});
+  const SuccessRecalibration all = SuccessRecalibration::Fit(f, 2);
+  const SuccessRecalibration rehearsals = SuccessRecalibration::Fit(f, 2, RecalibrationData::kRehearsals);
+  EXPECT_NEAR(all.Apply(0, 0.5), (100.0 + 36) / 240, 0.03);  // the pooled rate
+  EXPECT_NEAR(rehearsals.Apply(0, 0.5), 0.9, 0.05);  // the prior pulls a little towards 0.5
+  EXPECT_GT(rehearsals.Apply(0, 0.5), 0.85);
+  // Goal 2 has too few rehearsals: both fits are the same.
+  EXPECT_DOUBLE_EQ(all.Apply(1, 0.5), rehearsals.Apply(1, 0.5));
+}
+
 TEST(SuccessRecalibration, RejectsBadForecasts) {
   EXPECT_THROW(SuccessRecalibration::Fit({{3, 0.5, true}}, 3), std::invalid_argument);
   EXPECT_THROW(SuccessRecalibration::Fit({{-1, 0.5, true}}, 3), std::invalid_argument);
@@ -258,25 +277,27 @@ TEST(Explore, WithoutPlateauDetectionRunsToTheCap) {
 }
 
 // Observe's counts against a hand count: 3 goals, two whole repetitions (one all right), one cut
-// short, attempts with and without the body model, and one from an earlier demonstration's goal.
+// short (a failed repetition, as experiment calibration counts it), an attempt in no repetition,
+// attempts with and without the body model, and one from an earlier demonstration's goal.
 TEST(Observe, CountsPairsByBodyModelAndWholeRepetitionsOnly) {
   const std::vector<TrialOutcome> trials = {
       {0, 1, true, false, 0},  {1, 2, false, false, 0}, {2, 0, true, false, 0},  // whole, failed
       {0, 1, true, true, 1},   {1, 2, true, true, 1},   {2, 0, true, true, 1},   // whole, all right
-      {0, 1, false, true, 2},  {1, 2, true, true, 2},                           // cut short
+      {0, 1, true, true, 2},   {1, 2, false, true, 2},                          // cut short
+      {2, 0, true, true, -1},                                                   // in none
       {5, 0, true, true, 3}};                                                   // goal 5: not counted
   const ObservedImitation o = Observe(trials, 3);
   ASSERT_EQ(o.pairs.size(), 3u);
   EXPECT_EQ(o.pairs[0].attempts, 3);
-  EXPECT_EQ(o.pairs[0].successes, 2);
+  EXPECT_EQ(o.pairs[0].successes, 3);
   EXPECT_EQ(o.with_body[0].attempts, 2);
-  EXPECT_EQ(o.with_body[0].successes, 1);
+  EXPECT_EQ(o.with_body[0].successes, 2);
   EXPECT_EQ(o.without_body[0].attempts, 1);
   EXPECT_EQ(o.without_body[0].successes, 1);
-  EXPECT_EQ(o.pairs[1].successes, 2);
+  EXPECT_EQ(o.pairs[1].successes, 1);
   EXPECT_EQ(o.without_body[1].successes, 0);
-  EXPECT_EQ(o.pairs[2].attempts, 2);
-  EXPECT_EQ(o.sequences.attempts, 2);
+  EXPECT_EQ(o.pairs[2].attempts, 3);
+  EXPECT_EQ(o.sequences.attempts, 3);
   EXPECT_EQ(o.sequences.successes, 1);
   for (std::size_t k = 0; k < 3; ++k) {
     EXPECT_EQ(o.with_body[k].attempts + o.without_body[k].attempts, o.pairs[k].attempts);

@@ -316,6 +316,49 @@ TEST_F(ExperimentCliTest, AnytimeBudgetScoresWithinWallTime) {
   EXPECT_EQ(ParseJson(r.out)["strategies"]["prior"]["mean_curve"].size(), 8u);
 }
 
+// A set of worlds: each world's own report and the set's summary with the bars per world and
+// the pooled reliability diagram.
+TEST_F(ExperimentCliTest, CalibrationOnASetOfWorldsReportsEachAndThePool) {
+  const std::string worlds = Write("worlds.json", R"({"name": "tiny", "worlds": [
+      {"layout": "unimodal", "goals": "C:0.5 E:1", "seed": 5},
+      {"layout": "multimodal", "goals": "G:1 D:0.5 A:2", "seed": 6, "runs": 1}]})");
+  const std::string out = (dir_ / "set").string();
+  const Result r = RunCommand({"experiment", "calibration", "--worlds", worlds, "--runs", "1", "--samples", "30",
+                               "--body-reaches", "20", "--attempts", "8", "--self-draws", "4", "--candidates", "4",
+                               "--jobs", "1", "--out", out});
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json j = ParseJson(r.out);
+  EXPECT_EQ(j["set"], "tiny");
+  ASSERT_EQ(j["worlds"].size(), 2u);
+  EXPECT_EQ(j["worlds"][1]["goals"], "G:1 D:0.5 A:2");
+  EXPECT_EQ(j["worlds"][1]["pairs"], 3);
+  for (const nlohmann::json& w : j["worlds"]) {
+    EXPECT_TRUE(w["passes"].contains("pairwise_ece"));
+    EXPECT_TRUE(std::filesystem::exists(w["report"].get<std::string>()));
+  }
+  for (const char* f : {"summary.json", "report.html", "reliability.svg", "world-1/attempts.csv", "world-2/summary.json"}) {
+    EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(out) / f)) << f;
+  }
+  EXPECT_NE(r.err.find("world 2/2"), std::string::npos);
+}
+
+TEST_F(ExperimentCliTest, BadWorldSetsGiveOneClearErrorLine) {
+  const std::string ok = Write("ok.json", R"({"worlds": [{"goals": "C:0.5", "seed": 1}]})");
+  for (const std::string& text : {std::string("not json"), std::string("[1]"), std::string(R"({"worlds": []})"),
+                                  std::string(R"({"worlds": [{"goals": "C:0.5"}]})"),
+                                  std::string(R"({"worlds": [{"goals": "C:0.5", "seed": -1}]})"),
+                                  std::string(R"({"worlds": [{"goals": "", "seed": 1}]})"),
+                                  std::string(R"({"worlds": [{"goals": "C:0.5", "seed": 1, "colour": "red"}]})"),
+                                  std::string(R"({"worlds": [{"goals": "C:0.5", "seed": 1, "runs": 0}]})"),
+                                  std::string(R"({"worlds": [{"goals": "C:0.5", "seed": 1}], "extra": 1})")}) {
+    ExpectOneErrorLine({"experiment", "calibration", "--worlds", Write("bad.json", text)});
+  }
+  ExpectOneErrorLine({"experiment", "calibration", "--worlds", "/nonexistent/worlds.json"});
+  ExpectOneErrorLine({"experiment", "calibration", "--worlds", ok, "--layout", "unimodal"});
+  ExpectOneErrorLine({"experiment", "calibration", "--worlds", ok, "--seed", "3"});
+  ExpectOneErrorLine({"experiment", "calibration", "--worlds"});
+}
+
 TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
   const std::vector<std::vector<std::string>> cases = {
       {"experiment"},
@@ -340,6 +383,7 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "imitation", "--time-filter", "maybe"},
       {"experiment", "calibration", "--time-filter", ""},
       {"experiment", "calibration", "--think", "hard"},
+      {"experiment", "calibration", "--recalibrate-on", "some"},
       {"experiment", "imitation", "--think", "measured", "fixed"},
   };
   for (const auto& args : cases) ExpectOneErrorLine(args);

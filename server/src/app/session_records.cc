@@ -163,11 +163,14 @@ lab::TrialOutcome TrialOutcomeFrom(const json& t) {
 }
 
 json ForecastJson(const lab::SuccessForecast& f) {
-  return {{"goal", f.goal}, {"estimated", f.estimated}, {"heard_goal", f.heard_goal}};
+  return {{"goal", f.goal}, {"estimated", f.estimated}, {"heard_goal", f.heard_goal}, {"rehearsal", f.rehearsal},
+          {"from_previous_goal", f.from_previous_goal}};
 }
 
 lab::SuccessForecast ForecastFrom(const json& j) {
-  return {j.at("goal").get<int>(), j.at("estimated").get<double>(), j.at("heard_goal").get<bool>()};
+  // Stored before issue 13's rehearsal flag: not a rehearsal.
+  return {j.at("goal").get<int>(), j.at("estimated").get<double>(), j.at("heard_goal").get<bool>(),
+          j.value("rehearsal", false), j.value("from_previous_goal", false)};
 }
 
 json ResidualsJson(const std::vector<engine::DeadlineResidual>& residuals) {

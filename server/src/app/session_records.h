@@ -79,7 +79,8 @@ InstrumentRecord InstrumentRecordFrom(const nlohmann::json& j);
 nlohmann::json TrialJson(const lab::PairAttempt& a, bool use_body_model, std::int64_t repetition);
 lab::TrialOutcome TrialOutcomeFrom(const nlohmann::json& j);
 
-/// A forecast practice made and what it heard: {"goal", "estimated", "heard_goal"}.
+/// A forecast practice made and what it heard: {"goal", "estimated", "heard_goal", "rehearsal",
+/// "from_previous_goal"}.
 nlohmann::json ForecastJson(const lab::SuccessForecast& f);
 lab::SuccessForecast ForecastFrom(const nlohmann::json& j);
 /// The body model's prequential residuals: [start x, y, goal x, y, T, τ, error x, y] each.

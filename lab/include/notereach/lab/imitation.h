@@ -84,6 +84,10 @@ struct ImitationOptions {
   /// corrected, unperturbed commands land, and what the keys it then aims at really sound like.
   double rehearsal_share = 0.5;
   int rehearse_after = 50;
+  /// What the recalibration learns from: by default the forecasts of rehearsals only (reaches
+  /// planned as imitation plans them, the regime whose success it forecasts), for a goal with at
+  /// least kMinRehearsalForecasts of them; else from every practice forecast.
+  RecalibrationData recalibrate_on = RecalibrationData::kRehearsals;
 };
 
 /// Measured thinking: charges the wall time since `wall_start` to the world's clock and returns it
@@ -177,6 +181,9 @@ struct PairAttempt {
   Eigen::Vector2d command_K = Eigen::Vector2d::Zero();  ///< The goal commanded.
   Eigen::Vector2d touch_K = Eigen::Vector2d::Zero();    ///< The touch when the next note started.
   double think_s = 0;  ///< Thinking charged to the clock for the decision (s).
+  /// The index, among the repetitions this Imitate call completed (its `sequences`), of the
+  /// repetition the attempt belongs to; −1: none (before one began, or one left unfinished).
+  int repetition = -1;
 };
 
 /// One repetition of the whole sequence: from the robot truly on the first goal, every pair in

@@ -22,7 +22,21 @@ struct SuccessForecast {
   int goal = 0;
   double estimated = 0;  ///< The forecast, in [0, 1].
   bool heard_goal = false;
+  bool rehearsal = false;  ///< The reach was planned as imitation plans (ImitationOptions::rehearsal_share).
+  /// The note the reach started in was heard as the goal before `goal` in the sequence: the
+  /// robot's own evidence that the reach was an attempt of the pair (goal − 1) → goal.
+  bool from_previous_goal = false;
 };
+
+/// Which of practice's forecasts the recalibration learns from.
+enum class RecalibrationData {
+  kAll,                     ///< Every forecast.
+  kRehearsals,              ///< Those of rehearsals (planned as imitation plans).
+  kRehearsalsFromPrevious,  ///< Rehearsals that started on the previous goal, as heard.
+};
+
+/// Fewer such forecasts of a goal than this and its recalibration learns from all of them.
+inline constexpr int kMinRehearsalForecasts = 10;
 
 /// What the robot learns about its own forecasts from practice: per goal, a logistic map
 /// p' = σ(a + b · logit p) fitted to the forecasts it made for its practice reaches and what it
@@ -34,7 +48,10 @@ class SuccessRecalibration {
  public:
   SuccessRecalibration() = default;
   /// Throws std::invalid_argument for a goal outside [0, goals) or a forecast outside [0, 1].
-  static SuccessRecalibration Fit(const std::vector<SuccessForecast>& forecasts, int goals);
+  /// With `data` other than kAll, a goal with at least kMinRehearsalForecasts forecasts of that
+  /// kind is fitted to those alone.
+  static SuccessRecalibration Fit(const std::vector<SuccessForecast>& forecasts, int goals,
+                                  RecalibrationData data = RecalibrationData::kAll);
   /// The recalibrated forecast for `goal` (p itself for a goal it has no map for).
   double Apply(int goal, double p) const;
   /// Intercept a and slope b of goal `goal`'s map ((0, 1) for the identity).
@@ -56,8 +73,8 @@ struct PairEstimate {
   double reach_time_s = -1, reach_time_sd_s = -1;
   /// For an instructor, always with its reason (goals numbered from 1): "likely (0.82): goal 2 at
   /// 91 % estimated precision; from goal 1 I have 0.45 s and take 0.38 ± 0.05 s"; "unlikely (0.21):
-  /// 2→3 needs a faster reach than I can make: I have 0.20 s and take 0.41 ± 0.06 s"; "unknown: I
-  /// have not found where goal 3 sounds yet".
+  /// 2→3 needs a faster reach than I can make: I have 0.20 s and take 0.41 ± 0.06 s"; "unlikely
+  /// (0.02): I have not found where goal 3 sounds yet (I would try where it most likely is)".
   std::string text;
 };
 
@@ -94,7 +111,9 @@ struct TrialOutcome {
   int from = 0, to = 0;
   bool success = false;  ///< Oracle: the next note was the goal's sound.
   bool with_body_model = false;
-  std::int64_t repetition = 0;  ///< Attempts of one repetition of the sequence share it.
+  /// Attempts of one repetition of the sequence (SequenceAttempt: from goal 1, every pair in
+  /// turn until one fails) share it; −1: the attempt belongs to none.
+  std::int64_t repetition = 0;
 };
 struct ObservedCounts {
   int attempts = 0, successes = 0;
@@ -103,7 +122,8 @@ struct ObservedCounts {
 struct ObservedImitation {
   /// Per pair from goal i (G^PW order): every attempt, those with and those without the body model.
   std::vector<ObservedCounts> pairs, with_body, without_body;
-  /// Repetitions in which every pair was attempted; a success if every attempt was.
+  /// Repetitions (as `experiment calibration` counts them): a success if every pair was
+  /// attempted and succeeded; one cut short by a failure is a failed repetition.
   ObservedCounts sequences;
 };
 /// Counts `trials` of a sequence of `goals` goals; trials from a goal outside [0, goals) (of an

@@ -71,6 +71,8 @@ TEST(ParseExperimentRequest, RejectsBadBodiesNamingTheField) {
       {{{"name", "strategies"}, {"budget", 300}, {"budget_ms", 300}}, "budget_ms"},
       {{{"name", "strategies"}, {"budget", 0}}, "budget"},
       {{{"name", "strategies"}, {"budget_ms", 0}}, "budget_ms"},
+      {{{"name", "strategies"}, {"budget_ms", "fast"}}, "budget_ms"},
+      {{{"name", "strategies"}, {"budget_ms", "AUTO"}}, "budget_ms"},
       {{{"name", "strategies"}, {"budget_ms", 20000}}, "budget_ms"},
       {{{"name", "strategies"}, {"budget_ms", std::numeric_limits<double>::infinity()}},
        "budget_ms"},
@@ -164,6 +166,13 @@ TEST(ParseExperimentRequest, MapsCommonOptions) {
   EXPECT_EQ(s.options["budget_ms"], 12.5);
   EXPECT_FALSE(s.options.contains("budget"));
   EXPECT_EQ(s.options["layout"], "multimodal");
+}
+
+TEST(ParseExperimentRequest, AnAutoBudgetIsTheTimeLeftInTheNote) {
+  const ExperimentSpec s = ParseExperimentRequest({{"name", "strategies"}, {"budget_ms", "auto"}});
+  EXPECT_EQ(ArgAfter(s.args, "--budget-ms"), "auto");
+  EXPECT_EQ(ArgAfter(s.args, "--budget"), "<absent>");
+  EXPECT_EQ(s.options["budget_ms"], "auto");
 }
 
 TEST(ParseExperimentRequest, MapsEachExperimentsOwnOptions) {

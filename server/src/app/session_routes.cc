@@ -134,9 +134,11 @@ void LabServer::AddSessionRoutes(RouteTable& router) {
     ExploreRequest e;
     e.strategy = ParseStrategy(body);
     e.samples = static_cast<int>(f.Integer("samples", 200, 1, options_.session_limits.max_samples_per_job));
-    // Deterministic candidates (the experiments' default) unless an anytime budget is asked for.
+    // Deterministic candidates (the experiments' default) unless an anytime budget is asked for:
+    // milliseconds, or "auto" (Algorithm 1: the time left in the note).
     e.candidates = f.has("budget_ms") ? 0 : static_cast<int>(f.Integer("candidates", e.candidates, 1, kMaxCandidates));
-    e.budget_ms = f.Number("budget_ms", e.budget_ms, 1, kMaxBudgetMs);
+    e.auto_budget = body.contains("budget_ms") && body["budget_ms"].is_string() && body["budget_ms"] == "auto";
+    if (!e.auto_budget) e.budget_ms = f.Number("budget_ms", e.budget_ms, 1, kMaxBudgetMs);
     e.stop_on_plateau = f.Boolean("stop_on_plateau", false);
     RequireWritable();
     Guard([&] { session->StartExplore(e); });

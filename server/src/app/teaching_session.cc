@@ -413,7 +413,8 @@ std::int64_t TeachingSession::StoreInstrumentSample(const json& payload) {
 
 void TeachingSession::RunExplore(const ExploreRequest& r) {
   const lab::ExploreSettings settings{r.strategy, r.candidates > 0 ? r.candidates : 0,
-                                      r.candidates > 0 ? lab::InstrumentOptions{}.think_s : r.budget_ms / 1000};
+                                      r.candidates > 0 ? lab::InstrumentOptions{}.think_s : r.budget_ms / 1000,
+                                      r.auto_budget};
   int done = 0;
   lab::SimWorld& world = run_->world();
   Eigen::Vector2d last_tip = world.touch_K();
@@ -489,7 +490,9 @@ void TeachingSession::RunBody(int reaches) {
 void TeachingSession::RunImitate(int repetitions, bool use_body_model) {
   const int n = static_cast<int>(run_->instrument().goals().size());
   const bool with_body = use_body_model && !run_->body().empty();
-  const std::int64_t first_repetition = trial_seq_ / std::max(1, n);
+  // Repetitions as the experiments count them (lab::SequenceAttempt), numbered after the stored ones.
+  std::int64_t next_repetition = 0;
+  for (const lab::TrialOutcome& t : journal_.Trials()) next_repetition = std::max(next_repetition, t.repetition + 1);
   int done = 0;
   lab::SimWorld& world = run_->world();
   Eigen::Vector2d last_touch = world.touch_K();
@@ -504,16 +507,18 @@ void TeachingSession::RunImitate(int repetitions, bool use_body_model) {
   };
   int empty_repetitions = 0;
   for (int rep = 0; rep < repetitions && !stop_; ++rep) {
-    const std::vector<lab::PairAttempt> attempts = run_->Imitate(n, with_body, nullptr, on_note);
+    std::vector<lab::SequenceAttempt> sequences;
+    const std::vector<lab::PairAttempt> attempts = run_->Imitate(n, with_body, &sequences, on_note);
     empty_repetitions += attempts.empty();
     for (const lab::PairAttempt& a : attempts) {
       const std::int64_t seq = trial_seq_ + 1;
-      const json payload = records::TrialJson(a, with_body, first_repetition + rep);
+      const json payload = records::TrialJson(a, with_body, a.repetition >= 0 ? next_repetition + a.repetition : -1);
       journal_.AppendTrial(seq, payload);
       trial_seq_ = seq;
       emit_(messages::Sample("trial", seq, payload));
       Progress(++done, repetitions * n);
     }
+    next_repetition += static_cast<std::int64_t>(sequences.size());
     Publish();
   }
   if (empty_repetitions > 0) {

@@ -42,6 +42,8 @@ struct ExploreRequest {
   /// of wall time (anytime).
   int candidates = lab::InstrumentOptions{}.candidates;
   double budget_ms = 300;
+  /// Anytime, for the time left in the note (Algorithm 1; `"budget_ms": "auto"`).
+  bool auto_budget = false;
   bool stop_on_plateau = false;
 };
 

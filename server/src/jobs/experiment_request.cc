@@ -159,7 +159,10 @@ ExperimentSpec ParseExperimentRequest(const json& body) {
   arg("goals", goals);
 
   if (f.has("budget") && f.has("budget_ms")) Fail("budget, budget_ms: give one of them, not both");
-  if (f.has("budget_ms")) {
+  if (f.has("budget_ms") && body.at("budget_ms") == "auto") {  // Algorithm 1: the time left in the note
+    o["budget_ms"] = "auto";
+    arg("budget-ms", "auto");
+  } else if (f.has("budget_ms")) {
     const double ms = f.Number("budget_ms", 0, 0, kMaxBudgetMs, true);
     o["budget_ms"] = ms;
     arg("budget-ms", FormatNumber(ms));

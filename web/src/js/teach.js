@@ -324,10 +324,12 @@ function wire() {
   $('play').addEventListener('click', play);
   $('explore-form').addEventListener('submit', (ev) => {
     ev.preventDefault();
-    // Candidates per decision (the experiments' default: reproducible) or an anytime budget in ms.
+    // Candidates per decision (the experiments' default: reproducible), an anytime budget in ms,
+    // or anytime for the time left in the note (Algorithm 1).
     const per = Number($('budget').value);
-    post('explore', { strategy: $('strategy').value, samples: Number($('samples').value),
-      ...($('decide').value === 'budget' ? { budget_ms: per } : { candidates: per }) });
+    const decide = $('decide').value;
+    const budget = decide === 'auto' ? { budget_ms: 'auto' } : decide === 'budget' ? { budget_ms: per } : { candidates: per };
+    post('explore', { strategy: $('strategy').value, samples: Number($('samples').value), ...budget });
   });
   $('stop').addEventListener('click', () => post('stop'));
   $('body-form').addEventListener('submit', (ev) => {

@@ -92,6 +92,10 @@ bool ReachPlanner::SoundsLike(const Eigen::Vector2d& x, int goal) {
 }
 
 std::vector<Eigen::Vector2d> ReachPlanner::Candidates(int goal, int n, std::mt19937_64& rng) {
+  if (goal >= 0 && static_cast<std::size_t>(goal) < without_candidates_.size() &&
+      without_candidates_[static_cast<std::size_t>(goal)]) {
+    return {};
+  }
   const auto found = engine::SampleFilteredPositions(instrument_.model(), kXDims,
                                                      instrument_.goals()[static_cast<std::size_t>(goal)], 2 * n,
                                                      instrument_.epsilon(), std::max(80 * n, 400), rng, instrument_.options().weights);

@@ -141,6 +141,11 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
     out.estimated_precision.push_back(instrument.EstimatedPrecision(g, std::max(draws, 100), rng));
     found[static_cast<std::size_t>(g)] = !planner.Candidates(g, 4, rng).empty();
   }
+  // A goal without candidates now has none in the draws either: not searched again for each
+  // (the search that finds nothing is the slowest, and it ran draws × pairs times).
+  std::vector<bool> without(static_cast<std::size_t>(n));
+  for (int g = 0; g < n; ++g) without[static_cast<std::size_t>(g)] = !found[static_cast<std::size_t>(g)];
+  planner.set_without_candidates(std::move(without));
   // The time a decision has after a note's onset when the arm is free: the note less the
   // thinking; the arm may still be busy with the reach into the note, which shortens it more.
   auto after_think = [&](int g) { return std::max(goal_durations_s[static_cast<std::size_t>(g)], t_min) - imitation.think_s; };

@@ -5,6 +5,7 @@
 #include <functional>
 #include <optional>
 #include <random>
+#include <utility>
 #include <vector>
 
 #include "notereach/engine/body_model.h"
@@ -145,6 +146,9 @@ class ReachPlanner {
   /// EstimateCalibratedSuccess (and so each plan's success) passes through `r` if given
   /// (not owned; it must outlive the planner's use of it).
   void set_recalibration(const SuccessRecalibration* r) { recalibration_ = r; }
+  /// Goals known to have no candidate (EvaluateSelf's finding): Candidates returns none for them
+  /// at once instead of searching again (Plan then falls back to where the goal most likely is).
+  void set_without_candidates(std::vector<bool> goals) { without_candidates_ = std::move(goals); }
 
  private:
   double MeanGoalProbability(const std::vector<Eigen::Vector2d>& touches, int goal) const;
@@ -155,6 +159,7 @@ class ReachPlanner {
   ImitationOptions options_;
   engine::EntropyScorer predictor_;
   const SuccessRecalibration* recalibration_ = nullptr;
+  std::vector<bool> without_candidates_;
   // Per instrument component: log πₖ − ½ log|Σ_XX|, μ_X, Σ_XX⁻¹, μ_S and B = Σ_SX Σ_XX⁻¹.
   struct Component {
     double log_weight = 0;

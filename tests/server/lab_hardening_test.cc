@@ -263,7 +263,9 @@ TEST_F(LabHardening, AnEvaluationIsComputedOffTheIoThreads) {
   // computes the new one, then the new one.
   ASSERT_EQ(c.Request("POST", base + "/explore", json{{"samples", 2}, {"candidates", 5}}.dump(), Auth(token)).status, 202);
   bool saw_stale = false;
-  for (int i = 0; i < 200; ++i) {
+  // Up to a minute for the new evaluation (under the sanitizers and a loaded machine it takes
+  // seconds); what is asserted is that every request is answered at once meanwhile.
+  for (int i = 0; i < 1200; ++i) {
     const auto t0 = Clock::now();
     const HttpResult ev = c.Request("GET", base + "/evaluation", "", Auth(token, false));
     EXPECT_LT(Seconds(Clock::now() - t0), 0.5);

@@ -229,9 +229,10 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
       Publish();
     }
     // The evaluation at the end of every job is kept (the history of what the robot believed);
-    // not on shutdown, which must end quickly (the next start computes it on demand).
+    // not on shutdown or after a stop, which must end quickly (GET …/evaluation computes it on
+    // demand, off the job).
     try {
-      if (run_->demonstrated() && !shutting_down_) {
+      if (run_->demonstrated() && !shutting_down_ && !stop_) {
         journal_.PutEvaluation(instrument_seq_, Evaluation());
       }
     } catch (const std::exception& e) {

@@ -56,8 +56,8 @@ WorldSet ParseWorldSet(const json& doc) {
   return set;
 }
 
-// The command's options but --worlds and --out, as (key, value).
-std::vector<std::pair<std::string, std::string>> PassedOptions(const std::vector<std::string>& args) {
+// The command's options but --worlds and --out, as (key, value); `out` receives --out's value.
+std::vector<std::pair<std::string, std::string>> PassedOptions(const std::vector<std::string>& args, std::string& out) {
   std::vector<std::pair<std::string, std::string>> kept;
   for (std::size_t i = 2; i < args.size(); ++i) {
     std::string key = args[i].rfind("--", 0) == 0 ? args[i].substr(2) : args[i], value;
@@ -67,6 +67,7 @@ std::vector<std::pair<std::string, std::string>> PassedOptions(const std::vector
     } else if (i + 1 < args.size()) {
       value = args[++i];
     }
+    if (key == "out") out = value;
     if (key == "worlds" || key == "out") continue;
     if (key == "layout" || key == "goals" || key == "seed") {
       throw UsageError("--" + key + " is set per world by --worlds");
@@ -123,12 +124,8 @@ int ExperimentCalibrationWorlds(const std::vector<std::string>& args, const std:
   } catch (const nlohmann::json::exception& e) {
     throw UsageError("--worlds " + worlds_path + ": not JSON: " + e.what());
   }
-  const std::vector<std::pair<std::string, std::string>> passed = PassedOptions(args);
   std::string out_flag;
-  for (std::size_t i = 2; i < args.size(); ++i) {
-    if (args[i] == "--out" && i + 1 < args.size()) out_flag = args[i + 1];
-    if (args[i].rfind("--out=", 0) == 0) out_flag = args[i].substr(6);
-  }
+  const std::vector<std::pair<std::string, std::string>> passed = PassedOptions(args, out_flag);
   const fs::path out = out_flag.empty() ? fs::path("out/calibration-" + set.name) : fs::path(out_flag);
   fs::create_directories(out);
   const auto t0 = std::chrono::steady_clock::now();

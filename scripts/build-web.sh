@@ -14,6 +14,7 @@ mkdir -p dist/vendor/three dist/vendor/uplot
 cp -R src/. dist/
 cp node_modules/three/build/three.module.js node_modules/three/build/three.core.js dist/vendor/three/
 cp node_modules/three/LICENSE dist/vendor/three/LICENSE
+sed "s#from 'three';#from './three.module.js';#" node_modules/three/examples/jsm/controls/OrbitControls.js > dist/vendor/three/OrbitControls.js
 cp node_modules/uplot/dist/uPlot.esm.js node_modules/uplot/dist/uPlot.min.css dist/vendor/uplot/
 cp node_modules/uplot/LICENSE dist/vendor/uplot/LICENSE
 # Nothing in dist may load from another host.

@@ -15,6 +15,7 @@ import path from 'node:path';
 import net from 'node:net';
 import { fileURLToPath } from 'node:url';
 import { createRequire } from 'node:module';
+import * as issue15 from './e2e-issue15.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const repo = path.resolve(here, '../..');
@@ -108,6 +109,7 @@ function assert(cond, message) {
 
 const consoleErrors = [];
 const foreignRequests = [];
+const wsUrls = [];
 let serverDown = false;
 const kDownNoise = /ERR_CONNECTION_REFUSED|ERR_CONNECTION_RESET|ERR_EMPTY_RESPONSE|WebSocket connection to .* failed|Failed to fetch|net::ERR_/;
 function guard(page, label) {
@@ -124,7 +126,7 @@ function guard(page, label) {
     if (u.hostname !== '127.0.0.1') foreignRequests.push(`${label}: ${url}`);
   };
   page.on('request', (req) => check(req.url()));
-  page.on('websocket', (ws) => check(ws.url()));
+  page.on('websocket', (ws) => { wsUrls.push(ws.url()); check(ws.url()); });
 }
 async function shot(pageOrLocator, name) {
   const file = path.join(artifacts, `${name}.png`);
@@ -179,11 +181,24 @@ try {
   const page = await context.newPage();
   guard(page, 'instructor');
   page.setDefaultTimeout(kStepTimeoutMs);
+  // what the issue-15 steps (tests/web/e2e-issue15.mjs) use of this flow
+  const t = {
+    page, context, base, step, assert, until, serverIdle, state, shot, guard, mock, wsUrls, artifacts,
+    teachingUrl: () => page.url(),
+    async restart() {
+      serverDown = true;
+      await killServer('SIGKILL');
+      await startServer(port);
+      await until(page, 'the stream again', (s) => s.connection === 'open', 30000);
+      serverDown = false;
+    },
+  };
 
   await step('teaching page loads from the server', async () => {
     await page.goto(`${base}/`);
     await page.getByRole('button', { name: 'Create session' }).waitFor();
   }, { fatal: true });
+  await issue15.beforeSession(t);
 
   await step('create a session (fast, simulated time)', async () => {
     await page.locator('#seed').fill('7');
@@ -196,6 +211,7 @@ try {
     await page.waitForFunction(() => document.querySelectorAll('.kbd .key').length === 21, null, { timeout: 10000 })
       .catch(() => { throw new Error('the unimodal keyboard has 21 keys'); });
   }, { fatal: true });
+  await issue15.afterCreate(t);
 
   await step('type a sequence by clicking keys', async () => {
     await page.getByRole('button', { name: 'Clear' }).click();
@@ -252,6 +268,7 @@ try {
     assert(/likely/.test(evalText), `self-evaluation text: ${evalText.slice(0, 200)}`);
     assert((await page.locator('#eval-seq').innerText()).startsWith('Whole sequence'), 'whole-sequence verdict');
   });
+  await issue15.afterExplore(t);
 
   await step('learn the body model (30 reaches)', async () => {
     await serverIdle(page);
@@ -272,6 +289,7 @@ try {
     await page.waitForFunction(() => document.querySelectorAll('#pairs tbody tr').length > 0 ||
                                      document.body.textContent.includes('explore more first'));
   });
+  await issue15.afterImitate(t);
 
   await step('screenshots of every view (laptop 1366×768)', async () => {
     await page.waitForTimeout(300);
@@ -299,6 +317,10 @@ try {
     assert(after.samples === before.samples, `samples after restart ${after.samples} vs ${before.samples}`);
     await shot(page, 'reconnected');
   }, { fatal: true });
+  await issue15.afterReconnect(t);
+  await issue15.interrupted(t);
+  await issue15.unknownSession(t);
+  await issue15.replay(t);
 
   await step('observer link: same view, controls disabled, POST refused with 403', async () => {
     const link = await page.locator('#observer-link').inputValue();
@@ -347,6 +369,10 @@ try {
     if (updateDocs) fs.copyFileSync(path.join(artifacts, 'experiments.png'), path.join(docsShots, 'experiments.png'));
     await ex.close();
   });
+
+  const experimentId = await issue15.experiments(t);
+  await issue15.compare(t, experimentId);
+  await issue15.darkTheme(t);
 
   await step('no console errors and no request to another host', async () => {
     assert(foreignRequests.length === 0, `requests to other hosts: ${foreignRequests.join(', ')}`);

@@ -15,6 +15,7 @@ import path from 'node:path';
 import crypto from 'node:crypto';
 import { createRequire } from 'node:module';
 import { parseSequence, formatSequence } from '../../web/src/lib/sequence.js';
+import { limitsOf, intField, numField, checkPlayable, shownJson, experimentFiles } from './mock-lib.mjs';
 
 const require = createRequire(new URL('../../web/package.json', import.meta.url));
 const { WebSocketServer } = require('ws');
@@ -42,6 +43,7 @@ function grid(name, columns, rows, cw, rh) {
   return { name, width_m: cw * columns.length, height_m: rh * rows.length, keys };
 }
 const layouts = { unimodal: grid('unimodal', kOctave, [0.5, 1, 2], 0.04, 0.04), multimodal: grid('multimodal', [...kOctave, ...kOctave], [0.5, 1, 2], 0.02, 0.04) };
+const kLimits = limitsOf(layouts);
 
 // ---- persistence ----
 let db = { sessions: {}, experiments: [] };
@@ -56,7 +58,7 @@ function save() {
   }, 50);
 }
 // Jobs do not survive a restart (the real server resumes models, not running jobs).
-for (const s of Object.values(db.sessions)) if (s.job) { s.job = null; s.phase = 'idle'; }
+for (const s of Object.values(db.sessions)) if (s.job) { s.last_job = { kind: s.job.kind, error: null, stopped: true }; s.job = null; s.phase = 'idle'; s.interrupted = true; }
 for (const e of db.experiments) if (e.status === 'running' || e.status === 'queued') { e.status = 'failed'; e.error = 'server restarted'; }
 
 // ---- helpers ----
@@ -110,7 +112,8 @@ function authorize(req, res, url, id, mutating) {
 }
 function sessionView(s, role) {
   return {
-    id: s.id, phase: s.phase, layout: s.layout, timbre: s.timbre, seed: s.seed, realtime: s.realtime,
+    id: s.id, phase: s.phase, layout: s.layout, layout_name: s.layout.name, timbre: s.timbre, seed: s.seed, run: s.run ?? 0, world_seed: s.world_seed ?? 0, realtime: s.realtime,
+    interrupted: Boolean(s.interrupted), sequence: s.demonstration?.sequence ?? null,
     counts: { instrument_samples: s.samples.length, body_samples: s.body.length, trials: s.trials.length },
     fingerprint: { instrument: sha(`i${s.samples.length}`).slice(0, 16), body: sha(`b${s.body.length}`).slice(0, 16) },
     job: s.job, last_job: s.last_job ?? null, role, goals: s.demonstration ? s.demonstration.goals : null, created_at: s.created_at,
@@ -170,6 +173,7 @@ const timers = new Map();
 
 function runJob(s, kind, total, phase, step) {
   s.phase = phase;
+  s.interrupted = false;
   s.job = { kind, done: 0, total };
   save();
   const r = rng((s.seed ?? 1) * 7919 + s.samples.length + s.body.length + s.trials.length);
@@ -177,6 +181,7 @@ function runJob(s, kind, total, phase, step) {
   let i = 0;
   const tick = () => {
     if (timers.get(s.id)?.stop || i >= total) {
+      s.last_job = { kind, error: null, stopped: Boolean(timers.get(s.id)?.stop) };
       s.job = null;
       s.phase = 'idle';
       timers.delete(s.id);
@@ -211,7 +216,8 @@ function explore(s, body) {
     broadcast(s.id, armState(s, chosen, t));
     const k = keyAt(L, chosen[0], chosen[1]);
     broadcast(s.id, { type: 'event', index: s.samples.length, t_s: t, note: k?.note ?? null, duration_s: k?.duration_s ?? 0.5, phase: 'exploring', key: k ? L.keys.indexOf(k) : null });
-    const sample = { seq: s.samples.length, x: chosen[0], y: chosen[1], heard: k?.note ?? null, t_s: t };
+    const round = (p) => [Math.round(p[0] * 1e4) / 1e4, Math.round(p[1] * 1e4) / 1e4];
+    const sample = { seq: s.samples.length + 1, x: chosen[0], y: chosen[1], heard: k?.note ?? null, t_s: t, candidates: positions.map(round), chosen: round(chosen) };
     s.samples.push(sample);
     broadcast(s.id, { type: 'sample', kind: 'instrument', ...sample });
     if ((i + 1) % 3 === 0 || i + 1 === total) {
@@ -229,7 +235,7 @@ function bodyJob(s, body) {
     const err = Math.exp(2.2 + 0.6 * gauss(r));
     const a = r() * 2 * Math.PI;
     const reached = [goal[0] + Math.cos(a) * err / 1000, goal[1] + Math.sin(a) * err / 1000];
-    const b = { seq: s.body.length, start, goal, reached, movement_time_s: 0.3 + r() * 0.6, time_s: 0.4 + r() * 0.6, error_mm: err };
+    const b = { seq: s.body.length + 1, start, goal, reached, movement_time_s: 0.3 + r() * 0.6, time_s: 0.4 + r() * 0.6, error_mm: err };
     s.body.push(b);
     broadcast(s.id, armState(s, reached, (s.clock = (s.clock ?? 0) + 0.5)));
     broadcast(s.id, { type: 'sample', kind: 'body', ...b });
@@ -253,7 +259,8 @@ function imitate(s, body) {
     broadcast(s.id, { type: 'event', index: idx, t_s: t, note: heard?.note ?? null, duration_s: heard?.duration_s ?? note.duration, phase: 'imitating' });
     const [from, to] = d.pairs[(idx + d.pairs.length - 1) % d.pairs.length];
     const errMm = Math.exp((useBody ? 1.2 : 2.2) + 0.5 * gauss(r));
-    const trial = { seq: s.trials.length, from, to, estimated: evaluation(s).pairs.find((x) => x.from === from && x.to === to)?.estimated_success ?? 0.5, success: ok, use_body_model: useBody, error_mm: errMm };
+    const rep0 = Math.floor(i / d.notes.length);
+    const trial = { seq: s.trials.length + 1, repetition: rep0, reached: p, target: key ? [(key.x0_m + key.x1_m) / 2, (key.y0_m + key.y1_m) / 2] : p, time_available_s: note.duration, from, to, estimated: evaluation(s).pairs.find((x) => x.from === from && x.to === to)?.estimated_success ?? 0.5, success: ok, use_body_model: useBody, error_mm: errMm };
     s.trials.push(trial);
     broadcast(s.id, { type: 'sample', kind: 'trial', ...trial });
   });
@@ -268,7 +275,7 @@ function wav(notes) {
   for (const n of notes) {
     const f = freqs[n.note[0]] * (n.note[1] === '#' ? 1.0595 : n.note[1] === 'b' ? 0.9439 : 1);
     const len = Math.round(n.duration * rate);
-    for (let i = 0; i < len && o < total; ++i, ++o) data.writeInt16LE(Math.round(9000 * Math.exp(-4 * i / rate) * Math.sin(2 * Math.PI * f * i / rate)), o * 2);
+    for (let i = 0; i < len && o < total; ++i, ++o) data.writeInt16LE(Math.round((n.silent ? 0 : 9000) * Math.exp(-4 * i / rate) * Math.sin(2 * Math.PI * f * i / rate)), o * 2);
   }
   const h = Buffer.alloc(44);
   h.write('RIFF', 0); h.writeUInt32LE(36 + data.length, 4); h.write('WAVE', 8); h.write('fmt ', 12);
@@ -325,6 +332,7 @@ async function handle(req, res) {
   }
   if (top === 'health' && m === 'GET') return json(res, 200, { status: 'ok', version: kVersion, instance });
   if (top === 'layouts' && m === 'GET') return json(res, 200, layouts);
+  if (top === 'limits' && m === 'GET') return json(res, 200, kLimits);
   if (top === 'sessions' && !id) {
     if (m === 'GET') return json(res, 200, { sessions: Object.values(db.sessions).map((s) => ({ id: s.id, phase: s.phase, created_at: s.created_at })) });
     if (m !== 'POST') return problem(res, 405, 'Method Not Allowed', m);
@@ -359,7 +367,13 @@ async function handle(req, res) {
       try {
         notes = body.notes ? body.notes.map((n) => ({ note: n.note, duration: n.duration })) : parseSequence(body.sequence ?? '');
         parseSequence(formatSequence(notes));
-      } catch (e) { return problem(res, 400, 'Bad Request', e.message); }
+        const dl = kLimits.sessions.demonstration;
+        if (notes.length > dl.max_notes) throw new Error(`at most ${dl.max_notes} notes`);
+        checkPlayable(s.layout, notes);
+        let total = 0;
+        for (const n of notes) total += n.duration;
+        if (total > dl.max_seconds) throw new Error(`the demonstration lasts ${total} s; at most ${dl.max_seconds} s`);
+      } catch (e) { return problem(res, 400, 'Bad request', e.message); }
       const pairs = notes.map((_, i) => [i, (i + 1) % notes.length]);
       s.demonstration = { sequence: formatSequence(notes), notes, goals: notes.map((n, i) => ({ index: i, ioi_s: n.duration, heard_as: n.note })), pairs, wav: `/api/v1/sessions/${s.id}/demonstration.wav` };
       s.phase = 'demonstrated';
@@ -381,13 +395,23 @@ async function handle(req, res) {
       if (!s.demonstration) return problem(res, 409, 'Conflict', 'demonstrate a sequence first');
       if (busy()) return;
       if (!['random', 'prior', 'posterior'].includes(body.strategy ?? 'posterior')) return problem(res, 400, 'Bad Request', `unknown strategy '${body.strategy}'`);
-      if (!(Number.isInteger(body.samples ?? 200) && (body.samples ?? 200) > 0 && (body.samples ?? 200) <= 100000)) return problem(res, 400, 'Bad Request', 'samples must be an integer in [1, 100000]');
+      const lx = kLimits.sessions.explore;
+      try {
+        intField(body, 'samples', 200, 1, lx.max_samples);
+        if ('budget_ms' in body && 'candidates' in body) throw Object.assign(new Error('give budget_ms (anytime) or candidates (deterministic), not both'), { status: 400 });
+        intField(body, 'candidates', 300, 1, lx.max_candidates);
+        if (body.budget_ms !== 'auto') numField(body, 'budget_ms', 300, 1, lx.max_budget_ms);
+      } catch (e) { return problem(res, 400, 'Bad field', e.message); }
+      s.lastRequest = { kind: 'explore', body };
       explore(s, body);
       return json(res, 202, { job: 'explore', phase: 'exploring' });
     }
-    if (sub === 'body' && m === 'POST') { if (busy()) return; bodyJob(s, body); return json(res, 202, { job: 'body', phase: 'body' }); }
+    if (sub === 'body' && m === 'POST') {
+      try { intField(body, 'reaches', 100, 1, kLimits.sessions.body.max_reaches); } catch (e) { return problem(res, 400, 'Bad field', e.message); }
+      if (busy()) return; bodyJob(s, body); return json(res, 202, { job: 'body', phase: 'body' }); }
     if (sub === 'imitate' && m === 'POST') {
       if (!s.demonstration) return problem(res, 409, 'Conflict', 'demonstrate a sequence first');
+      try { intField(body, 'repetitions', 10, 1, kLimits.sessions.imitate.max_repetitions); } catch (e) { return problem(res, 400, 'Bad field', e.message); }
       if (busy()) return;
       imitate(s, body);
       return json(res, 202, { job: 'imitate', phase: 'imitating' });
@@ -401,6 +425,27 @@ async function handle(req, res) {
       return json(res, 200, { [key]: items, next_cursor: cursor + limit < list.length ? cursor + limit : null });
     };
     if (sub === 'samples' && m === 'GET') return page(s.samples, 'samples');
+    if (sub === 'trials.wav' && m === 'GET') {
+      // As the server: rendered off the I/O threads, 202 + Retry-After until ready.
+      if (!s.trials.length) return problem(res, 409, 'Conflict', 'no imitation trials yet: POST .../imitate first');
+      let from = Number(url.searchParams.get('from') ?? 0);
+      let count = Number(url.searchParams.get('count') ?? 0);
+      if (!Number.isInteger(from) || from < 0 || from > s.trials.length) return problem(res, 400, 'Bad query', `from must lie in [1, ${s.trials.length}] (0: the latest repetition)`);
+      if (!Number.isInteger(count) || count < 0 || count > 64) return problem(res, 400, 'Bad query', `count: must be an integer in [0, 64], got "${url.searchParams.get('count')}"`);
+      if (from === 0) from = s.trials.at(-1).seq;
+      const t0 = s.trials[from - 1];
+      if (count === 0) count = s.trials.filter((t) => t.repetition === t0.repetition && t.repetition >= 0).length || 1;
+      const key = `${from}:${count}:${s.trials.length}`;
+      s.rendered = s.rendered ?? {};
+      if (!s.rendered[key]) { s.rendered[key] = true; res.setHeader('retry-after', '1'); return json(res, 202, { status: 'computing' }); }
+      const played = s.trials.slice(from - 1, from - 1 + count).map((t) => {
+        const k = keyAt(s.layout, t.reached[0], t.reached[1]);
+        return { note: k ? k.note : 'C', duration: s.demonstration.notes[t.to]?.duration ?? 0.5, silent: !k };
+      });
+      const w = wav(played);
+      res.writeHead(200, { 'content-type': 'audio/wav', 'content-length': w.length });
+      return res.end(w);
+    }
     if (sub === 'body-samples' && m === 'GET') return page(s.body, 'samples');
     if (sub === 'trials' && m === 'GET') return page(s.trials, 'trials');
     if (sub === 'curves' && m === 'GET') return json(res, 200, { points: s.curves, plateau_at: plateauAt(s) });
@@ -427,7 +472,23 @@ async function handle(req, res) {
   if (top === 'experiments') {
     if (!id && m === 'POST') {
       if (!kExperiments.includes(body.name)) return problem(res, 400, 'Bad Request', `unknown experiment '${body.name}' (known: ${kExperiments.join(', ')})`);
-      if (body.goals) { try { parseSequence(body.goals); } catch (e) { return problem(res, 400, 'Bad Request', e.message); } }
+      const le = kLimits.experiments;
+      try {
+        intField(body, 'runs', 3, 1, le.max_runs);
+        if (body.name === 'snapshots' && 'samples' in body) throw new Error('samples: does not apply to snapshots (the last of \'stages\' sets the run length)');
+        intField(body, 'samples', 200, 1, le.max_samples);
+        intField(body, 'seed', 1, 0, 2 ** 53);
+        if ('budget' in body && 'budget_ms' in body) throw new Error('budget, budget_ms: give one of them, not both');
+        if (body.budget_ms !== 'auto') numField(body, 'budget_ms', 300, 0, le.max_budget_ms, true);
+        intField(body, 'budget', 300, 1, le.max_budget);
+        intField(body, 'jobs', 2, 1, le.max_jobs);
+        const L = layouts[body.layout ?? 'unimodal'];
+        if (!L) throw new Error(`layout: unknown layout ${shownJson(body.layout)} (known: unimodal, multimodal)`);
+        if (body.goals !== undefined) {
+          if (String(body.goals).length > le.max_goals_chars) throw new Error(`goals: longer than ${le.max_goals_chars} characters`);
+          try { checkPlayable(L, parseSequence(body.goals)); } catch (e) { throw new Error(`goals: ${e.message}`); }
+        }
+      } catch (e) { return problem(res, 400, 'Bad request', e.message); }
       const e = { id: crypto.randomBytes(6).toString('hex'), name: body.name, status: 'queued', options: { runs: 3, samples: 200, seed: 1, layout: 'unimodal', timbre: 'guitar', goals: 'C:0.5 F:0.5 D:0.5 E:1', budget: 300, jobs: 2, ...body }, progress: { done: 0, total: (body.runs ?? 3) * 4 }, eta_s: null, created_at: new Date().toISOString(), finished_at: null, summary: null, error: null };
       delete e.options.name;
       db.experiments.unshift(e);
@@ -444,6 +505,16 @@ async function handle(req, res) {
     if (!done && ['results.csv', 'summary.json', 'report.html'].includes(sub)) return problem(res, 409, 'Conflict', 'the experiment has not finished');
     if (sub === 'results.csv') { res.writeHead(200, { 'content-type': 'text/csv' }); return res.end('run,strategy,samples,precision\n0,prior,200,0.9\n'); }
     if (sub === 'summary.json') return json(res, 200, e.summary);
+    // The out-dir's files (as the CLI writes them: server/src/experiment_*.cc), made up.
+    const files = done ? experimentFiles(e, rng) : {};
+    if (sub === 'files' && rest.length === 0 && m === 'GET') return json(res, 200, { files: Object.entries(files).map(([name, text]) => ({ name, bytes: Buffer.byteLength(text), href: `/api/v1/experiments/${e.id}/files/${name}` })) });
+    if (sub === 'files' && rest.length === 1 && m === 'GET') {
+      const text = files[rest[0]];
+      if (text === undefined) return problem(res, 404, 'Not Found', `no file '${rest[0]}' in this experiment's output`);
+      const ext = rest[0].slice(rest[0].lastIndexOf('.'));
+      res.writeHead(200, { 'content-type': ext === '.csv' ? 'text/csv' : ext === '.json' ? 'application/json' : ext === '.svg' ? 'image/svg+xml' : 'text/html; charset=utf-8' });
+      return res.end(text);
+    }
     if (sub === 'report.html') {
       res.writeHead(200, { 'content-type': 'text/html; charset=utf-8', 'content-security-policy': kContentSecurityPolicy });
       return res.end(`<!doctype html><meta charset="utf-8"><title>${e.name} report</title><body><h1>Experiment ${e.name}</h1><p>Report made up by the mock server (seed ${e.options.seed}, ${e.options.runs} runs).</p><svg width="300" height="120"><polyline fill="none" stroke="#36c" stroke-width="2" points="0,110 50,70 100,45 150,30 200,22 250,18 300,16"/></svg></body>`);

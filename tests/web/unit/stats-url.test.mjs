@@ -19,6 +19,9 @@ test('eta text', () => {
 test('small stats', () => {
   assert.equal(percent(0.123), '12 %');
   assert.equal(percent(null), '–');
+  assert.equal(percent(-1), '–'); // the server's "unknown"
+  assert.equal(percent(0.001), '< 1 %');
+  assert.equal(percent(0), '0 %');
   assert.equal(median([3, 1, 2, 10]), 2.5);
   assert.equal(fractionAbove([5, 15, 20, 1], 10), 0.5);
   assert.equal(progressFraction({ done: 3, total: 4 }), 0.75);
@@ -39,6 +42,7 @@ test('problem+json text', () => {
 });
 
 test('stream url', () => {
-  assert.equal(streamUrl({ protocol: 'http:', host: '127.0.0.1:9' }, 's 1', 'a&b'), 'ws://127.0.0.1:9/api/v1/sessions/s%201/stream?token=a%26b');
+  // the token is never on the URL (issue 15, defect 6): the stream's first message carries it
+  assert.equal(streamUrl({ protocol: 'http:', host: '127.0.0.1:9' }, 's 1', 'a&b'), 'ws://127.0.0.1:9/api/v1/sessions/s%201/stream');
   assert.ok(streamUrl({ protocol: 'https:', host: 'h' }, 's', 't').startsWith('wss://'));
 });

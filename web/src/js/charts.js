@@ -4,6 +4,19 @@ import uPlot from '../vendor/uplot/uPlot.esm.js'; // copied by scripts/build-web
 import { downsampleColumns, kMaxChartPoints } from '../lib/downsample.js';
 import { histogram } from '../lib/stats.js';
 
+/** A colour of the page's theme (app.css custom properties: light or dark by prefers-color-scheme). */
+export function themeColor(name, fallback) {
+  const v = getComputedStyle(document.documentElement).getPropertyValue(name).trim();
+  return v || fallback;
+}
+
+/** uPlot axes in the theme's ink and grid colours. */
+export function themedAxes(xLabel, yLabel) {
+  const ink = themeColor('--muted', '#64748b');
+  const grid = { stroke: themeColor('--line-soft', '#e2e8f0'), width: 1 };
+  return [{ label: xLabel, stroke: ink, grid, ticks: grid }, { label: yLabel, stroke: ink, grid, ticks: grid }];
+}
+
 export class CurvesChart {
   constructor(root) {
     this.root = root;
@@ -24,9 +37,17 @@ export class CurvesChart {
           ctx.moveTo(x, u.bbox.top);
           ctx.lineTo(x, u.bbox.top + u.bbox.height);
           ctx.stroke();
-          ctx.fillStyle = '#b45309';
-          ctx.font = `${12 * devicePixelRatio}px system-ui, sans-serif`;
-          ctx.fillText('plateau', x + 4, u.bbox.top + 14 * devicePixelRatio);
+          // the label beside its line (right of it, or left near the right edge), on the panel colour
+          const px = devicePixelRatio;
+          ctx.font = `${12 * px}px system-ui, sans-serif`;
+          const w = ctx.measureText('plateau').width;
+          const right = x + 6 * px + w < u.bbox.left + u.bbox.width;
+          const tx = right ? x + 6 * px : x - 6 * px - w;
+          ctx.setLineDash([]);
+          ctx.fillStyle = themeColor('--panel', '#fff');
+          ctx.fillRect(tx - 2 * px, u.bbox.top + 2 * px, w + 4 * px, 16 * px);
+          ctx.fillStyle = themeColor('--warn', '#b45309');
+          ctx.fillText('plateau', tx, u.bbox.top + 14 * px);
           ctx.restore();
         },
       },
@@ -35,11 +56,11 @@ export class CurvesChart {
       width,
       height: 240,
       scales: { x: { time: false }, y: { range: [0, 1] } },
-      axes: [{ label: 'samples' }, { label: 'precision' }],
+      axes: themedAxes('samples', 'precision'),
       series: [
         { label: 'samples' },
-        { label: 'real', stroke: '#2563eb', width: 2 },
-        { label: 'estimated', stroke: '#dc2626', width: 2, dash: [5, 3] },
+        { label: 'real', stroke: themeColor('--series-real', '#2563eb'), width: 2 },
+        { label: 'estimated', stroke: themeColor('--series-est', '#dc2626'), width: 2, dash: [5, 3] },
       ],
       plugins: [plateauPlugin],
     }, [[], [], []], root);

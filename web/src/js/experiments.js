@@ -1,12 +1,17 @@
-// The experiments page: start any experiment of the CLI, follow its progress (1 Hz polling, ETA),
-// show its report and downloads, and list past runs with their seeds and settings.
+// The experiments page: start any experiment of the CLI (fields checked against the server's
+// published limits, goals against the chosen layout's keys, in the server's words), follow its
+// progress (1 Hz polling, ETA), show its report, downloads and out-dir files, and list past runs.
+// Each run has its own URL (experiments.html#experiment=ID).
 import { api, ApiError } from './api.js';
-import { parseSequence } from '../lib/sequence.js';
+import { checkGoals, checkInteger, checkNumber, inputNumber, playableOf } from '../lib/limits.js';
 import { formatEta, progressFraction } from '../lib/stats.js';
+import { hashParams, formatCompareHash } from '../lib/url.js';
 
 const $ = (id) => document.getElementById(id);
 let current = null;
 let pollTimer = null;
+let limits = null;
+const playable = {}; // layout name → [{note, duration}] (limits.layouts, else GET /layouts)
 
 function showError(e) {
   const div = document.createElement('div');
@@ -21,32 +26,58 @@ function showError(e) {
   $('errors').append(div);
 }
 
-function checkGoals() {
-  try {
-    const n = parseSequence($('goals').value).length;
-    $('goals-msg').textContent = `${n} goals`;
-    $('goals-msg').classList.remove('bad');
-    return true;
-  } catch (e) {
-    $('goals-msg').textContent = e.message;
-    $('goals-msg').classList.add('bad');
-    return false;
-  }
+function checkGoalsField() {
+  const layout = $('layout').value;
+  const r = checkGoals($('goals').value.trim(), { layoutName: layout, playable: playable[layout], maxChars: limits?.experiments?.max_goals_chars });
+  $('goals-msg').textContent = r.error ?? `${r.notes.length} goals`;
+  $('goals-msg').classList.toggle('bad', Boolean(r.error));
+  return !r.error;
 }
 
 function options() {
-  const num = (id) => Number($(id).value);
-  return {
-    name: $('name').value, runs: num('runs'), samples: num('samples'), seed: num('seed'), layout: $('layout').value,
-    timbre: $('timbre').value, goals: $('goals').value.trim(), budget: num('budget'), jobs: num('jobs'),
-  };
+  const num = (id) => inputNumber($(id).value);
+  const name = $('name').value;
+  const o = { name, runs: num('runs'), seed: num('seed'), layout: $('layout').value, timbre: $('timbre').value, goals: $('goals').value.trim(), jobs: num('jobs') };
+  if (name !== 'snapshots') o.samples = num('samples'); // snapshots: the last stage sets the length
+  const decide = $('decide').value;
+  if (decide === 'auto') o.budget_ms = 'auto';
+  else if (decide === 'ms') o.budget_ms = num('budget');
+  else o.budget = num('budget');
+  return o;
+}
+
+// The fields as the server checks them (server/src/jobs/experiment_request.cc), first error shown.
+function checkFields() {
+  const x = limits?.experiments ?? {};
+  const hi = (v) => (Number.isFinite(v) ? v : Number.MAX_SAFE_INTEGER);
+  const o = options();
+  const checks = [
+    () => checkInteger('runs', o.runs, 1, hi(x.max_runs)),
+    () => ('samples' in o ? checkInteger('samples', o.samples, 1, hi(x.max_samples)) : null),
+    () => checkInteger('seed', o.seed, 0, 2 ** 53),
+    () => ('budget' in o ? checkInteger('budget', o.budget, 1, hi(x.max_budget)) : null),
+    () => (typeof o.budget_ms === 'number' || o.budget_ms === null ? checkNumber('budget_ms', o.budget_ms, 0, hi(x.max_budget_ms), true) : null),
+    () => checkInteger('jobs', o.jobs, 1, hi(x.max_jobs)),
+  ];
+  let err = null;
+  for (const c of checks) if (!err) err = c();
+  $('form-msg').textContent = err ?? '';
+  $('form-msg').classList.toggle('bad', Boolean(err));
+  $('samples').disabled = o.name === 'snapshots';
+  $('budget').disabled = $('decide').value === 'auto';
+  return !err;
 }
 
 async function start(ev) {
   ev.preventDefault();
-  if (!checkGoals()) return;
+  const ok = checkGoalsField();
+  if (!checkFields() || !ok) return;
+  await post(options());
+}
+
+async function post(body) {
   try {
-    const e = await api('POST', '/api/v1/experiments', { body: options() });
+    const e = await api('POST', '/api/v1/experiments', { body });
     select(e);
     await refreshList();
   } catch (e) {
@@ -55,16 +86,28 @@ async function start(ev) {
 }
 
 function settingsText(o = {}) {
-  return ['runs', 'samples', 'layout', 'timbre', 'budget', 'jobs'].filter((k) => o[k] !== undefined).map((k) => `${k} ${o[k]}`).join(', ') + (o.goals ? `, goals ${o.goals}` : '');
+  return ['runs', 'samples', 'layout', 'timbre', 'budget', 'budget_ms', 'jobs'].filter((k) => o[k] !== undefined).map((k) => `${k} ${o[k]}`).join(', ') + (o.goals ? `, goals ${o.goals}` : '');
+}
+
+function statusText(e) {
+  const p = e.progress ?? {};
+  const counted = Number.isInteger(p.total) && p.total > 0;
+  if (e.status === 'running' || e.status === 'queued') {
+    return counted ? `${e.status}: ${p.done ?? 0} / ${p.total} · ETA ${formatEta(e.eta_s)}` : `${e.status}: starting…`;
+  }
+  if (e.status === 'interrupted') return `interrupted${counted ? ` at ${p.done ?? 0}/${p.total}` : ''} (the server restarted) — run it again`;
+  return `${e.status}${counted ? `: ${p.done ?? 0} / ${p.total}` : ''}`;
 }
 
 function show(e) {
   current = e;
   $('cur-name').textContent = `${e.name} · ${e.id}`;
   $('exp-progress').value = progressFraction(e.progress);
-  const p = e.progress ?? {};
-  $('exp-text').textContent = `${e.status}: ${p.done ?? 0} / ${p.total ?? '?'}${e.status === 'running' ? ` · ETA ${formatEta(e.eta_s)}` : ''}`;
+  $('exp-text').textContent = statusText(e);
   $('cancel').disabled = !(e.status === 'running' || e.status === 'queued');
+  $('rerun').hidden = !(e.status === 'interrupted' || e.status === 'failed' || e.status === 'cancelled');
+  $('run-link').hidden = false;
+  $('run-link').href = `experiments.html#experiment=${encodeURIComponent(e.id)}`;
   const done = e.status === 'done';
   $('downloads').hidden = !done;
   const base = `/api/v1/experiments/${encodeURIComponent(e.id)}`;
@@ -75,17 +118,48 @@ function show(e) {
     if ($('report').dataset.id !== e.id) {
       $('report').dataset.id = e.id;
       $('report').src = `${base}/report.html`;
+      showFiles(e);
     }
     $('report').hidden = false;
   } else {
     $('report').hidden = true;
     $('report').dataset.id = '';
+    $('files').hidden = true;
+    $('compare-run').hidden = true;
   }
   $('exp-error').hidden = !e.error;
   $('exp-error').textContent = e.error ?? '';
 }
 
+// The out-dir's files (GET …/files; a server without the route: the section stays hidden).
+async function showFiles(e) {
+  let r;
+  try {
+    r = await api('GET', `/api/v1/experiments/${encodeURIComponent(e.id)}/files`);
+  } catch (err) {
+    if (err instanceof ApiError && err.status === 404) $('files').hidden = true; // a server without the route
+    else showError(err);
+    return;
+  }
+  if (current?.id !== e.id) return;
+  const files = r.files ?? [];
+  $('files-list').replaceChildren(...files.map((f) => {
+    const li = document.createElement('li');
+    const a = document.createElement('a');
+    a.href = f.href ?? `/api/v1/experiments/${encodeURIComponent(e.id)}/files/${encodeURIComponent(f.name)}`;
+    a.download = `${e.id}-${f.name}`;
+    a.textContent = f.name;
+    li.append(a, ` (${f.bytes} bytes)`);
+    return li;
+  }));
+  $('files').hidden = !files.length;
+  const curves = files.some((f) => f.name === 'curves.csv');
+  $('compare-run').hidden = !curves;
+  $('compare-run').href = `compare.html${formatCompareHash({ experiments: [e.id] })}`;
+}
+
 function select(e) {
+  if (hashParams(location.hash).get('experiment') !== e.id) history.replaceState(null, '', `#experiment=${encodeURIComponent(e.id)}`);
   show(e);
   clearTimeout(pollTimer);
   poll();
@@ -100,9 +174,22 @@ async function poll() {
     if (was !== e.status) refreshList();
     if (e.status === 'running' || e.status === 'queued') pollTimer = setTimeout(poll, 1000);
   } catch (err) {
+    if (err instanceof ApiError && err.status === 404) {
+      showError(`Experiment ${current.id} is not on this server (${err.message}).`);
+      current = null;
+      history.replaceState(null, '', location.pathname);
+      return;
+    }
     showError(err);
     pollTimer = setTimeout(poll, 3000);
   }
+}
+
+async function openFromHash() {
+  const id = hashParams(location.hash).get('experiment');
+  if (!id || id === current?.id) return;
+  current = { id };
+  poll();
 }
 
 async function refreshList() {
@@ -111,19 +198,18 @@ async function refreshList() {
     const tb = $('runs-table').tBodies[0];
     tb.replaceChildren(...(r.experiments ?? []).map((e) => {
       const tr = document.createElement('tr');
-      const cells = [new Date(e.created_at).toLocaleString(), e.name, e.status, String(e.options?.seed ?? '–'), settingsText(e.options)];
+      const cells = [new Date(e.created_at).toLocaleString(), e.name, statusText(e), String(e.options?.seed ?? '–'), settingsText(e.options)];
       for (const c of cells) {
         const td = document.createElement('td');
         td.textContent = c;
         tr.append(td);
       }
       const td = document.createElement('td');
-      const b = document.createElement('button');
-      b.type = 'button';
-      b.textContent = 'show';
-      b.setAttribute('aria-label', `show ${e.name} run ${e.id}`);
-      b.addEventListener('click', () => select(e));
-      td.append(b);
+      const a = document.createElement('a');
+      a.href = `#experiment=${encodeURIComponent(e.id)}`;
+      a.textContent = 'show';
+      a.setAttribute('aria-label', `show ${e.name} run ${e.id}`);
+      td.append(a);
       tr.append(td);
       return tr;
     }));
@@ -142,9 +228,34 @@ async function cancel() {
   }
 }
 
+async function loadLimits() {
+  try {
+    limits = await api('GET', '/api/v1/limits');
+    for (const [name, l] of Object.entries(limits.layouts ?? {})) playable[name] = playableOf(l.playable);
+    const x = limits.experiments ?? {};
+    for (const [id, v] of [['runs', x.max_runs], ['samples', x.max_samples], ['jobs', x.max_jobs]]) if (Number.isFinite(v)) $(id).max = String(v);
+  } catch (e) {
+    if (!(e instanceof ApiError && e.status === 404)) throw e;
+    // an older server: the layouts' keys from GET /layouts, no upper bounds
+    const ls = await api('GET', '/api/v1/layouts');
+    for (const [name, l] of Object.entries(ls)) playable[name] = playableOf(l);
+  }
+  checkGoalsField();
+  checkFields();
+}
+
 $('exp-form').addEventListener('submit', start);
-$('goals').addEventListener('input', checkGoals);
+$('goals').addEventListener('input', checkGoalsField);
+$('layout').addEventListener('change', checkGoalsField);
+for (const id of ['name', 'runs', 'samples', 'seed', 'budget', 'decide', 'jobs']) $(id).addEventListener('input', checkFields);
 $('cancel').addEventListener('click', cancel);
-checkGoals();
+$('rerun').addEventListener('click', () => {
+  if (!current?.options) return;
+  post({ ...current.options, name: current.name ?? current.options.name }); // the same options again
+});
+window.addEventListener('hashchange', openFromHash);
+checkGoalsField();
+loadLimits().catch(showError);
 refreshList();
+openFromHash();
 api('GET', '/api/v1/health').then((h) => { $('server').textContent = `server ${h.version}`; }).catch(showError);

@@ -1,7 +1,8 @@
 // The keyboard seen from above, drawn to scale from the Layout JSON: keys are HTML buttons (so
 // they are focusable and labelled), the drawing (object, arm, candidates, goal samples) is an SVG
 // layer above them that lets clicks through.
-import { makeTransform, layoutBounds, keyLabel, armPolyline, assumedArmBase } from '../lib/layout.js';
+import { makeTransform, layoutBounds, keyLabel, armPolyline, assumedArmBase, keyAt } from '../lib/layout.js';
+import { nextKeyIndex } from '../lib/keynav.js';
 
 const SVG = 'http://www.w3.org/2000/svg';
 
@@ -22,7 +23,16 @@ export class KeyboardView {
     this.svg = null;
     this.t = null;
     this.enabled = true;
+    this.focusIndex = 0; // roving focus: the one key in the Tab order
+    root.setAttribute('role', 'group');
     new ResizeObserver(() => this.relayout()).observe(root);
+  }
+
+  /** Makes key i the keyboard's Tab stop (and focuses it when asked). */
+  rove(i, focus) {
+    this.focusIndex = i;
+    this.buttons.forEach((b, j) => { b.tabIndex = j === i ? 0 : -1; });
+    if (focus) this.buttons[i]?.focus();
   }
 
   setLayout(layout, base) {
@@ -30,17 +40,29 @@ export class KeyboardView {
     this.layout = layout;
     this.base = base ?? assumedArmBase(layout);
     this.root.replaceChildren();
-    this.buttons = layout.keys.map((key, i) => {
+    // Keys in reading order (top row first, left to right) for assistive technology; arrows move.
+    const order = layout.keys.map((k, i) => i).sort((a, b) => layout.keys[b].y0_m - layout.keys[a].y0_m || layout.keys[a].x0_m - layout.keys[b].x0_m);
+    this.buttons = new Array(layout.keys.length);
+    for (const i of order) {
+      const key = layout.keys[i];
       const b = document.createElement('button');
       b.type = 'button';
       b.className = 'key';
       b.textContent = keyLabel(key);
       b.setAttribute('aria-label', `key ${key.note}, ${key.duration_s} s`);
       b.dataset.key = String(i);
-      b.addEventListener('click', () => this.onKey(i));
+      b.addEventListener('click', () => { this.rove(i); this.onKey(i); });
+      b.addEventListener('keydown', (ev) => {
+        const j = nextKeyIndex(layout, i, ev.key);
+        if (['ArrowLeft', 'ArrowRight', 'ArrowUp', 'ArrowDown', 'Home', 'End'].includes(ev.key)) {
+          ev.preventDefault();
+          this.rove(j, true);
+        }
+      });
       this.root.appendChild(b);
-      return b;
-    });
+      this.buttons[i] = b;
+    }
+    this.rove(Math.min(this.focusIndex, this.buttons.length - 1));
     this.svg = svgEl('svg', { class: 'overlay', 'aria-hidden': 'true' });
     this.root.appendChild(this.svg);
     this.gArm = svgEl('g', { class: 'arm' });
@@ -53,6 +75,7 @@ export class KeyboardView {
 
   setEnabled(on) {
     this.enabled = on;
+    // Disabled keys leave the Tab order; an observer still sees the labels (aria-disabled).
     for (const b of this.buttons) b.disabled = !on;
   }
 
@@ -121,6 +144,51 @@ export class ScatterView {
     this.cells = [];
     this.layout = null;
     this.goals = null;
+    this.full = null; // the whole keyboard's viewBox {x, y, w, h}
+    this.view = null; // the zoomed one, shared by every goal's cell
+  }
+
+  /** Zoom (wheel, about the pointer) and pan (drag) on a cell's SVG; every cell follows. */
+  attachZoom(svg) {
+    const toView = (ev) => {
+      const r = svg.getBoundingClientRect();
+      return [this.view.x + ((ev.clientX - r.left) / r.width) * this.view.w, this.view.y + ((ev.clientY - r.top) / r.height) * this.view.h];
+    };
+    svg.addEventListener('wheel', (ev) => {
+      ev.preventDefault();
+      const [px, py] = toView(ev);
+      const f = ev.deltaY < 0 ? 1 / 1.25 : 1.25;
+      const w = Math.min(this.full.w, Math.max(this.full.w / 20, this.view.w * f));
+      const k = w / this.view.w;
+      this.setView({ x: px - (px - this.view.x) * k, y: py - (py - this.view.y) * k, w, h: this.view.h * k });
+    }, { passive: false });
+    let drag = null;
+    svg.addEventListener('pointerdown', (ev) => {
+      drag = { x: ev.clientX, y: ev.clientY, view: { ...this.view } };
+      svg.setPointerCapture(ev.pointerId);
+      svg.classList.add('dragging');
+    });
+    svg.addEventListener('pointermove', (ev) => {
+      if (!drag) return;
+      const r = svg.getBoundingClientRect();
+      const dx = ((ev.clientX - drag.x) / r.width) * drag.view.w;
+      const dy = ((ev.clientY - drag.y) / r.height) * drag.view.h;
+      this.setView({ ...drag.view, x: drag.view.x - dx, y: drag.view.y - dy });
+    });
+    const end = () => { drag = null; svg.classList.remove('dragging'); };
+    svg.addEventListener('pointerup', end);
+    svg.addEventListener('pointercancel', end);
+  }
+
+  setView(v) {
+    this.view = v;
+    const box = `${v.x.toFixed(2)} ${v.y.toFixed(2)} ${v.w.toFixed(2)} ${v.h.toFixed(2)}`;
+    for (const c of this.cells) c.svg.setAttribute('viewBox', box);
+    this.root.dataset.zoom = (this.full.w / v.w).toFixed(2);
+  }
+
+  resetZoom() {
+    if (this.full) this.setView({ ...this.full });
   }
 
   /** goals: the demonstration's goals; notes: its notes (to mark the key each goal was played on). */
@@ -140,6 +208,8 @@ export class ScatterView {
     const w = 300;
     const h = Math.max(60, Math.round((w * layout.height_m) / layout.width_m));
     const t = makeTransform({ xmin: 0, xmax: layout.width_m, ymin: 0, ymax: layout.height_m }, w, h, 3);
+    this.full = { x: 0, y: 0, w, h };
+    this.view = { ...this.full };
     goals.forEach((g, gi) => {
       const fig = document.createElement('figure');
       fig.className = 'cell';
@@ -161,7 +231,8 @@ export class ScatterView {
       cap.append(' ', count);
       fig.append(cap, svg);
       this.root.append(fig);
-      this.cells.push({ dots, t, count });
+      this.attachZoom(svg);
+      this.cells.push({ dots, t, count, svg, gi });
     });
   }
 
@@ -176,6 +247,15 @@ export class ScatterView {
     }
     c.dots.append(frag);
     c.count.textContent = `· ${positions.length} samples`;
+    // the text alternative: where most of the draws fall
+    const tally = new Map();
+    for (const p of positions) {
+      const k = keyAt(this.layout, p);
+      tally.set(k, (tally.get(k) ?? 0) + 1);
+    }
+    const [bestKey, bestN] = [...tally.entries()].sort((a, b) => b[1] - a[1])[0] ?? [-1, 0];
+    const where = bestKey >= 0 ? `, ${Math.round((100 * bestN) / positions.length)} % of them on key ${keyLabel(this.layout.keys[bestKey])}` : '';
+    c.svg.setAttribute('aria-label', `${positions.length} samples of p(X|S=goal ${c.gi + 1})${where}`);
     c.dots.parentNode.dataset.samples = String(positions.length);
     c.dots.parentNode.dataset.refreshes = String(Number(c.dots.parentNode.dataset.refreshes ?? 0) + 1);
   }

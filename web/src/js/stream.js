@@ -5,9 +5,10 @@ import { createBackoff } from '../lib/backoff.js';
 const kPingMs = 20000;
 
 export class Stream {
-  /** url(): the URL to open (token on the query); onMessage(obj); onStatus(status, attempts). */
-  constructor({ url, onMessage, onStatus }) {
+  /** url(): the URL to open; token(): sent as the first message {"type":"auth"}; onMessage(obj); onStatus(status, attempts). */
+  constructor({ url, token, onMessage, onStatus }) {
     this.url = url;
+    this.token = token;
     this.onMessage = onMessage;
     this.onStatus = onStatus;
     this.backoff = createBackoff();
@@ -30,6 +31,8 @@ export class Stream {
     }
     this.ws = ws;
     ws.onopen = () => {
+      // Authenticate by the first message, so the token never shows in a URL (console, proxy logs).
+      ws.send(JSON.stringify({ type: 'auth', token: this.token() }));
       this.backoff.reset();
       this.everOpened = true;
       this.pingTimer = setInterval(() => this.send({ type: 'ping' }), kPingMs);

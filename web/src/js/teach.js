@@ -3,14 +3,18 @@
 import { api, fetchAll, ApiError } from './api.js';
 import { Stream } from './stream.js';
 import { KeyboardView, ScatterView } from './keyboard.js';
-import { CurvesChart, drawErrorHistogram } from './charts.js';
+import { CurvesChart } from './charts.js';
 import { ThreeView } from './three-view.js';
 import { playWav, pluck } from './audio.js';
 import { initialState, reduce, canControl, successByPair } from '../lib/store.js';
-import { parseSequence, formatSequence, SequenceError } from '../lib/sequence.js';
-import { parseHash, formatHash, observerLink, streamUrl } from '../lib/url.js';
+import { formatSequence, SequenceError } from '../lib/sequence.js';
+import { formChecks } from './forms.js';
+import { parseHash, formatHash, observerLink, streamUrl, replayLink, formatCompareHash } from '../lib/url.js';
 import { armPolyline } from '../lib/layout.js';
-import { percent, median, fractionAbove, progressFraction } from '../lib/stats.js';
+import { percent, progressFraction } from '../lib/stats.js';
+import { checkDemonstration, inputNumber, playableOf } from '../lib/limits.js';
+import { settingsRows, rememberJob, recallJob, forgetJob, interruptedJob, exportCsv } from './session-extras.js';
+import { playPlayed, curvesSummary, fillCurvesTable, renderBody, renderEvaluation, row } from './teach-views.js';
 
 const $ = (id) => document.getElementById(id);
 const kScatterEverySamples = 5;
@@ -25,6 +29,7 @@ const kEvaluationPolls = 30;
 
 let state = initialState();
 let session = null; // {id, token, observer_token?}
+let limits = null; // GET /api/v1/limits (null: not published by this server)
 let stream = null;
 let frame = 0;
 let drawn = {};
@@ -103,7 +108,8 @@ function openSession(id, token) {
   $('open-id').value = id;
   $('open-token').value = token;
   stream = new Stream({
-    url: () => streamUrl(location, id, token),
+    url: () => streamUrl(location, id),
+    token: () => token,
     onMessage: onStreamMessage,
     onStatus: (status, attempts, why) => {
       dispatch({ type: 'connection', status, attempts });
@@ -118,8 +124,19 @@ function openSession(id, token) {
 async function resync() {
   if (!session) return;
   const { id, token } = session;
-  const s = await api('GET', `/api/v1/sessions/${id}`, { token });
+  let s;
+  try {
+    s = await api('GET', `/api/v1/sessions/${id}`, { token });
+  } catch (e) {
+    // An unknown session (or a token that does not open it): say so once, stop, forget the link.
+    if (e instanceof ApiError && (e.status === 404 || e.status === 401)) return closeUnknown(id, e);
+    throw e;
+  }
   dispatch({ type: 'session', session: s });
+  if (s.sequence && document.activeElement !== $('sequence')) {
+    $('sequence').value = s.sequence;
+  }
+  validateSequence();
   const tasks = [
     api('GET', `/api/v1/sessions/${id}/curves`, { token }).then((c) => dispatch({ type: 'curves', curves: c })),
     fetchAll(`/api/v1/sessions/${id}/body-samples`, 'samples', token).then((b) => dispatch({ type: 'body-samples', samples: b, reset: true })),
@@ -132,6 +149,26 @@ async function resync() {
     }).catch((e) => { if (!(e instanceof ApiError && (e.status === 404 || e.status === 409))) throw e; }));
   }
   await Promise.all(tasks);
+}
+
+function closeUnknown(id, err) {
+  if (stream) stream.close();
+  stream = null;
+  session = null;
+  state = initialState();
+  drawn = {};
+  const all = JSON.parse(localStorage.getItem(kStoreKey) ?? '{}');
+  delete all[id];
+  localStorage.setItem(kStoreKey, JSON.stringify(all));
+  if (localStorage.getItem(`${kStoreKey}.last`) === id) localStorage.removeItem(`${kStoreKey}.last`);
+  history.replaceState(null, '', location.pathname + location.search);
+  $('session-info').hidden = true;
+  $('session-more').hidden = true;
+  $('open-id').value = '';
+  $('open-token').value = '';
+  $('conn').textContent = 'not connected';
+  $('conn').dataset.status = 'idle';
+  showError(`Session ${id} cannot be opened: this server has no such session, or the token does not open it (${err.message}). Create a session or open another.`);
 }
 
 function onStreamMessage(msg) {
@@ -153,7 +190,9 @@ function onStreamMessage(msg) {
       if (msg.kind === 'trial') throttle('evaluation', 2000, () => refreshEvaluation());
       break;
     case 'progress':
+      if (session && !msg.finished && msg.job !== 'demonstrate') rememberJob(session.id, { kind: msg.job, done: msg.done, total: msg.total });
       if (msg.finished) {
+        if (session) forgetJob(session.id);
         guarded(async () => {
           await refreshCurves();
           await refreshEvaluation(true);
@@ -240,18 +279,25 @@ function addKey(i) {
     /* no audio: fine */
   }
 }
+// The demonstration checked as the server will check it (lib/limits.js: same order, same words).
 function validateSequence() {
   const msg = $('seq-msg');
-  try {
-    const notes = parseSequence($('sequence').value);
-    msg.textContent = `${notes.length} notes, ${notes.reduce((a, n) => a + n.duration, 0).toFixed(2)} s`;
-    msg.classList.remove('bad');
-    return notes;
-  } catch (e) {
-    msg.textContent = e.message;
-    msg.classList.add('bad');
-    return null;
-  }
+  const layout = state.layout;
+  const r = checkDemonstration($('sequence').value, {
+    layoutName: layout?.name, playable: playableOf(layout), demo: limits?.sessions?.demonstration ?? null,
+  });
+  msg.textContent = r.error ?? `${r.notes.length} notes, ${String(Math.round(r.total * 1000) / 1000)} s`;
+  msg.classList.toggle('bad', Boolean(r.error));
+  return r.notes;
+}
+
+const { exploreBody, checkExplore, checkBody, checkImitate } = formChecks(() => limits);
+
+// A job posted by this page; remembered (what was asked) so that it can be resumed after a restart.
+async function startJob(path, body, total) {
+  const r = await post(path, body);
+  if (r !== undefined && session) rememberJob(session.id, { kind: path, body, done: 0, total });
+  return r;
 }
 
 // Polls the session until the demonstrate job has finished; its demonstration, or its error.
@@ -326,20 +372,41 @@ function wire() {
     ev.preventDefault();
     // Candidates per decision (the experiments' default: reproducible), an anytime budget in ms,
     // or anytime for the time left in the note (Algorithm 1).
-    const per = Number($('budget').value);
-    const decide = $('decide').value;
-    const budget = decide === 'auto' ? { budget_ms: 'auto' } : decide === 'budget' ? { budget_ms: per } : { candidates: per };
-    post('explore', { strategy: $('strategy').value, samples: Number($('samples').value), ...budget });
+    if (checkExplore()) return;
+    const b = exploreBody();
+    startJob('explore', b, b.samples);
   });
+  for (const id of ['samples', 'budget', 'decide']) $(id).addEventListener('input', checkExplore);
+  $('reaches').addEventListener('input', checkBody);
+  $('repetitions').addEventListener('input', checkImitate);
   $('stop').addEventListener('click', () => post('stop'));
   $('body-form').addEventListener('submit', (ev) => {
     ev.preventDefault();
-    post('body', { reaches: Number($('reaches').value) });
+    if (checkBody()) return;
+    const reaches = inputNumber($('reaches').value);
+    startJob('body', { reaches }, reaches);
   });
   $('imitate-form').addEventListener('submit', (ev) => {
     ev.preventDefault();
-    post('imitate', { repetitions: Number($('repetitions').value), use_body_model: $('use-body').checked });
+    if (checkImitate()) return;
+    startJob('imitate', { repetitions: inputNumber($('repetitions').value), use_body_model: $('use-body').checked });
   });
+  $('resume').addEventListener('click', () => {
+    const j = interruptedJob(state.session, recallJob(session.id));
+    if (j?.path) startJob(j.path, j.body, j.body.samples ?? j.body.reaches);
+  });
+  $('play-played').addEventListener('click', () => guarded(async () => {
+    const secs = await playPlayed(session, 0, 0);
+    $('play-played').dataset.played = secs.toFixed(2);
+  }));
+  for (const b of document.querySelectorAll('[data-csv]')) {
+    b.addEventListener('click', () => guarded(async () => {
+      const text = await exportCsv(b.dataset.csv, session.id, session.token);
+      b.dataset.rows = String(text.trim().split('\n').length - 1);
+    }));
+  }
+  $('scatter-reset').addEventListener('click', () => scatter.resetZoom());
+  $('three-reset').addEventListener('click', () => three.resetView());
   window.addEventListener('hashchange', () => {
     const h = parseHash(location.hash);
     if (h.session && h.token && (h.session !== session?.id || h.token !== session?.token)) openSession(h.session, h.token);
@@ -380,6 +447,21 @@ function render() {
     keyboard.setEnabled(ctl);
     const link = s.role === 'observer' ? location.href : session.observer_token ? observerLink(location.href, session.id, session.observer_token) : '';
     $('observer-link').value = link || '(the observer token is known only to the page that created the session)';
+    $('copy-link').disabled = !link;
+  }
+  if (drawn.settings !== s.session) {
+    drawn.settings = s.session;
+    $('session-more').hidden = false;
+    $('settings').replaceChildren(...settingsRows(s.session).flatMap(([k, v]) => {
+      const dt = document.createElement('dt');
+      dt.textContent = k;
+      const dd = document.createElement('dd');
+      dd.textContent = v;
+      dd.dataset.setting = k;
+      return [dt, dd];
+    }));
+    $('replay-link').href = replayLink(location.href, session.id, session.token);
+    $('compare-link').href = `compare.html${formatCompareHash({ sessions: [{ id: session.id, token: session.token }] })}`;
   }
   const busy = Boolean(s.job);
   $('phase').textContent = s.phase ?? '–';
@@ -393,11 +475,22 @@ function render() {
     $('stop').disabled = !busy;
   }
   $('play').disabled = !s.demonstration;
+  $('play-played').disabled = !s.trials.length;
+  $('kbd-empty').hidden = Boolean(s.layout);
+  $('three-empty').hidden = Boolean(s.layout);
   // job progress
   const prog = $('job-progress');
   prog.value = progressFraction(s.job);
-  $('job-text').textContent = s.job ? `${s.job.kind}: ${s.job.done} / ${s.job.total}` : 'idle';
+  const cut = interruptedJob(s.session, recallJob(session.id));
+  $('job-text').textContent = s.job ? (s.job.total ? `${s.job.kind}: ${s.job.done} / ${s.job.total}` : `${s.job.kind}: starting…`) : cut ? `${cut.text}${cut.path ? ' —' : ''}` : 'idle';
+  $('job-text').classList.toggle('bad', !s.job && Boolean(cut));
+  $('resume').hidden = Boolean(s.job) || !cut?.path;
+  if (cut?.path) $('resume').textContent = `Resume (${cut.body.samples ?? cut.body.reaches ?? cut.body.repetitions} more)`;
   // keyboard + arm
+  if (s.layout && drawn.layout !== s.layout) {
+    drawn.layout = s.layout;
+    validateSequence(); // the keys the sequence is checked against are this session's
+  }
   if (s.layout) {
     keyboard.setLayout(s.layout, s.arm?.links?.[0]);
     keyboard.draw({ arm: s.arm, candidates: s.candidates, lit: s.lit });
@@ -414,7 +507,8 @@ function render() {
     const ol = $('goals');
     ol.replaceChildren();
     if (s.demonstration) {
-      if (ctl && document.activeElement !== $('sequence')) $('sequence').value = s.demonstration.sequence;
+      if (document.activeElement !== $('sequence')) $('sequence').value = s.demonstration.sequence;
+      validateSequence(); // the message under the field is the one for what the field now holds
       s.demonstration.goals.forEach((g) => {
         const li = document.createElement('li');
         li.textContent = `goal ${g.index + 1}: IOI ${Number(g.ioi_s).toFixed(3)} s — heard as ${g.heard_as ?? '?'}`;
@@ -434,43 +528,37 @@ function render() {
   if (drawn.curves !== s.curves) {
     drawn.curves = s.curves;
     curves.setData(s.curves.points, s.curves.plateau_at);
+    $('curves').setAttribute('aria-label', curvesSummary(s.curves.points, s.curves.plateau_at));
+    fillCurvesTable($('curves-table').tBodies[0], s.curves.points);
     const last = s.curves.points.at(-1);
     $('curve-info').textContent = last
       ? `after ${last.sample} samples: real ${percent(last.real)}, estimated ${percent(last.estimated)}${s.curves.plateau_at !== null ? ` · plateau at ${s.curves.plateau_at} samples` : ''}`
       : 'no samples yet';
   }
-  if (drawn.metrics !== s.metrics && s.metrics) {
-    drawn.metrics = s.metrics;
+  // per goal: the live metrics, or after a reload the evaluation's goals (both the server's)
+  const perGoal = s.metrics?.goals ?? s.evaluation?.goals ?? null;
+  if (drawn.perGoal !== perGoal && perGoal) {
+    drawn.perGoal = perGoal;
     const tb = $('goal-precision').tBodies[0];
-    tb.replaceChildren(...s.metrics.goals.map((g) => row([`goal ${g.index + 1}`, percent(g.estimated_precision), percent(g.real_precision)])));
+    const name = (g) => `goal ${g.index + 1}${g.note ? ` (${g.note})` : s.demonstration?.goals?.[g.index]?.heard_as ? ` (${s.demonstration.goals[g.index].heard_as})` : ''}`;
+    tb.replaceChildren(...perGoal.map((g) => row([name(g), percent(g.estimated_precision), percent(g.real_precision)])));
   }
   // body model
   if (drawn.body !== s.bodyErrors || drawn.trials !== s.trials) {
     drawn.body = s.bodyErrors;
-    const withCorr = s.trials.filter((t) => t.use_body_model && typeof t.error_mm === 'number').map((t) => t.error_mm);
-    const without = s.bodyErrors.concat(s.trials.filter((t) => t.use_body_model === false && typeof t.error_mm === 'number').map((t) => t.error_mm));
-    drawErrorHistogram($('body-hist'), without, withCorr);
-    const withTr = s.trials.filter((t) => t.use_body_model);
-    const noTr = s.trials.filter((t) => t.use_body_model === false);
-    const rate = (l) => (l.length ? l.filter((t) => t.success).length / l.length : null);
-    $('body-info').textContent = s.bodyErrors.length
-      ? `${s.bodyErrors.length} reaches: median error ${median(s.bodyErrors).toFixed(1)} mm, ${percent(fractionAbove(s.bodyErrors, 10))} miss by more than 1 cm. Imitation success with the body model ${percent(rate(withTr))} (${withTr.length} trials), without ${percent(rate(noTr))} (${noTr.length}).`
-      : 'no reaches yet: learn the body model';
+    renderBody(s);
   }
   // evaluation
   if (drawn.evaluation !== s.evaluation && s.evaluation) {
     drawn.evaluation = s.evaluation;
-    const e = s.evaluation;
-    const tb = $('eval').tBodies[0];
-    tb.replaceChildren(...e.pairs.map((p) => row([`${p.from + 1} → ${p.to + 1}`, percent(p.estimated_success), p.observed_success === null ? `– (${p.attempts} tries)` : `${percent(p.observed_success)} (${p.attempts})`, p.text], p.estimated_success >= 0.5 ? 'likely' : 'unlikely')));
-    if (!e.pairs.length) tb.replaceChildren(row(['–', '–', '–', 'demonstrate a sequence first']));
-    $('eval-seq').textContent = e.sequence ? `Whole sequence: ${e.sequence.text}${e.sequence.observed_success !== null && e.sequence.observed_success !== undefined ? ` · observed ${percent(e.sequence.observed_success)}` : ''} · after ${e.samples} samples${e.plateau_at !== null ? `, plateau at ${e.plateau_at}` : ''}` : '';
+    renderEvaluation(s.evaluation);
   }
   // imitation: heard notes and success per pair
   if (drawn.lastEvent !== s.lastEvent && s.lastEvent) {
     drawn.lastEvent = s.lastEvent;
     const ev = s.lastEvent;
-    $('heard').textContent = `♪ ${ev.note ?? 'silence'} (${ev.duration_s} s) — ${ev.phase ?? ''} note ${ev.index + 1}`;
+    const where = ev.phase === 'imitating' ? `imitating goal ${ev.index + 1}` : ev.phase === 'exploring' ? `exploring (${s.instrumentSamples} samples so far)` : ev.phase ?? '';
+    $('heard').textContent = `♪ ${ev.note ?? 'silence'} (${ev.duration_s} s) — ${where}`;
   }
   if (drawn.trials !== s.trials) {
     drawn.trials = s.trials;
@@ -479,20 +567,17 @@ function render() {
   }
 }
 
-function row(cells, cls) {
-  const tr = document.createElement('tr');
-  if (cls) tr.className = cls;
-  for (const c of cells) {
-    const td = document.createElement('td');
-    td.textContent = c;
-    tr.append(td);
-  }
-  return tr;
-}
-
 // ---------- start ----------
 wire();
 validateSequence();
+// The server's limits (absent on an older server: then only what the page knows is checked).
+api('GET', '/api/v1/limits').then((l) => {
+  limits = l;
+  const x = l?.sessions ?? {};
+  const max = { samples: x.explore?.max_samples, reaches: x.body?.max_reaches, repetitions: x.imitate?.max_repetitions };
+  for (const [id, v] of Object.entries(max)) if (Number.isFinite(v)) $(id).max = String(v);
+  validateSequence();
+}).catch((e) => { if (!(e instanceof ApiError && e.status === 404)) showError(e); });
 for (const el of document.querySelectorAll('.ctl')) el.disabled = true;
 const h = parseHash(location.hash);
 if (h.session && h.token) {
@@ -505,4 +590,4 @@ if (h.session && h.token) {
     $('open-token').value = known.token;
   }
 }
-window.notereach = { get state() { return state; } }; // for the end-to-end test and the curious
+window.notereach = { get state() { return state; }, camera: () => three.cameraPosition() }; // for the end-to-end test and the curious

@@ -1,6 +1,7 @@
 // The 3-D view (three.js): table, keys and the arm's links as cylinders, the object as a yellow
 // puck. Redrawn only when the state changed. Without WebGL it says so instead of failing.
 import * as THREE from '../vendor/three/three.module.js'; // copied by scripts/build-web.sh
+import { OrbitControls } from '../vendor/three/OrbitControls.js'; // copied (import rewritten) by scripts/build-web.sh
 
 const kShoulderHeightM = 0.051;
 
@@ -11,6 +12,11 @@ function webglAvailable() {
   } catch {
     return false;
   }
+}
+
+function themeBackground() {
+  const v = getComputedStyle(document.documentElement).getPropertyValue('--three-bg').trim();
+  return v || '#f3f4f6';
 }
 
 export class ThreeView {
@@ -25,7 +31,11 @@ export class ThreeView {
     this.renderer.setPixelRatio(Math.min(2, window.devicePixelRatio || 1));
     root.appendChild(this.renderer.domElement);
     this.scene = new THREE.Scene();
-    this.scene.background = new THREE.Color(0xf3f4f6);
+    this.scene.background = new THREE.Color(themeBackground());
+    matchMedia('(prefers-color-scheme: dark)').addEventListener('change', () => {
+      this.scene.background = new THREE.Color(themeBackground());
+      this.render();
+    });
     this.camera = new THREE.PerspectiveCamera(40, 1.6, 0.01, 10);
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x8888aa, 2.2));
     const sun = new THREE.DirectionalLight(0xffffff, 1.5);
@@ -42,6 +52,10 @@ export class ThreeView {
     this.scene.add(this.object);
     this.linkMat = new THREE.MeshStandardMaterial({ color: 0x475569 });
     this.jointMat = new THREE.MeshStandardMaterial({ color: 0x1e293b });
+    // Orbit (drag), zoom (wheel), pan (right drag); redraw on every change.
+    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.addEventListener('change', () => this.render());
+    this.renderer.domElement.dataset.orbit = '1';
     new ResizeObserver(() => this.resize()).observe(root);
   }
 
@@ -60,11 +74,25 @@ export class ThreeView {
       this.keys.add(box);
       this.keyMats.push(m);
     }
-    const cx = layout.width_m / 2;
+    this.resetView();
+    this.resize();
+  }
+
+  /** The camera as at the start: in front of the keyboard, looking down at it. */
+  resetView() {
+    if (!this.ok || !this.layout) return;
+    const cx = this.layout.width_m / 2;
     this.camera.up.set(0, 0, 1);
     this.camera.position.set(cx, -0.55, 0.42);
-    this.camera.lookAt(cx, layout.height_m / 2 - 0.05, 0);
-    this.resize();
+    this.controls.target.set(cx, this.layout.height_m / 2 - 0.05, 0);
+    this.camera.lookAt(this.controls.target);
+    this.controls.update();
+    this.render();
+  }
+
+  /** Where the camera is, for the end-to-end test: [x, y, z]. */
+  cameraPosition() {
+    return this.ok ? this.camera.position.toArray() : null;
   }
 
   resize() {
@@ -100,6 +128,9 @@ export class ThreeView {
     const obj = arm?.object ?? arm?.fingertip;
     this.object.visible = Boolean(obj);
     if (obj) this.object.position.set(obj[0], obj[1], 0.004);
+    // the text alternative of the view: what it shows, in words
+    const sounding = (lit ?? []).map((l) => this.layout.keys[l.key]).filter(Boolean).map((k) => `${k.note} ${k.duration_s} s`);
+    this.root.setAttribute('aria-label', `3-D view of the ${this.layout.name ?? ''} keyboard (${this.layout.keys.length} keys) and the arm${obj ? `; fingertip at (${(obj[0] * 100).toFixed(1)}, ${(obj[1] * 100).toFixed(1)}) cm` : ''}${sounding.length ? `; sounding ${sounding.join(', ')}` : ''}. Drag to orbit, wheel to zoom.`);
     this.render();
   }
 

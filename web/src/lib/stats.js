@@ -30,9 +30,11 @@ export function fractionAbove(values, threshold) {
   return v.length ? v.filter((x) => x > threshold).length / v.length : null;
 }
 
-/** "42 %" or "–". */
+/** "42 %", "–" for unknown (null, NaN, or the server's −1), "< 1 %" for a small positive share. */
 export function percent(x, digits = 0) {
-  return x === null || x === undefined || Number.isNaN(x) ? '–' : `${(100 * x).toFixed(digits)} %`;
+  if (x === null || x === undefined || Number.isNaN(x) || x < 0) return '–';
+  if (digits === 0 && x > 0 && x < 0.005) return '< 1 %';
+  return `${(100 * x).toFixed(digits)} %`;
 }
 
 /** "2 min 05 s", "12 s", "–" for unknown. */

@@ -30,10 +30,10 @@ export function problemText(status, body) {
   return `HTTP ${status}`;
 }
 
-/** The WebSocket URL of a session's stream from the page's location. */
-export function streamUrl(location, session, token) {
+/** The WebSocket URL of a session's stream from the page's location (no token: it goes in the first message). */
+export function streamUrl(location, session) {
   const scheme = location.protocol === 'https:' ? 'wss:' : 'ws:';
-  return `${scheme}//${location.host}/api/v1/sessions/${encodeURIComponent(session)}/stream?token=${encodeURIComponent(token)}`;
+  return `${scheme}//${location.host}/api/v1/sessions/${encodeURIComponent(session)}/stream`;
 }
 
 /** Any "#a=1&b=2" hash as an object of its last values (and `all(key)` for repeated keys). */

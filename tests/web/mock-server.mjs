@@ -531,6 +531,8 @@ server.on('upgrade', (req, socket, head) => {
   const parts = url.pathname.split('/').filter(Boolean);
   if (parts.length !== 5 || parts[2] !== 'sessions' || parts[4] !== 'stream') { socket.destroy(); return; }
   const id = parts[3];
+  // as the server (StreamHub::Accept): an unknown session is refused before the upgrade
+  if (!db.sessions[id]) { socket.end('HTTP/1.1 404 Not Found\r\ncontent-type: application/problem+json\r\ncontent-length: 0\r\n\r\n'); return; }
   wss.handleUpgrade(req, socket, head, (ws) => {
     const open = (t) => {
       const s = db.sessions[id];

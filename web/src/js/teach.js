@@ -116,8 +116,15 @@ function openSession(id, token) {
       if (why) showError(why);
     },
   });
-  stream.connect();
-  guarded(resync);
+  // The stream opens once the session is known to exist (an unknown id is said once, never retried);
+  // if the server does not answer, the stream's reconnect loop takes over (its hello resyncs).
+  resync().catch((e) => {
+    showError(e);
+    if (stream && !stream.started) {
+      stream.started = true;
+      stream.connect();
+    }
+  });
 }
 
 // Everything the page shows, fetched again from the server (after connect and every reconnect).
@@ -133,6 +140,10 @@ async function resync() {
     throw e;
   }
   dispatch({ type: 'session', session: s });
+  if (stream && !stream.started) {
+    stream.started = true;
+    stream.connect();
+  }
   if (s.sequence && document.activeElement !== $('sequence')) {
     $('sequence').value = s.sequence;
   }

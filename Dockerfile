@@ -11,7 +11,7 @@ WORKDIR /src
 ENV NOTEREACH_NATIVE=OFF
 COPY . .
 RUN bash scripts/install-deps.sh
-RUN bash scripts/build.sh release
+RUN bash scripts/build.sh release notereach
 RUN bash scripts/build-web.sh
 
 FROM debian:12-slim AS runtime

@@ -13,6 +13,14 @@ function(notereach_target_options target)
   endif()
   if(NOTEREACH_NATIVE)
     target_compile_options(${target} PRIVATE -march=native)
+    # With AVX-512, GCC 12 reports -Wmaybe-uninitialized, -Wuninitialized and -Warray-bounds inside
+    # Eigen's packet code and GCC's own AVX-512 intrinsics once they are inlined into our functions
+    # (199 in gaussian_mixture.cc alone, ~1 400 in a release build; -isystem does not silence a
+    # warning found after inlining). False positives there: silenced for native builds only; the
+    # dev preset (no -march=native, -Werror) keeps these warnings for our own code.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+      target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized -Wno-uninitialized -Wno-array-bounds)
+    endif()
   endif()
 endfunction()
 

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "notereach/engine/check.h"
+#include "notereach/engine/statistics.h"
 #include "notereach/engine/special_functions.h"
 
 namespace notereach::engine {
@@ -283,6 +284,22 @@ std::uint64_t IncrementalGmm::Fingerprint() const {
     mix(static_cast<std::uint64_t>(c.updates_since_refactor));
   }
   return h;
+}
+
+Vector InitialScaleFromData(const std::vector<Vector>& rows) {
+  if (rows.empty()) throw std::invalid_argument("InitialScaleFromData: no rows");
+  const Eigen::Index d = rows.front().size();
+  Vector scale(d);
+  std::vector<double> column(rows.size());
+  for (Eigen::Index i = 0; i < d; ++i) {
+    for (std::size_t r = 0; r < rows.size(); ++r) {
+      if (rows[r].size() != d) throw std::invalid_argument("InitialScaleFromData: rows of different sizes");
+      column[r] = rows[r][i];
+    }
+    const double spread = RobustSpread(column);
+    scale[i] = spread > 0 ? spread : 1e-3 * std::max(1.0, std::abs(column.front()));
+  }
+  return scale;
 }
 
 }  // namespace notereach::engine

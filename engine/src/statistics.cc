@@ -110,6 +110,17 @@ double Quantile(std::span<const double> values, double q) {
 
 double Median(std::span<const double> values) { return Quantile(values, 0.5); }
 
+double RobustSpread(std::span<const double> values) {
+  CheckSample(values, "RobustSpread");
+  const double median = Median(values);
+  std::vector<double> deviations(values.size());
+  std::transform(values.begin(), values.end(), deviations.begin(), [&](double x) { return std::abs(x - median); });
+  const double kNormalMadToSd = 1.482602218505602;  // 1 / Φ⁻¹(3/4)
+  const double mad = kNormalMadToSd * Median(deviations);
+  if (mad > 0 || values.size() < 2) return mad;
+  return Summarize(values).stddev;
+}
+
 Summary Summarize(std::span<const double> values) {
   CheckSample(values, "Summarize");
   Summary s;

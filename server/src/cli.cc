@@ -28,9 +28,10 @@ using cli::UsageError;
 constexpr const char* kUsage = R"(usage: notereach COMMAND [SUBCOMMAND] [OPTIONS]
 
 Engine (JSON in and out; FILE may be '-' for stdin/stdout):
-  gmm fit       --in CSV [--out FILE] [--model FILE] (--scale S1,S2,.. | --scale-all S)
+  gmm fit       --in CSV [--out FILE] [--model FILE] [--scale S1,S2,.. | --scale-all S]
                 [--novelty Q] [--prune-age N] [--prune-support S] [--refactor-every N]
                 stream the CSV's rows through the incremental learner, write the model
+                (no --scale: each column's robust spread over the first 200 rows)
   gmm condition --model FILE --given I,J,.. --values V,W,.. [--mapping compressed|clamped|posterior]
                 [--decades K] [--out FILE]     conditional mixture p(rest | given = values)
   gmm sample    --model FILE [-n N] [--seed S] [--given .. --values ..] [--out FILE]
@@ -125,42 +126,75 @@ int GmmFit(const std::vector<std::string>& args, Io& io, std::ostream& err) {
   }
   long rows = 0;
   const std::string source = o.get("in");
-  ForEachCsvRow(io.Input(source), source == "-" ? "stdin" : source, [&](const engine::Vector& x, int line) {
-    if (!model) {
-      engine::IncrementalGmmOptions opts;
-      if (o.has("scale")) {
-        const auto s = ParseNumberList(o.get("scale"), "--scale");
-        if (static_cast<Eigen::Index>(s.size()) != x.size()) {
-          throw std::invalid_argument("--scale has " + std::to_string(s.size()) + " entries but the CSV has " +
-                                      std::to_string(x.size()) + " columns");
-        }
-        opts.initial_scale = Eigen::Map<const engine::Vector>(s.data(), x.size());
-      } else if (o.has("scale-all")) {
-        opts.initial_scale = engine::Vector::Constant(x.size(), o.number("scale-all", 1));
-      } else {
-        throw UsageError("give --scale S1,S2,... (one per column) or --scale-all S");
+  const std::string where = source == "-" ? std::string("stdin") : source;
+  // Without --scale the first kScaleRows rows are read first and set it (InitialScaleFromData).
+  constexpr std::size_t kScaleRows = 200;
+  const bool scale_from_data = !model && !o.has("scale") && !o.has("scale-all");
+  std::vector<engine::Vector> pending;
+  const auto make_model = [&](const engine::Vector& x) {
+    engine::IncrementalGmmOptions opts;
+    if (o.has("scale")) {
+      const auto s = ParseNumberList(o.get("scale"), "--scale");
+      if (static_cast<Eigen::Index>(s.size()) != x.size()) {
+        throw std::invalid_argument("--scale has " + std::to_string(s.size()) + " entries but the CSV has " +
+                                    std::to_string(x.size()) + " columns");
       }
-      if (o.has("min-scale")) {
-        const auto s = ParseNumberList(o.get("min-scale"), "--min-scale");
-        if (static_cast<Eigen::Index>(s.size()) != x.size()) throw std::invalid_argument("--min-scale needs one entry per column");
-        opts.min_scale = Eigen::Map<const engine::Vector>(s.data(), x.size());
-      }
-      opts.novelty_quantile = o.number("novelty", opts.novelty_quantile);
-      opts.prune_min_age = o.integer("prune-age", opts.prune_min_age, 0, 1L << 40);
-      opts.prune_min_support = o.number("prune-support", opts.prune_min_support);
-      opts.refactor_every = static_cast<int>(o.integer("refactor-every", opts.refactor_every, 0, 1 << 30));
-      model = std::make_unique<engine::IncrementalGmm>(opts);
+      opts.initial_scale = Eigen::Map<const engine::Vector>(s.data(), x.size());
+    } else if (o.has("scale-all")) {
+      opts.initial_scale = engine::Vector::Constant(x.size(), o.number("scale-all", 1));
+    } else {
+      opts.initial_scale = engine::InitialScaleFromData(pending);
     }
+    if (o.has("min-scale")) {
+      const auto s = ParseNumberList(o.get("min-scale"), "--min-scale");
+      if (static_cast<Eigen::Index>(s.size()) != x.size()) throw std::invalid_argument("--min-scale needs one entry per column");
+      opts.min_scale = Eigen::Map<const engine::Vector>(s.data(), x.size());
+    }
+    opts.novelty_quantile = o.number("novelty", opts.novelty_quantile);
+    opts.prune_min_age = o.integer("prune-age", opts.prune_min_age, 0, 1L << 40);
+    opts.prune_min_support = o.number("prune-support", opts.prune_min_support);
+    opts.refactor_every = static_cast<int>(o.integer("refactor-every", opts.refactor_every, 0, 1 << 30));
+    model = std::make_unique<engine::IncrementalGmm>(opts);
+  };
+  const auto learn = [&](const engine::Vector& x, int line) {
+    if (!model) make_model(x);
     if (x.size() != model->dim()) {
-      throw std::invalid_argument((source == "-" ? std::string("stdin") : source) + ":" + std::to_string(line) +
-                                  ": row has " + std::to_string(x.size()) + " columns, the model has " +
-                                  std::to_string(model->dim()) + " dimensions");
+      throw std::invalid_argument(where + ":" + std::to_string(line) + ": row has " + std::to_string(x.size()) +
+                                  " columns, the model has " + std::to_string(model->dim()) + " dimensions");
     }
     model->Update(x);
     ++rows;
+  };
+  const auto flush = [&] {
+    if (!model) make_model(pending.front());  // the scale from these rows
+    const std::vector<engine::Vector> first = std::move(pending);
+    pending.clear();
+    for (const engine::Vector& x : first) learn(x, 0);
+  };
+  ForEachCsvRow(io.Input(source), where, [&](const engine::Vector& x, int line) {
+    if (scale_from_data && !model) {
+      if (!pending.empty() && x.size() != pending.front().size()) {
+        throw std::invalid_argument(where + ":" + std::to_string(line) + ": row has " + std::to_string(x.size()) +
+                                    " columns, the first row has " + std::to_string(pending.front().size()));
+      }
+      pending.push_back(x);
+      if (pending.size() == kScaleRows) flush();
+      return;
+    }
+    learn(x, line);
   });
+  const std::size_t scale_rows = scale_from_data ? std::min<std::size_t>(static_cast<std::size_t>(rows) + pending.size(), kScaleRows) : 0;
+  if (!pending.empty()) flush();
   if (!model) throw std::invalid_argument("no data rows in " + source);
-  io.Write(o.get("out", "-"), Dump(EncodeModel(*model)));
+  json out = EncodeModel(*model);
+  if (scale_from_data) {
+    // Said in the model, so a reader knows where its scale came from (decoders ignore it).
+    out["options"]["initial_scale_from"] = "data: 1.4826 × the median absolute deviation of each column over the first " +
+                                           std::to_string(scale_rows) + " rows (no --scale given)";
+    err << "notereach: no --scale: initial scale from the first " << scale_rows << " rows' robust spread ("
+        << out["options"]["initial_scale"].dump() << ")\n";
+  }
+  io.Write(o.get("out", "-"), Dump(out));
   err << "notereach: fitted " << rows << " rows: " << model->num_components() << " components, "
       << model->num_samples() << " samples in all\n";
   return 0;

@@ -72,7 +72,7 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
                                                                : DecodeLayout(ParseJson(io.ReadAll(layout)));
   e.timbre = sim::ParseTimbre(o.get("timbre", "guitar"));
   e.goals = o.get("goals", e.goals);
-  (void)sim::ParseSequence(e.goals);  // fail early on a bad sequence
+  sim::CheckPlayable(e.layout, sim::ParseSequence(e.goals));  // fail early on a bad sequence
   e.instrument.candidates = static_cast<int>(o.integer("budget", e.instrument.candidates, 1, 1000000));
   if (o.has("budget-ms")) {
     // Anytime: score for this much wall time per decision, charged to the simulated clock.

@@ -31,17 +31,20 @@ int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostr
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   std::ostringstream runs_csv, curves_csv;
-  runs_csv << "strategy,run,seed,samples_to_target,mean_candidates_scored,mean_think_s\n";
+  // samples_to_target as the statistics count it: a run that never reached the target is censored at
+  // samples + 1 (reached_target 0), as in summary.json and the report.
+  runs_csv << "strategy,run,seed,samples_to_target,reached_target,mean_candidates_scored,mean_think_s\n";
   curves_csv << "strategy,run,sample,real_precision\n";
   std::map<std::string, std::vector<double>> to_target;  // never reached counts as samples + 1
   std::map<std::string, std::vector<const lab::PrecisionRun*>> by_strategy;
   for (const lab::PrecisionRun& r : runs) {
-    runs_csv << r.strategy << "," << r.run << "," << r.seed << "," << r.samples_to_target << ","
+    const int counted = r.samples_to_target > 0 ? r.samples_to_target : e.samples + 1;
+    runs_csv << r.strategy << "," << r.run << "," << r.seed << "," << counted << "," << (r.samples_to_target > 0) << ","
              << Fmt(r.mean_candidates_scored, 5) << "," << Fmt(r.mean_think_s, 4) << "\n";
     for (std::size_t i = 0; i < r.real_precision.size(); ++i) {
       curves_csv << r.strategy << "," << r.run << "," << i + 1 << "," << Fmt(r.real_precision[i], 4) << "\n";
     }
-    to_target[r.strategy].push_back(r.samples_to_target > 0 ? r.samples_to_target : e.samples + 1);
+    to_target[r.strategy].push_back(counted);
     by_strategy[r.strategy].push_back(&r);
   }
   io.Write((out / "runs.csv").string(), runs_csv.str());

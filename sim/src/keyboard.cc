@@ -80,7 +80,7 @@ void ValidateLayout(const Layout& layout) {
     where << "layout.keys[" << i << "] (" << k.sound.note.substr(0, 8) << ":" << k.sound.duration_s << ")";
     if (!IsValidNote(k.sound.note)) fail(where.str() + ".note: unknown note (A..G with optional # or b)");
     if (!(k.sound.duration_s > 0) || !std::isfinite(k.sound.duration_s) ||
-        k.sound.duration_s > 10.0) {
+        k.sound.duration_s > kMaxNoteDurationS) {
       fail(where.str() + ".duration_s must lie in (0, 10] s");
     }
     if (!std::isfinite(k.x0_m) || !std::isfinite(k.y0_m) || !std::isfinite(k.x1_m) || !std::isfinite(k.y1_m)) {
@@ -144,7 +144,7 @@ std::vector<Sound> ParseSequence(const std::string& text) {
     if (used == 0 || used != dur.size()) {
       throw std::invalid_argument("sequence token '" + shown + "': duration '" + dur.substr(0, 12) + "' is not a number");
     }
-    if (!(d > 0) || !std::isfinite(d) || d > 10) {
+    if (!(d > 0) || !std::isfinite(d) || d > kMaxNoteDurationS) {
       throw std::invalid_argument("sequence token '" + shown + "': duration must lie in (0, 10] s");
     }
     out.push_back(Sound{note, d});
@@ -157,6 +157,16 @@ std::string FormatSequence(const std::vector<Sound>& sounds) {
   std::ostringstream out;
   for (std::size_t i = 0; i < sounds.size(); ++i) out << (i ? " " : "") << sounds[i].note << ":" << sounds[i].duration_s;
   return out.str();
+}
+
+void CheckPlayable(const Layout& layout, const std::vector<Sound>& sounds) {
+  for (const Sound& s : sounds) {
+    const bool played =
+        std::any_of(layout.keys.begin(), layout.keys.end(), [&](const Key& k) { return k.sound == s; });
+    if (!played) {
+      throw std::invalid_argument("no key of layout '" + layout.name.substr(0, 64) + "' plays " + FormatSequence({s}));
+    }
+  }
 }
 
 Oracle::Oracle(Layout layout) : layout_(std::move(layout)) { ValidateLayout(layout_); }

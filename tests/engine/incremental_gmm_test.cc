@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <cmath>
 #include <iostream>
+#include <random>
 
 #include "engine/test_util.h"
 
@@ -252,6 +253,59 @@ TEST(IncrementalGmm, RefusesScalesThatUnderOrOverflowAndWorksAtTheBounds) {
     model.Update(Vector::Constant(2, 1e3 * scale));
     model.Refactor();
     for (const auto& c : model.components()) EXPECT_TRUE(std::isfinite(c.gaussian.log_det_covariance)) << scale;
+  }
+}
+
+}  // namespace
+}  // namespace notereach::engine
+
+namespace notereach::engine {
+namespace {
+
+std::vector<Vector> Clusters(std::uint64_t seed, const std::vector<Vector>& centers, double sd, int per_cluster) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> normal(0, sd);
+  std::vector<Vector> rows;
+  for (int i = 0; i < per_cluster; ++i) {
+    for (const Vector& c : centers) {  // interleaved, as a stream of observations would be
+      Vector x = c;
+      for (Eigen::Index k = 0; k < x.size(); ++k) x[k] += normal(rng);
+      rows.push_back(x);
+    }
+  }
+  return rows;
+}
+
+// The scale a first `gmm fit` takes without --scale: each column's robust spread, equivariant
+// under scaling a column, and a fit with it finds separated clusters as a hand-chosen scale does.
+TEST(InitialScaleFromData, IsEachColumnsRobustSpreadAndScalesWithTheData) {
+  const std::vector<Vector> rows = Clusters(5, {Vector::Zero(3)}, 2.0, 4000);
+  const Vector s = InitialScaleFromData(rows);
+  for (Eigen::Index k = 0; k < 3; ++k) EXPECT_NEAR(s[k], 2.0, 0.1);
+  std::vector<Vector> scaled = rows;
+  for (Vector& x : scaled) x[1] *= -1000;
+  const Vector t = InitialScaleFromData(scaled);
+  EXPECT_NEAR(t[1] / s[1], 1000, 1e-9);
+  EXPECT_DOUBLE_EQ(t[0], s[0]);
+  // A constant column gets a small positive scale, so the model stays positive definite.
+  for (Vector& x : scaled) x[2] = 4;
+  EXPECT_DOUBLE_EQ(InitialScaleFromData(scaled)[2], 4e-3);
+  EXPECT_THROW(InitialScaleFromData({}), std::invalid_argument);
+  EXPECT_THROW(InitialScaleFromData({Vector::Zero(2), Vector::Zero(3)}), std::invalid_argument);
+}
+
+TEST(InitialScaleFromData, AFitWithItFindsSeparatedClusters) {
+  for (const std::uint64_t seed : {1u, 2u, 3u}) {
+    const std::vector<Vector> rows =
+        Clusters(seed, {Vector::Zero(2), (Vector(2) << 20, 0).finished(), (Vector(2) << 0, 20).finished()}, 1.0, 300);
+    const std::vector<Vector> first(rows.begin(), rows.begin() + 200);
+    IncrementalGmmOptions o;
+    o.initial_scale = InitialScaleFromData(first);
+    IncrementalGmm gmm(o);
+    for (const Vector& x : rows) gmm.Update(x);
+    int heavy = 0;
+    for (int k = 0; k < gmm.num_components(); ++k) heavy += gmm.weight(k) > 0.1;
+    EXPECT_EQ(heavy, 3) << "seed " << seed << ": " << gmm.num_components() << " components";
   }
 }
 

@@ -110,6 +110,29 @@ TEST(Histogram, CountsEveryValueOnce) {
   EXPECT_THROW(MakeHistogram(v, 1, 0, 3), std::invalid_argument);
 }
 
+TEST(RobustSpread, IsSigmaForNormalDataAndIgnoresAMinorityOfOutliers) {
+  for (const std::uint64_t seed : {1u, 2u, 3u}) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> normal(5.0, 3.0);
+    std::vector<double> v(20000);
+    for (double& x : v) x = normal(rng);
+    EXPECT_NEAR(RobustSpread(v), 3.0, 0.06) << seed;
+    for (std::size_t i = 0; i < v.size() / 10; ++i) v[i] = 1e6;  // 10 % far away
+    EXPECT_NEAR(RobustSpread(v), 3.0 * 1.15, 0.6) << seed;        // the std would be ≈ 3e5
+  }
+}
+
+TEST(RobustSpread, HandComputedAndDegenerateCases) {
+  // median 3, |x − 3| = {2, 1, 0, 1, 97}, their median 1.
+  EXPECT_DOUBLE_EQ(RobustSpread(std::vector<double>{1, 2, 3, 4, 100}), 1.482602218505602);
+  // More than half equal: MAD 0, so the sample standard deviation (0.5 for {0, 0, 0, 1}).
+  EXPECT_DOUBLE_EQ(RobustSpread(std::vector<double>{0, 0, 0, 1}), 0.5);
+  EXPECT_EQ(RobustSpread(std::vector<double>{2, 2, 2}), 0);
+  EXPECT_EQ(RobustSpread(std::vector<double>{7}), 0);
+  EXPECT_THROW(RobustSpread(std::vector<double>{}), std::invalid_argument);
+  EXPECT_THROW(RobustSpread(std::vector<double>{1, std::nan("")}), std::invalid_argument);
+}
+
 TEST(Pearson, PerfectAndNone) {
   const std::vector<double> a = {1, 2, 3, 4}, b = {2, 4, 6, 8}, c = {1, -1, -1, 1};
   EXPECT_NEAR(PearsonCorrelation(a, b), 1.0, 1e-15);

@@ -72,6 +72,33 @@ TEST_F(CliTest, FitStreamsCsvAndMatchesInProcessLearner) {
   EXPECT_LE(decoded.num_components(), 10);
 }
 
+// A researcher's first try, `gmm fit --in data.csv`: the scale comes from the first 200 rows
+// (engine::InitialScaleFromData), the model says so, and the fit equals the learner given it.
+TEST_F(CliTest, FitWithoutScaleTakesItFromTheData) {
+  const std::string csv = ThreeClusterCsv(600, 4);
+  const Result r = RunCommand({"gmm", "fit", "--in", "-"}, csv);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("no --scale: initial scale from the first 200 rows"), std::string::npos) << r.err;
+  const nlohmann::json out = ParseJson(r.out);
+  EXPECT_NE(out["options"].value("initial_scale_from", "").find("first 200 rows"), std::string::npos);
+  const engine::IncrementalGmm decoded = DecodeModel(out);
+  std::vector<engine::Vector> rows;
+  std::istringstream in(csv);
+  ForEachCsvRow(in, "csv", [&](const engine::Vector& x, int) { rows.push_back(x); });
+  engine::IncrementalGmmOptions o;
+  o.initial_scale = engine::InitialScaleFromData({rows.begin(), rows.begin() + 200});
+  engine::IncrementalGmm direct(o);
+  for (const engine::Vector& x : rows) direct.Update(x);
+  EXPECT_EQ(decoded.Fingerprint(), direct.Fingerprint());
+  EXPECT_EQ(decoded.num_samples(), 600);
+  EXPECT_GE(decoded.num_components(), 3);
+  EXPECT_LE(decoded.num_components(), 10);
+  // Fewer rows than 200: all of them set the scale.
+  const Result few = RunCommand({"gmm", "fit", "--in", "-"}, ThreeClusterCsv(30, 5));
+  ASSERT_EQ(few.code, 0) << few.err;
+  EXPECT_NE(few.err.find("first 30 rows"), std::string::npos) << few.err;
+}
+
 TEST_F(CliTest, FitContinuesAnExistingModel) {
   const std::string model = FitModel();
   const Result r = RunCommand({"gmm", "fit", "--in", "-", "--model", model}, ThreeClusterCsv(30, 2));
@@ -157,7 +184,7 @@ TEST_F(CliTest, BadInputGivesOneClearErrorLine) {
       {{"gmm", "fit", "--in", "-", "--scale-all", "1"}, "a,b\n"},
       {{"gmm", "fit", "--in", "-", "--scale", "1,2,3"}, "1,2\n"},
       {{"gmm", "fit", "--in", "-", "--scale-all", "-1"}, "1,2\n"},
-      {{"gmm", "fit", "--in", "-"}, "1,2\n"},
+      {{"gmm", "fit", "--in", "-"}, "1,2\n3,4,5\n"},  // no --scale: the rows that set it disagree
       {{"gmm", "fit", "--in", "/nonexistent/x.csv", "--scale-all", "1"}, ""},
       {{"gmm", "fit", "--in", "-", "--model", model}, "1,2\n"},
       {{"gmm", "condition", "--model", model, "--given", "5", "--values", "1"}, ""},
@@ -188,7 +215,8 @@ TEST_F(CliTest, BinaryExitCodes) {
   const std::string bin = NOTEREACH_BINARY;
   EXPECT_EQ(std::system((bin + " --version > /dev/null").c_str()), 0);
   EXPECT_NE(std::system((bin + " gmm fit --in /nonexistent --scale-all 1 2> /dev/null").c_str()), 0);
-  EXPECT_NE(std::system(("echo '1,2' | " + bin + " gmm fit --in - 2> /dev/null").c_str()), 0);
+  EXPECT_NE(std::system(("printf '1,2\\n3,4,5\\n' | " + bin + " gmm fit --in - 2> /dev/null").c_str()), 0);
+  EXPECT_EQ(std::system(("echo '1,2' | " + bin + " gmm fit --in - > /dev/null 2>&1").c_str()), 0);  // scale from the data
 }
 
 }  // namespace

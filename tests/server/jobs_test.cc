@@ -122,6 +122,24 @@ TEST(ParseExperimentRequest, RejectsBadBodiesNamingTheField) {
   }
 }
 
+// Goals are checked against the layout as a session's demonstration is (sim::CheckPlayable: one
+// check, the same words): `C:0.7` ran to "done" before, finding nothing.
+TEST(ParseExperimentRequest, GoalsNoKeyOfTheLayoutPlaysAreRefusedInTheSessionsWords) {
+  for (const auto& [body, message] : std::vector<std::pair<json, std::string>>{
+           {{{"name", "strategies"}, {"goals", "C:0.5 C:0.7"}}, "goals: no key of layout 'unimodal' plays C:0.7"},
+           {{{"name", "imitation"}, {"goals", "C:1 D:3"}}, "goals: no key of layout 'multimodal' plays D:3"},
+           {{{"name", "progress"}, {"layout", "multimodal"}, {"goals", "C#:1"}},
+            "goals: no key of layout 'multimodal' plays C#:1"}}) {
+    try {
+      ParseExperimentRequest(body);
+      ADD_FAILURE() << "accepted " << body.dump();
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()), message);
+    }
+  }
+  EXPECT_NO_THROW(ParseExperimentRequest({{"name", "strategies"}, {"goals", "B:2 A:0.5"}}));
+}
+
 TEST(ParseExperimentRequest, FillsEveryDefaultExplicitly) {
   const ExperimentSpec s = ParseExperimentRequest({{"name", "strategies"}});
   EXPECT_EQ(s.name, "strategies");
@@ -404,12 +422,26 @@ TEST(ExperimentRunner, RunsATinyJobToDone) {
   const json summary = json::parse(done->summary_json);
   EXPECT_EQ(summary["experiment"], "strategies");
   EXPECT_EQ(summary["config"]["runs"], 2);
-  EXPECT_EQ(done->results_csv.rfind("strategy,run,seed,samples_to_target,mean_candidates_scored,mean_think_s\n", 0), 0u);
+  EXPECT_EQ(done->results_csv.rfind("strategy,run,seed,samples_to_target,reached_target,mean_candidates_scored,mean_think_s\n", 0), 0u);
   EXPECT_EQ(std::count(done->results_csv.begin(), done->results_csv.end(), '\n'),
             5);  // header + 2 × 2 runs
   EXPECT_NE(done->report_html.find("<html"), std::string::npos);
   EXPECT_EQ(done->out_dir, (dir / "work" / "tiny").string());
   EXPECT_TRUE(fs::exists(dir / "work" / "tiny" / "curves.csv"));
+  // Every file it wrote can be listed and read by name, nothing else (GET …/files).
+  std::vector<std::string> names;
+  for (const auto& f : runner.OutFiles("tiny")) {
+    names.push_back(f.name);
+    EXPECT_EQ(f.bytes, fs::file_size(dir / "work" / "tiny" / f.name)) << f.name;
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"curves.csv", "report.html", "runs.csv", "summary.json"}));
+  EXPECT_EQ(runner.ReadOutFile("tiny", "runs.csv"), done->results_csv);
+  EXPECT_NE(runner.ReadOutFile("tiny", "curves.csv").find("strategy,run,sample,real_precision\n"), std::string::npos);
+  for (const char* bad : {"../tiny/runs.csv", "nope.csv", "", ".", "runs.csv/", "/etc/passwd"}) {
+    EXPECT_THROW(runner.ReadOutFile("tiny", bad), std::invalid_argument) << bad;
+  }
+  EXPECT_TRUE(runner.OutFiles("../work").empty());
+  EXPECT_TRUE(runner.OutFiles("never-ran").empty());
   EXPECT_TRUE(ProcessGone(all[1].pid));
   EXPECT_EQ(runner.running(), 0);
   EXPECT_EQ(runner.queued(), 0);
@@ -615,16 +647,17 @@ TEST(ExperimentRunner, ReportsTheChildsErrorLine) {
   const fs::path& dir = tmp.path;
   Recorder rec;
   ExperimentRunner runner(RunnerOptions(dir), rec.Callback());
-  // Valid notation, but a note too short to be heard: the CLI fails after it started.
-  runner.Submit("unheard", ParseExperimentRequest({{"name", "progress"},
-                                                   {"runs", 1},
-                                                   {"samples", 2},
-                                                   {"eval_draws", 10},
-                                                   {"goals", "C:0.001"}}));
+  // A spec the request parser would refuse (no key plays C:0.001), given straight to the runner:
+  // the child starts, refuses it and says why on stderr.
+  ExperimentSpec spec = ParseExperimentRequest({{"name", "progress"}, {"runs", 1}, {"samples", 2}, {"eval_draws", 10}});
+  for (std::size_t i = 0; i + 1 < spec.args.size(); ++i) {
+    if (spec.args[i] == "--goals") spec.args[i + 1] = "C:0.001";
+  }
+  runner.Submit("unheard", spec);
   const auto u = rec.WaitFor("unheard", "final");
   ASSERT_TRUE(u);
   EXPECT_EQ(u->status, "failed");
-  EXPECT_EQ(u->error, "notereach: error: not heard: heard 0 events for 1 notes; try longer notes or fewer repeated ones");
+  EXPECT_EQ(u->error, "notereach: error: no key of layout 'unimodal' plays C:0.001");
   EXPECT_TRUE(u->summary_json.empty());
 }
 

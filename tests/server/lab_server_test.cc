@@ -117,7 +117,15 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
   ASSERT_EQ(page["samples"].size(), 5u);
   EXPECT_EQ(page["samples"][0]["seq"], 11);
   EXPECT_EQ(page["next_cursor"], 15);
-  for (const json& smp : page["samples"]) EXPECT_EQ(ComponentMismatch("InstrumentSample", smp), "");
+  for (const json& smp : page["samples"]) {
+    EXPECT_EQ(ComponentMismatch("InstrumentSample", smp), "");
+    // The candidates of each decision are kept for replay (60 scored, all shown), with the chosen one.
+    ASSERT_TRUE(smp.contains("candidates")) << smp.dump();
+    EXPECT_EQ(smp["candidates"].size(), 60u);
+    // The chosen one is among them (where the touch landed is not: the reach is imperfect).
+    EXPECT_TRUE(std::find(smp["candidates"].begin(), smp["candidates"].end(), smp["chosen"]) != smp["candidates"].end())
+        << smp["chosen"];
+  }
   const json curves = Body(c.Request("GET", base + "/curves", "", Auth(token, false)));
   EXPECT_EQ(ComponentMismatch("Curves", curves), "");
   EXPECT_EQ(curves["points"].size(), 60u);
@@ -142,6 +150,30 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
   for (const json& m : messages) trials += m["type"] == "sample" && m["kind"] == "trial";
   EXPECT_EQ(trials, 8);
   WaitIdle(c, id, token);
+  // What the robot played, audible: the latest repetition's trials rendered off the I/O threads.
+  HttpResult played;
+  for (int i = 0; i < 100; ++i) {
+    played = c.Request("GET", base + "/trials.wav", "", Auth(token, false));
+    if (played.status != 202) break;
+    EXPECT_EQ(played.header("retry-after"), "1");
+    std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_EQ(played.status, 200) << played.body.substr(0, 300);
+  EXPECT_EQ(played.header("content-type"), "audio/wav");
+  EXPECT_EQ(played.body.substr(0, 4), "RIFF");
+  const json all_trials = Body(c.Request("GET", base + "/trials?limit=100", "", Auth(token, false)));
+  for (const json& t : all_trials["trials"]) EXPECT_EQ(ComponentMismatch("Trial", t), "");
+  // One trial from the start: its first note and its reached one, at least time_available_s long.
+  for (int i = 0; i < 100; ++i) {
+    played = c.Request("GET", base + "/trials.wav?from=1&count=1", "", Auth(token, false));
+    if (played.status != 202) break;
+    std::this_thread::sleep_for(50ms);
+  }
+  ASSERT_EQ(played.status, 200);
+  const double seconds = static_cast<double>(played.body.size() - 44) / 2 / 44100;
+  EXPECT_GE(seconds, all_trials["trials"][0]["time_available_s"].get<double>());
+  EXPECT_EQ(c.Request("GET", base + "/trials.wav?from=9", "", Auth(token, false)).status, 400);
+  EXPECT_EQ(c.Request("GET", base + "/trials.wav?count=65", "", Auth(token, false)).status, 400);
 
   const HttpResult ev = c.Request("GET", base + "/evaluation", "", Auth(token, false));
   ASSERT_EQ(ev.status, 200) << ev.body;
@@ -165,6 +197,43 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
   EXPECT_GT(e["samples"].get<int>(), 60);
   EXPECT_EQ(e["samples"], now["counts"]["instrument_samples"]);
   EXPECT_EQ(Body(c.Request("GET", base + "/curves", "", Auth(token, false)))["points"].size(), 60u);
+}
+
+// GET /limits publishes what the validators apply, and a page that checks against it can say what
+// the server would: the same numbers, the same words (issue 15: the page and the server disagreed).
+TEST_F(LabServerTest, LimitsArePublishedAsTheValidatorsApplyThem) {
+  HttpClient c(port());
+  const json limits = Body(c.Request("GET", "/api/v1/limits"));
+  const json& demo = limits["sessions"]["demonstration"];
+  const int max_notes = demo["max_notes"], max_samples = limits["sessions"]["explore"]["max_samples"];
+  EXPECT_EQ(max_notes, app::SessionLimits{}.max_demonstration_notes);
+  EXPECT_EQ(limits["experiments"]["max_samples"], jobs::kMaxSamples);
+  EXPECT_EQ(limits["layouts"]["unimodal"]["playable"].size(), 21u);
+  EXPECT_EQ(limits["layouts"]["multimodal"]["playable"].size(), 21u);  // two keys per sound
+  const json& playable = limits["layouts"]["unimodal"]["playable"];
+  EXPECT_NE(std::find(playable.begin(), playable.end(), json{{"note", "C"}, {"duration_s", 0.5}}), playable.end());
+
+  const json s = CreateSession(c, {{"layout", "unimodal"}, {"seed", 3}, {"realtime", false}});
+  const std::string base = "/api/v1/sessions/" + s["id"].get<std::string>(), token = s["token"];
+  const auto detail = [&](const std::string& path, const json& body) {
+    const HttpResult r = c.Request("POST", base + path, body.dump(), Auth(token));
+    EXPECT_EQ(r.status, 400) << r.body;
+    return Body(r).value("detail", std::string());
+  };
+  std::string many;
+  for (int i = 0; i <= max_notes; ++i) many += "C:0.5 ";
+  EXPECT_EQ(detail("/demonstration", {{"sequence", many}}), "at most " + std::to_string(max_notes) + " notes");
+  EXPECT_EQ(detail("/demonstration", {{"sequence", "C:0.5 C:0.7"}}), "no key of layout 'unimodal' plays C:0.7");
+  EXPECT_EQ(detail("/demonstration", {{"sequence", "C#:1"}}), "no key of layout 'unimodal' plays C#:1");
+  ASSERT_EQ(demo["max_seconds"], 30);
+  EXPECT_EQ(detail("/demonstration", {{"sequence", "C:2 D:2 E:2 F:2 G:2 A:2 B:2 C:2 D:2 E:2 F:2 G:2 A:2 B:2 C:2 D:1"}}),
+            "the demonstration lasts 31 s; at most 30 s");
+  ASSERT_EQ(Demonstrate(c, s["id"], token, kSequence).status, 200);
+  EXPECT_EQ(detail("/explore", {{"samples", max_samples + 1}}),
+            "samples: must be an integer in [1, " + std::to_string(max_samples) + "], got " + std::to_string(max_samples + 1));
+  EXPECT_EQ(Body(c.Request("POST", "/api/v1/experiments", json{{"name", "strategies"}, {"goals", "C:0.7"}}.dump(),
+                           Auth("")))["detail"],
+            "goals: no key of layout 'unimodal' plays C:0.7");
 }
 
 TEST_F(LabServerTest, OpenApiDescribesEveryRouteAndNothingElse) {
@@ -296,6 +365,50 @@ TEST_F(LabServerTest, RestartRestoresEveryModelFromSnapshotAndReplay) {
   EXPECT_EQ(store->LatestSnapshot(id, "instrument")->at_seq, instrument_samples / 10 * 10);
   ASSERT_TRUE(store->LatestSnapshot(id, "body"));
   EXPECT_EQ(store->LatestSnapshot(id, "body")->at_seq, 10);
+}
+
+// A restart in the middle of an exploration: the session says how far the job got and gives the
+// request that does the rest (issue 15: an interrupted job vanished, the page showed "idle").
+TEST_F(LabServerTest, ARestartDuringAJobReportsHowFarItGotAndHowToResume) {
+  HttpClient c(port());
+  json s = CreateSession(c, {{"layout", "unimodal"}, {"seed", 3}, {"realtime", true}});
+  const std::string id = s["id"], token = s["token"], base = "/api/v1/sessions/" + id;
+  ASSERT_EQ(Demonstrate(c, id, token, kSequence).status, 200);
+  const json request = {{"strategy", "random"}, {"samples", 300}, {"candidates", 20}};
+  ASSERT_EQ(c.Request("POST", base + "/explore", request.dump(), Auth(token)).status, 202);
+  const auto deadline = std::chrono::steady_clock::now() + 60s;
+  while (Body(c.Request("GET", base, "", Auth(token, false)))["counts"]["instrument_samples"].get<int>() < 3 &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(100ms);
+  }
+  server_->Stop();
+  server_ = std::make_unique<InProcessServer>(dir_);  // same database
+  HttpClient c2(server_->port());
+  const json after = Body(c2.Request("GET", base, "", Auth(token, false)));
+  EXPECT_EQ(ComponentMismatch("Session", after), "");
+  EXPECT_EQ(after["phase"], "idle");
+  EXPECT_EQ(after["interrupted"], true);
+  const json& job = after["interrupted_job"];
+  const int done = after["counts"]["instrument_samples"];
+  ASSERT_GE(done, 3);
+  ASSERT_LT(done, 300);
+  EXPECT_EQ(job["kind"], "explore") << after.dump();
+  EXPECT_EQ(job["done"], done);
+  EXPECT_EQ(job["total"], 300);
+  EXPECT_EQ(job["resume"]["path"], "explore");
+  EXPECT_EQ(job["resume"]["request"],
+            (json{{"strategy", "random"}, {"samples", 300 - done}, {"candidates", 20}, {"stop_on_plateau", false}}));
+  // The resume request is what it says: the rest of the job.
+  json rest = job["resume"]["request"];
+  rest["samples"] = 2;  // not the whole rest: this test does not need 300 samples
+  const HttpResult resumed = c2.Request("POST", base + "/" + job["resume"]["path"].get<std::string>(), rest.dump(), Auth(token));
+  EXPECT_EQ(resumed.status, 202) << resumed.body;
+  const json idle = WaitIdle(c2, id, token);
+  EXPECT_EQ(idle["counts"]["instrument_samples"], done + 2);
+  EXPECT_EQ(idle["interrupted"], false);
+  EXPECT_TRUE(idle["interrupted_job"].is_null());
+  EXPECT_EQ(idle["last_job"]["done"], 2);
+  EXPECT_EQ(idle["last_job"]["total"], 2);
 }
 
 // ≥ 100 malformed requests: each gets the right 4xx as problem+json, the server stays healthy and

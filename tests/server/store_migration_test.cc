@@ -172,6 +172,33 @@ TEST_F(StoreMigrationTest, Version1DatabaseUpgradesKeepingItsData) {
 
 // A database of schema 2 (IOI in seconds in the sound vectors) upgrades: its stored sounds are
 // rescaled to S = [BoF, 3 · IOI] and its instrument snapshots dropped.
+// A database of schema 3 gains the sessions' job column (empty: no job was recorded), keeps its
+// rows, and a phase set with a job reads back with it.
+TEST_F(StoreMigrationTest, Version3SessionsGainAnEmptyJob) {
+  const fs::path path = dir_ / "v3.db";
+  {
+    auto store = Store::Open(path);
+    store->CreateSession({"s", "{}", "h", "o", "exploring", 1, 1});
+  }
+  {
+    auto raw = sqlite::Database::Open(path, SQLITE_OPEN_READWRITE);
+    raw.Exec("ALTER TABLE sessions DROP COLUMN job_json");
+    raw.Exec("PRAGMA user_version = 3");
+  }
+  auto store = Store::Open(path);
+  EXPECT_EQ(store->schema_version(), kSchemaVersion);
+  ASSERT_TRUE(store->GetSession("s"));
+  EXPECT_EQ(store->GetSession("s")->phase, "exploring");
+  EXPECT_EQ(store->GetSession("s")->job_json, "");
+  store->SetPhase("s", "exploring", R"({"kind":"explore","total":300})");
+  EXPECT_EQ(store->GetSession("s")->job_json, R"({"kind":"explore","total":300})");
+  EXPECT_EQ(store->ListSessions().front().job_json, R"({"kind":"explore","total":300})");
+  store->SetPhase("s", "idle");
+  EXPECT_EQ(store->GetSession("s")->job_json, "");
+  { auto fresh = Store::Open(dir_ / "fresh.db"); }
+  EXPECT_EQ(SchemaOf(path), SchemaOf(dir_ / "fresh.db"));
+}
+
 TEST_F(StoreMigrationTest, Version2SoundsAreRescaledAndInstrumentSnapshotsDropped) {
   const fs::path path = dir_ / "v2.db";
   auto store = Store::Open(path);
@@ -185,9 +212,10 @@ TEST_F(StoreMigrationTest, Version2SoundsAreRescaledAndInstrumentSnapshotsDroppe
   {
     auto raw = sqlite::Database::Open(path, SQLITE_OPEN_READWRITE);
     raw.Exec("PRAGMA user_version = 2");
+    raw.Exec("ALTER TABLE sessions DROP COLUMN job_json");  // what version 4 added
   }
   store = Store::Open(path);
-  EXPECT_EQ(store->schema_version(), 3);
+  EXPECT_EQ(store->schema_version(), kSchemaVersion);
   const auto demo = store->GetDemonstration("s");
   ASSERT_TRUE(demo);
   const auto has = [](const std::string& json, const std::string& part) { return json.find(part) != std::string::npos; };

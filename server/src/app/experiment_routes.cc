@@ -52,7 +52,8 @@ json LabServer::DescribeExperiment(const store::ExperimentRow& row) const {
   j["summary"] = std::move(summary);
   j["links"] = {{"csv", "/api/v1/experiments/" + row.id + "/results.csv"},
                 {"summary", "/api/v1/experiments/" + row.id + "/summary.json"},
-                {"report", "/api/v1/experiments/" + row.id + "/report.html"}};
+                {"report", "/api/v1/experiments/" + row.id + "/report.html"},
+                {"files", "/api/v1/experiments/" + row.id + "/files"}};
   return j;
 }
 
@@ -152,6 +153,35 @@ void LabServer::AddExperimentRoutes(RouteTable& router) {
       return resp;
     };
   };
+  // Every file the experiment wrote (per-sample curves.csv, per-run CSVs, SVG figures), by name.
+  router.Add("GET", "/api/v1/experiments/{id}/files", [this, experiment](Request& r) {
+    const auto row = experiment(r);
+    json files = json::array();
+    for (const auto& f : runner_->OutFiles(row.id)) {
+      files.push_back({{"name", f.name}, {"bytes", f.bytes}, {"href", "/api/v1/experiments/" + row.id + "/files/" + f.name}});
+    }
+    return JsonResponse(200, {{"files", std::move(files)}});
+  });
+  router.Add("GET", "/api/v1/experiments/{id}/files/{name}", [this, experiment](Request& r) {
+    const auto row = experiment(r);
+    const std::string& name = r.params.at("name");
+    Response resp;
+    try {
+      resp.body = runner_->ReadOutFile(row.id, name);
+    } catch (const std::invalid_argument& e) {
+      throw HttpError(404, "Not Found", e.what());
+    } catch (const std::length_error& e) {
+      throw HttpError(413, "Too large", e.what());
+    } catch (const std::runtime_error& e) {
+      throw HttpError(500, "Cannot read", e.what());
+    }
+    const std::string ext = name.substr(name.rfind('.'));
+    resp.content_type = ext == ".csv" ? "text/csv" : ext == ".json" ? "application/json"
+                        : ext == ".svg" ? "image/svg+xml" : "text/html; charset=utf-8";
+    resp.headers.emplace_back("Content-Security-Policy",
+                              "default-src 'none'; style-src 'unsafe-inline'; img-src data:; frame-ancestors 'self'");
+    return resp;
+  });
   router.Add("GET", "/api/v1/experiments/{id}/results.csv", artefact("text/csv", &store::ExperimentRow::results_csv));
   router.Add("GET", "/api/v1/experiments/{id}/summary.json",
              artefact("application/json", &store::ExperimentRow::summary_json));

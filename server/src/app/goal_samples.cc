@@ -2,24 +2,24 @@
 
 namespace notereach::server::app {
 
-std::optional<GoalSampleCache::Entry> GoalSampleCache::Get(int goal, int n) const {
+std::optional<ResultCache::Entry> ResultCache::Get(int goal, int n) const {
   std::lock_guard<std::mutex> lock(mutex_);
   const auto it = entries_.find({goal, n});
   if (it == entries_.end()) return std::nullopt;
   return it->second.first;
 }
 
-bool GoalSampleCache::Begin(int goal, int n) {
+bool ResultCache::Begin(int goal, int n) {
   std::lock_guard<std::mutex> lock(mutex_);
   return computing_.emplace(Key{goal, n}, true).second;
 }
 
-void GoalSampleCache::End(int goal, int n) {
+void ResultCache::End(int goal, int n) {
   std::lock_guard<std::mutex> lock(mutex_);
   computing_.erase({goal, n});
 }
 
-void GoalSampleCache::Put(int goal, int n, Entry entry) {
+void ResultCache::Put(int goal, int n, Entry entry) {
   std::lock_guard<std::mutex> lock(mutex_);
   const Key key{goal, n};
   if (const auto it = entries_.find(key); it != entries_.end()) {

@@ -15,14 +15,15 @@
 
 namespace notereach::server::app {
 
-class GoalSampleCache {
+/// Results computed off the I/O threads, kept per key pair with the state they were computed from.
+class ResultCache {
  public:
   /// Bytes of serialized draws kept per session (5000 draws are ≈ 200 kB; the page asks for 300
   /// per goal, ≈ 12 kB). Past it the entries drawn longest ago are forgotten.
   static constexpr std::size_t kMaxBytes = std::size_t{2} << 20;
 
   struct Entry {
-    std::shared_ptr<const std::string> body;  ///< A serialized JSON object (ends with '}').
+    std::shared_ptr<const std::string> body;  ///< The serialized result (for draws, a JSON object).
     std::int64_t version = -1;                ///< The model state it was drawn from.
   };
 
@@ -43,5 +44,8 @@ class GoalSampleCache {
   std::size_t bytes_ = 0;
   std::uint64_t tick_ = 0;
 };
+
+/// The draws of p(X|S=g) per (goal, n).
+using GoalSampleCache = ResultCache;
 
 }  // namespace notereach::server::app

@@ -44,6 +44,31 @@ void LabServer::AddServiceRoutes(RouteTable& router) {
     if (pool_) m["evaluations"] = {{"queued", pool_->queued()}};
     return JsonResponse(200, m);
   });
+  // The limits every request is checked against and each built-in layout's playable sounds, so a
+  // page can check its fields as the server will (same numbers, same words).
+  router.Add("GET", "/api/v1/limits", [this](Request&) {
+    const SessionLimits& s = options_.session_limits;
+    json layouts = json::object();
+    for (const char* name : {"unimodal", "multimodal"}) {
+      json playable = json::array();
+      for (const sim::Sound& sound : sim::Oracle(sim::BuiltinLayout(name)).DistinctSounds()) {
+        playable.push_back({{"note", sound.note}, {"duration_s", sound.duration_s}});
+      }
+      layouts[name] = {{"playable", std::move(playable)}};
+    }
+    return JsonResponse(
+        200, {{"sequence", {{"max_notes", sim::kMaxSequenceLength}, {"max_duration_s", sim::kMaxNoteDurationS}}},
+              {"sessions",
+               {{"max_sessions", options_.max_sessions},
+                {"demonstration", {{"max_notes", s.max_demonstration_notes}, {"max_seconds", s.max_demonstration_s}}},
+                {"explore",
+                 {{"max_samples", s.max_samples_per_job}, {"max_candidates", s.max_candidates},
+                  {"max_budget_ms", s.max_budget_ms}}},
+                {"body", {{"max_reaches", s.max_reaches_per_job}}},
+                {"imitate", {{"max_repetitions", s.max_repetitions_per_job}}}}},
+              {"experiments", jobs::ExperimentLimits()},
+              {"layouts", std::move(layouts)}});
+  });
   router.Add("GET", "/api/v1/layouts", [](Request&) {
     return JsonResponse(200, {{"unimodal", EncodeLayout(sim::Unimodal())}, {"multimodal", EncodeLayout(sim::Multimodal())}});
   });

@@ -67,7 +67,9 @@ void SessionJournal::PutDemonstration(const std::vector<sim::Sound>& notes, cons
                                                   std::string(wav.begin(), wav.end())});
 }
 
-void SessionJournal::SetPhase(const std::string& phase) { store_.SetPhase(id_, phase); }
+void SessionJournal::SetPhase(const std::string& phase, const json& job) {
+  store_.SetPhase(id_, phase, job.is_null() ? std::string() : job.dump());
+}
 
 void SessionJournal::PutEvaluation(std::int64_t instrument_samples, const json& evaluation) {
   store_.PutEvaluation(store::EvaluationRow{id_, instrument_samples, evaluation.dump(), NowMs()});
@@ -88,6 +90,14 @@ std::optional<json> SessionJournal::StoredEvaluation(std::int64_t instrument_sam
 std::vector<lab::TrialOutcome> SessionJournal::Trials() {
   std::vector<lab::TrialOutcome> out;
   ForEachSample(store_, id_, "trial", 0, [&](std::int64_t, const json& t) { out.push_back(records::TrialOutcomeFrom(t)); });
+  return out;
+}
+
+std::vector<lab::PlayedTrial> SessionJournal::PlayedTrials(std::int64_t from, int count) {
+  std::vector<lab::PlayedTrial> out;
+  for (const store::SampleRow& row : store_.Samples(id_, "trial", from - 1, count)) {
+    out.push_back(records::PlayedTrialFrom(json::parse(row.payload_json)));
+  }
   return out;
 }
 
@@ -156,6 +166,13 @@ JournalState SessionJournal::Restore(lab::TeachingRun& run) {
   if (s.phase == "exploring" || s.phase == "body" || s.phase == "imitating" || s.phase == "demonstrating") {
     s.phase = s.phase != "demonstrating" ? "idle" : !s.demonstrated ? "created" : "demonstrated";
     s.interrupted = true;
+    if (!row->job_json.empty()) {
+      try {
+        s.interrupted_job =
+            records::InterruptedJob(json::parse(row->job_json), s.instrument_samples, s.body_samples, s.trials);
+      } catch (const std::exception&) {
+      }
+    }
     try {
       store_.SetPhase(id_, s.phase);
     } catch (const store::StoreError& e) {

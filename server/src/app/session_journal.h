@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "notereach/lab/played_audio.h"
 #include "notereach/lab/teaching_run.h"
 #include "store/store.h"
 
@@ -26,6 +27,8 @@ struct JournalState {
   /// demonstration) and `interrupted` set.
   std::string phase;
   bool interrupted = false;
+  /// records::InterruptedJob of the job cut short, if interrupted (null if it was not recorded).
+  nlohmann::json interrupted_job;
 };
 
 class SessionJournal {
@@ -39,7 +42,8 @@ class SessionJournal {
   void AppendTrial(std::int64_t seq, const nlohmann::json& payload);
   void PutDemonstration(const std::vector<sim::Sound>& notes, const std::vector<lab::HeardEvent>& heard,
                         const std::vector<std::uint8_t>& wav);
-  void SetPhase(const std::string& phase);
+  /// Stores the phase and the job it belongs to (records::JobRecord; null: none).
+  void SetPhase(const std::string& phase, const nlohmann::json& job = nullptr);
   void PutEvaluation(std::int64_t instrument_samples, const nlohmann::json& evaluation);
 
   /// Rebuilds `run`'s models (it must hold none: a new run or one after ResetModels()) from what
@@ -51,6 +55,8 @@ class SessionJournal {
                                                  std::int64_t trials);
   /// Every stored trial in order, as the evaluation counts them.
   std::vector<lab::TrialOutcome> Trials();
+  /// Trials from..from+count−1 (seq) as played, for rendering what the robot played.
+  std::vector<lab::PlayedTrial> PlayedTrials(std::int64_t from, int count);
 
  private:
   store::Store& store_;

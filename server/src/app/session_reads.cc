@@ -7,6 +7,7 @@
 #include "app/teaching_session.h"
 #include "notereach/lab/experiments.h"
 #include "notereach/server/json_codec.h"
+#include "notereach/sim/wav.h"
 
 namespace notereach::server::app {
 
@@ -23,6 +24,7 @@ json TeachingSession::Describe() const {
     j["phase"] = phase_;
     j["job"] = job_kind_.empty() ? json(nullptr) : json{{"kind", job_kind_}, {"done", job_done_}, {"total", job_total_}};
     j["interrupted"] = interrupted_;
+    j["interrupted_job"] = interrupted_job_;
     j["last_job"] = last_job_ ? *last_job_ : json(nullptr);
     j["plateau_at"] = plateau_at_ ? json(*plateau_at_) : json(nullptr);
   }
@@ -136,6 +138,66 @@ void TeachingSession::ComputeGoalSamples(int goal, int n) noexcept {
 }
 
 void TeachingSession::ComputeGoalSamplesDropped(int goal, int n) { goal_samples_.End(goal, n); }
+
+std::vector<std::uint8_t> TeachingSession::PlayedWav(std::int64_t from, int count) {
+  const std::vector<lab::TrialOutcome> trials = journal_.Trials();
+  const auto n = static_cast<std::int64_t>(trials.size());
+  if (n == 0) throw Conflict("no imitation trials yet: POST .../imitate first");
+  if (from > n) throw std::invalid_argument("from must lie in [1, " + std::to_string(n) + "] (0: the latest repetition)");
+  const auto repetition = [&](std::int64_t seq) { return trials[static_cast<std::size_t>(seq - 1)].repetition; };
+  if (from == 0) {  // the first trial of the latest repetition (or the last trial, if none has one)
+    from = n;
+    while (from > 1 && repetition(from) < 0) --from;
+    if (repetition(from) < 0) from = n;
+    while (from > 1 && repetition(from) >= 0 && repetition(from - 1) == repetition(from)) --from;
+  }
+  if (count == 0) {
+    count = 1;
+    while (repetition(from) >= 0 && from + count <= n && count < kMaxPlayedTrials &&
+           repetition(from + count) == repetition(from)) {
+      ++count;
+    }
+  }
+  const sim::Rendering audio =
+      lab::RenderPlayed(config_.layout, config_.timbre, journal_.PlayedTrials(from, count),
+                        config_.seed ^ (static_cast<std::uint64_t>(from) << 32) ^ static_cast<std::uint64_t>(count));
+  return sim::EncodeWav16(audio.samples, static_cast<int>(audio.sample_rate_hz));
+}
+
+std::shared_ptr<const std::string> TeachingSession::LastPlayedWav(std::int64_t from, int count, bool& current) const {
+  std::int64_t trials = 0;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    trials = published_->trials;
+  }
+  if (trials == 0) throw Conflict("no imitation trials yet: POST .../imitate first");
+  if (from > trials) {
+    throw std::invalid_argument("from must lie in [1, " + std::to_string(trials) + "] (0: the latest repetition)");
+  }
+  const auto entry = played_wavs_.Get(static_cast<int>(from), count);
+  current = entry && entry->version == trials;
+  return entry ? entry->body : nullptr;
+}
+
+bool TeachingSession::BeginPlayedWav(std::int64_t from, int count) { return played_wavs_.Begin(static_cast<int>(from), count); }
+
+void TeachingSession::ComputePlayedWav(std::int64_t from, int count) noexcept {
+  try {
+    std::int64_t trials = 0;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      trials = published_->trials;
+    }
+    const std::vector<std::uint8_t> wav = PlayedWav(from, count);
+    played_wavs_.Put(static_cast<int>(from), count,
+                     {std::make_shared<const std::string>(wav.begin(), wav.end()), trials});
+  } catch (const std::exception&) {
+    // A store error or out of memory: the next request tries again.
+  }
+  played_wavs_.End(static_cast<int>(from), count);
+}
+
+void TeachingSession::ComputePlayedWavDropped(std::int64_t from, int count) { played_wavs_.End(static_cast<int>(from), count); }
 
 std::optional<json> TeachingSession::LastEvaluation(bool& current) const {
   std::lock_guard<std::mutex> lock(mutex_);

@@ -1,5 +1,7 @@
 #include "app/session_records.h"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 #include "codec/json_fields.h"
@@ -116,6 +118,16 @@ json InstrumentRecordJson(const InstrumentRecord& r) {
     j["estimated"] = r.estimated;
     j["real_mean"] = r.real_mean;
     j["estimated_mean"] = r.estimated_mean;
+    if (!r.candidates.empty()) {
+      // 0.1 mm: what a replay can show; the stored row stays ≈ 1 kB for 64 candidates.
+      const auto shown = [](const Eigen::Vector2d& p) {
+        return json::array({std::round(p.x() * 1e4) / 1e4, std::round(p.y() * 1e4) / 1e4});
+      };
+      json c = json::array();
+      for (const Eigen::Vector2d& p : r.candidates) c.push_back(shown(p));
+      j["candidates"] = std::move(c);
+      if (r.chosen) j["chosen"] = shown(*r.chosen);
+    }
   } else {
     j["source"] = "practice";
     if (r.forecast) j["forecast"] = ForecastJson(*r.forecast);
@@ -151,6 +163,7 @@ json TrialJson(const lab::PairAttempt& a, bool use_body_model, std::int64_t repe
           {"use_body_model", use_body_model},
           {"movement_time_s", a.movement_time_s},
           {"time_available_s", a.time_available_s},
+          {"start", Point(a.start_K)},
           {"target", Point(a.target_K)},
           {"reached", Point(a.touch_K)},
           {"error_mm", 1000 * (a.touch_K - a.target_K).norm()},
@@ -160,6 +173,54 @@ json TrialJson(const lab::PairAttempt& a, bool use_body_model, std::int64_t repe
 lab::TrialOutcome TrialOutcomeFrom(const json& t) {
   return {t.at("from").get<int>(), t.at("to").get<int>(), t.at("success").get<bool>(), t.value("use_body_model", false),
           t.value("repetition", std::int64_t{0})};
+}
+
+lab::PlayedTrial PlayedTrialFrom(const json& t) {
+  lab::PlayedTrial p;
+  if (t.contains("start")) p.start_K = ToPoint(t.at("start"));  // stored before: the first note is not known
+  p.touch_K = ToPoint(t.at("reached"));
+  p.time_available_s = t.at("time_available_s").get<double>();
+  return p;
+}
+
+json JobRecord(const std::string& kind, int total, const json& request, std::int64_t instrument, std::int64_t body,
+               std::int64_t trials) {
+  return {{"kind", kind},
+          {"total", total},
+          {"request", request},
+          {"start", {{"instrument", instrument}, {"body", body}, {"trials", trials}}}};
+}
+
+json InterruptedJob(const json& record, std::int64_t instrument, std::int64_t body, std::int64_t trials) {
+  try {
+    const std::string kind = record.at("kind").get<std::string>();
+    const std::int64_t total = record.at("total").get<std::int64_t>();
+    const json& start = record.at("start");
+    json request = record.at("request");
+    std::int64_t done = 0;
+    std::string path = kind;
+    if (kind == "explore") {
+      done = instrument - start.at("instrument").get<std::int64_t>();
+      request["samples"] = std::max<std::int64_t>(1, total - done);
+    } else if (kind == "body") {
+      done = body - start.at("body").get<std::int64_t>();
+      request["reaches"] = std::max<std::int64_t>(1, total - done);
+    } else if (kind == "imitate") {
+      // total counts attempts (repetitions × goals): the rest in whole repetitions.
+      done = trials - start.at("trials").get<std::int64_t>();
+      const std::int64_t repetitions = std::max<std::int64_t>(1, request.value("repetitions", std::int64_t{1}));
+      const std::int64_t per = std::max<std::int64_t>(1, total / repetitions);
+      request["repetitions"] = std::max<std::int64_t>(1, (total - done + per - 1) / per);
+    } else if (kind == "demonstrate") {
+      path = "demonstration";  // heard again from the start
+    } else {
+      return nullptr;
+    }
+    done = std::clamp<std::int64_t>(done, 0, total);
+    return {{"kind", kind}, {"done", done}, {"total", total}, {"resume", {{"path", path}, {"request", request}}}};
+  } catch (const std::exception&) {
+    return nullptr;  // a record of another version: shown as interrupted, without a resume
+  }
 }
 
 json ForecastJson(const lab::SuccessForecast& f) {

@@ -12,6 +12,7 @@
 
 #include "notereach/engine/body_model.h"
 #include "notereach/lab/imitation.h"
+#include "notereach/lab/played_audio.h"
 #include "notereach/lab/self_evaluation.h"
 #include "notereach/sim/keyboard.h"
 #include "notereach/sim/synth.h"
@@ -68,6 +69,10 @@ struct InstrumentRecord {
   int scored = 0;
   std::vector<double> real, estimated;
   double real_mean = 0, estimated_mean = 0;
+  /// Exploration: the candidate positions shown for this decision (≤ 64, kept for replay) and the
+  /// chosen one; stored to 0.1 mm, never read back into a model.
+  std::vector<Eigen::Vector2d> candidates;
+  std::optional<Eigen::Vector2d> chosen;
   /// Practice ("source": "practice"): the forecast this note resolved, if any.
   std::optional<lab::SuccessForecast> forecast;
 };
@@ -78,6 +83,20 @@ InstrumentRecord InstrumentRecordFrom(const nlohmann::json& j);
 /// A stored imitation attempt (kind "trial").
 nlohmann::json TrialJson(const lab::PairAttempt& a, bool use_body_model, std::int64_t repetition);
 lab::TrialOutcome TrialOutcomeFrom(const nlohmann::json& j);
+/// What a stored trial played (its "start" is absent in trials stored before it was recorded).
+lab::PlayedTrial PlayedTrialFrom(const nlohmann::json& j);
+
+/// The job a phase belongs to, stored with it: {"kind","total","request","start":{"instrument",
+/// "body","trials"}} (request: the POST body that would start it again; start: the counts when it
+/// began).
+nlohmann::json JobRecord(const std::string& kind, int total, const nlohmann::json& request, std::int64_t instrument,
+                         std::int64_t body, std::int64_t trials);
+/// What a session shows of a job that a restart or a shutdown cut short, from its JobRecord and
+/// the counts committed: {"kind","done","total","resume":{"path":"explore"|...,"request":{...}}},
+/// the request starting the rest of it (the remaining samples, reaches or repetitions; a
+/// demonstration again). Null for an empty or unreadable record.
+nlohmann::json InterruptedJob(const nlohmann::json& record, std::int64_t instrument, std::int64_t body,
+                              std::int64_t trials);
 
 /// A forecast practice made and what it heard: {"goal", "estimated", "heard_goal", "rehearsal",
 /// "from_previous_goal"}.

@@ -20,8 +20,6 @@ constexpr int kMaxGoalDraws = 5000;
 constexpr int kMaxGoalIndex = 1000;
 constexpr int kMaxPageLimit = 1000;
 constexpr int kDefaultPageLimit = 100;
-constexpr int kMaxCandidates = 100000;
-constexpr double kMaxBudgetMs = 10000;
 // Retry-After (s) of an evaluation, or draws of p(X|S=g), being computed.
 constexpr int kRetryAfterEvaluationS = 1;
 constexpr int kRetryAfterSamplesS = 1;
@@ -136,9 +134,9 @@ void LabServer::AddSessionRoutes(RouteTable& router) {
     e.samples = static_cast<int>(f.Integer("samples", 200, 1, options_.session_limits.max_samples_per_job));
     // Deterministic candidates (the experiments' default) unless an anytime budget is asked for:
     // milliseconds, or "auto" (Algorithm 1: the time left in the note).
-    e.candidates = f.has("budget_ms") ? 0 : static_cast<int>(f.Integer("candidates", e.candidates, 1, kMaxCandidates));
+    e.candidates = f.has("budget_ms") ? 0 : static_cast<int>(f.Integer("candidates", e.candidates, 1, options_.session_limits.max_candidates));
     e.auto_budget = body.contains("budget_ms") && body["budget_ms"].is_string() && body["budget_ms"] == "auto";
-    if (!e.auto_budget) e.budget_ms = f.Number("budget_ms", e.budget_ms, 1, kMaxBudgetMs);
+    if (!e.auto_budget) e.budget_ms = f.Number("budget_ms", e.budget_ms, 1, options_.session_limits.max_budget_ms);
     e.stop_on_plateau = f.Boolean("stop_on_plateau", false);
     RequireWritable();
     Guard([&] { session->StartExplore(e); });
@@ -215,6 +213,27 @@ void LabServer::AddSessionRoutes(RouteTable& router) {
     // The stored object, with "current" appended (no re-serialization of thousands of points here).
     resp.body.reserve(last->size() + 20);
     resp.body.append(*last, 0, last->size() - 1).append(current ? R"(,"current":true})" : R"(,"current":false})");
+    return resp;
+  });
+  router.Add("GET", "/api/v1/sessions/{id}/trials.wav", [this](Request& r) {
+    const auto session = Authorize(r, Role::kObserver).first;
+    const std::int64_t from = QueryInt(r, "from", 0, 0, std::numeric_limits<int>::max());
+    const int count = static_cast<int>(QueryInt(r, "count", 0, 0, TeachingSession::kMaxPlayedTrials));
+    // Rendering takes milliseconds per note: on the sampling pool, like the draws (202 meanwhile).
+    bool current = false;
+    const std::shared_ptr<const std::string> last = Guard([&] { return session->LastPlayedWav(from, count, current); });
+    bool refused = false;
+    if (!current && session->BeginPlayedWav(from, count) &&
+        !sampling_pool_->TrySubmit([session, from, count] { session->ComputePlayedWav(from, count); })) {
+      session->ComputePlayedWavDropped(from, count);
+      refused = true;
+    }
+    if (!current || !last) {
+      if (auto wait = NotReady(refused, false, kRetryAfterSamplesS, "renderings")) return *wait;
+    }
+    Response resp;
+    resp.content_type = "audio/wav";
+    resp.body = *last;
     return resp;
   });
   auto pages = [this](const char* kind, const char* field) {

@@ -8,6 +8,7 @@
 #include "app/session_records.h"
 #include "app/stream_messages.h"
 #include "app/work_pool.h"
+#include "codec/json_fields.h"
 #include "notereach/lab/experiments.h"
 #include "notereach/lab/imitation.h"
 #include "notereach/lab/self_evaluation.h"
@@ -115,6 +116,7 @@ void TeachingSession::RestoreLocked() {
     std::lock_guard<std::mutex> lock(mutex_);
     phase_ = restored.phase;
     interrupted_ = restored.interrupted;
+    interrupted_job_ = restored.interrupted_job;
     curve_ = std::move(restored.curve);
     plateau_at_ = restored.plateau_at;
   }
@@ -141,21 +143,16 @@ void TeachingSession::StartDemonstration(const std::vector<sim::Sound>& notes) {
   if (static_cast<int>(notes.size()) > limits_.max_demonstration_notes) {
     throw std::invalid_argument("at most " + std::to_string(limits_.max_demonstration_notes) + " notes");
   }
+  sim::CheckPlayable(config_.layout, notes);
   double total = 0;
-  const sim::Oracle oracle(config_.layout);
-  for (const sim::Sound& s : notes) {
-    total += s.duration_s;
-    if (oracle.KeysFor(s).empty()) {
-      throw std::invalid_argument("no key of layout '" + config_.layout_name + "' plays " + s.note + ":" +
-                                  std::to_string(s.duration_s).substr(0, 5));
-    }
-  }
+  for (const sim::Sound& s : notes) total += s.duration_s;
   if (total > limits_.max_demonstration_s) {
-    throw std::invalid_argument("the demonstration lasts " + std::to_string(total) + " s; at most " +
-                                std::to_string(limits_.max_demonstration_s) + " s");
+    throw std::invalid_argument("the demonstration lasts " + FormatNumber(total) + " s; at most " +
+                                FormatNumber(limits_.max_demonstration_s) + " s");
   }
   ResyncIfNeeded();
-  Launch("demonstrate", static_cast<int>(notes.size()), [this, notes] { RunDemonstrate(notes); });
+  Launch("demonstrate", static_cast<int>(notes.size()), {{"sequence", sim::FormatSequence(notes)}},
+         [this, notes] { RunDemonstrate(notes); });
 }
 
 void TeachingSession::RunDemonstrate(const std::vector<sim::Sound>& notes) {
@@ -177,7 +174,7 @@ void TeachingSession::RunDemonstrate(const std::vector<sim::Sound>& notes) {
 // ---------------------------------------------------------------------------------------------
 // Jobs
 
-void TeachingSession::Launch(std::string kind, int total, std::function<void()> body) {
+void TeachingSession::Launch(std::string kind, int total, json request, std::function<void()> body) {
   // job_mutex_ held by the caller.
   if (running_) throw Conflict("a " + job_kind_ + " job is running: POST stop first");
   if (worker_.joinable()) worker_.join();
@@ -197,12 +194,14 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
     job_done_ = 0;
     job_total_ = total;
     interrupted_ = false;
+    interrupted_job_ = nullptr;
     // Where a job that fails goes back to: a failed demonstration leaves the phase as it was.
     end_phase_ = kind == "demonstrate" ? (phase_ == "created" || phase_ == "demonstrated" ? phase_ : "idle") : "idle";
     last_job_.reset();
     phase_ = phase;
   }
-  worker_ = std::thread([this, kind, phase, body = std::move(body)] {
+  const json record = records::JobRecord(kind, total, request, instrument_seq_, body_seq_, trial_seq_);
+  worker_ = std::thread([this, kind, phase, record, body = std::move(body)] {
     LowerThisThreadPriority();
     std::string error;
     {
@@ -211,7 +210,7 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
         // Stored by the worker, not the I/O thread that accepted the job: a commit waits for the
         // store's writer (other sessions' samples) and an fsync. A job that fails to store its
         // phase fails as any other storage error does (the stream and last_job say so).
-        journal_.SetPhase(phase);
+        journal_.SetPhase(phase, record);
         EnsureWorld();
         pace_origin_wall_ = Clock::now();
         pace_origin_sim_s_ = run_->world().now_s();
@@ -256,6 +255,7 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
         std::lock_guard<std::mutex> lock(mutex_);
         phase_ = end_phase;
         interrupted_ = true;
+        interrupted_job_ = records::InterruptedJob(record, instrument_seq_, body_seq_, trial_seq_);
       } else {
         SetPhase(end_phase);
       }
@@ -265,7 +265,8 @@ void TeachingSession::Launch(std::string kind, int total, std::function<void()> 
     const bool stopped = stop_.load();
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      last_job_ = json{{"kind", kind}, {"error", error.empty() ? json(nullptr) : json(error)}, {"stopped", stopped}};
+      last_job_ = json{{"kind", kind}, {"error", error.empty() ? json(nullptr) : json(error)}, {"stopped", stopped},
+                       {"done", done}, {"total", of}};
     }
     running_ = false;  // a new job may start now; it joins this thread before changing anything
     {
@@ -311,7 +312,13 @@ void TeachingSession::StartExplore(const ExploreRequest& r) {
   if (r.samples < 1 || r.samples > limits_.max_samples_per_job) {
     throw std::invalid_argument("samples must lie in [1, " + std::to_string(limits_.max_samples_per_job) + "]");
   }
-  Launch("explore", r.samples, [this, r] { RunExplore(r); });
+  json request = {{"strategy", engine::ToString(r.strategy)}, {"samples", r.samples}, {"stop_on_plateau", r.stop_on_plateau}};
+  if (r.candidates > 0) {
+    request["candidates"] = r.candidates;
+  } else {
+    request["budget_ms"] = r.auto_budget ? json("auto") : json(r.budget_ms);
+  }
+  Launch("explore", r.samples, std::move(request), [this, r] { RunExplore(r); });
 }
 
 void TeachingSession::StartBody(int reaches) {
@@ -321,7 +328,7 @@ void TeachingSession::StartBody(int reaches) {
   if (reaches < 1 || reaches > limits_.max_reaches_per_job) {
     throw std::invalid_argument("reaches must lie in [1, " + std::to_string(limits_.max_reaches_per_job) + "]");
   }
-  Launch("body", reaches, [this, reaches] { RunBody(reaches); });
+  Launch("body", reaches, {{"reaches", reaches}}, [this, reaches] { RunBody(reaches); });
 }
 
 void TeachingSession::StartImitate(int repetitions, bool use_body_model) {
@@ -334,6 +341,7 @@ void TeachingSession::StartImitate(int repetitions, bool use_body_model) {
     throw std::invalid_argument("repetitions must lie in [1, " + std::to_string(limits_.max_repetitions_per_job) + "]");
   }
   Launch("imitate", repetitions * static_cast<int>(run_->instrument().goals().size()),
+         {{"repetitions", repetitions}, {"use_body_model", use_body_model}},
          [this, repetitions, use_body_model] { RunImitate(repetitions, use_body_model); });
 }
 
@@ -434,6 +442,8 @@ void TeachingSession::RunExplore(const ExploreRequest& r) {
     record.estimated = s.estimated;
     record.real_mean = s.real_mean;
     record.estimated_mean = s.estimated_mean;
+    for (const auto& c : step.selection.candidates) record.candidates.emplace_back(c[0], c[1]);
+    if (step.selection.position.size() == 2) record.chosen = Eigen::Vector2d(step.selection.position);
     const json payload = records::InstrumentRecordJson(record);
     const std::int64_t seq = StoreInstrumentSample(payload);
     std::optional<int> plateau_at;

@@ -50,6 +50,8 @@ struct ExploreRequest {
 /// Limits of one session's work (named, configurable by the server).
 struct SessionLimits {
   int max_samples_per_job = 5000;
+  int max_candidates = 100000;   ///< Candidates per exploration decision.
+  double max_budget_ms = 10000;  ///< Anytime thinking per exploration decision.
   int max_reaches_per_job = 2000;
   int max_repetitions_per_job = 200;
   int max_demonstration_notes = 32;
@@ -125,6 +127,18 @@ class TeachingSession {
   void ComputeGoalSamples(int goal, int n) noexcept;
   /// Clears the mark of BeginGoalSamples() when the computation could not be queued.
   void ComputeGoalSamplesDropped(int goal, int n);
+  /// What the robot played in trials from..from+count−1 as a WAV (lab::RenderPlayed with the
+  /// session's layout and timbre): from 0 is the first trial of the latest repetition, count 0
+  /// the trials of `from`'s repetition (at most kMaxPlayedTrials). Worker or pool threads only.
+  /// Throws Conflict before any trial, std::invalid_argument for a `from` past the last trial.
+  std::vector<std::uint8_t> PlayedWav(std::int64_t from, int count);
+  static constexpr int kMaxPlayedTrials = 64;
+  /// The WAV of (from, count) computed last, if any, and whether it is of the current trials
+  /// (cheap: for I/O threads). Validates as PlayedWav does.
+  std::shared_ptr<const std::string> LastPlayedWav(std::int64_t from, int count, bool& current) const;
+  bool BeginPlayedWav(std::int64_t from, int count);
+  void ComputePlayedWav(std::int64_t from, int count) noexcept;
+  void ComputePlayedWavDropped(std::int64_t from, int count);
   std::uint64_t instrument_fingerprint() const;
   std::uint64_t body_fingerprint() const;
   bool busy() const { return running_.load(); }
@@ -151,7 +165,9 @@ class TeachingSession {
     }
   };
   void EnsureWorld();  // builds world_ (slow: learns the BoF model); worker or caller thread
-  void Launch(std::string kind, int total, std::function<void()> body);
+  // Starts a job on the worker; `request` is the POST body that starts it (stored with its phase,
+  // so a restart can offer to resume it).
+  void Launch(std::string kind, int total, nlohmann::json request, std::function<void()> body);
   void RunDemonstrate(const std::vector<sim::Sound>& notes);
   void RestoreLocked();    // Restore() with job_mutex_ held
   void ResyncIfNeeded();   // after a failed write: rebuilds the models from the store
@@ -202,12 +218,14 @@ class TeachingSession {
   int job_done_ = 0, job_total_ = 0;
   bool interrupted_ = false;
   std::string end_phase_ = "idle";          // the phase a job ends in
+  nlohmann::json interrupted_job_;  // records::InterruptedJob of the job a restart cut short, or null
   std::optional<nlohmann::json> last_job_;  // {"kind","error","stopped"} of the last job
   std::vector<nlohmann::json> curve_;  // {"sample","real","estimated"} per instrument sample
   std::optional<int> plateau_at_;
   bool evaluating_ = false;  // an evaluation is queued or being computed (BeginEvaluation)
   bool closed_ = false;      // Close(): no job may start
   GoalSampleCache goal_samples_;
+  ResultCache played_wavs_;  // keyed by (from, count); the version is the number of trials
   // The last evaluation and the model counts it was computed at (self-evaluation simulates the
   // planner: costly, so computed once per model state, normally by the worker at a job's end).
   std::optional<nlohmann::json> evaluation_;

@@ -76,6 +76,11 @@ struct ExperimentSpec {
 /// are not accepted here (only the built-in names).
 ExperimentSpec ParseExperimentRequest(const nlohmann::json& body);
 
+/// The caps ParseExperimentRequest applies, as GET /api/v1/limits publishes them:
+/// {"max_runs","max_samples","max_jobs","max_budget","max_budget_ms","max_reaches","max_attempts",
+///  "max_goals_chars"}.
+nlohmann::json ExperimentLimits();
+
 /// The CSV of an experiment's out dir served as results.csv (see the table at the top); throws
 /// std::invalid_argument for an unknown experiment name.
 std::string ResultsFileName(const std::string& experiment);
@@ -139,6 +144,17 @@ class ExperimentRunner {
   int running() const;
   /// Jobs waiting to start.
   int queued() const;
+
+  struct OutFile {
+    std::string name;
+    std::uintmax_t bytes = 0;
+  };
+  /// The files job `id` wrote at the top of its out dir that a reader may fetch (.csv, .json,
+  /// .svg, .html; by name), whatever its status; none for an unknown id or a job never started.
+  std::vector<OutFile> OutFiles(const std::string& id) const;
+  /// One of OutFiles(id)'s files. Throws std::invalid_argument naming the file if it is not one of
+  /// them, std::length_error if it is over kMaxArtifactBytes, std::runtime_error if unreadable.
+  std::string ReadOutFile(const std::string& id, const std::string& name) const;
   /// Stops every job (children killed), reporting "interrupted" for each queued or running one,
   /// and returns once every update has been delivered; idempotent. Throws std::logic_error if
   /// called from on_update.

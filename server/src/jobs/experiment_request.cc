@@ -88,6 +88,12 @@ void CheckKeys(const JsonFields& f, const json& body, const std::string& name) {
 
 }  // namespace
 
+json ExperimentLimits() {
+  return {{"max_runs", kMaxRuns},           {"max_samples", kMaxSamples},   {"max_jobs", kMaxJobs},
+          {"max_budget", kMaxBudgetCandidates}, {"max_budget_ms", kMaxBudgetMs}, {"max_reaches", kMaxReaches},
+          {"max_attempts", kMaxAttempts},   {"max_goals_chars", kMaxGoalsChars}};
+}
+
 std::string ResultsFileName(const std::string& experiment) {
   if (experiment == "strategies") return "runs.csv";
   if (experiment == "snapshots") return "precision.csv";
@@ -151,7 +157,7 @@ ExperimentSpec ParseExperimentRequest(const json& body) {
 
   const std::string goals = f.String("goals", common.goals, kMaxGoalsChars);
   try {
-    (void)sim::ParseSequence(goals);
+    sim::CheckPlayable(sim::BuiltinLayout(layout), sim::ParseSequence(goals));
   } catch (const std::invalid_argument& e) {
     Fail(std::string("goals: ") + e.what());
   }

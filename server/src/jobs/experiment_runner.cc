@@ -385,6 +385,35 @@ int ExperimentRunner::running() const {
   return static_cast<int>(impl_->running.size());
 }
 
+std::vector<ExperimentRunner::OutFile> ExperimentRunner::OutFiles(const std::string& id) const {
+  std::vector<OutFile> out;
+  if (!ValidId(id)) return out;
+  std::error_code ec;
+  for (const fs::directory_entry& e : fs::directory_iterator(impl_->options.work_dir / id, ec)) {
+    const std::string name = e.path().filename().string(), ext = e.path().extension().string();
+    if (name.empty() || name[0] == '.' || !e.is_regular_file(ec)) continue;
+    if (ext != ".csv" && ext != ".json" && ext != ".svg" && ext != ".html") continue;
+    out.push_back({name, e.file_size(ec)});
+  }
+  std::sort(out.begin(), out.end(), [](const OutFile& a, const OutFile& b) { return a.name < b.name; });
+  return out;
+}
+
+std::string ExperimentRunner::ReadOutFile(const std::string& id, const std::string& name) const {
+  const std::vector<OutFile> files = OutFiles(id);
+  const auto it = std::find_if(files.begin(), files.end(), [&](const OutFile& f) { return f.name == name; });
+  if (it == files.end()) throw std::invalid_argument("the experiment has no file '" + name.substr(0, 64) + "'");
+  std::string text;
+  if (it->bytes > kMaxArtifactBytes) {
+    throw std::length_error(name + " is " + std::to_string(it->bytes) + " bytes, over the " +
+                            std::to_string(kMaxArtifactBytes) + " the server serves");
+  }
+  if (const std::string why = ReadArtifact(impl_->options.work_dir / id / name, &text); !why.empty()) {
+    throw std::runtime_error(why);
+  }
+  return text;
+}
+
 int ExperimentRunner::queued() const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
   return static_cast<int>(impl_->queue.size());

@@ -105,8 +105,12 @@ DELETE FROM snapshots WHERE kind = 'instrument';
 )sql");
 }
 
+// 3 → 4: the job a session's phase belongs to, so a restart can say "interrupted at 22/300" and
+// how to resume it.
+void MigrateTo4(Database& db) { db.Exec("ALTER TABLE sessions ADD COLUMN job_json TEXT NOT NULL DEFAULT ''"); }
+
 using MigrationStep = void (*)(Database&);
-constexpr MigrationStep kMigrations[] = {&MigrateTo1, &MigrateTo2, &MigrateTo3};
+constexpr MigrationStep kMigrations[] = {&MigrateTo1, &MigrateTo2, &MigrateTo3, &MigrateTo4};
 static_assert(std::size(kMigrations) == kSchemaVersion, "one migration step per schema version");
 
 int UserVersion(Database& db) { return static_cast<int>(db.QueryInt64("PRAGMA user_version")); }
@@ -142,6 +146,7 @@ SessionRow ReadSession(const sqlite::Statement& q) {
   row.phase = q.ColumnText(4);
   row.created_at_ms = q.ColumnInt64(5);
   row.updated_at_ms = q.ColumnInt64(6);
+  row.job_json = q.ColumnText(7);
   return row;
 }
 
@@ -363,7 +368,7 @@ void Store::CreateSession(const SessionRow& row) {
 std::optional<SessionRow> Store::GetSession(std::string_view id) {
   std::lock_guard lock(impl_->read_mu);
   auto q = impl_->read_db.Prepare(
-      "SELECT id, config_json, token_hash, observer_hash, phase, created_at_ms, updated_at_ms "
+      "SELECT id, config_json, token_hash, observer_hash, phase, created_at_ms, updated_at_ms, job_json "
       "FROM sessions WHERE id = ?1");
   q->BindText(1, id);
   if (!q->Step()) return std::nullopt;
@@ -373,19 +378,20 @@ std::optional<SessionRow> Store::GetSession(std::string_view id) {
 std::vector<SessionRow> Store::ListSessions() {
   std::lock_guard lock(impl_->read_mu);
   auto q = impl_->read_db.Prepare(
-      "SELECT id, config_json, token_hash, observer_hash, phase, created_at_ms, updated_at_ms "
+      "SELECT id, config_json, token_hash, observer_hash, phase, created_at_ms, updated_at_ms, job_json "
       "FROM sessions ORDER BY created_at_ms, rowid");
   std::vector<SessionRow> rows;
   while (q->Step()) rows.push_back(ReadSession(*q));
   return rows;
 }
 
-void Store::SetPhase(std::string_view id, std::string_view phase) {
+void Store::SetPhase(std::string_view id, std::string_view phase, std::string_view job_json) {
   impl_->InWriteTransaction([&] {
-    auto q = impl_->db.Prepare("UPDATE sessions SET phase = ?2, updated_at_ms = ?3 WHERE id = ?1");
+    auto q = impl_->db.Prepare("UPDATE sessions SET phase = ?2, updated_at_ms = ?3, job_json = ?4 WHERE id = ?1");
     q->BindText(1, id);
     q->BindText(2, phase);
     q->BindInt64(3, NowMs());
+    q->BindText(4, job_json);
     q->Run();
     if (impl_->db.Changes() == 0) ThrowConstraint("set phase: no session " + std::string(id));
   });

@@ -18,7 +18,7 @@
 namespace notereach::server::store {
 
 /// The schema version this build writes (PRAGMA user_version after Open).
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 /// How long a statement waits for another connection's lock before failing with SQLITE_BUSY.
 inline constexpr int kBusyTimeoutMs = 5000;
 /// While the store cannot write, CheckWritable() probes at most this often.
@@ -36,6 +36,9 @@ struct SessionRow {
   std::string phase;
   std::int64_t created_at_ms = 0;
   std::int64_t updated_at_ms = 0;
+  /// The job running when the phase was set (JSON, the session's own format), "" for none: what a
+  /// restart reports as interrupted, and how to resume it.
+  std::string job_json;
 };
 
 struct DemonstrationRow {
@@ -120,9 +123,9 @@ class Store {
   void CreateSession(const SessionRow& row);
   std::optional<SessionRow> GetSession(std::string_view id);
   std::vector<SessionRow> ListSessions();  // oldest first
-  /// Sets phase and updated_at_ms = NowMs(); throws StoreError (constraint) if there is no such
-  /// session.
-  void SetPhase(std::string_view id, std::string_view phase);
+  /// Sets phase, job_json and updated_at_ms = NowMs(); throws StoreError (constraint) if there is
+  /// no such session.
+  void SetPhase(std::string_view id, std::string_view phase, std::string_view job_json = "");
   /// Deletes the session and everything of it (demonstration, samples, snapshots, evaluations).
   /// Returns false if there was no such session.
   bool DeleteSession(std::string_view id);

@@ -33,6 +33,13 @@ struct IncrementalGmmOptions {
   Vector min_scale;
 };
 
+/// A per-dimension initial_scale from data, for a first fit with no scale in mind: each column's
+/// RobustSpread (a new component is as wide as the data's typical spread; what lies far from it
+/// is novel). A constant column takes 1e-3 × max(1, |value|). Equivariant: scaling a column by c
+/// scales its entry by |c|. Throws std::invalid_argument on no rows, rows of different sizes or
+/// non-finite values.
+Vector InitialScaleFromData(const std::vector<Vector>& rows);
+
 /// One component's learning state, besides its Gaussian.
 struct ComponentState {
   Gaussian gaussian;       ///< μ, Σ and the cached Λ = Σ⁻¹, log|Σ|.

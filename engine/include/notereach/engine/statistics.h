@@ -28,6 +28,12 @@ double MannWhitneyExactCdf(int m, int n, double u);
 double Quantile(std::span<const double> values, double q);
 double Median(std::span<const double> values);
 
+/// A robust standard deviation: 1.4826 × the median absolute deviation from the median (equal
+/// to σ for a normal sample in the limit; unmoved by a minority of outliers). Where more than half
+/// the values are equal (MAD 0) it is the sample standard deviation, and 0 for a constant
+/// sample. Throws on an empty sample or non-finite values.
+double RobustSpread(std::span<const double> values);
+
 struct Summary {
   int n = 0;
   double mean = 0, stddev = 0, min = 0, q1 = 0, median = 0, q3 = 0, max = 0;

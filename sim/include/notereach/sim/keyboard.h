@@ -71,9 +71,16 @@ void ValidateLayout(const Layout& layout);
 /// non-positive, non-finite or over-10-s duration), or if the sequence is empty or has more than
 /// kMaxSequenceLength notes.
 inline constexpr int kMaxSequenceLength = 1000;
+/// Longest note a key or a sequence may have (s).
+inline constexpr double kMaxNoteDurationS = 10;
 std::vector<Sound> ParseSequence(const std::string& text);
 /// The inverse: "C:0.5 F:0.5".
 std::string FormatSequence(const std::vector<Sound>& sounds);
+
+/// Checks that some key of `layout` plays every sound, the one check of a sequence against a
+/// layout (sessions' demonstrations, experiments' goals, the browser lab's inline check). Throws
+/// std::invalid_argument "no key of layout 'unimodal' plays C:0.7" for the first that none does.
+void CheckPlayable(const Layout& layout, const std::vector<Sound>& sounds);
 
 /// Answers questions about a layout with the symbolic labels the robot never sees.
 class Oracle {

@@ -24,7 +24,12 @@ export async function afterCreate(t) {
     const time = await page.locator('#settings dd[data-setting="time"]').innerText();
     const layout = await page.locator('#settings dd[data-setting="layout"]').innerText();
     assert(seed === '7' && /simulated/.test(time) && layout === 'unimodal', `settings: seed ${seed}, time ${time}, layout ${layout}`);
-    assert(await page.locator('#settings dd[data-setting="world seed"]').count() === 1, 'world seed shown');
+    // the 64-bit world seed digit for digit (a JS number would round it)
+    const { session, token } = sessionOf(page);
+    const raw = await (await fetch(`${t.base}/api/v1/sessions/${session}`, { headers: { authorization: `Bearer ${token}` } })).text();
+    const want = /"world_seed":\s*(\d+)/.exec(raw)?.[1];
+    const shown = await page.locator('#settings dd[data-setting="world seed"]').innerText();
+    assert(shown === want, `world seed shown ${shown}, server ${want}`);
   });
   await step('a note no key plays and a demonstration over the limit are refused inline, in the server\'s words', async () => {
     const limits = await (await fetch(`${t.base}/api/v1/limits`)).json();

@@ -112,7 +112,7 @@ function authorize(req, res, url, id, mutating) {
 }
 function sessionView(s, role) {
   return {
-    id: s.id, phase: s.phase, layout: s.layout, layout_name: s.layout.name, timbre: s.timbre, seed: s.seed, run: s.run ?? 0, world_seed: s.world_seed ?? 0, realtime: s.realtime,
+    id: s.id, phase: s.phase, layout: s.layout, layout_name: s.layout.name, timbre: s.timbre, seed: s.seed, run: s.run ?? 0, world_seed: s.world_seed ?? (s.seed ?? 1) * 1000003 + 12345, realtime: s.realtime,
     interrupted: Boolean(s.interrupted), sequence: s.demonstration?.sequence ?? null,
     counts: { instrument_samples: s.samples.length, body_samples: s.body.length, trials: s.trials.length },
     fingerprint: { instrument: sha(`i${s.samples.length}`).slice(0, 16), body: sha(`b${s.body.length}`).slice(0, 16) },
@@ -491,6 +491,7 @@ async function handle(req, res) {
       } catch (e) { return problem(res, 400, 'Bad request', e.message); }
       const e = { id: crypto.randomBytes(6).toString('hex'), name: body.name, status: 'queued', options: { runs: 3, samples: 200, seed: 1, layout: 'unimodal', timbre: 'guitar', goals: 'C:0.5 F:0.5 D:0.5 E:1', budget: 300, jobs: 2, ...body }, progress: { done: 0, total: (body.runs ?? 3) * 4 }, eta_s: null, created_at: new Date().toISOString(), finished_at: null, summary: null, error: null };
       delete e.options.name;
+      if ('budget_ms' in body) delete e.options.budget; // one of them, as the server
       db.experiments.unshift(e);
       save();
       runExperiment(e);

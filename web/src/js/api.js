@@ -36,7 +36,17 @@ export async function api(method, path, { token, body, raw } = {}) {
   if (raw) return res;
   if (res.status === 204) return null;
   const type = res.headers.get('content-type') ?? '';
-  return type.includes('json') ? res.json() : res.text();
+  return type.includes('json') ? parseJson(await res.text()) : res.text();
+}
+
+// Integers past 2^53 (a session's 64-bit world_seed) would lose digits as numbers: they are kept
+// as their exact text (JSON.parse's source text access, where the browser has it).
+function exactBigIntegers(key, value, context) {
+  if (typeof value === 'number' && !Number.isSafeInteger(value) && Number.isInteger(value) && context?.source) return context.source;
+  return value;
+}
+export function parseJson(text) {
+  return JSON.parse(text, exactBigIntegers);
 }
 
 /** Every page of a cursor-paginated list route: {key: [...], next_cursor}. At most maxPages pages. */

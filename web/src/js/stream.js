@@ -1,6 +1,7 @@
 // The session's WebSocket with automatic reconnect (exponential back-off), a keep-alive ping,
 // and status callbacks so the page can say "reconnecting… / reconnected".
 import { createBackoff } from '../lib/backoff.js';
+import { parseJson } from './api.js';
 
 const kPingMs = 20000;
 
@@ -40,7 +41,7 @@ export class Stream {
     ws.onmessage = (ev) => {
       let msg;
       try {
-        msg = JSON.parse(ev.data);
+        msg = parseJson(ev.data); // 64-bit integers (world_seed) kept exact
       } catch {
         return;
       }

@@ -85,6 +85,14 @@ export async function afterExplore(t) {
     await page.locator('#samples').fill('20');
     assert((await page.locator('#explore-msg').innerText()) === '', 'message cleared');
   });
+  await step('small ones: a number once per pair, no "note 101" while exploring, "–" for unknown', async () => {
+    const said = await page.locator('#eval tbody tr td:nth-child(4)').allInnerTexts();
+    assert(said.every((x) => !/^(un)?likely \(\d/.test(x)), `the sentence repeats the number: ${said.join(' | ')}`);
+    const est = await page.locator('#eval tbody tr td:nth-child(2)').allInnerTexts();
+    assert(est.every((x) => /^(\d+ %|< 1 %|–)$/.test(x)), `estimates: ${est.join(', ')}`);
+    const heard = await page.locator('#heard').innerText();
+    assert(!/exploring note \d+/.test(heard), `heard line: ${heard}`);
+  });
   await step('text alternatives: curves as a table and a summary, scatter and 3-D labelled with their data', async () => {
     const label = await page.locator('#curves').getAttribute('aria-label');
     assert(/learning curves over \d+ samples: real precision/.test(label), `curves label: ${label}`);
@@ -296,6 +304,14 @@ export async function experiments(t) {
   await step('experiments: goals the layout does not play and fields over the limits are refused inline', async () => {
     await ex.locator('#goals').fill('C:0.7');
     await ex.locator('#goals-msg', { hasText: "goals: no key of layout 'unimodal' plays C:0.7" }).waitFor({ timeout: 5000 });
+    // the server's words are the page's (the server refuses before it queues anything)
+    for (const [body, shown] of [[{ name: 'strategies', goals: 'C:0.7' }, '#goals-msg'], [{ name: 'strategies', samples: 100000 }, null]]) {
+      const r = await fetch(`${t.base}/api/v1/experiments`, { method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify(body) });
+      const detail = (await r.json()).detail;
+      assert(r.status === 400, `server took ${JSON.stringify(body)}: ${r.status}`);
+      if (shown) assert(detail === await ex.locator(shown).innerText(), `server: ${detail}`);
+      else assert(detail === 'samples: must be an integer in [1, 5000], got 100000', `server: ${detail}`);
+    }
     await ex.locator('#samples').fill('100000');
     await ex.locator('#form-msg', { hasText: 'samples: must be an integer in [1, 5000], got 100000' }).waitFor({ timeout: 5000 });
     await ex.getByRole('button', { name: 'Start' }).click();

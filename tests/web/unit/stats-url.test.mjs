@@ -46,3 +46,11 @@ test('stream url', () => {
   assert.equal(streamUrl({ protocol: 'http:', host: '127.0.0.1:9' }, 's 1', 'a&b'), 'ws://127.0.0.1:9/api/v1/sessions/s%201/stream');
   assert.ok(streamUrl({ protocol: 'https:', host: 'h' }, 's', 't').startsWith('wss://'));
 });
+
+test('experiment status: no "0 / 0 · ETA –" before the run counts (issue 15, defect 8)', async () => {
+  const { experimentStatusText } = await import('../../../web/src/lib/stats.js');
+  assert.equal(experimentStatusText({ status: 'running', progress: { done: 0, total: 0 }, eta_s: null }), 'running: starting…');
+  assert.equal(experimentStatusText({ status: 'running', progress: { done: 3, total: 12 }, eta_s: 5 }), 'running: 3 / 12 · ETA 5 s');
+  assert.equal(experimentStatusText({ status: 'interrupted', progress: { done: 22, total: 300 } }), 'interrupted at 22/300 (the server restarted) — run it again');
+  assert.equal(experimentStatusText({ status: 'done', progress: { done: 4, total: 4 } }), 'done: 4 / 4');
+});

@@ -4,7 +4,7 @@
 // Each run has its own URL (experiments.html#experiment=ID).
 import { api, ApiError } from './api.js';
 import { checkGoals, checkInteger, checkNumber, inputNumber, playableOf } from '../lib/limits.js';
-import { formatEta, progressFraction } from '../lib/stats.js';
+import { progressFraction, experimentStatusText as statusText } from '../lib/stats.js';
 import { hashParams, formatCompareHash } from '../lib/url.js';
 
 const $ = (id) => document.getElementById(id);
@@ -87,16 +87,6 @@ async function post(body) {
 
 function settingsText(o = {}) {
   return ['runs', 'samples', 'layout', 'timbre', 'budget', 'budget_ms', 'jobs'].filter((k) => o[k] !== undefined).map((k) => `${k} ${o[k]}`).join(', ') + (o.goals ? `, goals ${o.goals}` : '');
-}
-
-function statusText(e) {
-  const p = e.progress ?? {};
-  const counted = Number.isInteger(p.total) && p.total > 0;
-  if (e.status === 'running' || e.status === 'queued') {
-    return counted ? `${e.status}: ${p.done ?? 0} / ${p.total} · ETA ${formatEta(e.eta_s)}` : `${e.status}: starting…`;
-  }
-  if (e.status === 'interrupted') return `interrupted${counted ? ` at ${p.done ?? 0}/${p.total}` : ''} (the server restarted) — run it again`;
-  return `${e.status}${counted ? `: ${p.done ?? 0} / ${p.total}` : ''}`;
 }
 
 function show(e) {

@@ -52,3 +52,14 @@ export function progressFraction(p) {
   if (!p || !(p.total > 0)) return 0;
   return Math.min(1, Math.max(0, p.done / p.total));
 }
+
+/** An experiment's status line: "running: 3 / 12 · ETA 5 s", "running: starting…" before it counts. */
+export function experimentStatusText(e) {
+  const p = e.progress ?? {};
+  const counted = Number.isInteger(p.total) && p.total > 0;
+  if (e.status === 'running' || e.status === 'queued') {
+    return counted ? `${e.status}: ${p.done ?? 0} / ${p.total} · ETA ${formatEta(e.eta_s)}` : `${e.status}: starting…`;
+  }
+  if (e.status === 'interrupted') return `interrupted${counted ? ` at ${p.done ?? 0}/${p.total}` : ''} (the server restarted) — run it again`;
+  return `${e.status}${counted ? `: ${p.done ?? 0} / ${p.total}` : ''}`;
+}

@@ -239,6 +239,20 @@ export async function unknownSession(t) {
     await t.shot(p.locator('#errors'), 'unknown-session');
     await p.close();
   });
+  await step('a session deleted while open: the page stops retrying within a few attempts', async () => {
+    const r = await (await fetch(`${t.base}/api/v1/sessions`, { method: 'POST', headers: { 'content-type': 'application/json' }, body: JSON.stringify({ realtime: false }) })).json();
+    const p = await t.context.newPage();
+    const errors = [];
+    p.on('console', (m) => { if (m.type() === 'error' && !/status of 40[14]|WebSocket connection to .* failed/.test(m.text())) errors.push(m.text()); });
+    await p.goto(`${t.base}/#session=${r.id}&token=${r.token}`);
+    await t.until(p, 'live', (s) => s.connection === 'open');
+    const del = await fetch(`${t.base}/api/v1/sessions/${r.id}`, { method: 'DELETE', headers: { authorization: `Bearer ${r.token}` } });
+    assert(del.status === 204, `DELETE → ${del.status}`);
+    await p.locator('#errors', { hasText: 'cannot be opened' }).waitFor({ timeout: 20000 });
+    assert(!new URL(p.url()).hash.includes(r.id), 'the id is gone from the URL');
+    assert(errors.length === 0, `console: ${errors.join(' | ')}`);
+    await p.close();
+  });
 }
 
 /** The replay page at its own URL. */

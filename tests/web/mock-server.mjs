@@ -359,7 +359,7 @@ async function handle(req, res) {
     const busy = () => s.job && problem(res, 409, 'Conflict', `a ${s.job.kind} job is running; stop it first`);
     if (!sub) {
       if (m === 'GET') return json(res, 200, sessionView(s, role));
-      if (m === 'DELETE') { delete db.sessions[id]; save(); res.writeHead(204); return res.end(); }
+      if (m === 'DELETE') { delete db.sessions[id]; save(); for (const ws of clients.get(id) ?? []) ws.close(1000, 'session deleted'); clients.delete(id); res.writeHead(204); return res.end(); }
     }
     if (sub === 'demonstration' && m === 'POST') {
       if (busy()) return;

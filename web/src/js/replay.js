@@ -81,7 +81,7 @@ function show(k) {
   }
   if (f.target) {
     const [x, y] = t.toScreen(f.target);
-    over.append(el('circle', { cx: x, cy: y, r: 10, class: 'target' }));
+    over.append(el('circle', { cx: x, cy: y, r: 10, class: 'trial-target' }));
   }
   if (f.fingertip) {
     const [x, y] = t.toScreen(f.fingertip);

@@ -5,6 +5,28 @@ import { fetchAll, api } from './api.js';
 import { toCsv } from '../lib/csv.js';
 
 const kJobKey = 'notereach.jobs';
+const kStoreKey = 'notereach.sessions'; // id → {token, observer_token?, at}: the sessions this browser opened
+
+export function remember(id, tokens) {
+  const all = JSON.parse(localStorage.getItem(kStoreKey) ?? '{}');
+  all[id] = { ...(all[id] ?? {}), ...tokens, at: Date.now() };
+  localStorage.setItem(kStoreKey, JSON.stringify(all));
+  localStorage.setItem(`${kStoreKey}.last`, id);
+}
+export function recall(id) {
+  return JSON.parse(localStorage.getItem(kStoreKey) ?? '{}')[id] ?? null;
+}
+export function lastSession() {
+  return localStorage.getItem(`${kStoreKey}.last`);
+}
+/** Forgets a session this server does not have (and its remembered job). */
+export function forgetSession(id) {
+  const all = JSON.parse(localStorage.getItem(kStoreKey) ?? '{}');
+  delete all[id];
+  localStorage.setItem(kStoreKey, JSON.stringify(all));
+  if (lastSession() === id) localStorage.removeItem(`${kStoreKey}.last`);
+  forgetJob(id);
+}
 
 /** "unimodal · guitar · seed 7 · run 0 · world seed 123 · simulated time" as [label, value] pairs. */
 export function settingsRows(s) {

@@ -13,7 +13,7 @@ import { parseHash, formatHash, observerLink, streamUrl, replayLink, formatCompa
 import { armPolyline } from '../lib/layout.js';
 import { percent, progressFraction } from '../lib/stats.js';
 import { checkDemonstration, inputNumber, playableOf } from '../lib/limits.js';
-import { settingsRows, rememberJob, recallJob, forgetJob, interruptedJob, exportCsv } from './session-extras.js';
+import { settingsRows, rememberJob, recallJob, forgetJob, interruptedJob, exportCsv, remember, recall, forgetSession, lastSession } from './session-extras.js';
 import { playPlayed, curvesSummary, fillCurvesTable, renderBody, renderEvaluation, row } from './teach-views.js';
 
 const $ = (id) => document.getElementById(id);
@@ -21,7 +21,6 @@ const kScatterEverySamples = 5;
 const kScatterN = 300;
 const kScatterPollMs = 200;   // draws being computed: ask again this soon (they take milliseconds)
 const kScatterPolls = 25;
-const kStoreKey = 'notereach.sessions';
 const kDemonstrationPollMs = 250; // while the server hears a demonstration (202)
 const kDemonstrationPolls = 480;  // 2 min: the longest demonstration takes ≈ 10 s
 const kEvaluationPollMs = 1000;   // the server's Retry-After for an evaluation being computed
@@ -73,15 +72,6 @@ async function guarded(fn) {
 }
 
 // ---------- sessions ----------
-function remember(id, tokens) {
-  const all = JSON.parse(localStorage.getItem(kStoreKey) ?? '{}');
-  all[id] = { ...(all[id] ?? {}), ...tokens, at: Date.now() };
-  localStorage.setItem(kStoreKey, JSON.stringify(all));
-  localStorage.setItem(`${kStoreKey}.last`, id);
-}
-function recall(id) {
-  return JSON.parse(localStorage.getItem(kStoreKey) ?? '{}')[id] ?? null;
-}
 
 async function createSession(ev) {
   ev.preventDefault();
@@ -114,6 +104,12 @@ function openSession(id, token) {
     onStatus: (status, attempts, why) => {
       dispatch({ type: 'connection', status, attempts });
       if (why) showError(why);
+      // Still failing: is the session gone (deleted, or another database)? Then stop retrying.
+      if (status === 'reconnecting' && attempts >= 3 && attempts % 3 === 0) {
+        api('GET', `/api/v1/sessions/${id}`, { token }).catch((e) => {
+          if (e instanceof ApiError && (e.status === 404 || e.status === 401) && session?.id === id) closeUnknown(id, e);
+        });
+      }
     },
   });
   // The stream opens once the session is known to exist (an unknown id is said once, never retried);
@@ -168,10 +164,7 @@ function closeUnknown(id, err) {
   session = null;
   state = initialState();
   drawn = {};
-  const all = JSON.parse(localStorage.getItem(kStoreKey) ?? '{}');
-  delete all[id];
-  localStorage.setItem(kStoreKey, JSON.stringify(all));
-  if (localStorage.getItem(`${kStoreKey}.last`) === id) localStorage.removeItem(`${kStoreKey}.last`);
+  forgetSession(id);
   history.replaceState(null, '', location.pathname + location.search);
   $('session-info').hidden = true;
   $('session-more').hidden = true;
@@ -594,7 +587,7 @@ const h = parseHash(location.hash);
 if (h.session && h.token) {
   openSession(h.session, h.token);
 } else {
-  const last = localStorage.getItem(`${kStoreKey}.last`);
+  const last = lastSession();
   const known = last ? recall(last) : null;
   if (known?.token) {
     $('open-id').value = last;

@@ -58,7 +58,17 @@ function save() {
   }, 50);
 }
 // Jobs do not survive a restart (the real server resumes models, not running jobs).
-for (const s of Object.values(db.sessions)) if (s.job) { s.last_job = { kind: s.job.kind, error: null, stopped: true }; s.job = null; s.phase = 'idle'; s.interrupted = true; }
+for (const s of Object.values(db.sessions)) {
+  if (!s.job) continue;
+  const { kind, done, total } = s.job;
+  const request = { ...(s.jobRequest ?? {}) };
+  if (kind === 'explore') request.samples = Math.max(1, total - done);
+  if (kind === 'body') request.reaches = Math.max(1, total - done);
+  if (kind === 'imitate') { const per = Math.max(1, Math.floor(total / Math.max(1, request.repetitions ?? 1))); request.repetitions = Math.max(1, Math.ceil((total - done) / per)); }
+  s.interrupted_job = { kind, done, total, resume: { path: kind, request } };
+  s.last_job = { kind, error: null, stopped: true, done, total };
+  s.job = null; s.phase = 'idle'; s.interrupted = true;
+}
 for (const e of db.experiments) if (e.status === 'running' || e.status === 'queued') { e.status = 'failed'; e.error = 'server restarted'; }
 
 // ---- helpers ----
@@ -113,7 +123,7 @@ function authorize(req, res, url, id, mutating) {
 function sessionView(s, role) {
   return {
     id: s.id, phase: s.phase, layout: s.layout, layout_name: s.layout.name, timbre: s.timbre, seed: s.seed, run: s.run ?? 0, world_seed: s.world_seed ?? (s.seed ?? 1) * 1000003 + 12345, realtime: s.realtime,
-    interrupted: Boolean(s.interrupted), sequence: s.demonstration?.sequence ?? null,
+    interrupted: Boolean(s.interrupted), interrupted_job: s.interrupted ? s.interrupted_job ?? null : null, sequence: s.demonstration?.sequence ?? null,
     counts: { instrument_samples: s.samples.length, body_samples: s.body.length, trials: s.trials.length },
     fingerprint: { instrument: sha(`i${s.samples.length}`).slice(0, 16), body: sha(`b${s.body.length}`).slice(0, 16) },
     job: s.job, last_job: s.last_job ?? null, role, goals: s.demonstration ? s.demonstration.goals : null, created_at: s.created_at,
@@ -171,9 +181,11 @@ function evaluation(s) {
 function stopJob(s) { if (s.timer) { clearTimeout(s.timer); } s.stopRequested = true; }
 const timers = new Map();
 
-function runJob(s, kind, total, phase, step) {
+function runJob(s, kind, total, phase, step, request) {
   s.phase = phase;
   s.interrupted = false;
+  s.interrupted_job = null;
+  s.jobRequest = request;
   s.job = { kind, done: 0, total };
   save();
   const r = rng((s.seed ?? 1) * 7919 + s.samples.length + s.body.length + s.trials.length);
@@ -224,7 +236,7 @@ function explore(s, body) {
       s.curves.push(curvePoint(s));
       broadcast(s.id, metrics(s));
     }
-  });
+  }, body);
 }
 
 function bodyJob(s, body) {
@@ -239,7 +251,7 @@ function bodyJob(s, body) {
     s.body.push(b);
     broadcast(s.id, armState(s, reached, (s.clock = (s.clock ?? 0) + 0.5)));
     broadcast(s.id, { type: 'sample', kind: 'body', ...b });
-  });
+  }, body);
 }
 
 function imitate(s, body) {
@@ -263,7 +275,7 @@ function imitate(s, body) {
     const trial = { seq: s.trials.length + 1, repetition: rep0, reached: p, target: key ? [(key.x0_m + key.x1_m) / 2, (key.y0_m + key.y1_m) / 2] : p, time_available_s: note.duration, from, to, estimated: evaluation(s).pairs.find((x) => x.from === from && x.to === to)?.estimated_success ?? 0.5, success: ok, use_body_model: useBody, error_mm: errMm };
     s.trials.push(trial);
     broadcast(s.id, { type: 'sample', kind: 'trial', ...trial });
-  });
+  }, body);
 }
 
 function wav(notes) {

@@ -66,11 +66,18 @@ export function forgetJob(id) {
 }
 
 /**
- * What an interrupted session shows and re-posts: {text, path, body} or null. The counts are the
- * server's: `last_job.done/total` when it gives them, else the last `progress` the page saw.
+ * What an interrupted session shows and re-posts: {text, path, body} or null. The server's
+ * `interrupted_job` {kind, done, total, resume: {path, request}} when it gives one; else (an older
+ * server) `last_job` and the last `progress` this page saw, with the request it posted.
  */
 export function interruptedJob(session, remembered) {
   if (!session?.interrupted || session.job) return null;
+  const ij = session.interrupted_job;
+  if (ij && ij.kind) {
+    const counted = Number.isInteger(ij.done) && Number.isInteger(ij.total) && ij.total > 0;
+    const text = `${ij.kind} interrupted${counted ? ` at ${ij.done}/${ij.total}` : ''}`;
+    return ij.resume?.path ? { text, path: ij.resume.path, body: ij.resume.request ?? {} } : { text: `${text} (the server restarted)`, path: null, body: null };
+  }
   const kind = session.last_job?.kind ?? remembered?.kind;
   const done = session.last_job?.done ?? remembered?.done;
   const total = session.last_job?.total ?? remembered?.total;
@@ -83,9 +90,15 @@ export function interruptedJob(session, remembered) {
   if (left !== null && left > 0) {
     if (kind === 'explore') body.samples = left;
     if (kind === 'body') body.reaches = left;
-    if (kind === 'imitate' && body.repetitions) body.repetitions = Math.max(1, Math.round((body.repetitions * left) / total));
+    if (kind === 'imitate' && body.repetitions) body.repetitions = Math.max(1, Math.ceil((body.repetitions * left) / total));
   }
   return { text: `${kind} interrupted${at}`, path, body };
+}
+
+/** The resume button's words: "Resume (295 more)" or "Resume" (a demonstration is heard again). */
+export function resumeLabel(j) {
+  const more = j.body?.samples ?? j.body?.reaches ?? j.body?.repetitions;
+  return Number.isInteger(more) ? `Resume (${more} more)` : 'Resume';
 }
 
 function download(name, text) {

@@ -13,7 +13,7 @@ import { parseHash, formatHash, observerLink, streamUrl, replayLink, formatCompa
 import { armPolyline } from '../lib/layout.js';
 import { percent, progressFraction } from '../lib/stats.js';
 import { checkDemonstration, inputNumber, playableOf } from '../lib/limits.js';
-import { settingsRows, rememberJob, recallJob, forgetJob, interruptedJob, exportCsv, remember, recall, forgetSession, lastSession } from './session-extras.js';
+import { settingsRows, rememberJob, recallJob, forgetJob, interruptedJob, resumeLabel, exportCsv, remember, recall, forgetSession, lastSession } from './session-extras.js';
 import { playPlayed, curvesSummary, fillCurvesTable, renderBody, renderEvaluation, row } from './teach-views.js';
 
 const $ = (id) => document.getElementById(id);
@@ -397,7 +397,12 @@ function wire() {
   });
   $('resume').addEventListener('click', () => {
     const j = interruptedJob(state.session, recallJob(session.id));
-    if (j?.path) startJob(j.path, j.body, j.body.samples ?? j.body.reaches);
+    if (j?.path === 'demonstration') {
+      // heard again from the start: the same notes through the demonstrate form
+      $('sequence').value = j.body.sequence ?? formatSequence(j.body.notes ?? []);
+      demonstrate({ preventDefault() {} });
+    }
+    else if (j?.path) startJob(j.path, j.body, j.body.samples ?? j.body.reaches);
   });
   $('play-played').addEventListener('click', () => guarded(async () => {
     const secs = await playPlayed(session, 0, 0);
@@ -489,7 +494,7 @@ function render() {
   $('job-text').textContent = s.job ? (s.job.total ? `${s.job.kind}: ${s.job.done} / ${s.job.total}` : `${s.job.kind}: starting…`) : cut ? `${cut.text}${cut.path ? ' —' : ''}` : 'idle';
   $('job-text').classList.toggle('bad', !s.job && Boolean(cut));
   $('resume').hidden = Boolean(s.job) || !cut?.path;
-  if (cut?.path) $('resume').textContent = `Resume (${cut.body.samples ?? cut.body.reaches ?? cut.body.repetitions} more)`;
+  if (cut?.path) $('resume').textContent = resumeLabel(cut);
   // keyboard + arm
   if (s.layout && drawn.layout !== s.layout) {
     drawn.layout = s.layout;

@@ -364,6 +364,27 @@ export async function experiments(t) {
     assert(csv.startsWith('run,sample,real_precision,estimated_precision'), `curves.csv: ${csv.slice(0, 80)}`);
     await ex.screenshot({ path: `${t.artifacts}/experiments-files.png`, fullPage: true });
   });
+  await step('experiments: a restart mid-run shows "interrupted at N/M" and offers to run it again', async () => {
+    await ex.locator('#name').selectOption('strategies');
+    await ex.locator('#runs').fill('20');
+    await ex.locator('#samples').fill('100');
+    await ex.locator('#decide').selectOption('candidates');
+    await ex.locator('#budget').fill('20');
+    await ex.getByRole('button', { name: 'Start' }).click();
+    await ex.locator('#exp-text', { hasText: /running: \d+ \/ \d+/ }).waitFor({ timeout: 30000 });
+    const runId = new URLSearchParams(new URL(ex.url()).hash.slice(1)).get('experiment');
+    await t.restart();
+    await ex.reload();
+    await ex.locator('#exp-text', { hasText: /^interrupted/ }).waitFor({ timeout: 30000 });
+    assert(await ex.locator('#rerun').isVisible(), 'Run again offered');
+    const again = ex.waitForRequest((r) => r.method() === 'POST' && r.url().endsWith('/api/v1/experiments'));
+    await ex.locator('#rerun').click();
+    const body = JSON.parse((await again).postData());
+    assert(body.name === 'strategies' && body.runs === 20 && body.samples === 100, `re-posted ${JSON.stringify(body)}`);
+    await ex.waitForFunction((old) => !location.hash.includes(old), runId);
+    await ex.getByRole('button', { name: 'Cancel' }).click();
+    await ex.locator('#exp-text', { hasText: /cancelled/ }).waitFor({ timeout: 30000 });
+  });
   await ex.close();
   return id;
 }

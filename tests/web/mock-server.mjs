@@ -69,7 +69,7 @@ for (const s of Object.values(db.sessions)) {
   s.last_job = { kind, error: null, stopped: true, done, total };
   s.job = null; s.phase = 'idle'; s.interrupted = true;
 }
-for (const e of db.experiments) if (e.status === 'running' || e.status === 'queued') { e.status = 'failed'; e.error = 'server restarted'; }
+for (const e of db.experiments) if (e.status === 'running' || e.status === 'queued') { e.status = 'interrupted'; e.error = 'the server stopped before the experiment finished'; e.finished_at = new Date().toISOString(); }
 
 // ---- helpers ----
 const sha = (t) => crypto.createHash('sha256').update(t).digest('hex');

@@ -7,10 +7,11 @@
 
 FROM debian:12 AS build
 WORKDIR /src
-# A binary for any x86-64, not tuned to the build machine (scripts/build.sh reads it).
-ENV NOTEREACH_NATIVE=OFF
+# A binary for any x86-64, not tuned to the build machine, and no tests (scripts/build.sh reads
+# both): the image installs and builds only what serving needs, as scripts/start.sh does.
+ENV NOTEREACH_NATIVE=OFF NOTEREACH_BUILD_TESTS=OFF
 COPY . .
-RUN bash scripts/install-deps.sh
+RUN bash scripts/install-deps.sh --serve
 RUN bash scripts/build.sh release notereach
 RUN bash scripts/build-web.sh
 

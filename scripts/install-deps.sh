@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Installs every Debian package notereach needs to build, test and run.
+#   scripts/install-deps.sh           everything (build, tests, benchmarks, browser tests, fuzzing)
+#   scripts/install-deps.sh --serve   only what building and serving needs (scripts/start.sh): no
+#                                     chromium, clang, GoogleTest, wrk or nginx
 # Idempotent: packages already present are skipped by apt; safe to run again.
 set -euo pipefail
 
-packages=(
+serve=(
   build-essential cmake ninja-build pkg-config git ca-certificates
-  clang-format
   libeigen3-dev          # engine/ and sim/ linear algebra
   libbullet-dev          # sim/ articulated arm (btMultiBody)
   libfftw3-dev           # sim/ perception (MFCC spectra)
@@ -13,12 +15,17 @@ packages=(
   nlohmann-json3-dev     # server/ JSON codecs
   libsqlite3-dev sqlite3 # server/ persistence
   libssl-dev             # server/ SHA-256 of session tokens (libcrypto)
+)
+tests=(
+  clang-format
   wrk nginx-light        # server/ load test and the nginx baseline of `bench server`
   chromium               # web/ end-to-end tests (driven by playwright-core)
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
   clang libclang-rt-14-dev  # tests/fuzz: clang 14 and its runtimes (-fsanitize=fuzzer: libFuzzer, ASan, UBSan)
 )
+packages=("${serve[@]}")
+[[ "${1:-}" == --serve ]] || packages+=("${tests[@]}")
 
 missing=()
 for p in "${packages[@]}"; do

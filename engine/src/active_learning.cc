@@ -10,15 +10,16 @@
 
 #include "notereach/engine/check.h"
 #include "notereach/engine/special_functions.h"
+#include "internal.h"
 
 namespace notereach::engine {
 namespace {
 
-constexpr double kLog2Pi = 1.8378770664093454835606594728112;
+using internal::kLog2Pi;
 constexpr double kLog2PiE = kLog2Pi + 1.0;
 constexpr double kNegInf = -std::numeric_limits<double>::infinity();
 
-[[noreturn]] void Fail(const std::string& what) { throw std::invalid_argument(what); }
+using internal::Fail;
 
 }  // namespace
 

@@ -11,11 +11,12 @@
 
 #include "notereach/engine/check.h"
 #include "notereach/engine/special_functions.h"
+#include "internal.h"
 
 namespace notereach::engine {
 namespace {
 
-[[noreturn]] void Fail(const std::string& what) { throw std::invalid_argument(what); }
+using internal::Fail;
 
 std::string Show(const Eigen::Vector2d& v) {
   std::ostringstream s;

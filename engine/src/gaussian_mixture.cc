@@ -10,13 +10,14 @@
 
 #include "notereach/engine/check.h"
 #include "notereach/engine/special_functions.h"
+#include "internal.h"
 
 namespace notereach::engine {
 namespace {
 
-constexpr double kLog2Pi = 1.8378770664093454835606594728112;  // log(2π)
+using internal::kLog2Pi;
 
-[[noreturn]] void Fail(const std::string& what) { throw std::invalid_argument(what); }
+using internal::Fail;
 
 Matrix Symmetrized(const Matrix& a) { return 0.5 * (a + a.transpose()); }
 

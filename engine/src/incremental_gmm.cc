@@ -12,11 +12,12 @@
 #include "notereach/engine/check.h"
 #include "notereach/engine/statistics.h"
 #include "notereach/engine/special_functions.h"
+#include "internal.h"
 
 namespace notereach::engine {
 namespace {
 
-[[noreturn]] void Fail(const std::string& what) { throw std::invalid_argument(what); }
+using internal::Fail;
 
 constexpr double kMinScale = 1e-100, kMaxScale = 1e100;
 
@@ -54,7 +55,7 @@ void ValidateOptions(const IncrementalGmmOptions& o) {
   if (o.refactor_every < 0) Fail("IncrementalGmm: refactor_every must be >= 0");
 }
 
-constexpr double kLog2Pi = 1.8378770664093454835606594728112;
+using internal::kLog2Pi;
 
 }  // namespace
 

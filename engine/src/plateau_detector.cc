@@ -5,11 +5,12 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include "internal.h"
 
 namespace notereach::engine {
 namespace {
 
-[[noreturn]] void Fail(const std::string& what) { throw std::invalid_argument(what); }
+using internal::Fail;
 
 void CheckFinite(double v, const char* what) {
   if (!std::isfinite(v)) {

@@ -3,11 +3,12 @@
 #include <Eigen/LU>
 #include <cmath>
 #include <limits>
+#include "internal.h"
 
 namespace notereach::engine::reference {
 namespace {
 
-constexpr double kLog2Pi = 1.8378770664093454835606594728112;
+using internal::kLog2Pi;
 
 // log|A| of a symmetric positive definite matrix via LU (independent of the Cholesky paths).
 double LogDet(const Matrix& a) {

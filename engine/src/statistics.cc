@@ -7,11 +7,12 @@
 #include <stdexcept>
 
 #include "notereach/engine/special_functions.h"
+#include "internal.h"
 
 namespace notereach::engine {
 namespace {
 
-[[noreturn]] void Fail(const std::string& what) { throw std::invalid_argument(what); }
+using internal::Fail;
 
 void CheckSample(std::span<const double> v, const char* what) {
   if (v.empty()) Fail(std::string(what) + ": empty sample");

@@ -10,12 +10,12 @@
 
 #include "notereach/lab/teaching_run.h"
 #include "parallel.h"
+#include "internal.h"
 
 namespace notereach::lab {
 namespace {
 
-// Never destroyed: evaluations on pool threads may still use it during static destruction at exit.
-const engine::Indices& kXDims = *new engine::Indices{0, 1};
+using internal::kXDims;
 
 }  // namespace
 

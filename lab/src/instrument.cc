@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include "notereach/engine/special_functions.h"
+#include "internal.h"
 
 namespace notereach::lab {
 namespace {
@@ -27,8 +28,7 @@ engine::IncrementalGmmOptions ModelOptions(const InstrumentOptions& o, int sound
   return m;
 }
 
-// Never destroyed: evaluations on pool threads may still use it during static destruction at exit.
-const engine::Indices& kXDims = *new engine::Indices{0, 1};
+using internal::kXDims;
 
 std::vector<Eigen::VectorXd> CheckedGoals(std::vector<Eigen::VectorXd> goals) {
   if (goals.empty()) throw std::invalid_argument("InstrumentLearner: no goals");

@@ -13,6 +13,7 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include "internal.h"
 
 namespace notereach::sim {
 namespace {
@@ -47,12 +48,7 @@ void CheckTransmission(const ArmGeometry& g) {
   }
 }
 
-std::string Fmt(const Eigen::Vector2d& p) {
-  std::ostringstream s;
-  s.precision(6);
-  s << "(" << p.x() << ", " << p.y() << ")";
-  return s.str();
-}
+using internal::Fmt;
 
 void RequirePositive(double v, const char* what) {
   if (!(v > 0) || !std::isfinite(v)) {

@@ -8,11 +8,12 @@
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
+#include "internal.h"
 
 namespace notereach::sim {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
+using internal::kPi;
 /// History of the onset refinement: longer than the period of any note above 172 Hz.
 constexpr double kRefineHistoryS = 0.0058;
 

@@ -7,16 +7,12 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
+#include "internal.h"
 
 namespace notereach::sim {
 namespace {
 
-std::string Fmt(const Eigen::Vector2d& p) {
-  std::ostringstream s;
-  s.precision(6);
-  s << "(" << p.x() << ", " << p.y() << ")";
-  return s.str();
-}
+using internal::Fmt;
 
 }  // namespace
 

@@ -8,16 +8,12 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+#include "internal.h"
 
 namespace notereach::sim {
 namespace {
 
-std::string Fmt(const Eigen::Vector2d& p) {
-  std::ostringstream s;
-  s.precision(6);
-  s << "(" << p.x() << ", " << p.y() << ")";
-  return s.str();
-}
+using internal::Fmt;
 
 }  // namespace
 

@@ -7,11 +7,12 @@
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
+#include "internal.h"
 
 namespace notereach::sim {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
+using internal::kPi;
 constexpr double kRate = kSynthSampleRateHz;
 constexpr double kReferenceHz = 220.0;  // A3, the lowest natural of the octave.
 constexpr double kMaxDurationS = 60.0;

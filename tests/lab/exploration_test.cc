@@ -8,14 +8,12 @@
 #include <set>
 
 #include "notereach/lab/experiments.h"
+#include "lab/lab_test_util.h"
 
 namespace notereach::lab {
 namespace {
 
-std::shared_ptr<const BagOfFeatures> Bof() {
-  static const auto bof = LearnWorldBof(WorldOptions{});
-  return bof;
-}
+using testing::Bof;
 
 // Runs of different experiment seeds must not share worlds: with seed + run, seed 2's run r was
 // seed 1's run r + 1.

@@ -9,6 +9,7 @@
 
 #include "notereach/lab/experiments.h"
 #include "notereach/lab/imitation.h"
+#include "lab/lab_test_util.h"
 
 namespace notereach::lab {
 namespace {
@@ -230,10 +231,7 @@ TEST(SuccessRecalibration, RejectsBadForecasts) {
   EXPECT_THROW(SuccessRecalibration::Fit({}, -1), std::invalid_argument);
 }
 
-std::shared_ptr<const BagOfFeatures> Bof() {
-  static const auto bof = LearnWorldBof(WorldOptions{});
-  return bof;
-}
+using testing::Bof;
 
 RunSetup SetUpWith(const InstrumentOptions& io) {
   ExperimentOptions o;

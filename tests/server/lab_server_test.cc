@@ -126,6 +126,9 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
     EXPECT_TRUE(std::find(smp["candidates"].begin(), smp["candidates"].end(), smp["chosen"]) != smp["candidates"].end())
         << smp["chosen"];
   }
+  // The job's first touch was where the arm already was: no decision aimed at it.
+  const json first = Body(c.Request("GET", base + "/samples?cursor=0&limit=1", "", Auth(token, false)));
+  EXPECT_FALSE(first["samples"][0].contains("candidates")) << first.dump();
   const json curves = Body(c.Request("GET", base + "/curves", "", Auth(token, false)));
   EXPECT_EQ(ComponentMismatch("Curves", curves), "");
   EXPECT_EQ(curves["points"].size(), 60u);

@@ -249,7 +249,7 @@ struct TickCase {
 };
 
 void ExpectNiceTicks(const TickCase& t, bool check_count) {
-  SCOPED_TRACE(testing::Message() << "lo=" << t.lo << " hi=" << t.hi << " target=" << t.target);
+  SCOPED_TRACE(::testing::Message() << "lo=" << t.lo << " hi=" << t.hi << " target=" << t.target);
   const std::vector<double> ticks = NiceTicks(t.lo, t.hi, t.target);
   ASSERT_GE(ticks.size(), 2u);
   ASSERT_LE(ticks.size(), static_cast<std::size_t>(kMaxTicks + 1));
@@ -440,7 +440,7 @@ TEST(ReportSvg, EveryStyleIsWellFormedXml) {
     c.equal_aspect = equal_aspect;
     for (const auto& [w, h] :
          std::vector<std::pair<int, int>>{{640, 360}, {320, 240}, {1, 1}, {10000, 9000}}) {
-      SCOPED_TRACE(testing::Message() << w << "x" << h << " equal_aspect=" << equal_aspect);
+      SCOPED_TRACE(::testing::Message() << w << "x" << h << " equal_aspect=" << equal_aspect);
       const std::string svg = RenderSvg(c, w, h);
       std::string root;
       EXPECT_EQ(XmlProblems(svg, &root), "");

@@ -315,7 +315,7 @@ OnsetScore ScoreOnsets(const std::vector<double>& truth, const std::vector<doubl
   return s;
 }
 
-double Median(std::vector<double> v) {
+double UpperMedian(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? std::nan("") : v[v.size() / 2];
 }
@@ -327,7 +327,7 @@ TEST(AudioFeaturesTest, OnsetsOfThreeHundredRandomEventsGiveIoisWithinFifteenMs)
     EXPECT_EQ(s.missed, 0) << TimbreName(timbre);
     EXPECT_EQ(s.doubled, 0) << TimbreName(timbre);
     ASSERT_EQ(s.abs_ioi_error_s.size(), 299u);
-    const double median_ms = 1e3 * Median(s.abs_ioi_error_s);
+    const double median_ms = 1e3 * UpperMedian(s.abs_ioi_error_s);
     const double max_ms =
         1e3 * *std::max_element(s.abs_ioi_error_s.begin(), s.abs_ioi_error_s.end());
     EXPECT_LT(median_ms, 15.0) << TimbreName(timbre);

@@ -14,13 +14,13 @@
 namespace notereach::sim {
 namespace {
 
-constexpr double kRate = kSynthSampleRateHz;
+constexpr double kRateHz = kSynthSampleRateHz;
 const std::vector<std::string> kNaturals = {"A", "B", "C", "D", "E", "F", "G"};
 
 /// |DTFT| of a Hann-windowed segment at frequency f.
 double MagnitudeAt(const std::vector<float>& x, std::size_t begin, std::size_t length, double f) {
   std::complex<double> acc = 0;
-  const std::complex<double> step = std::polar(1.0, -2 * std::numbers::pi * f / kRate);
+  const std::complex<double> step = std::polar(1.0, -2 * std::numbers::pi * f / kRateHz);
   std::complex<double> phase = 1;
   for (std::size_t n = 0; n < length; ++n) {
     const double w = 0.5 - 0.5 * std::cos(2 * std::numbers::pi * static_cast<double>(n) /
@@ -34,8 +34,8 @@ double MagnitudeAt(const std::vector<float>& x, std::size_t begin, std::size_t l
 /// Frequency of the spectral peak within ±40 cents of `guess_hz`, found on a 0.5-cent grid and
 /// refined by a parabola through the log magnitudes.
 double PeakFrequencyHz(const std::vector<float>& x, double guess_hz) {
-  const std::size_t begin = static_cast<std::size_t>(0.02 * kRate);
-  const std::size_t length = static_cast<std::size_t>(0.8 * kRate);
+  const std::size_t begin = static_cast<std::size_t>(0.02 * kRateHz);
+  const std::size_t length = static_cast<std::size_t>(0.8 * kRateHz);
   constexpr double kStepCents = 0.5;
   std::vector<double> mags;
   for (double c = -40; c <= 40 + 1e-9; c += kStepCents) {
@@ -203,7 +203,7 @@ TEST(SynthTest, SequenceOnsetsAreSampleExactAndNotesAreDampedAtTheNextOnset) {
   const std::vector<std::int64_t> expected = {0, 11025, 33075, 77175};
   EXPECT_EQ(r.onset_samples, expected);
   for (std::size_t i = 0; i < seq.size(); ++i) {
-    EXPECT_DOUBLE_EQ(r.onset_s[i], static_cast<double>(expected[i]) / kRate);
+    EXPECT_DOUBLE_EQ(r.onset_s[i], static_cast<double>(expected[i]) / kRateHz);
   }
   EXPECT_EQ(static_cast<std::int64_t>(r.samples.size()), 77175 + 11025 + synth.release_samples());
   EXPECT_EQ(synth.release_samples(), 110) << "5 ms";
@@ -231,7 +231,7 @@ TEST(SynthTest, StreamingGivesTheSameSamplesAsTheWholeSequence) {
     stream.Play(s, t_s, rng_stream);
     t_s += s.duration_s;
     // Pull in uneven chunks, as an audio callback would, up to the next event's start.
-    const auto next_start = static_cast<std::int64_t>(std::llround(t_s * kRate));
+    const auto next_start = static_cast<std::int64_t>(std::llround(t_s * kRateHz));
     while (stream.position_samples() < next_start) {
       const auto n = std::min(static_cast<std::int64_t>(1 + chunks() % 3000),
                               next_start - stream.position_samples());
@@ -255,10 +255,10 @@ TEST(SynthTest, BanjoIsBrighterAndDecaysFasterThanGuitar) {
     std::mt19937_64 rg(21), rb(21);
     const RenderedEvent g = Synth(Timbre::kGuitar).RenderEvent({note, 2.0}, 0.0, rg);
     const RenderedEvent b = Synth(Timbre::kBanjo).RenderEvent({note, 2.0}, 0.0, rb);
-    const auto n = static_cast<std::size_t>(0.1 * kRate);
+    const auto n = static_cast<std::size_t>(0.1 * kRateHz);
     auto decay_db = [&](const std::vector<float>& x) {
-      return 20 * std::log10(Rms(x, 0, n) / Rms(x, static_cast<std::size_t>(1.5 * kRate),
-                                                static_cast<std::size_t>(1.5 * kRate) + n));
+      return 20 * std::log10(Rms(x, 0, n) / Rms(x, static_cast<std::size_t>(1.5 * kRateHz),
+                                                static_cast<std::size_t>(1.5 * kRateHz) + n));
     };
     EXPECT_GT(decay_db(b.samples), decay_db(g.samples) + 6.0) << note;
     EXPECT_GT(SpectralCentroidHz(b.samples, 0, 2048), SpectralCentroidHz(g.samples, 0, 2048))
@@ -269,8 +269,8 @@ TEST(SynthTest, BanjoIsBrighterAndDecaysFasterThanGuitar) {
     std::mt19937_64 r1(8), r2(8);
     const RenderedEvent low = Synth(timbre).RenderEvent({"A", 2.0}, 0.0, r1);
     const RenderedEvent high = Synth(timbre).RenderEvent({"G", 2.0}, 0.0, r2);
-    const auto n = static_cast<std::size_t>(0.1 * kRate);
-    const auto late = static_cast<std::size_t>(1.5 * kRate);
+    const auto n = static_cast<std::size_t>(0.1 * kRateHz);
+    const auto late = static_cast<std::size_t>(1.5 * kRateHz);
     EXPECT_GT(Rms(low.samples, late, late + n) / Rms(low.samples, 0, n),
               Rms(high.samples, late, late + n) / Rms(high.samples, 0, n))
         << TimbreName(timbre);

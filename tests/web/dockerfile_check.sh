@@ -24,7 +24,7 @@ check "runtime stage on debian:12-slim" "$(grep -qiE '^FROM debian:12-slim(@[^ ]
 
 # RUN steps of the build stage: only the project's scripts.
 build_runs="$(awk 'BEGIN{IGNORECASE=1} /^FROM /{stage++} stage==1 && /^RUN /{sub(/^RUN /,""); print}' <<<"$joined")"
-allowed='^bash scripts/(install-deps\.sh|build\.sh( release( notereach)?)?|build-web\.sh)$'
+allowed='^bash scripts/(install-deps\.sh( --serve)?|build\.sh( release( notereach)?)?|build-web\.sh)$'
 bad=0
 while IFS= read -r run; do
   [[ -z "$run" ]] && continue

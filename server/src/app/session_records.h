@@ -69,8 +69,8 @@ struct InstrumentRecord {
   int scored = 0;
   std::vector<double> real, estimated;
   double real_mean = 0, estimated_mean = 0;
-  /// Exploration: the candidate positions shown for this decision (≤ 64, kept for replay) and the
-  /// chosen one; stored to 0.1 mm, never read back into a model.
+  /// Exploration: the candidate positions scored by the decision that aimed at this touch (≤ 64,
+  /// kept for replay) and the chosen one; stored to 0.1 mm, never read back into a model.
   std::vector<Eigen::Vector2d> candidates;
   std::optional<Eigen::Vector2d> chosen;
   /// Practice ("source": "practice"): the forecast this note resolved, if any.

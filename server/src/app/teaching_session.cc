@@ -427,6 +427,10 @@ void TeachingSession::RunExplore(const ExploreRequest& r) {
   int done = 0;
   lab::SimWorld& world = run_->world();
   Eigen::Vector2d last_tip = world.touch_K();
+  // A step's selection is the decision made while its sample was heard: it aims at the next
+  // sample's touch (perception hears a note as the next begins). Each sample is stored with the
+  // decision that aimed at it; the job's first touch is where the arm already was (none).
+  std::optional<engine::Selection> aimed;
   run_->Explore(r.samples, settings, r.stop_on_plateau, [&](const lab::ExploredSample& s) {
     ++done;
     const lab::ExplorationStep& step = s.step;
@@ -442,8 +446,11 @@ void TeachingSession::RunExplore(const ExploreRequest& r) {
     record.estimated = s.estimated;
     record.real_mean = s.real_mean;
     record.estimated_mean = s.estimated_mean;
-    for (const auto& c : step.selection.candidates) record.candidates.emplace_back(c[0], c[1]);
-    if (step.selection.position.size() == 2) record.chosen = Eigen::Vector2d(step.selection.position);
+    if (aimed) {
+      for (const auto& c : aimed->candidates) record.candidates.emplace_back(c[0], c[1]);
+      if (aimed->position.size() == 2) record.chosen = Eigen::Vector2d(aimed->position);
+    }
+    aimed = step.selection;
     const json payload = records::InstrumentRecordJson(record);
     const std::int64_t seq = StoreInstrumentSample(payload);
     std::optional<int> plateau_at;

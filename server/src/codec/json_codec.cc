@@ -8,24 +8,24 @@ namespace notereach::server {
 namespace {
 
 using nlohmann::json;
-[[noreturn]] void Fail(const std::string& what) { throw std::invalid_argument(what); }
+[[noreturn]] void Invalid(const std::string& what) { throw std::invalid_argument(what); }
 
 const json& Field(const json& j, const char* name, const std::string& where) {
-  if (!j.is_object()) Fail(where + " must be a JSON object");
+  if (!j.is_object()) Invalid(where + " must be a JSON object");
   const auto it = j.find(name);
-  if (it == j.end()) Fail(where + " lacks the field '" + name + "'");
+  if (it == j.end()) Invalid(where + " lacks the field '" + name + "'");
   return *it;
 }
 
 double Number(const json& j, const std::string& what) {
-  if (!j.is_number()) Fail(what + " must be a number");
+  if (!j.is_number()) Invalid(what + " must be a number");
   const double v = j.get<double>();
-  if (!std::isfinite(v)) Fail(what + " must be finite");
+  if (!std::isfinite(v)) Invalid(what + " must be finite");
   return v;
 }
 
 std::int64_t Integer(const json& j, const std::string& what) {
-  if (!j.is_number_integer()) Fail(what + " must be an integer");
+  if (!j.is_number_integer()) Invalid(what + " must be an integer");
   return j.get<std::int64_t>();
 }
 
@@ -43,7 +43,7 @@ json ParseJson(std::string_view text, int max_depth) {
     }
     if (c == '"') in_string = true;
     else if (c == '[' || c == '{') {
-      if (++depth > max_depth) Fail("JSON nested deeper than " + std::to_string(max_depth) + " levels");
+      if (++depth > max_depth) Invalid("JSON nested deeper than " + std::to_string(max_depth) + " levels");
     } else if (c == ']' || c == '}') {
       --depth;
     }
@@ -53,7 +53,7 @@ json ParseJson(std::string_view text, int max_depth) {
   } catch (const json::exception& e) {  // parse_error, and out_of_range for a number like 1e400
     std::string msg = e.what();
     const auto pos = msg.find("parse error");
-    Fail("malformed JSON: " + (pos == std::string::npos ? msg : msg.substr(pos)));
+    Invalid("malformed JSON: " + (pos == std::string::npos ? msg : msg.substr(pos)));
   }
 }
 
@@ -70,9 +70,9 @@ json EncodeMatrix(const engine::Matrix& m) {
 }
 
 engine::Vector DecodeVector(const json& j, const std::string& what, int n) {
-  if (!j.is_array()) Fail(what + " must be an array of numbers");
+  if (!j.is_array()) Invalid(what + " must be an array of numbers");
   if (n >= 0 && static_cast<int>(j.size()) != n) {
-    Fail(what + " must have " + std::to_string(n) + " entries, has " + std::to_string(j.size()));
+    Invalid(what + " must have " + std::to_string(n) + " entries, has " + std::to_string(j.size()));
   }
   engine::Vector v(static_cast<Eigen::Index>(j.size()));
   for (std::size_t i = 0; i < j.size(); ++i) v[static_cast<Eigen::Index>(i)] = Number(j[i], what + "[" + std::to_string(i) + "]");
@@ -81,7 +81,7 @@ engine::Vector DecodeVector(const json& j, const std::string& what, int n) {
 
 engine::Matrix DecodeMatrix(const json& j, const std::string& what, int rows, int cols) {
   if (!j.is_array() || static_cast<int>(j.size()) != rows) {
-    Fail(what + " must be an array of " + std::to_string(rows) + " rows");
+    Invalid(what + " must be an array of " + std::to_string(rows) + " rows");
   }
   engine::Matrix m(rows, cols);
   for (int i = 0; i < rows; ++i) {
@@ -123,9 +123,9 @@ json EncodeModel(const engine::IncrementalGmm& model) {
 
 engine::IncrementalGmm DecodeModel(const json& j) {
   const json& format = Field(j, "format", "model");
-  if (format != "notereach.igmm") Fail("model: format must be \"notereach.igmm\" (an incremental model)");
+  if (format != "notereach.igmm") Invalid("model: format must be \"notereach.igmm\" (an incremental model)");
   const std::int64_t dim = Integer(Field(j, "dim", "model"), "model.dim");
-  if (dim < 1 || dim > 4096) Fail("model.dim must lie in [1, 4096]");
+  if (dim < 1 || dim > 4096) Invalid("model.dim must lie in [1, 4096]");
   const int d = static_cast<int>(dim);
   const json& o = Field(j, "options", "model");
   engine::IncrementalGmmState state;
@@ -138,7 +138,7 @@ engine::IncrementalGmm DecodeModel(const json& j) {
   if (o.contains("min_scale")) state.options.min_scale = DecodeVector(o["min_scale"], "options.min_scale", d);
   state.num_samples = Integer(Field(j, "num_samples", "model"), "model.num_samples");
   const json& comps = Field(j, "components", "model");
-  if (!comps.is_array()) Fail("model.components must be an array");
+  if (!comps.is_array()) Invalid("model.components must be an array");
   for (std::size_t k = 0; k < comps.size(); ++k) {
     const std::string where = "model.components[" + std::to_string(k) + "]";
     const json& c = comps[k];
@@ -174,18 +174,18 @@ json EncodeMixture(const engine::GaussianMixture& gmm, const engine::Indices& di
 engine::GaussianMixture DecodeMixture(const json& j) {
   const json& format = Field(j, "format", "model");
   if (format == "notereach.igmm") return DecodeModel(j).Mixture();
-  if (format != "notereach.gmm") Fail("model: format must be \"notereach.gmm\" or \"notereach.igmm\"");
+  if (format != "notereach.gmm") Invalid("model: format must be \"notereach.gmm\" or \"notereach.igmm\"");
   const std::int64_t dim = Integer(Field(j, "dim", "model"), "model.dim");
-  if (dim < 1 || dim > 4096) Fail("model.dim must lie in [1, 4096]");
+  if (dim < 1 || dim > 4096) Invalid("model.dim must lie in [1, 4096]");
   const int d = static_cast<int>(dim);
   const json& comps = Field(j, "components", "model");
-  if (!comps.is_array() || comps.empty()) Fail("model.components must be a non-empty array");
+  if (!comps.is_array() || comps.empty()) Invalid("model.components must be a non-empty array");
   engine::GaussianMixture gmm;
   double total = 0;
   for (std::size_t k = 0; k < comps.size(); ++k) {
     const std::string where = "model.components[" + std::to_string(k) + "]";
     const double w = Number(Field(comps[k], "weight", where), where + ".weight");
-    if (w < 0) Fail(where + ".weight must be >= 0");
+    if (w < 0) Invalid(where + ".weight must be >= 0");
     total += w;
     gmm.weights.push_back(w);
     try {
@@ -193,17 +193,17 @@ engine::GaussianMixture DecodeMixture(const json& j) {
           DecodeVector(Field(comps[k], "mean", where), where + ".mean", d),
           DecodeMatrix(Field(comps[k], "covariance", where), where + ".covariance", d, d)));
     } catch (const std::invalid_argument& e) {
-      Fail(where + ": " + e.what());
+      Invalid(where + ": " + e.what());
     }
   }
-  if (!(total > 0)) Fail("model: weights sum to zero");
+  if (!(total > 0)) Invalid("model: weights sum to zero");
   for (double& w : gmm.weights) w /= total;
   return gmm;
 }
 
 sim::Layout DecodeLayout(const json& j) {
   if (j.is_string()) return sim::BuiltinLayout(j.get<std::string>());
-  if (!j.is_object()) Fail("layout must be a name or an object");
+  if (!j.is_object()) Invalid("layout must be a name or an object");
   // The JSON rules live here (types, known fields, integers); the geometry is sim::ValidateLayout's.
   const bool explicit_keys = j.contains("keys");
   static const std::set<std::string> kKeyForm = {"name", "width_m", "height_m", "keys"};
@@ -211,36 +211,36 @@ sim::Layout DecodeLayout(const json& j) {
   const std::set<std::string>& known = explicit_keys ? kKeyForm : kGridForm;
   for (const auto& [field, value] : j.items()) {
     if (!known.count(field)) {
-      Fail("layout." + field.substr(0, 40) + " is not a layout field (" +
+      Invalid("layout." + field.substr(0, 40) + " is not a layout field (" +
            (explicit_keys ? "name, width_m, height_m, keys" : "name, columns, durations, column_width_m, row_height_m") + ")");
     }
   }
   std::string name = "custom";
   if (j.contains("name")) {
     const json& n = j["name"];
-    if (!n.is_string() || n.get_ref<const std::string&>().empty()) Fail("layout.name must be a non-empty string");
+    if (!n.is_string() || n.get_ref<const std::string&>().empty()) Invalid("layout.name must be a non-empty string");
     name = n.get<std::string>();
-    if (name.size() > 64) Fail("layout.name must have at most 64 characters");
+    if (name.size() > 64) Invalid("layout.name must have at most 64 characters");
     for (unsigned char c : name) {
-      if (c < 0x20 || c == 0x7f) Fail("layout.name must not contain control characters");
+      if (c < 0x20 || c == 0x7f) Invalid("layout.name must not contain control characters");
     }
   }
   auto note_of = [](const json& n, const std::string& what) {
-    if (!n.is_string()) Fail(what + " must be a note name string");
+    if (!n.is_string()) Invalid(what + " must be a note name string");
     const std::string s = n.get<std::string>();
-    if (!sim::IsValidNote(s)) Fail(what + ": unknown note '" + s.substr(0, 8) + "' (A..G with optional # or b)");
+    if (!sim::IsValidNote(s)) Invalid(what + ": unknown note '" + s.substr(0, 8) + "' (A..G with optional # or b)");
     return s;
   };
   auto index_of = [](const json& v, const std::string& what) {
     if (!v.is_number_integer() || v.get<std::int64_t>() < 0 || v.get<std::int64_t>() > kMaxLayoutKeys) {
-      Fail(what + " must be a non-negative integer (at most " + std::to_string(kMaxLayoutKeys) + ")");
+      Invalid(what + " must be a non-negative integer (at most " + std::to_string(kMaxLayoutKeys) + ")");
     }
     return static_cast<int>(v.get<std::int64_t>());
   };
   if (explicit_keys) {
     const json& keys = j["keys"];
     if (!keys.is_array() || keys.empty() || keys.size() > kMaxLayoutKeys) {
-      Fail("layout.keys must be an array of 1.." + std::to_string(kMaxLayoutKeys) + " keys");
+      Invalid("layout.keys must be an array of 1.." + std::to_string(kMaxLayoutKeys) + " keys");
     }
     static const std::set<std::string> kKeyFields = {"note", "duration_s", "x0_m", "y0_m", "x1_m", "y1_m", "column", "row"};
     sim::Layout layout;
@@ -249,10 +249,10 @@ sim::Layout DecodeLayout(const json& j) {
     layout.height_m = Number(Field(j, "height_m", "layout"), "layout.height_m");
     for (std::size_t i = 0; i < keys.size(); ++i) {
       const std::string w = "layout.keys[" + std::to_string(i) + "]";
-      if (!keys[i].is_object()) Fail(w + " must be a JSON object");
+      if (!keys[i].is_object()) Invalid(w + " must be a JSON object");
       for (const auto& [field, value] : keys[i].items()) {
         if (!kKeyFields.count(field)) {
-          Fail(w + "." + field.substr(0, 40) + " is not a key field (note, duration_s, x0_m, y0_m, x1_m, y1_m, column, row)");
+          Invalid(w + "." + field.substr(0, 40) + " is not a key field (note, duration_s, x0_m, y0_m, x1_m, y1_m, column, row)");
         }
       }
       sim::Key k{sim::Sound{note_of(Field(keys[i], "note", w), w + ".note"),
@@ -270,7 +270,7 @@ sim::Layout DecodeLayout(const json& j) {
   const json& durations = Field(j, "durations", "layout");
   if (!columns.is_array() || !durations.is_array() || columns.empty() || durations.empty() ||
       columns.size() * durations.size() > kMaxLayoutKeys) {
-    Fail("layout.columns and layout.durations must be non-empty arrays with at most " +
+    Invalid("layout.columns and layout.durations must be non-empty arrays with at most " +
          std::to_string(kMaxLayoutKeys) + " keys in all");
   }
   std::vector<std::string> notes;

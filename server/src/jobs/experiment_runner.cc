@@ -43,14 +43,6 @@ constexpr std::size_t kMaxIdChars = 64;
 constexpr const char* kErrorPrefix = "notereach: error: ";
 constexpr const char* kProgressPrefix = "{\"progress\"";
 
-enum class Stop : int { kNone, kCancel, kShutdown };
-
-struct Job {
-  std::string id;
-  ExperimentSpec spec;
-  std::atomic<Stop> stop{Stop::kNone};
-};
-
 bool ValidId(const std::string& id) {
   if (id.empty() || id.size() > kMaxIdChars) return false;
   return std::all_of(id.begin(), id.end(), [](char c) {
@@ -126,6 +118,22 @@ class StderrLines {
 };
 
 }  // namespace
+
+// Named, not anonymous: ExperimentRunner::Impl (external linkage) holds them.
+namespace runner_internal {
+
+enum class Stop : int { kNone, kCancel, kShutdown };
+
+struct Job {
+  std::string id;
+  ExperimentSpec spec;
+  std::atomic<Stop> stop{Stop::kNone};
+};
+
+}  // namespace runner_internal
+
+using runner_internal::Job;
+using runner_internal::Stop;
 
 struct ExperimentRunner::Impl {
   Options options;

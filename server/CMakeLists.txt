@@ -48,8 +48,10 @@ file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/include/notereach/server/json_codec
 notereach_server_library(server_jobs jobs PUBLIC nlohmann_json::nlohmann_json Threads::Threads
                                           PRIVATE server_codec lab)
 
-# The OpenAPI description (server/api/openapi.json) is embedded in the binary (app serves it).
-file(READ ${CMAKE_CURRENT_SOURCE_DIR}/api/openapi.json NOTEREACH_OPENAPI_JSON)
+# The OpenAPI description (server/api/openapi.json) is embedded in the binary (app serves it), as
+# bytes: a string literal of its 100 kB is past what compilers must accept (clang warns).
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/api/openapi.json NOTEREACH_OPENAPI_HEX HEX)
+string(REGEX REPLACE "([0-9a-f][0-9a-f])" "0x\\1," NOTEREACH_OPENAPI_BYTES "${NOTEREACH_OPENAPI_HEX}")
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/api/openapi_embed.cc.in ${CMAKE_CURRENT_BINARY_DIR}/openapi_embed.cc @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/api/openapi.json)
 notereach_server_library(server_app app SOURCES ${CMAKE_CURRENT_BINARY_DIR}/openapi_embed.cc

@@ -22,13 +22,14 @@ endfunction()
 notereach_fuzz_target(fuzz_wav fuzz_wav.cc ${PROJECT_SOURCE_DIR}/sim/src/wav.cc)
 target_include_directories(fuzz_wav PRIVATE ${PROJECT_SOURCE_DIR}/sim/include)
 
-# json_codec.cc needs, from engine and sim, only the Gaussians, the incremental model and the
-# keyboard layouts.
+# json_codec.cc needs, from engine and sim, only the Gaussians, the incremental model (and the
+# robust spread its scale from data uses) and the keyboard layouts.
 add_library(fuzz_codec STATIC
   ${PROJECT_SOURCE_DIR}/server/src/codec/json_codec.cc
   ${PROJECT_SOURCE_DIR}/engine/src/gaussian_mixture.cc
   ${PROJECT_SOURCE_DIR}/engine/src/incremental_gmm.cc
   ${PROJECT_SOURCE_DIR}/engine/src/special_functions.cc
+  ${PROJECT_SOURCE_DIR}/engine/src/statistics.cc
   ${PROJECT_SOURCE_DIR}/sim/src/keyboard.cc)
 target_include_directories(fuzz_codec PUBLIC ${PROJECT_SOURCE_DIR}/server/include ${PROJECT_SOURCE_DIR}/engine/include
                                              ${PROJECT_SOURCE_DIR}/sim/include)

@@ -20,6 +20,9 @@ namespace {
 using internal::Fail;
 
 constexpr double kMinScale = 1e-100, kMaxScale = 1e100;
+// Largest condition number of a restored covariance (learning keeps them far below: σ spans a few
+// decades at most).
+constexpr double kMaxCondition = 1e15;
 
 void ValidateOptions(const IncrementalGmmOptions& o) {
   const auto d = o.initial_scale.size();
@@ -84,8 +87,17 @@ IncrementalGmm IncrementalGmm::FromState(IncrementalGmmState state) {
     if (!(c.support > 0) || !std::isfinite(c.support)) Fail(which + " has non-positive support");
     if (c.created_at < 0 || c.created_at > state.num_samples) Fail(which + " has a bad creation time");
     if (c.updates_since_refactor < 0) Fail(which + " has a negative update count");
-    Eigen::LLT<Matrix> llt(g.covariance);
-    if (llt.info() != Eigen::Success) Fail(which + " covariance is not positive definite");
+    // LLT reads one triangle only: an asymmetric Σ passed it, then failed its first refactor
+    // (found by fuzz_model). Symmetric as Gaussian::FromCovariance asks, positive definite, and
+    // conditioned well enough that refactoring it (in double precision) cannot fail.
+    if (!g.covariance.isApprox(g.covariance.transpose(), 1e-9)) Fail(which + " covariance is not symmetric");
+    Eigen::SelfAdjointEigenSolver<Matrix> eig(0.5 * (g.covariance + g.covariance.transpose()), Eigen::EigenvaluesOnly);
+    if (eig.info() != Eigen::Success || !(eig.eigenvalues().minCoeff() > 0)) {
+      Fail(which + " covariance is not positive definite");
+    }
+    if (eig.eigenvalues().maxCoeff() > kMaxCondition * eig.eigenvalues().minCoeff()) {
+      Fail(which + " covariance is too ill-conditioned (condition number over 1e15)");
+    }
   }
   model.num_samples_ = state.num_samples;
   model.components_ = std::move(state.components);

@@ -201,6 +201,31 @@ TEST(IncrementalGmm, StateRoundTripContinuesBitForBit) {
   EXPECT_EQ(a.Fingerprint(), b.Fingerprint());
 }
 
+// A restored state must be one learning could reach: fuzz_model found an asymmetric covariance
+// whose lower triangle passed LLT, accepted, then aborting the first refactor after an update.
+TEST(IncrementalGmm, RestoredCovariancesAreSymmetricPositiveDefiniteAndWellConditioned) {
+  std::mt19937_64 rng(8);
+  IncrementalGmm a(Options(2, 1.0));
+  for (int i = 0; i < 50; ++i) a.Update(RandomVector(2, rng, 2.0));
+  const auto with = [&](const Matrix& covariance) {
+    IncrementalGmmState s = a.State();
+    s.components.front().gaussian.covariance = covariance;
+    return s;
+  };
+  Matrix asymmetric(2, 2), indefinite(2, 2), ill(2, 2);
+  asymmetric << 2.0, 9e16, 0.0, 4.0;
+  indefinite << 1.0, 2.0, 2.0, 1.0;
+  ill << 1.0, 0.0, 0.0, 1e-16;
+  EXPECT_THROW(IncrementalGmm::FromState(with(asymmetric)), std::invalid_argument);
+  EXPECT_THROW(IncrementalGmm::FromState(with(indefinite)), std::invalid_argument);
+  EXPECT_THROW(IncrementalGmm::FromState(with(ill)), std::invalid_argument);
+  // What learning itself stores is accepted, and keeps learning.
+  IncrementalGmm b = IncrementalGmm::FromState(a.State());
+  b.Update(RandomVector(2, rng, 2.0));
+  b.Refactor();
+  EXPECT_EQ(b.num_samples(), 51);
+}
+
 TEST(IncrementalGmm, SameSeedSameModel) {
   auto run = [] {
     std::mt19937_64 rng(77);

@@ -8,7 +8,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 start=$SECONDS
 bash scripts/install-deps.sh --serve
-echo "== building the server (release, about 4 minutes on 2 cores the first time)" >&2
+echo "== building the server (release: about 2 minutes on 2 cores the first time)" >&2
 # Without GoogleTest (a machine that only serves) the tests are not configured at all.
 if ! dpkg-query -W -f='${Status}' libgtest-dev 2>/dev/null | grep -q 'install ok installed'; then
   export NOTEREACH_BUILD_TESTS=OFF

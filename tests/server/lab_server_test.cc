@@ -125,10 +125,21 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
     // The chosen one is among them (where the touch landed is not: the reach is imperfect).
     EXPECT_TRUE(std::find(smp["candidates"].begin(), smp["candidates"].end(), smp["chosen"]) != smp["candidates"].end())
         << smp["chosen"];
+    EXPECT_EQ(smp["scored"], 60);
+    // The arm at this touch, base to fingertip: four points, the last the touch itself.
+    ASSERT_EQ(smp["links"].size(), 4u) << smp.dump();
+    EXPECT_NEAR(smp["links"][3][0].get<double>(), smp["x"].get<double>(), 1e-4);
+    EXPECT_NEAR(smp["links"][3][1].get<double>(), smp["y"].get<double>(), 1e-4);
+    // The wrist is a hand's length from the fingertip, as the stream's state says of the live arm.
+    const double hand = std::hypot(smp["links"][3][0].get<double>() - smp["links"][2][0].get<double>(),
+                                   smp["links"][3][1].get<double>() - smp["links"][2][1].get<double>());
+    EXPECT_GT(hand, 0.0);
+    EXPECT_LT(hand, 0.3);
   }
   // The job's first touch was where the arm already was: no decision aimed at it.
   const json first = Body(c.Request("GET", base + "/samples?cursor=0&limit=1", "", Auth(token, false)));
   EXPECT_FALSE(first["samples"][0].contains("candidates")) << first.dump();
+  EXPECT_FALSE(first["samples"][0].contains("links")) << first.dump();
   const json curves = Body(c.Request("GET", base + "/curves", "", Auth(token, false)));
   EXPECT_EQ(ComponentMismatch("Curves", curves), "");
   EXPECT_EQ(curves["points"].size(), 60u);

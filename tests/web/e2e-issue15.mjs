@@ -276,6 +276,12 @@ export async function replay(t) {
     const drawn = Number(await p.locator('#rp-kbd').getAttribute('data-candidates'));
     assert(drawn === stored, `candidates drawn ${drawn}, stored ${stored}`);
     assert(await p.locator('#rp-kbd circle.tip').count() === 1, 'the fingertip');
+    // The arm at that touch: the stored links (base to fingertip), drawn solid; dashed before.
+    const links = first[5]?.links?.length ?? 0;
+    const arm = p.locator('#rp-kbd polyline.arm-links');
+    assert(await arm.count() === 1, 'the arm is drawn');
+    assert(Number(await arm.getAttribute('data-links')) === (links || 2), `arm of ${links} stored links`);
+    assert((await arm.getAttribute('class')).includes('assumed') === (links === 0), 'solid when stored');
     const dots = await p.locator('#rp-dots circle').count();
     assert(dots === 6, `${dots} samples drawn at position 5`);
     await p.getByRole('button', { name: 'step forward' }).click();

@@ -229,7 +229,11 @@ function explore(s, body) {
     const k = keyAt(L, chosen[0], chosen[1]);
     broadcast(s.id, { type: 'event', index: s.samples.length, t_s: t, note: k?.note ?? null, duration_s: k?.duration_s ?? 0.5, phase: 'exploring', key: k ? L.keys.indexOf(k) : null });
     const round = (p) => [Math.round(p[0] * 1e4) / 1e4, Math.round(p[1] * 1e4) / 1e4];
-    const sample = { seq: s.samples.length + 1, x: chosen[0], y: chosen[1], heard: k?.note ?? null, t_s: t, candidates: positions.map(round), chosen: round(chosen) };
+    // As the server: the job's first sample has no decision (nor stored arm) that aimed at it.
+    const sample = i === 0
+      ? { seq: s.samples.length + 1, x: chosen[0], y: chosen[1], heard: k?.note ?? null, t_s: t, scored: 0 }
+      : { seq: s.samples.length + 1, x: chosen[0], y: chosen[1], heard: k?.note ?? null, t_s: t, scored: positions.length,
+          candidates: positions.map(round), chosen: round(chosen), links: armState(s, chosen, t).links.map(round) };
     s.samples.push(sample);
     broadcast(s.id, { type: 'sample', kind: 'instrument', ...sample });
     if ((i + 1) % 3 === 0 || i + 1 === total) {

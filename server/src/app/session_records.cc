@@ -118,15 +118,21 @@ json InstrumentRecordJson(const InstrumentRecord& r) {
     j["estimated"] = r.estimated;
     j["real_mean"] = r.real_mean;
     j["estimated_mean"] = r.estimated_mean;
+    // 0.1 mm: what a replay can show; the stored row stays ≈ 1 kB for 64 candidates.
+    const auto shown = [](const Eigen::Vector2d& p) {
+      return json::array({std::round(p.x() * 1e4) / 1e4, std::round(p.y() * 1e4) / 1e4});
+    };
     if (!r.candidates.empty()) {
-      // 0.1 mm: what a replay can show; the stored row stays ≈ 1 kB for 64 candidates.
-      const auto shown = [](const Eigen::Vector2d& p) {
-        return json::array({std::round(p.x() * 1e4) / 1e4, std::round(p.y() * 1e4) / 1e4});
-      };
       json c = json::array();
       for (const Eigen::Vector2d& p : r.candidates) c.push_back(shown(p));
       j["candidates"] = std::move(c);
       if (r.chosen) j["chosen"] = shown(*r.chosen);
+    }
+    if (!r.arm_links.empty()) {
+      json links = json::array();
+      for (const Eigen::Vector2d& p : r.arm_links) links.push_back(shown(p));
+      links.push_back(shown(r.x_K));
+      j["links"] = std::move(links);
     }
   } else {
     j["source"] = "practice";

@@ -62,8 +62,9 @@ struct InstrumentRecord {
   Eigen::VectorXd sound;
   std::optional<int> key;  ///< Oracle: the key under x.
   double t_s = 0;          ///< Clock time it was learnt.
-  /// Exploration: what sounded (oracle; empty note: silence), the candidates scored, the real and
-  /// estimated precision per goal after it and their means.
+  /// Exploration: what sounded (oracle; empty note: silence), how many candidates the decision
+  /// that aimed at it scored (0 for a job's first touch), the real and estimated precision per goal
+  /// after it and their means.
   bool explored = true;
   sim::Sound heard;
   int scored = 0;
@@ -73,6 +74,9 @@ struct InstrumentRecord {
   /// kept for replay) and the chosen one; stored to 0.1 mm, never read back into a model.
   std::vector<Eigen::Vector2d> candidates;
   std::optional<Eigen::Vector2d> chosen;
+  /// Exploration: the arm at this touch as the robot believed it (shoulder, elbow, wrist; the
+  /// touch is the fingertip), kept for replay like `links` of the stream's state; 0.1 mm.
+  std::vector<Eigen::Vector2d> arm_links;
   /// Practice ("source": "practice"): the forecast this note resolved, if any.
   std::optional<lab::SuccessForecast> forecast;
 };

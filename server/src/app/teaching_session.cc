@@ -431,6 +431,8 @@ void TeachingSession::RunExplore(const ExploreRequest& r) {
   // sample's touch (perception hears a note as the next begins). Each sample is stored with the
   // decision that aimed at it; the job's first touch is where the arm already was (none).
   std::optional<engine::Selection> aimed;
+  // Likewise the arm: when a sample's callback runs the arm is already at the next sample's touch.
+  std::vector<Eigen::Vector2d> arm_at_next;
   run_->Explore(r.samples, settings, r.stop_on_plateau, [&](const lab::ExploredSample& s) {
     ++done;
     const lab::ExplorationStep& step = s.step;
@@ -441,16 +443,18 @@ void TeachingSession::RunExplore(const ExploreRequest& r) {
     record.key = key;
     record.t_s = world.now_s();
     record.heard = step.truth;
-    record.scored = step.selection.candidates_scored;
     record.real = s.real;
     record.estimated = s.estimated;
     record.real_mean = s.real_mean;
     record.estimated_mean = s.estimated_mean;
     if (aimed) {
+      record.scored = aimed->candidates_scored;
       for (const auto& c : aimed->candidates) record.candidates.emplace_back(c[0], c[1]);
       if (aimed->position.size() == 2) record.chosen = Eigen::Vector2d(aimed->position);
     }
     aimed = step.selection;
+    record.arm_links = std::move(arm_at_next);
+    arm_at_next = lab::BelievedArmPose(world).links_K;
     const json payload = records::InstrumentRecordJson(record);
     const std::int64_t seq = StoreInstrumentSample(payload);
     std::optional<int> plateau_at;

@@ -5,7 +5,8 @@ import { nextKeyIndex } from '../../../web/src/lib/keynav.js';
 import { formatCompareHash, parseCompareHash, replayLink, hashParams } from '../../../web/src/lib/url.js';
 
 const samples = [
-  { seq: 2, x: 0.1, y: 0.02, heard: 'C', candidates: [[0.1, 0.02], [0.2, 0.05]], chosen: [0.1, 0.02] },
+  { seq: 2, x: 0.1, y: 0.02, heard: 'C', candidates: [[0.1, 0.02], [0.2, 0.05]], chosen: [0.1, 0.02],
+    links: [[0.14, -0.1], [0.1, -0.02], [0.1, 0.0], [0.1, 0.02]] },
   { seq: 1, x: 0.05, y: 0.01, heard: null },
 ];
 const trials = [
@@ -30,10 +31,13 @@ test('frameAt: samples, curves and candidates up to k', () => {
   assert.equal(f0.samples.length, 1);
   assert.deepEqual(f0.points.map((p) => p.sample), [1]);
   assert.equal(f0.candidates, null);
+  assert.equal(f0.links, null);
   assert.deepEqual(f0.fingertip, [0.05, 0.01]);
   const f1 = frameAt(t, 1, curves);
   assert.equal(f1.candidates.length, 2);
   assert.deepEqual(f1.chosen, [0.1, 0.02]);
+  assert.equal(f1.links.length, 4);
+  assert.deepEqual(f1.links.at(-1), [f1.fingertip[0], f1.fingertip[1]]);
   assert.equal(f1.points.length, 2);
   const f2 = frameAt(t, 2, curves);
   assert.equal(f2.entry.kind, 'trial');

@@ -6,7 +6,7 @@ import { api, fetchAll, ApiError } from './api.js';
 import { CurvesChart } from './charts.js';
 import { playPlayed, curvesSummary } from './teach-views.js';
 import { buildTimeline, frameAt, clampPosition, repetitionSpan, describeEntry } from '../lib/replay.js';
-import { makeTransform, keyLabel, keyAt } from '../lib/layout.js';
+import { makeTransform, keyLabel, keyAt, armPolyline } from '../lib/layout.js';
 import { hashParams } from '../lib/url.js';
 import { percent } from '../lib/stats.js';
 
@@ -82,6 +82,13 @@ function show(k) {
   if (f.target) {
     const [x, y] = t.toScreen(f.target);
     over.append(el('circle', { cx: x, cy: y, r: 10, class: 'trial-target' }));
+  }
+  // The arm at this touch (its stored links; before they were stored, a dashed line from the
+  // assumed base, as the teaching page draws it).
+  const poly = armPolyline(info.layout, f.fingertip ? { links: f.links, fingertip: f.fingertip } : null);
+  if (poly) {
+    const pts = poly.map((p) => t.toScreen(p).map((v) => v.toFixed(1)).join(',')).join(' ');
+    over.append(el('polyline', { points: pts, class: f.links ? 'arm-links' : 'arm-links assumed', 'data-links': String(poly.length) }));
   }
   if (f.fingertip) {
     const [x, y] = t.toScreen(f.fingertip);

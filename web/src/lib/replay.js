@@ -18,7 +18,8 @@ export function clampPosition(k, timeline) {
  * What the replay shows at position k: the samples up to k (those are the scatter), the number of
  * samples, the curve's points up to that number, the entry at k, its candidates and chosen point
  * (stored with samples since issue 15; null before), the fingertip (the sample's point or the
- * trial's reached point) and, for a trial, its target and the trials done so far.
+ * trial's reached point), the arm's links at that touch as the robot believed it (stored with
+ * samples since issue 15; null otherwise) and, for a trial, its target and the trials done so far.
  */
 export function frameAt(timeline, k, curves) {
   if (!timeline.length) return null;
@@ -42,6 +43,7 @@ export function frameAt(timeline, k, curves) {
     candidates: sample && Array.isArray(r.candidates) ? r.candidates : null,
     chosen: sample && Array.isArray(r.chosen) ? r.chosen : null,
     fingertip,
+    links: sample && Array.isArray(r.links) && r.links.length >= 2 ? r.links : null,
     target: !sample && Array.isArray(r.target) ? r.target : null,
   };
 }

@@ -99,10 +99,22 @@ void TeachingSession::Restore() {
 }
 
 void TeachingSession::ResyncIfNeeded() {
-  // job_mutex_ held, no job running.
+  // A job's worker, job_mutex_ held, before the job's body: reading every stored sample back is
+  // domain work, never an I/O thread's.
   if (!resync_) return;
+  std::string phase;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    phase = phase_;  // the starting job's: restoring must not show the stored one meanwhile
+  }
   run_->ResetModels();
   RestoreLocked();  // throws StoreError if the store cannot be read either; resync_ stays set
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    phase_ = phase;
+    interrupted_ = false;
+    interrupted_job_ = nullptr;
+  }
   resync_ = false;
 }
 
@@ -150,7 +162,6 @@ void TeachingSession::StartDemonstration(const std::vector<sim::Sound>& notes) {
     throw std::invalid_argument("the demonstration lasts " + FormatNumber(total) + " s; at most " +
                                 FormatNumber(limits_.max_demonstration_s) + " s");
   }
-  ResyncIfNeeded();
   Launch("demonstrate", static_cast<int>(notes.size()), {{"sequence", sim::FormatSequence(notes)}},
          [this, notes] { RunDemonstrate(notes); });
 }
@@ -200,13 +211,17 @@ void TeachingSession::Launch(std::string kind, int total, json request, std::fun
     last_job_.reset();
     phase_ = phase;
   }
-  const json record = records::JobRecord(kind, total, request, instrument_seq_, body_seq_, trial_seq_);
-  worker_ = std::thread([this, kind, phase, record, body = std::move(body)] {
+  worker_ = std::thread([this, kind, phase, total, request = std::move(request), body = std::move(body)] {
     LowerThisThreadPriority();
     std::string error;
+    json record;  // records::JobRecord, once the counts it starts from are the store's
     {
       std::lock_guard<std::mutex> job(job_mutex_);
       try {
+        // After a failed write the live models may hold a sample that was never committed: they
+        // are rebuilt from the store first (throws StoreError if it cannot be read either).
+        ResyncIfNeeded();
+        record = records::JobRecord(kind, total, request, instrument_seq_, body_seq_, trial_seq_);
         // Stored by the worker, not the I/O thread that accepted the job: a commit waits for the
         // store's writer (other sessions' samples) and an fsync. A job that fails to store its
         // phase fails as any other storage error does (the stream and last_job say so).
@@ -307,7 +322,6 @@ void TeachingSession::Progress(int done, int total, bool finished) {
 void TeachingSession::StartExplore(const ExploreRequest& r) {
   std::unique_lock<std::mutex> job(job_mutex_, std::try_to_lock);
   if (!job.owns_lock() || running_) throw Conflict("a job is running: POST stop first");
-  ResyncIfNeeded();
   if (!run_->demonstrated()) throw Conflict("no demonstration yet: POST a demonstration before exploring");
   if (r.samples < 1 || r.samples > limits_.max_samples_per_job) {
     throw std::invalid_argument("samples must lie in [1, " + std::to_string(limits_.max_samples_per_job) + "]");
@@ -324,7 +338,6 @@ void TeachingSession::StartExplore(const ExploreRequest& r) {
 void TeachingSession::StartBody(int reaches) {
   std::unique_lock<std::mutex> job(job_mutex_, std::try_to_lock);
   if (!job.owns_lock() || running_) throw Conflict("a job is running: POST stop first");
-  ResyncIfNeeded();
   if (reaches < 1 || reaches > limits_.max_reaches_per_job) {
     throw std::invalid_argument("reaches must lie in [1, " + std::to_string(limits_.max_reaches_per_job) + "]");
   }
@@ -334,7 +347,6 @@ void TeachingSession::StartBody(int reaches) {
 void TeachingSession::StartImitate(int repetitions, bool use_body_model) {
   std::unique_lock<std::mutex> job(job_mutex_, std::try_to_lock);
   if (!job.owns_lock() || running_) throw Conflict("a job is running: POST stop first");
-  ResyncIfNeeded();
   if (!run_->demonstrated()) throw Conflict("no demonstration yet: nothing to imitate");
   if (run_->instrument().model().empty()) throw Conflict("the robot has not explored yet: POST explore first");
   if (repetitions < 1 || repetitions > limits_.max_repetitions_per_job) {

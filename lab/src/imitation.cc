@@ -55,6 +55,33 @@ ReachPlanner::ReachPlanner(const InstrumentLearner& instrument, const engine::Bo
     c.trace2 = (c.cov_s.array() * c.cov_s.array()).sum();
     components_.push_back(std::move(c));
   }
+  variant_of_.assign(components_.size(), -1);
+  if (!options_.sound_variants) return;
+  const auto& goals = instrument.goals();
+  // The goal each component's sound is within ε of (the nearest), −1 for none.
+  std::vector<int> sounds_like(components_.size(), -1);
+  for (std::size_t k = 0; k < components_.size(); ++k) {
+    const std::optional<int> g = instrument.IdentifyGoal(components_[k].mean_s);
+    if (g) sounds_like[k] = *g;
+  }
+  for (std::size_t j = 0; j < components_.size(); ++j) {
+    if (sounds_like[j] >= 0) continue;
+    double best = 1;  // squared distance of the X-means in pooled standard deviations
+    for (std::size_t k = 0; k < components_.size(); ++k) {
+      const int g = sounds_like[k];
+      if (g < 0) continue;
+      const double ioi = IoiSeconds(goals[static_cast<std::size_t>(g)]);
+      if (std::abs(IoiSeconds(components_[j].mean_s) - ioi) > kVariantIoiTolerance * ioi) continue;
+      const Eigen::Matrix2d pooled =
+          0.5 * (mixture.components[j].covariance.topLeftCorner<2, 2>() + mixture.components[k].covariance.topLeftCorner<2, 2>());
+      const Eigen::Vector2d d = components_[j].mean_x - components_[k].mean_x;
+      const double d2 = d.dot(pooled.ldlt().solve(d));
+      if (d2 < best) {
+        best = d2;
+        variant_of_[j] = g;
+      }
+    }
+  }
 }
 
 double ReachPlanner::GoalProbability(const Eigen::Vector2d& x, int goal) const {
@@ -74,6 +101,10 @@ double ReachPlanner::GoalProbability(const Eigen::Vector2d& x, int goal) const {
     const Component& c = components_[k];
     const Eigen::VectorXd delta = c.mean_s + c.slope * (x - c.mean_x) - g;
     const double eps2 = instrument_.epsilon() * instrument_.epsilon();
+    if (variant_of_[k] == goal) {
+      right += w;
+      continue;
+    }
     if (!options_.sound_spread) {
       if (delta.squaredNorm() < eps2) right += w;
       continue;
@@ -87,8 +118,48 @@ double ReachPlanner::GoalProbability(const Eigen::Vector2d& x, int goal) const {
 }
 
 bool ReachPlanner::SoundsLike(const Eigen::Vector2d& x, int goal) {
-  return engine::SoundError(predictor_.PredictSound(x), instrument_.goals()[static_cast<std::size_t>(goal)]) <
-         instrument_.epsilon();
+  if (!options_.sound_variants) {
+    return engine::SoundError(predictor_.PredictSound(x), instrument_.goals()[static_cast<std::size_t>(goal)]) <
+           instrument_.epsilon();
+  }
+  return GoalAt(x) == goal;
+}
+
+std::optional<int> ReachPlanner::GoalAt(const Eigen::Vector2d& x) {
+  if (const std::optional<int> g = instrument_.IdentifyGoal(predictor_.PredictSound(x)); g || !options_.sound_variants) {
+    return g;
+  }
+  // The most responsible component at x (Bayes, as ŝ's): a variant of a goal or nothing.
+  std::size_t best = 0;
+  double top = -std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < components_.size(); ++k) {
+    const Eigen::Vector2d d = x - components_[k].mean_x;
+    const double log_w = components_[k].log_weight - 0.5 * d.dot(components_[k].precision_x * d);
+    if (log_w > top) {
+      top = log_w;
+      best = k;
+    }
+  }
+  if (components_.empty() || variant_of_[best] < 0) return std::nullopt;
+  return variant_of_[best];
+}
+
+std::optional<int> ReachPlanner::HearAs(const Eigen::Vector2d& x, const Eigen::VectorXd& s) const {
+  if (const std::optional<int> g = instrument_.IdentifyGoal(s); g || !options_.sound_variants) return g;
+  std::optional<int> out;
+  double nearest = instrument_.epsilon();
+  for (std::size_t k = 0; k < components_.size(); ++k) {
+    if (variant_of_[k] < 0) continue;
+    const Component& c = components_[k];
+    const Eigen::Vector2d d = x - c.mean_x;
+    if (d.dot(c.precision_x * d) >= 9) continue;
+    const double err = engine::SoundError(s, c.mean_s + c.slope * d);
+    if (err < nearest) {
+      nearest = err;
+      out = variant_of_[k];
+    }
+  }
+  return out;
 }
 
 std::vector<Eigen::Vector2d> ReachPlanner::Candidates(int goal, int n, std::mt19937_64& rng) {
@@ -220,7 +291,7 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const st
     // Where am I? ŝ at the hand, the nearest goal within ε (§IV-C), else back to the first goal.
     const std::optional<Eigen::VectorXd> s_hat = instrument.PredictSound(beat.touch_K);
     Decision d;
-    d.here = instrument.IdentifyGoal(*s_hat);
+    d.here = planner.GoalAt(beat.touch_K);
     d.next = d.here ? (*d.here + 1) % n : 0;
     // The note's predicted length: the identified goal's IOI, else ŝ's.
     const double duration = IoiSeconds(d.here ? goals[static_cast<std::size_t>(*d.here)] : *s_hat);
@@ -351,21 +422,26 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
   std::optional<Reach> last;  // the last reach, whose touch at the next onset is still to come
   std::map<int, SuccessForecast> forecast;  // event index → the forecast for the reach into it
   std::map<int, std::optional<int>> heard_as;  // event index → the goal its note was heard as
+  std::map<int, sim::Sound> played;  // oracle (diagnosis only): event index → the sound it truly made
   std::mt19937_64 forecast_rng(0x5eedf0ca57ull);  // its own stream: forecasting changes no reach
   int learnt = 0;
   const auto on_beat = [&](const Beat& beat) {
     if (learn != nullptr) {
       touched[beat.event.index] = beat.touch_K;
+      played[beat.event.index] = beat.event.silent() ? sim::Sound{"", 0} : beat.event.sound;
       for (const HeardEvent& h : beat.heard) {
         PracticeHeard heard;
         heard.event = h.index;
-        heard_as[h.index] = instrument.IdentifyGoal(h.sound);
+        const auto at = touched.find(h.index);
+        heard_as[h.index] = at != touched.end() ? current().HearAs(at->second, h.sound) : instrument.IdentifyGoal(h.sound);
         heard_as.erase(heard_as.begin(), heard_as.lower_bound(h.index - 1));
         if (const auto f = forecast.find(h.index); f != forecast.end()) {
           const int n = static_cast<int>(instrument.goals().size());
           f->second.heard_goal = heard_as[h.index] == f->second.goal;
           const auto before = heard_as.find(h.index - 1);
           f->second.from_previous_goal = before != heard_as.end() && before->second == (f->second.goal + n - 1) % n;
+          if (const auto truth = played.find(h.index); truth != played.end()) f->second.played_oracle = truth->second;
+          played.erase(played.begin(), played.lower_bound(h.index - 1));
           forecasts->push_back(f->second);
           heard.forecast = f->second;
           forecast.erase(f);

@@ -50,32 +50,37 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
   const auto chosen = [data](const SuccessForecast& f) {
     switch (data) {
       case RecalibrationData::kAll: return true;
-      case RecalibrationData::kRehearsals: return f.rehearsal;
+      case RecalibrationData::kRehearsals:
+      case RecalibrationData::kRehearsalsByStart: return f.rehearsal;
       case RecalibrationData::kRehearsalsFromPrevious: return f.rehearsal && f.from_previous_goal;
     }
     return true;
   };
+  const bool by_start = data == RecalibrationData::kRehearsalsByStart;
   std::vector<int> count(static_cast<std::size_t>(goals), 0);
   for (const SuccessForecast& f : forecasts) count[static_cast<std::size_t>(f.goal)] += chosen(f);
   for (int g = 0; g < goals; ++g) {
     const bool only_chosen = count[static_cast<std::size_t>(g)] >= kMinRehearsalForecasts;
-    // Minimise −Σ log-likelihood + ½a² + ½(b − 1)²: convex, Newton from the identity.
-    Eigen::Vector2d theta(0.0, 1.0);
+    // Minimise −Σ log-likelihood + ½a² + ½(b − 1)² + ½c²: convex, Newton from the identity. Without
+    // the start covariate its input is 0, so c stays 0.
+    Eigen::Vector3d theta(0.0, 1.0, 0.0);
+    const Eigen::Vector3d prior_mean(0.0, 1.0, 0.0);
     for (int iteration = 0; iteration < 50; ++iteration) {
-      Eigen::Vector2d gradient(theta[0], theta[1] - 1);
-      Eigen::Matrix2d hessian = Eigen::Matrix2d::Identity();
+      Eigen::Vector3d gradient = theta - prior_mean;
+      Eigen::Matrix3d hessian = Eigen::Matrix3d::Identity();
       for (const SuccessForecast& f : forecasts) {
         if (f.goal != g || (only_chosen && !chosen(f))) continue;
-        const Eigen::Vector2d x(1.0, Logit(f.estimated));
+        const Eigen::Vector3d x(1.0, Logit(f.estimated), by_start && f.from_previous_goal ? 1.0 : 0.0);
         const double q = 1 / (1 + std::exp(-theta.dot(x)));
         gradient += (q - (f.heard_goal ? 1.0 : 0.0)) * x;
         hessian += q * (1 - q) * x * x.transpose();
       }
-      const Eigen::Vector2d step = hessian.ldlt().solve(gradient);
+      const Eigen::Vector3d step = hessian.ldlt().solve(gradient);
       theta -= step;
       if (step.norm() < 1e-10) break;
     }
-    out.maps_[static_cast<std::size_t>(g)] = {theta[0], theta[1]};
+    // The map of a reach that starts on the previous goal, as a pair's attempt does.
+    out.maps_[static_cast<std::size_t>(g)] = {theta[0] + (by_start ? theta[2] : 0.0), theta[1]};
   }
   return out;
 }

@@ -49,9 +49,10 @@ template <typename E, std::size_t N>
 using NameTable = std::array<std::pair<E, const char*>, N>;
 constexpr NameTable<lab::TimeFilter, 3> kTimeFilters{
     {{lab::TimeFilter::kOff, "off"}, {lab::TimeFilter::kProduct, "product"}, {lab::TimeFilter::kRest, "rest"}}};
-constexpr NameTable<lab::RecalibrationData, 3> kRecalibrationData{{{lab::RecalibrationData::kAll, "all"},
+constexpr NameTable<lab::RecalibrationData, 4> kRecalibrationData{{{lab::RecalibrationData::kAll, "all"},
                                                                   {lab::RecalibrationData::kRehearsals, "rehearsals"},
-                                                                  {lab::RecalibrationData::kRehearsalsFromPrevious, "from-previous"}}};
+                                                                  {lab::RecalibrationData::kRehearsalsFromPrevious, "from-previous"},
+                                                                  {lab::RecalibrationData::kRehearsalsByStart, "by-start"}}};
 
 template <typename E, std::size_t N>
 std::string NameOf(const NameTable<E, N>& table, E value) {
@@ -77,7 +78,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "recalibrate", "rehearsal",
-                "time-filter", "think", "recalibrate-on"});
+                "time-filter", "think", "recalibrate-on", "variants"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
@@ -97,6 +98,9 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
       kRecalibrationData, o.get("recalibrate-on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)), "recalibrate-on");
   // The share of practice reaches planned as imitation plans them.
   e.imitation.rehearsal_share = o.number("rehearsal", e.imitation.rehearsal_share);
+  const std::string variants = o.get("variants", "on");
+  if (variants != "on" && variants != "off") throw UsageError("--variants must be on or off");
+  e.imitation.sound_variants = variants == "on";
   if (!(e.imitation.rehearsal_share >= 0 && e.imitation.rehearsal_share <= 1)) {
     throw UsageError("--rehearsal must lie in [0, 1]");
   }
@@ -160,12 +164,16 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   io.Write((out / "attempts.csv").string(), csv.str());
   // What the recalibration learnt from: practice's forecasts and what the robot heard.
   std::ostringstream practice_csv;
-  practice_csv << "run,goal,estimated,heard_goal,rehearsal,from_previous_goal\n";
+  // oracle_played_goal: the key truly made the goal's sound (oracle, for diagnosis: the robot's own
+  // verdict is heard_goal).
+  const std::vector<sim::Sound> truth = sim::ParseSequence(e.common.goals);
+  practice_csv << "run,goal,estimated,heard_goal,rehearsal,from_previous_goal,oracle_played_goal\n";
   std::vector<Forecast> practice;
   for (const lab::ImitationRun& r : runs) {
     for (const lab::SuccessForecast& f : r.practice_forecasts) {
       practice_csv << r.run << "," << f.goal + 1 << "," << Fmt(f.estimated, 4) << "," << f.heard_goal << ","
-                   << f.rehearsal << "," << f.from_previous_goal << "\n";
+                   << f.rehearsal << "," << f.from_previous_goal << ","
+                   << (f.played_oracle == truth[static_cast<std::size_t>(f.goal)]) << "\n";
       practice.push_back({f.estimated, f.heard_goal});
     }
   }
@@ -179,6 +187,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
                        {"residual_prior_count", e.body.deadline_residual_prior_count},
                        {"practice_learns_instrument", e.practice_learns_instrument},
                        {"recalibrate", e.recalibrate},
+                       {"sound_variants", e.imitation.sound_variants},
                        {"recalibrate_on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)},
                        {"rehearsal_share", e.imitation.rehearsal_share},
                        {"time_filter", NameOf(kTimeFilters, e.imitation.time_filter)},

@@ -223,6 +223,137 @@ TEST(SuccessRecalibration, RehearsalsAloneTeachTheImitationRegime) {
   EXPECT_DOUBLE_EQ(all.Apply(1, 0.5), rehearsals.Apply(1, 0.5));
 }
 
+// Where a rehearsal started is a covariate: rehearsals that started on the previous goal succeed
+// 90 % at a forecast of 0.5, those that started elsewhere 50 %. With every forecast at 0.5
+// (logit 0) the MAP has a closed form in the limit of many forecasts: a → logit 0.5 = 0 for the
+// others, a + c → logit 0.9; Apply is the map of a pair's attempt (f = 1). Pooling them gives
+// their mixed rate.
+TEST(SuccessRecalibration, TheStartCovariateSeparatesRehearsalsFromThePreviousGoal) {
+  std::vector<SuccessForecast> f;
+  for (int i = 0; i < 2000; ++i) {
+    SuccessForecast x{0, 0.5, false, true};
+    x.from_previous_goal = i % 2 == 0;
+    x.heard_goal = x.from_previous_goal ? (i / 2) % 10 != 0 : (i / 2) % 2 == 0;
+    f.push_back(x);
+  }
+  const SuccessRecalibration by_start = SuccessRecalibration::Fit(f, 1, RecalibrationData::kRehearsalsByStart);
+  const SuccessRecalibration pooled = SuccessRecalibration::Fit(f, 1, RecalibrationData::kRehearsals);
+  EXPECT_NEAR(by_start.Apply(0, 0.5), 0.9, 0.005);
+  EXPECT_NEAR(pooled.Apply(0, 0.5), 0.7, 0.005);
+  // The slope is not identified by forecasts at logit 0: it stays at its prior mean.
+  EXPECT_NEAR(by_start.Map(0).second, 1.0, 1e-9);
+}
+
+// Few forecasts of both kinds: the fit is the minimum of the penalised likelihood with the start
+// covariate (a ~ N(0, 1), b ~ N(1, 1), c ~ N(0, 1)), checked against perturbations of it.
+TEST(SuccessRecalibration, TheStartCovariateFitIsTheMinimumOfThePenalisedLikelihood) {
+  std::mt19937_64 rng(8);
+  std::vector<SuccessForecast> f = Forecasts(0, 0.7, 0.8, 30, rng);
+  for (std::size_t i = 0; i < f.size(); ++i) {
+    f[i].rehearsal = true;
+    f[i].from_previous_goal = i % 3 != 0;
+  }
+  const SuccessRecalibration r = SuccessRecalibration::Fit(f, 1, RecalibrationData::kRehearsalsByStart);
+  // Recover (a, b, c) from the map of f = 1 (a + c, b) and of f = 0: Apply at two forecasts.
+  const auto [ac, b] = r.Map(0);
+  const auto objective = [&](double a, double slope, double c) {
+    double v = 0.5 * a * a + 0.5 * (slope - 1) * (slope - 1) + 0.5 * c * c;
+    for (const SuccessForecast& x : f) {
+      const double q = Sigmoid(a + slope * std::log(x.estimated / (1 - x.estimated)) + (x.from_previous_goal ? c : 0.0));
+      v -= x.heard_goal ? std::log(q) : std::log(1 - q);
+    }
+    return v;
+  };
+  // Minimise over c along the line a = ac − c (the fit's own a + c), then check no step of any
+  // parameter lowers the objective.
+  double best_c = 0, best = std::numeric_limits<double>::infinity();
+  for (double c = -3; c <= 3; c += 0.0005) {
+    const double v = objective(ac - c, b, c);
+    if (v < best) std::tie(best, best_c) = std::pair{v, c};
+  }
+  const double a = ac - best_c;
+  for (const double h : {1e-3, -1e-3}) {
+    EXPECT_GE(objective(a + h, b, best_c), best - 1e-9);
+    EXPECT_GE(objective(a, b + h, best_c), best - 1e-9);
+    EXPECT_GE(objective(a, b, best_c + h), best - 1e-9);
+  }
+}
+
+// A key perception hears two ways: at (5, 2) cm the robot heard the demonstration's sound (goal
+// 1) a third of the time and a variant with the same duration otherwise; at (11, 2) cm goal 2;
+// at (8, 2) cm a neighbouring key with goal 1's duration and another sound. Sounds are
+// [feature 1, feature 2, 3 · IOI].
+InstrumentLearner TwoVariantInstrument() {
+  std::vector<Eigen::VectorXd> goals = {Eigen::Vector3d(0.0, 0.0, 1.5), Eigen::Vector3d(2.0, 0.0, 1.5)};
+  InstrumentOptions o;
+  o.scale_bof = 0.2;
+  InstrumentLearner learner(goals, sim::Unimodal(), o);
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const Eigen::Vector3d variant(0.0, 2.0, 1.5), neighbour(-2.0, -2.0, 1.5);
+  for (int i = 0; i < 160; ++i) {
+    Eigen::Vector2d centre;
+    Eigen::Vector3d sound;
+    switch (i % 4) {
+      case 0:
+      case 1: centre = {0.05, 0.02}; sound = (i / 4) % 3 == 0 ? Eigen::Vector3d(goals[0]) : variant; break;
+      case 2: centre = {0.11, 0.02}; sound = goals[1]; break;
+      default: centre = {0.08, 0.02}; sound = neighbour; break;
+    }
+    learner.AddSample(centre + 0.004 * Eigen::Vector2d(n(rng), n(rng)), sound + Eigen::Vector3d(0.02 * n(rng), 0.02 * n(rng), 0));
+  }
+  return learner;
+}
+
+TEST(ReachPlanner, VariantsAtAGoalsPlaceCountAsTheGoal) {
+  const InstrumentLearner instrument = TwoVariantInstrument();
+  const engine::BodyModel body;
+  ImitationOptions with, without;
+  without.sound_variants = false;
+  ReachPlanner a(instrument, body, 0.4, with), b(instrument, body, 0.4, without);
+  const Eigen::Vector2d key(0.05, 0.02), other(0.11, 0.02), next_key(0.08, 0.02);
+  const Eigen::Vector3d variant(0.0, 2.0, 1.5), neighbour(-2.0, -2.0, 1.5);
+  // Without variants the robot mostly hears the key as no goal.
+  EXPECT_LT(b.GoalProbability(key, 0), 0.5);
+  EXPECT_FALSE(b.HearAs(key, variant).has_value());
+  EXPECT_FALSE(b.GoalAt(key).has_value());
+  // With them, the key is goal 1's, the variant heard there is goal 1, and nothing else moved.
+  EXPECT_GT(a.GoalProbability(key, 0), 0.95);
+  EXPECT_EQ(a.HearAs(key, variant), std::optional<int>(0));
+  EXPECT_EQ(a.GoalAt(key), std::optional<int>(0));
+  EXPECT_FALSE(a.HearAs(other, variant).has_value());  // not at goal 1's place
+  EXPECT_FALSE(a.HearAs(next_key, neighbour).has_value());  // the neighbouring key is no variant
+  EXPECT_LT(a.GoalProbability(next_key, 0), 0.05);
+  EXPECT_EQ(a.HearAs(other, Eigen::Vector3d(2.0, 0.0, 1.5)), std::optional<int>(1));
+  EXPECT_GT(a.GoalProbability(other, 1), 0.95);
+  int variants = 0;
+  for (const int g : a.variant_of()) variants += g == 0;
+  EXPECT_GE(variants, 1);
+  for (const int g : b.variant_of()) EXPECT_EQ(g, -1);
+}
+
+// A component at a goal's place whose duration differs is not a variant of it (the keys of one
+// note and other lengths are other goals' keys or none).
+TEST(ReachPlanner, AVariantHasTheGoalsDuration) {
+  std::vector<Eigen::VectorXd> goals = {Eigen::Vector3d(0.0, 0.0, 1.5), Eigen::Vector3d(2.0, 0.0, 1.5)};
+  InstrumentOptions o;
+  o.scale_bof = 0.2;
+  InstrumentLearner learner(goals, sim::Unimodal(), o);
+  std::mt19937_64 rng(4);
+  std::normal_distribution<double> n(0.0, 1.0);
+  const Eigen::Vector3d longer(0.0, 2.0, 3.0);  // 1 s instead of 0.5 s
+  for (int i = 0; i < 120; ++i) {
+    const bool at_goal = i % 3 != 2;
+    const Eigen::Vector2d centre = at_goal ? Eigen::Vector2d(0.05, 0.02) : Eigen::Vector2d(0.11, 0.02);
+    const Eigen::Vector3d sound = at_goal ? (i % 3 == 0 ? Eigen::Vector3d(goals[0]) : longer) : Eigen::Vector3d(goals[1]);
+    learner.AddSample(centre + 0.004 * Eigen::Vector2d(n(rng), n(rng)), sound + Eigen::Vector3d(0.02 * n(rng), 0.02 * n(rng), 0));
+  }
+  const engine::BodyModel body;
+  ReachPlanner planner(learner, body, 0.4, ImitationOptions{});
+  for (const int g : planner.variant_of()) EXPECT_EQ(g, -1);
+  EXPECT_FALSE(planner.HearAs({0.05, 0.02}, longer).has_value());
+}
+
 TEST(SuccessRecalibration, RejectsBadForecasts) {
   EXPECT_THROW(SuccessRecalibration::Fit({{3, 0.5, true}}, 3), std::invalid_argument);
   EXPECT_THROW(SuccessRecalibration::Fit({{-1, 0.5, true}}, 3), std::invalid_argument);

@@ -79,6 +79,15 @@ struct ImitationOptions {
   /// default: it did not change the failures it was meant for (a goal region the instrument model
   /// has wrong yet well supported) in the one world where it was tried.
   bool sound_spread = false;
+  /// A goal's sounds include the variants heard at its place (beyond the paper): perception hears
+  /// some keys as one of two word sets from pluck to pluck, and when the demonstration was the
+  /// rare one, the robot playing the right key mostly hears the other, and believed it had failed.
+  /// A component is a variant of goal g when its sound has g's duration (IOI within
+  /// kVariantIoiTolerance) and its X-mean lies within one pooled standard deviation of a
+  /// component that sounds like g (the same place; a neighbouring key's is several away) and it
+  /// sounds like no other goal. Where the robot is, what it plans for and what it hears as the goal
+  /// (ReachPlanner::GoalAt, GoalProbability, HearAs) count such variants as g.
+  bool sound_variants = true;
   /// Practice: the share of reaches planned exactly as imitation plans them (with the body model
   /// learnt so far), once it has `rehearse_after` reaches; the others aim at a perturbed position
   /// of X(next goal). Rehearsal teaches the models in imitation's own regime: where its
@@ -87,8 +96,9 @@ struct ImitationOptions {
   int rehearse_after = 50;
   /// What the recalibration learns from: by default the forecasts of rehearsals only (reaches
   /// planned as imitation plans them, the regime whose success it forecasts), for a goal with at
-  /// least kMinRehearsalForecasts of them; else from every practice forecast.
-  RecalibrationData recalibrate_on = RecalibrationData::kRehearsals;
+  /// least kMinRehearsalForecasts of them (else from every practice forecast), with where each
+  /// started as a covariate (kRehearsalsByStart).
+  RecalibrationData recalibrate_on = RecalibrationData::kRehearsalsByStart;
 };
 
 /// Measured thinking: charges the wall time since `wall_start` to the world's clock and returns it
@@ -115,8 +125,18 @@ class ReachPlanner {
   /// Throws std::invalid_argument if the instrument model is empty.
   ReachPlanner(const InstrumentLearner& instrument, const engine::BodyModel& body, double min_movement_time_s,
                ImitationOptions options);
-  /// Whether the instrument model predicts goal `goal` at x: err(ŝ(x), g) < ε.
+  /// Whether the instrument model predicts goal `goal` at x: err(ŝ(x), g) < ε (or, with
+  /// sound_variants, GoalAt(x) is `goal`).
   bool SoundsLike(const Eigen::Vector2d& x, int goal);
+  /// The goal the robot believes a touch at x plays: IdentifyGoal(ŝ(x)); with sound_variants,
+  /// else the goal of which the most responsible component at x is a variant. nullopt: none.
+  std::optional<int> GoalAt(const Eigen::Vector2d& x);
+  /// The goal the robot hears in sound `s` played by a touch at x: IdentifyGoal(s); with
+  /// sound_variants, else the goal of a variant component whose X-region holds x (squared
+  /// Mahalanobis distance < 9) and whose sound at x, E[S | x, c], is within ε of s.
+  std::optional<int> HearAs(const Eigen::Vector2d& x, const Eigen::VectorXd& s) const;
+  /// Per component of the instrument model: the goal it is a variant of, −1 for none.
+  const std::vector<int>& variant_of() const { return variant_of_; }
   /// The instrument model's probability that a touch at x produces goal `goal`: the share of the
   /// mixture at x (Bayes weights P(c_m | x)) whose component predicts a sound within ε of g,
   /// Σ_m P(c_m | x) P(‖S − g‖ < ε | x, c_m) (with sound_spread; else [‖E[S | x, c_m] − g‖ < ε]).
@@ -171,7 +191,12 @@ class ReachPlanner {
     double trace = 0, trace2 = 0;  // tr Σ_S|X, tr Σ_S|X²
   };
   std::vector<Component> components_;
+  std::vector<int> variant_of_;  // per component: the goal it is a variant of (−1: none)
 };
+
+/// Relative IOI tolerance of a variant (ImitationOptions::sound_variants): the built-in keys'
+/// durations are a factor 2 apart; perception's IOI is exact to a fraction of a millisecond.
+inline constexpr double kVariantIoiTolerance = 0.1;
 
 /// One pairwise attempt.
 struct PairAttempt {

@@ -12,6 +12,7 @@
 #include "notereach/engine/body_model.h"
 #include "notereach/lab/instrument.h"
 #include "notereach/sim/controller.h"
+#include "notereach/sim/keyboard.h"
 
 namespace notereach::lab {
 
@@ -26,6 +27,9 @@ struct SuccessForecast {
   /// The note the reach started in was heard as the goal before `goal` in the sequence: the
   /// robot's own evidence that the reach was an attempt of the pair (goal − 1) → goal.
   bool from_previous_goal = false;
+  /// Oracle, for diagnosis and scoring only (the robot never reads it): the sound the key under
+  /// the touch truly made (empty note for a rest).
+  sim::Sound played_oracle{"", 0};
 };
 
 /// Which of practice's forecasts the recalibration learns from.
@@ -33,6 +37,11 @@ enum class RecalibrationData {
   kAll,                     ///< Every forecast.
   kRehearsals,              ///< Those of rehearsals (planned as imitation plans).
   kRehearsalsFromPrevious,  ///< Rehearsals that started on the previous goal, as heard.
+  /// Rehearsals, all of them, with where they started as a covariate: p' = σ(a + b · logit p +
+  /// c · f), f = 1 for a rehearsal that started on the previous goal as heard. A pair's attempt
+  /// starts there, so the map applied is that of f = 1; the reaches that started elsewhere (back
+  /// to the first goal from wherever the robot stood) still teach a and b.
+  kRehearsalsByStart,
 };
 
 /// Fewer such forecasts of a goal than this and its recalibration learns from all of them.
@@ -40,7 +49,8 @@ inline constexpr int kMinRehearsalForecasts = 10;
 
 /// What the robot learns about its own forecasts from practice: per goal, a logistic map
 /// p' = σ(a + b · logit p) fitted to the forecasts it made for its practice reaches and what it
-/// then heard (maximum a posteriori, a ~ 𝒩(0, 1), b ~ 𝒩(1, 1), Newton's method). Forecasts that
+/// then heard (maximum a posteriori, a ~ 𝒩(0, 1), b ~ 𝒩(1, 1), c ~ 𝒩(0, 1) for the start
+/// covariate of kRehearsalsByStart, Newton's method). Forecasts that
 /// were too sure where the models are wrong in this world (a key that does not sound as the
 /// instrument model says, reaches that overshoot at this speed) are tempered by what happened,
 /// and too timid ones sharpened. The identity map until fitted, and for a goal with no forecasts.
@@ -52,9 +62,11 @@ class SuccessRecalibration {
   /// kind is fitted to those alone.
   static SuccessRecalibration Fit(const std::vector<SuccessForecast>& forecasts, int goals,
                                   RecalibrationData data = RecalibrationData::kAll);
-  /// The recalibrated forecast for `goal` (p itself for a goal it has no map for).
+  /// The recalibrated forecast for `goal` (p itself for a goal it has no map for), for a reach
+  /// that starts on the previous goal (kRehearsalsByStart: f = 1).
   double Apply(int goal, double p) const;
-  /// Intercept a and slope b of goal `goal`'s map ((0, 1) for the identity).
+  /// Intercept and slope of goal `goal`'s map as Apply uses it ((a + c, b) with the start
+  /// covariate; (0, 1) for the identity).
   std::pair<double, double> Map(int goal) const;
 
  private:

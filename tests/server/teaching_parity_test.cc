@@ -59,21 +59,27 @@ json SessionEvaluation(std::uint16_t port, std::uint64_t seed, const std::string
   const std::string id = s["id"], token = s["token"], base = "/api/v1/sessions/" + id;
   EXPECT_EQ(Demonstrate(c, id, token, goals).status, 200);
   EXPECT_EQ(c.Request("POST", base + "/explore", json{{"samples", kSamples}}.dump(), Auth(token)).status, 202);
-  const json explored = WaitIdle(c, id, token);
+  const json explored = WaitIdle(c, id, token, std::chrono::seconds(600));
   const Steps steps = ExperimentSteps(seed, goals);
   EXPECT_EQ(explored["fingerprint"]["instrument"], steps.explored);
   EXPECT_EQ(c.Request("POST", base + "/body", json{{"reaches", kReaches}}.dump(), Auth(token)).status, 202);
-  const json idle = WaitIdle(c, id, token);
+  const json idle = WaitIdle(c, id, token, std::chrono::seconds(600));
   EXPECT_EQ(idle["counts"]["body_samples"], kReaches);
   EXPECT_EQ(idle["world_seed"], lab::RunSeed(seed, 0));
   EXPECT_EQ(idle["fingerprint"]["instrument"], steps.practised_instrument);
   EXPECT_EQ(idle["fingerprint"]["body"], steps.practised_body);
-  for (int i = 0; i < 600; ++i) {
+  // The evaluation of the final models: until the job's own one is stored, the route serves the
+  // last (of the exploration) with "current": false.
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(10);
+  while (std::chrono::steady_clock::now() < deadline) {
     const HttpResult e = c.Request("GET", base + "/evaluation", "", Auth(token, false));
-    if (e.status == 200) return Body(e);
+    if (e.status == 200) {
+      json b = Body(e);
+      if (b.value("current", false)) return b;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
-  ADD_FAILURE() << "no evaluation";
+  ADD_FAILURE() << "no current evaluation";
   return {};
 }
 

@@ -112,8 +112,10 @@ std::vector<BodyRun> RunBodyExperiment(const BodyExperimentOptions& o, const Pro
     throw std::invalid_argument("body: need runs >= 1, test reaches >= 1, 0 < min time <= max time, a perturbation in [0, 0.1] m, "
                                 "a command margin in [0, 0.06] m and an edge distance that is a number");
   }
-  std::vector<BodyRun> runs(static_cast<std::size_t>(o.common.runs));
-  ParallelFor(o.common.runs, o.common.jobs, progress, [&](int i) { runs[static_cast<std::size_t>(i)] = OneBodyRun(o, i); });
+  const std::vector<int> selected = SelectedRuns(o.common);
+  std::vector<BodyRun> runs(selected.size());
+  ParallelFor(static_cast<int>(selected.size()), o.common.jobs, progress,
+              [&](int i) { runs[static_cast<std::size_t>(i)] = OneBodyRun(o, selected[static_cast<std::size_t>(i)]); });
   return runs;
 }
 

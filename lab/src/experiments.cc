@@ -147,6 +147,22 @@ ModelDiagnosis DiagnoseModel(const InstrumentLearner& learner, const std::vector
   return d;
 }
 
+std::vector<int> SelectedRuns(const ExperimentOptions& o) {
+  if (o.run_indices.empty()) {
+    std::vector<int> all(static_cast<std::size_t>(std::max(o.runs, 0)));
+    for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+    return all;
+  }
+  for (std::size_t i = 0; i < o.run_indices.size(); ++i) {
+    const int r = o.run_indices[i];
+    if (r < 0 || r >= o.runs || (i > 0 && r <= o.run_indices[i - 1])) {
+      throw std::invalid_argument("run_indices: " + std::to_string(r) + " at " + std::to_string(i) +
+                                  " is outside [0, " + std::to_string(o.runs) + ") or not ascending");
+    }
+  }
+  return o.run_indices;
+}
+
 std::uint64_t RunSeed(std::uint64_t seed, int run) {
   if (run < 0) throw std::invalid_argument("RunSeed: negative run");
   // Two rounds of a bijection: the first spreads the seed over 64 bits, the second mixes in the run.
@@ -197,12 +213,13 @@ std::vector<PrecisionRun> RunStrategies(const ExperimentOptions& o, const std::v
   if (o.runs < 1 || o.samples < 1 || o.jobs < 1 || strategies.empty()) {
     throw std::invalid_argument("strategies: runs, samples and jobs must be >= 1");
   }
-  const int total = o.runs * static_cast<int>(strategies.size());
+  const std::vector<int> selected = SelectedRuns(o);
+  const int total = static_cast<int>(selected.size() * strategies.size());
   std::vector<PrecisionRun> results(static_cast<std::size_t>(total));
   BofCache cache;
   // Run-major order so the BoF cache is shared early across strategies.
   ParallelFor(total, o.jobs, progress, [&](int i) {
-    const int run = i / static_cast<int>(strategies.size());
+    const int run = selected[static_cast<std::size_t>(i) / strategies.size()];
     const auto s = strategies[static_cast<std::size_t>(i) % strategies.size()];
     results[static_cast<std::size_t>(i)] = OneRun(o, s, run, false, &cache);
   });

@@ -101,9 +101,11 @@ std::vector<SnapshotRun> RunSnapshots(const ExperimentOptions& options, std::vec
   if (draws_per_goal < 0)
     throw std::invalid_argument("snapshots: draws_per_goal must be >= 0, got " +
                                 std::to_string(draws_per_goal));
-  std::vector<SnapshotRun> runs(static_cast<std::size_t>(options.runs));
-  ParallelFor(options.runs, options.jobs, progress, [&](int r) {
-    runs[static_cast<std::size_t>(r)] = OneSnapshotRun(options, stages, draws_per_goal, r);
+  const std::vector<int> selected = SelectedRuns(options);
+  std::vector<SnapshotRun> runs(selected.size());
+  ParallelFor(static_cast<int>(selected.size()), options.jobs, progress, [&](int i) {
+    runs[static_cast<std::size_t>(i)] =
+        OneSnapshotRun(options, stages, draws_per_goal, selected[static_cast<std::size_t>(i)]);
   });
   return runs;
 }
@@ -152,10 +154,11 @@ std::vector<ProgressReport> RunProgressReports(const ExperimentOptions& options,
   CheckRuns(options, "progress");
   if (options.samples < 1) throw std::invalid_argument("progress: samples must be >= 1");
   Validate(progress_options);
-  std::vector<ProgressReport> reports(static_cast<std::size_t>(options.runs));
-  ParallelFor(options.runs, options.jobs, progress, [&](int r) {
-    reports[static_cast<std::size_t>(r)] =
-        MakeProgressReport(RunProgress(options, r), progress_options);
+  const std::vector<int> selected = SelectedRuns(options);
+  std::vector<ProgressReport> reports(selected.size());
+  ParallelFor(static_cast<int>(selected.size()), options.jobs, progress, [&](int i) {
+    reports[static_cast<std::size_t>(i)] =
+        MakeProgressReport(RunProgress(options, selected[static_cast<std::size_t>(i)]), progress_options);
   });
   return reports;
 }

@@ -32,7 +32,15 @@ struct ExperimentOptions {
   bool diagnose = false;
   /// WorldOptions::command_margin_m of every run's world (0: commands clamped onto the keyboard).
   double command_margin_m = 0;
+  /// The runs this process computes (a shard of the experiment, `--shard I/N`): distinct indices in
+  /// [0, runs), ascending. Empty: every run 0..runs-1. A run's result does not depend on which other
+  /// runs are computed, so shards' results put together equal the whole experiment's.
+  std::vector<int> run_indices;
 };
+
+/// The runs `options` selects (ExperimentOptions::run_indices, or 0..runs-1 if it is empty). Throws
+/// std::invalid_argument on an index outside [0, runs) or indices not strictly ascending.
+std::vector<int> SelectedRuns(const ExperimentOptions& options);
 
 /// Oracle-side diagnosis of the instrument model after one sample, FOR DIAGNOSIS ONLY: it uses the
 /// keys the samples really came from, which the robot never sees. Every sample learnt so far is
@@ -97,7 +105,7 @@ RunSetup SetUpRun(const ExperimentOptions& options, int run, engine::Strategy st
 /// reaches of body learning, and test targets). `learner` must outlive the function.
 std::function<Eigen::Vector2d(std::mt19937_64&)> GoalRegionTargets(const InstrumentLearner& learner);
 
-/// Fig. 6: every strategy × `runs` runs; run r of every strategy uses world seed RunSeed(seed, r)
+/// Fig. 6: every strategy × the runs SelectedRuns(options) names (run-major); run r of every strategy uses world seed RunSeed(seed, r)
 /// (same arm, same touch noise stream, same BoF model), so strategies are compared pairwise.
 std::vector<PrecisionRun> RunStrategies(const ExperimentOptions& options, const std::vector<engine::Strategy>& strategies,
                                         const ProgressFn& progress = {});

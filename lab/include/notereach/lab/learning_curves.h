@@ -36,7 +36,7 @@ struct SnapshotRun {
   std::vector<Snapshot> stages;  ///< Ascending sample counts.
 };
 
-/// Figs. 7/8: `options.runs` runs (run r uses world seed RunSeed(options.seed, r), as RunStrategies) of
+/// Figs. 7/8: the runs SelectedRuns(options) names (all `options.runs` by default) (run r uses world seed RunSeed(options.seed, r), as RunStrategies) of
 /// strategy options.instrument.strategy on options.layout, each exploring max(stages) samples
 /// (options.samples is not used) and snapshotting the model when the sample count reaches a
 /// stage: `draws_per_goal` positions of p(X|S=g) per goal, the estimated and the real precision.
@@ -86,7 +86,7 @@ struct ProgressReport {
 /// if the run has no estimated curve or the curves differ in length, or as Validate.
 ProgressReport MakeProgressReport(const PrecisionRun& run, const ProgressOptions& options = {});
 
-/// `options.runs` runs of RunProgress (run r: world seed RunSeed(options.seed, r)) on options.jobs
+/// The runs SelectedRuns(options) names (all `options.runs` by default) of RunProgress (run r: world seed RunSeed(options.seed, r)) on options.jobs
 /// threads, each made into a ProgressReport. Deterministic whatever options.jobs. Throws as
 /// RunProgress and MakeProgressReport, and on runs/samples/jobs < 1.
 std::vector<ProgressReport> RunProgressReports(const ExperimentOptions& options,

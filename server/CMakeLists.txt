@@ -4,7 +4,7 @@
 #   server_log    log/     structured log lines                      (nothing of ours)
 #   server_net    net/     HTTP + WebSocket on Beast, router, limits  → log
 #   server_store  store/   sqlite: schema, migrations, tokens         (nothing of ours)
-#   server_codec  codec/   JSON codecs, the request-field validator   → engine, sim
+#   server_codec  codec/   JSON codecs, the request-field validator   → engine, sim, lab (run results)
 #   server_jobs   jobs/    experiments as child processes             → codec, lab
 #   server_app    app/     sessions, routes, streams, auth            → net, store, jobs, codec, log, lab
 #   server_cli    src/*.cc the CLI, experiments, reports, CSV         → app and all below
@@ -40,7 +40,7 @@ notereach_server_library(server_store store PUBLIC nlohmann_json::nlohmann_json 
 
 # codec/json_codec.h is the public notereach/server/json_codec.h (the tests and fuzzers include
 # it so): that one header is linked into the codec's root, not the whole of server/include.
-notereach_server_library(server_codec codec PUBLIC engine sim nlohmann_json::nlohmann_json)
+notereach_server_library(server_codec codec PUBLIC engine sim lab nlohmann_json::nlohmann_json)
 file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/include/codec/notereach/server)
 file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/include/notereach/server/json_codec.h
      ${CMAKE_CURRENT_BINARY_DIR}/include/codec/notereach/server/json_codec.h SYMBOLIC)

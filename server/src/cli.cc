@@ -71,6 +71,11 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html i
                 [--sound-prediction responsible|peak] [--goal-search on|hard|explore|off]
                 [--touch-prediction off|on]
                 [--estimate expected|predicted|where-heard]
+  scale-out (every experiment): [--shard I/N] computes runs r with r mod N = I (calibration --worlds:
+                the flattened (world, run) index) and writes their raw results into --out (runs/, shard.json)
+  experiment merge OUT SHARD_DIR...
+                checks the shards agree and writes into OUT what the one-process run writes, byte for
+                byte (timing.json, the wall time, is the one file that differs)
 Benchmarks:
   bench engine  [--budget-ms 300] [--components 50] [--dim-s 39] [--seed 1] [--out FILE]
   bench world   [--audio-s 120] [--reaches 40] [--steps 40] [--seed 1] [--out FILE]

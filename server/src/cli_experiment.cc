@@ -4,15 +4,20 @@
 
 namespace notereach::server::cli {
 
-int RunExperiment(const std::vector<std::string>& args, Io& io, std::ostream& err) {
+int RunExperimentPlanned(const std::vector<std::string>& args, Io& io, std::ostream& err, const RunPlan* plan) {
   const std::string name = args.size() > 1 ? args[1] : "";
-  if (name == "strategies") return ExperimentStrategies(args, io, err);
-  if (name == "snapshots") return ExperimentSnapshots(args, io, err);
-  if (name == "progress") return ExperimentProgress(args, io, err);
-  if (name == "body") return ExperimentBody(args, io, err);
-  if (name == "imitation") return ExperimentImitation(args, io, err);
-  if (name == "calibration") return ExperimentCalibration(args, io, err);
-  throw UsageError("experiment needs a name: strategies, snapshots, progress, body, imitation, calibration");
+  if (name == "strategies") return ExperimentStrategies(args, io, err, plan);
+  if (name == "snapshots") return ExperimentSnapshots(args, io, err, plan);
+  if (name == "progress") return ExperimentProgress(args, io, err, plan);
+  if (name == "body") return ExperimentBody(args, io, err, plan);
+  if (name == "imitation") return ExperimentImitation(args, io, err, plan);
+  if (name == "calibration") return ExperimentCalibration(args, io, err, plan);
+  if (name == "merge" && plan == nullptr) return ExperimentMerge(args, io, err);
+  throw UsageError("experiment needs a name: strategies, snapshots, progress, body, imitation, calibration, or merge");
+}
+
+int RunExperiment(const std::vector<std::string>& args, Io& io, std::ostream& err) {
+  return RunExperimentPlanned(args, io, err, nullptr);
 }
 
 }  // namespace notereach::server::cli

@@ -7,7 +7,28 @@ namespace notereach::server::cli {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& err) {
+namespace {
+
+json Config(const lab::BodyExperimentOptions& b) {
+  json config = {{"runs", b.common.runs}, {"instrument_samples", b.common.samples}, {"seed", b.common.seed},
+                 {"layout", b.common.layout.name}, {"body_reaches", b.body_reaches}, {"test_reaches", b.test_reaches},
+                 {"movement_time_s", {b.min_time_s, b.max_time_s}}, {"perturbation_mm", 1e3 * b.perturbation_m},
+                 {"command_margin_mm", 1e3 * b.command_margin_m}, {"practice", b.practise_corrected ? "corrected" : "target"},
+                 {"edge_mm", 1e3 * b.edge_touch_m},
+                 {"body_inputs", b.body.inputs == engine::BodyInputs::kApproach ? "approach" : "start"},
+                 {"body_initial_scale", std::vector<double>(b.body.gmm.initial_scale.data(),
+                                                            b.body.gmm.initial_scale.data() + b.body.gmm.initial_scale.size())}};
+  config["learner"] = LearnerConfig(b.common);
+  return config;
+}
+
+// Every output file from the config and every run's result (a one-process run and a merge of shards).
+void WriteBody(const lab::BodyExperimentOptions& b, bool diagnose, const std::vector<lab::BodyRun>& runs,
+               const std::vector<std::string>& args, const json& timing, const fs::path& out, Io& io, std::ostream& err);
+
+}  // namespace
+
+int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& err, const RunPlan* given) {
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "test-reaches", "min-time", "max-time", "position-scale", "approach-scale", "inputs", "diagnose", "perturbation-mm", "command-margin-mm", "practice", "edge-mm"});
   const Options o(args, 2, names);
@@ -57,12 +78,28 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
     if (b.body.inputs != engine::BodyInputs::kApproach) throw UsageError("--approach-scale needs --inputs approach");
     b.body.gmm.initial_scale.segment<2>(engine::BodyModel::kStart).setConstant(scale);
   }
-  const fs::path out = o.get("out", "out/body-" + std::to_string(b.common.seed));
+  const RunPlan plan = PlanFor(o, given);
+  plan.SetRuns(b.common.runs);
+  b.common.run_indices = plan.Indices(b.common.runs);
+  const fs::path out = plan.Out(o.get("out", "out/body-" + std::to_string(b.common.seed)));
+  json config = Config(b);
+  config["diagnose"] = o.has("diagnose");  // not in summary.json: it adds files, not results
+  plan.CheckConfig(config);
   fs::create_directories(out);
   ProgressBar bar(err, "body");
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<lab::BodyRun> runs = lab::RunBodyExperiment(b, std::ref(bar));
+  const std::vector<lab::BodyRun> runs =
+      ObtainRuns<lab::BodyRun>(plan, b.common.runs, [&] { return lab::RunBodyExperiment(b, std::ref(bar)); });
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (FinishShard(plan, runs, "body", args, config, b.common.seed, b.common.runs, wall_s, b.common.jobs, out, io, err)) return 0;
+  WriteBody(b, o.has("diagnose"), runs, args, plan.Timing(wall_s, b.common.jobs), out, io, err);
+  return 0;
+}
+
+namespace {
+
+void WriteBody(const lab::BodyExperimentOptions& b, bool diagnose, const std::vector<lab::BodyRun>& runs,
+               const std::vector<std::string>& args, const json& timing, const fs::path& out, Io& io, std::ostream& err) {
 
   std::ostringstream csv;
   csv << "run,seed,reach,error_without_mm,error_with_mm,time_error_without_s,time_error_with_s\n";
@@ -76,7 +113,7 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
     with.insert(with.end(), r.error_with_mm.begin(), r.error_with_mm.end());
   }
   io.Write((out / "reaches.csv").string(), csv.str());
-  if (o.has("diagnose")) {
+  if (diagnose) {
     // Diagnosis: every test target with the model's held-out prediction, and every training reach.
     std::ostringstream t, tr;
     t << "run,reach,start_x,start_y,goal_x,goal_y,T,pred_dx,pred_dy,plain_dx,plain_dy,cstart_x,cstart_y,cmd_x,cmd_y,"
@@ -114,16 +151,7 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
   };
   json summary;
   summary["experiment"] = "body";
-  summary["config"] = {{"runs", b.common.runs}, {"instrument_samples", b.common.samples}, {"seed", b.common.seed},
-                       {"layout", b.common.layout.name}, {"body_reaches", b.body_reaches}, {"test_reaches", b.test_reaches},
-                       {"movement_time_s", {b.min_time_s, b.max_time_s}}, {"perturbation_mm", 1e3 * b.perturbation_m},
-                       {"command_margin_mm", 1e3 * b.command_margin_m}, {"practice", b.practise_corrected ? "corrected" : "target"},
-                       {"edge_mm", 1e3 * b.edge_touch_m},
-                       {"body_inputs", b.body.inputs == engine::BodyInputs::kApproach ? "approach" : "start"},
-                       {"body_initial_scale", std::vector<double>(b.body.gmm.initial_scale.data(),
-                                                                  b.body.gmm.initial_scale.data() + b.body.gmm.initial_scale.size())}};
-  summary["config"]["learner"] = LearnerConfig(b.common);
-  summary["wall_s"] = wall_s;
+  summary["config"] = Config(b);
   std::vector<std::vector<std::string>> table;
   report::Chart hist{.title = "Reaching error", .x_label = "error (mm)", .y_label = "reaches"};
   const double hi = std::max(30.0, engine::Quantile(without, 0.98));
@@ -152,8 +180,9 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
                 "the body model. Movement times uniform in [" + Fmt(b.min_time_s) + ", " + Fmt(b.max_time_s) + "] s.");
   doc.Table({"", "median (mm)", "3rd quartile (mm)", "within 5 mm", "over 1 cm"}, table);
   doc.Figure(hist, "Distribution of reaching errors (touch reported vs target), all runs");
-  FinishExperiment(doc, args, wall_s, out, summary, "body", "reaches.csv", io, err);
-  return 0;
+  FinishExperiment(doc, args, timing, out, summary, "body", "reaches.csv", io, err);
 }
+
+}  // namespace
 
 }  // namespace notereach::server::cli

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "cli_common.h"
+#include "experiment_shard.h"
 #include "notereach/engine/statistics.h"
 #include "notereach/lab/experiments.h"
 #include "notereach/server/json_codec.h"
@@ -122,26 +123,32 @@ inline std::string Fmt(double v, int precision = 3) {
 }
 
 
-/// The command line that reproduces a run, for reports.
+/// The command line that reproduces a run, for reports: without --out, --jobs and --shard, which do
+/// not change results (CanonicalArgs), so that a one-process run and a merge of shards agree.
 inline std::string CommandLine(const std::vector<std::string>& args) {
   std::string cmd = "notereach";
-  for (const std::string& a : args) cmd += " " + (a.find(' ') != std::string::npos ? "\"" + a + "\"" : a);
+  for (const std::string& a : CanonicalArgs(args)) cmd += " " + (a.find(' ') != std::string::npos ? "\"" + a + "\"" : a);
   return cmd;
 }
 
-/// The end of every experiment: a "Reproduce" section with the command line and wall time,
-/// report.html and summary.json in `out`, the summary on stdout, and one stderr line naming the
+/// The end of every experiment: a "Reproduce" section with the command line, report.html and
+/// summary.json in `out`, timing.json (`timing`: wall time and threads, the one file allowed to
+/// differ between runs of the same command), the summary on stdout, and one stderr line naming the
 /// files written (`data_files` lists the experiment's CSV files).
-inline void FinishExperiment(report::Document& doc, const std::vector<std::string>& args, double wall_s,
+inline void FinishExperiment(report::Document& doc, const std::vector<std::string>& args, const nlohmann::json& timing,
                              const std::filesystem::path& out, const nlohmann::json& summary,
                              const std::string& name, const std::string& data_files, Io& io,
                              std::ostream& err) {
   doc.Heading("Reproduce");
-  doc.Preformatted(CommandLine(args) + "\n\nwall time " + Fmt(wall_s) + " s");
+  doc.Preformatted(CommandLine(args) +
+                   "\n\nThe wall time and thread count are in timing.json: they differ between machines, between --jobs and "
+                   "between a one-process run and a merge of shards (--shard I/N, notereach experiment merge); every "
+                   "other file here does not.");
   doc.Write((out / "report.html").string());
   io.Write((out / "summary.json").string(), summary.dump(2) + "\n");
+  WriteTiming(out, timing, io);
   io.Write("-", summary.dump(2) + "\n");
-  err << name << ": wrote " << (out / "report.html").string() << ", summary.json, " << data_files << "\n";
+  err << name << ": wrote " << (out / "report.html").string() << ", summary.json, timing.json, " << data_files << "\n";
 }
 
 /// The exploration budget per decision, for reports: "300 candidates", "anytime 20 ms" or
@@ -170,17 +177,19 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
                           : (i.weights.mapping == engine::WeightMapping::kPosterior ? "posterior" : "compressed")}};
 }
 
-/// The option names CommonOptions reads, plus --out.
+/// The option names CommonOptions reads, plus --out and --shard.
 inline std::set<std::string> CommonOptionNames() {
   return {"runs",       "samples", "seed", "layout", "timbre",      "goals",           "budget",
-          "budget-ms", "eval-draws", "jobs", "out",  "sound-scale", "sound-prediction", "weights", "estimate", "goal-search", "touch-prediction"};
+          "budget-ms", "eval-draws", "jobs", "out", "shard",  "sound-scale", "sound-prediction", "weights", "estimate", "goal-search", "touch-prediction"};
 }
 
-int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostream& err);
-int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostream& err);
-int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostream& err);
-int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& err);
-int ExperimentImitation(const std::vector<std::string>& args, Io& io, std::ostream& err);
-int ExperimentCalibration(const std::vector<std::string>& args, Io& io, std::ostream& err);
+// Each experiment command: `plan` is a merge's (decode the runs from shards) or the world set's for
+// one world; null for a command line (whole, or --shard I/N).
+int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostream& err, const RunPlan* plan = nullptr);
+int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostream& err, const RunPlan* plan = nullptr);
+int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostream& err, const RunPlan* plan = nullptr);
+int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& err, const RunPlan* plan = nullptr);
+int ExperimentImitation(const std::vector<std::string>& args, Io& io, std::ostream& err, const RunPlan* plan = nullptr);
+int ExperimentCalibration(const std::vector<std::string>& args, Io& io, std::ostream& err, const RunPlan* plan = nullptr);
 
 }  // namespace notereach::server::cli

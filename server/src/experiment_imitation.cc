@@ -6,6 +6,7 @@
 #include "experiment_common.h"
 #include "notereach/lab/forecast_scores.h"
 #include "notereach/lab/imitation.h"
+#include "notereach/lab/imitation_runs.h"
 
 namespace notereach::server::cli {
 
@@ -73,7 +74,27 @@ E ValueNamed(const NameTable<E, N>& table, const std::string& text, const std::s
 
 std::string Point(const Eigen::Vector2d& v) { return Fmt(v.x(), 4) + "," + Fmt(v.y(), 4); }
 
-int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool calibration_view) {
+json Config(const lab::ImitationExperimentOptions& e) {
+  json config = {{"runs", e.common.runs}, {"instrument_samples", e.common.samples}, {"seed", e.common.seed},
+                 {"layout", e.common.layout.name}, {"goals", e.common.goals}, {"body_reaches", e.body_reaches},
+                 {"attempts_per_mode", e.imitation.attempts}, {"self_evaluation_draws", e.self_evaluation_draws},
+                 {"residual_prior_count", e.body.deadline_residual_prior_count},
+                 {"practice_learns_instrument", e.practice_learns_instrument},
+                 {"recalibrate", e.recalibrate},
+                 {"recalibrate_on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)},
+                 {"rehearsal_share", e.imitation.rehearsal_share},
+                 {"time_filter", NameOf(kTimeFilters, e.imitation.time_filter)},
+                 {"think", e.imitation.think == lab::ThinkCharge::kMeasured ? "measured" : "fixed"},
+                 {"think_s", e.imitation.think_s}};
+  config["learner"] = LearnerConfig(e.common);
+  return config;
+}
+
+// Every output file from the config and every run's result (a one-process run and a merge of shards).
+void WriteImitation(const lab::ImitationExperimentOptions& e, bool calibration_view, const std::vector<lab::ImitationRun>& runs,
+                    const std::vector<std::string>& args, const json& timing, const fs::path& out, Io& io, std::ostream& err);
+
+int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool calibration_view, const RunPlan* given) {
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "recalibrate", "rehearsal",
@@ -111,12 +132,28 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   if (!(e.body.deadline_residual_prior_count >= 0 && e.body.deadline_residual_prior_count <= 1e6)) {
     throw UsageError("--residual-prior must lie in [0, 1e6]");
   }
-  const fs::path out = o.get("out", "out/" + name + "-" + std::to_string(e.common.seed));
+  const RunPlan plan = PlanFor(o, given);
+  plan.SetRuns(e.common.runs);
+  e.common.run_indices = plan.Indices(e.common.runs);
+  const fs::path out = plan.Out(o.get("out", "out/" + name + "-" + std::to_string(e.common.seed)));
+  const json config = Config(e);
+  plan.CheckConfig(config);
   fs::create_directories(out);
   ProgressBar bar(err, name);
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<lab::ImitationRun> runs = lab::RunImitationExperiment(e, std::ref(bar));
+  const std::vector<lab::ImitationRun> runs = ObtainRuns<lab::ImitationRun>(plan, e.common.runs, [&] {
+    // A shard's runs through RunImitationRuns (the same steps; experiment_shard_test holds them equal).
+    return e.common.run_indices.empty() ? lab::RunImitationExperiment(e, std::ref(bar)) : lab::RunImitationRuns(e, std::ref(bar));
+  });
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (FinishShard(plan, runs, name, args, config, e.common.seed, e.common.runs, wall_s, e.common.jobs, out, io, err)) return 0;
+  WriteImitation(e, calibration_view, runs, args, plan.Timing(wall_s, e.common.jobs), out, io, err);
+  return 0;
+}
+
+void WriteImitation(const lab::ImitationExperimentOptions& e, bool calibration_view, const std::vector<lab::ImitationRun>& runs,
+                    const std::vector<std::string>& args, const json& timing, const fs::path& out, Io& io, std::ostream& err) {
+  const std::string name = calibration_view ? "calibration" : "imitation";
 
   const int n = static_cast<int>(sim::ParseSequence(e.common.goals).size());
   std::vector<PairStats> without(static_cast<std::size_t>(n)), with(static_cast<std::size_t>(n));
@@ -173,19 +210,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
 
   json summary;
   summary["experiment"] = name;
-  summary["config"] = {{"runs", e.common.runs}, {"instrument_samples", e.common.samples}, {"seed", e.common.seed},
-                       {"layout", e.common.layout.name}, {"goals", e.common.goals}, {"body_reaches", e.body_reaches},
-                       {"attempts_per_mode", e.imitation.attempts}, {"self_evaluation_draws", e.self_evaluation_draws},
-                       {"residual_prior_count", e.body.deadline_residual_prior_count},
-                       {"practice_learns_instrument", e.practice_learns_instrument},
-                       {"recalibrate", e.recalibrate},
-                       {"recalibrate_on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)},
-                       {"rehearsal_share", e.imitation.rehearsal_share},
-                       {"time_filter", NameOf(kTimeFilters, e.imitation.time_filter)},
-                       {"think", e.imitation.think == lab::ThinkCharge::kMeasured ? "measured" : "fixed"},
-                       {"think_s", e.imitation.think_s}};
-  summary["config"]["learner"] = LearnerConfig(e.common);
-  summary["wall_s"] = wall_s;
+  summary["config"] = Config(e);
   std::vector<std::vector<std::string>> table;
   report::Series bars_without{.name = "without body model", .style = report::Series::Style::kBars};
   report::Series bars_with{.name = "with body model", .style = report::Series::Style::kBars};
@@ -280,28 +305,32 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   doc.Heading("What the robot said before imitating (self-evaluation, models alone)");
   doc.Table(header, self_table);
   if (calibration_view) doc.Table({"pair", "without", "rate", "with", "rate", "Δ (points)"}, table);
-  FinishExperiment(doc, args, wall_s, out, summary, name, "attempts.csv", io, err);
-  return 0;
+  FinishExperiment(doc, args, timing, out, summary, name, "attempts.csv", io, err);
 }
 
 }  // namespace
 
-int ExperimentImitation(const std::vector<std::string>& args, Io& io, std::ostream& err) { return Run(args, io, err, false); }
-int ExperimentCalibrationWorlds(const std::vector<std::string>& args, const std::string& worlds_path, Io& io,
-                                std::ostream& err, const std::function<int(const std::vector<std::string>&, Io&)>& run_one);
+int ExperimentImitation(const std::vector<std::string>& args, Io& io, std::ostream& err, const RunPlan* plan) {
+  return Run(args, io, err, false, plan);
+}
+int ExperimentCalibrationWorlds(const std::vector<std::string>& args, const std::string& worlds_path, Io& io, std::ostream& err,
+                                const RunPlan* plan,
+                                const std::function<int(const std::vector<std::string>&, Io&, const RunPlan*)>& run_one);
 
-int ExperimentCalibration(const std::vector<std::string>& args, Io& io, std::ostream& err) {
+int ExperimentCalibration(const std::vector<std::string>& args, Io& io, std::ostream& err, const RunPlan* plan) {
   for (std::size_t i = 2; i < args.size(); ++i) {
     std::string worlds;
     if (args[i] == "--worlds" && i + 1 < args.size()) worlds = args[i + 1];
     if (args[i].rfind("--worlds=", 0) == 0) worlds = args[i].substr(9);
     if (args[i] == "--worlds" && i + 1 >= args.size()) throw UsageError("option --worlds needs a value");
     if (!worlds.empty()) {
-      return ExperimentCalibrationWorlds(args, worlds, io, err,
-                                         [&](const std::vector<std::string>& one, Io& world_io) { return Run(one, world_io, err, true); });
+      return ExperimentCalibrationWorlds(args, worlds, io, err, plan,
+                                         [&](const std::vector<std::string>& one, Io& world_io, const RunPlan* world_plan) {
+                                           return Run(one, world_io, err, true, world_plan);
+                                         });
     }
   }
-  return Run(args, io, err, true);
+  return Run(args, io, err, true, plan);
 }
 
 }  // namespace notereach::server::cli

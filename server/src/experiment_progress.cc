@@ -141,9 +141,34 @@ void AddDiagnosis(report::Document& doc, const std::vector<lab::ProgressReport>&
                  360, 260);
 }
 
+json Config(const lab::ExperimentOptions& e, const lab::ProgressOptions& po) {
+  json config = {{"runs", e.runs},
+                 {"samples", e.samples},
+                 {"seed", e.seed},
+                 {"layout", e.layout.name},
+                 {"timbre", sim::TimbreName(e.timbre)},
+                 {"goals", e.goals},
+                 {"strategy", engine::ToString(e.instrument.strategy)},
+                 {"budget_candidates", e.instrument.candidates},
+                 {"eval_draws", e.eval_draws},
+                 {"derivative_window", po.window},
+                 {"plateau",
+                  {{"window", po.plateau.window},
+                   {"threshold", po.plateau.threshold},
+                   {"patience", po.plateau.patience},
+                   {"min_samples", po.plateau.min_samples}}}};
+  config["learner"] = LearnerConfig(e);
+  return config;
+}
+
+// Every output file from the config and every run's report (a one-process run and a merge of shards).
+void WriteProgress(const lab::ExperimentOptions& e, const lab::ProgressOptions& po,
+                   const std::vector<lab::ProgressReport>& reports, const std::vector<std::string>& args,
+                   const json& timing, const fs::path& out, Io& io, std::ostream& err);
+
 }  // namespace
 
-int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostream& err) {
+int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostream& err, const RunPlan* given) {
   std::set<std::string> names = CommonOptionNames();
   names.insert({"strategy", "diagnose", "window", "plateau-window", "threshold", "patience", "min-samples"});
   const Options o(args, 2, names);
@@ -160,14 +185,30 @@ int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostrea
   po.plateau.patience = static_cast<int>(o.integer("patience", po.plateau.patience, 1, 100000));
   po.plateau.min_samples =
       static_cast<int>(o.integer("min-samples", po.plateau.min_samples, 1, 100000));
-  const fs::path out = o.get("out", "out/progress-" + std::to_string(e.seed));
+  const RunPlan plan = PlanFor(o, given);
+  plan.SetRuns(e.runs);
+  e.run_indices = plan.Indices(e.runs);
+  const fs::path out = plan.Out(o.get("out", "out/progress-" + std::to_string(e.seed)));
+  const json config = Config(e, po);
+  plan.CheckConfig(config);
   fs::create_directories(out);
 
   ProgressBar bar(err, "progress");
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<lab::ProgressReport> reports = lab::RunProgressReports(e, po, std::ref(bar));
+  const std::vector<lab::ProgressReport> reports = ObtainRuns<lab::ProgressReport>(
+      plan, e.runs, [&] { return lab::RunProgressReports(e, po, std::ref(bar)); });
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (FinishShard(plan, reports, "progress", args, config, e.seed, e.runs, wall_s, e.jobs, out, io, err)) return 0;
+  WriteProgress(e, po, reports, args, plan.Timing(wall_s, e.jobs), out, io, err);
+  return 0;
+}
+
+namespace {
+
+void WriteProgress(const lab::ExperimentOptions& e, const lab::ProgressOptions& po,
+                   const std::vector<lab::ProgressReport>& reports, const std::vector<std::string>& args,
+                   const json& timing, const fs::path& out, Io& io, std::ostream& err) {
 
   std::ostringstream curves_csv, runs_csv;
   curves_csv
@@ -176,24 +217,7 @@ int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostrea
               "plateau,samples_to_target\n";
   json summary;
   summary["experiment"] = "progress";
-  summary["config"] = {{"runs", e.runs},
-                       {"samples", e.samples},
-                       {"seed", e.seed},
-                       {"layout", e.layout.name},
-                       {"timbre", sim::TimbreName(e.timbre)},
-                       {"goals", e.goals},
-                       {"strategy", engine::ToString(e.instrument.strategy)},
-                       {"budget_candidates", e.instrument.candidates},
-                       {"eval_draws", e.eval_draws},
-                       {"jobs", e.jobs},
-                       {"derivative_window", po.window},
-                       {"plateau",
-                        {{"window", po.plateau.window},
-                         {"threshold", po.plateau.threshold},
-                         {"patience", po.plateau.patience},
-                         {"min_samples", po.plateau.min_samples}}}};
-  summary["config"]["learner"] = LearnerConfig(e);
-  summary["wall_s"] = wall_s;
+  summary["config"] = Config(e, po);
   summary["correlation_over"] =
       "samples 2..N (sample 1 has no slope); null where undefined (a constant curve)";
   std::vector<double> correlations, precision_correlations;
@@ -311,8 +335,9 @@ int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostrea
                        SampleText(r.real_plateau) + ")",
                    480, 300);
   }
-  FinishExperiment(doc, args, wall_s, out, summary, "progress", "runs.csv, curves.csv", io, err);
-  return 0;
+  FinishExperiment(doc, args, timing, out, summary, "progress", "runs.csv, curves.csv", io, err);
 }
+
+}  // namespace
 
 }  // namespace notereach::server::cli

@@ -79,9 +79,29 @@ report::Chart GoalChart(const lab::GoalSnapshot& g, const sim::Oracle& oracle) {
   return c;
 }
 
+json Config(const lab::ExperimentOptions& e, const std::vector<int>& stages, int draws) {
+  json config = {{"runs", e.runs},
+                 {"stages", stages},
+                 {"draws_per_goal", draws},
+                 {"seed", e.seed},
+                 {"layout", e.layout.name},
+                 {"timbre", sim::TimbreName(e.timbre)},
+                 {"goals", e.goals},
+                 {"strategy", engine::ToString(e.instrument.strategy)},
+                 {"budget_candidates", e.instrument.candidates},
+                 {"eval_draws", e.eval_draws}};
+  config["learner"] = LearnerConfig(e);
+  return config;
+}
+
+// Every output file from the config and every run's result (a one-process run and a merge of shards).
+void WriteSnapshots(const lab::ExperimentOptions& e, const std::vector<int>& stages, int draws,
+                    const std::vector<lab::SnapshotRun>& runs, const std::vector<std::string>& args, const json& timing,
+                    const fs::path& out, Io& io, std::ostream& err);
+
 }  // namespace
 
-int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostream& err) {
+int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostream& err, const RunPlan* given) {
   std::set<std::string> names = CommonOptionNames();
   names.erase("samples");  // the last stage sets the length of a run
   names.insert({"stages", "draws", "strategy"});
@@ -92,15 +112,31 @@ int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostre
   const std::vector<int> stages = ParseStages(o);
   const int draws = static_cast<int>(o.integer("draws", kDefaultDraws, 0, kMaxDraws));
   e.samples = stages.back();
+  const RunPlan plan = PlanFor(o, given);
+  plan.SetRuns(e.runs);
+  e.run_indices = plan.Indices(e.runs);
   const fs::path out =
-      o.get("out", "out/snapshots-" + e.layout.name + "-" + std::to_string(e.seed));
+      plan.Out(o.get("out", "out/snapshots-" + e.layout.name + "-" + std::to_string(e.seed)));
+  const json config = Config(e, stages, draws);
+  plan.CheckConfig(config);
   fs::create_directories(out);
 
   ProgressBar bar(err, "snapshots");
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<lab::SnapshotRun> runs = lab::RunSnapshots(e, stages, draws, std::ref(bar));
+  const std::vector<lab::SnapshotRun> runs = ObtainRuns<lab::SnapshotRun>(
+      plan, e.runs, [&] { return lab::RunSnapshots(e, stages, draws, std::ref(bar)); });
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (FinishShard(plan, runs, "snapshots", args, config, e.seed, e.runs, wall_s, e.jobs, out, io, err)) return 0;
+  WriteSnapshots(e, stages, draws, runs, args, plan.Timing(wall_s, e.jobs), out, io, err);
+  return 0;
+}
+
+namespace {
+
+void WriteSnapshots(const lab::ExperimentOptions& e, const std::vector<int>& stages, int draws,
+                    const std::vector<lab::SnapshotRun>& runs, const std::vector<std::string>& args, const json& timing,
+                    const fs::path& out, Io& io, std::ostream& err) {
   const sim::Oracle oracle(e.layout);
 
   std::ostringstream points_csv, precision_csv;
@@ -140,19 +176,7 @@ int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostre
   const std::vector<sim::Sound> sequence = sim::ParseSequence(e.goals);
   json summary;
   summary["experiment"] = "snapshots";
-  summary["config"] = {{"runs", e.runs},
-                       {"stages", stages},
-                       {"draws_per_goal", draws},
-                       {"seed", e.seed},
-                       {"layout", e.layout.name},
-                       {"timbre", sim::TimbreName(e.timbre)},
-                       {"goals", e.goals},
-                       {"strategy", engine::ToString(e.instrument.strategy)},
-                       {"budget_candidates", e.instrument.candidates},
-                       {"eval_draws", e.eval_draws},
-                       {"jobs", e.jobs}};
-  summary["config"]["learner"] = LearnerConfig(e);
-  summary["wall_s"] = wall_s;
+  summary["config"] = Config(e, stages, draws);
   std::vector<std::vector<std::string>> stage_table;
   for (std::size_t si = 0; si < stages.size(); ++si) {
     std::vector<double> est, real, comps;
@@ -228,8 +252,9 @@ int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostre
                        Fmt(s.mean_real(), 2),
                    360, 220);
   }
-  FinishExperiment(doc, args, wall_s, out, summary, "snapshots", "points.csv, precision.csv", io, err);
-  return 0;
+  FinishExperiment(doc, args, timing, out, summary, "snapshots", "points.csv, precision.csv", io, err);
 }
+
+}  // namespace
 
 }  // namespace notereach::server::cli

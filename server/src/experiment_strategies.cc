@@ -6,11 +6,31 @@ namespace notereach::server::cli {
 using nlohmann::json;
 namespace fs = std::filesystem;
 
-int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostream& err) {
+namespace {
+
+json Config(const lab::ExperimentOptions& e) {
+  json config = {{"runs", e.runs}, {"samples", e.samples}, {"seed", e.seed}, {"layout", e.layout.name},
+                 {"timbre", sim::TimbreName(e.timbre)}, {"goals", e.goals}, {"budget_candidates", e.instrument.candidates},
+                 {"eval_draws", e.eval_draws}, {"target_precision", e.target_precision}};
+  config["learner"] = LearnerConfig(e);
+  return config;
+}
+
+// Every output file from the config and every run's result (a one-process run and a merge of shards).
+void WriteStrategies(const lab::ExperimentOptions& e, const std::vector<engine::Strategy>& strategies,
+                     const std::vector<lab::PrecisionRun>& runs, const std::vector<std::string>& args, const json& timing,
+                     const fs::path& out, Io& io, std::ostream& err);
+
+}  // namespace
+
+int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostream& err, const RunPlan* given) {
   std::set<std::string> names = CommonOptionNames();
   names.insert("strategies");
   const Options o(args, 2, names);
-  const lab::ExperimentOptions e = CommonOptions(o, io);
+  lab::ExperimentOptions e = CommonOptions(o, io);
+  const RunPlan plan = PlanFor(o, given);
+  plan.SetRuns(e.runs);
+  e.run_indices = plan.Indices(e.runs);
   std::vector<engine::Strategy> strategies;
   if (o.has("strategies")) {
     std::istringstream list(o.get("strategies"));
@@ -22,13 +42,26 @@ int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostr
     strategies = {engine::Strategy::kRandom, engine::Strategy::kPrior, engine::Strategy::kPosterior};
   }
   if (strategies.empty()) throw UsageError("--strategies must list some of random,prior,posterior");
-  const fs::path out = o.get("out", "out/strategies-" + std::to_string(e.seed));
+  const fs::path out = plan.Out(o.get("out", "out/strategies-" + std::to_string(e.seed)));
+  const json config = Config(e);
+  plan.CheckConfig(config);
   fs::create_directories(out);
 
   ProgressBar bar(err, "strategies");
   const auto t0 = std::chrono::steady_clock::now();
-  const std::vector<lab::PrecisionRun> runs = lab::RunStrategies(e, strategies, std::ref(bar));
+  const std::vector<lab::PrecisionRun> runs =
+      ObtainRuns<lab::PrecisionRun>(plan, e.runs, [&] { return lab::RunStrategies(e, strategies, std::ref(bar)); });
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (FinishShard(plan, runs, "strategies", args, config, e.seed, e.runs, wall_s, e.jobs, out, io, err)) return 0;
+  WriteStrategies(e, strategies, runs, args, plan.Timing(wall_s, e.jobs), out, io, err);
+  return 0;
+}
+
+namespace {
+
+void WriteStrategies(const lab::ExperimentOptions& e, const std::vector<engine::Strategy>& strategies,
+                     const std::vector<lab::PrecisionRun>& runs, const std::vector<std::string>& args, const json& timing,
+                     const fs::path& out, Io& io, std::ostream& err) {
 
   std::ostringstream runs_csv, curves_csv;
   // samples_to_target as the statistics count it: a run that never reached the target is censored at
@@ -52,11 +85,7 @@ int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostr
 
   json summary;
   summary["experiment"] = "strategies";
-  summary["config"] = {{"runs", e.runs}, {"samples", e.samples}, {"seed", e.seed}, {"layout", e.layout.name},
-                       {"timbre", sim::TimbreName(e.timbre)}, {"goals", e.goals}, {"budget_candidates", e.instrument.candidates},
-                       {"eval_draws", e.eval_draws}, {"jobs", e.jobs}, {"target_precision", e.target_precision}};
-  summary["config"]["learner"] = LearnerConfig(e);
-  summary["wall_s"] = wall_s;
+  summary["config"] = Config(e);
   summary["censoring"] = "a run that never reaches the target counts as samples + 1";
   report::Document doc("Strategies (paper Fig. 6): samples needed to reach " + Fmt(100 * e.target_precision) + " % precision");
   doc.Paragraph("Goals " + e.goals + " on the " + e.layout.name + " layout (" + sim::TimbreName(e.timbre) + "), " +
@@ -116,8 +145,9 @@ int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostr
   doc.Figure(curves, "Mean real precision over the four goals against samples learnt");
   doc.Heading("Mann–Whitney U tests (two-sided)");
   doc.Table({"comparison", "p", "median ratio", "method"}, tests);
-  FinishExperiment(doc, args, wall_s, out, summary, "strategies", "runs.csv, curves.csv", io, err);
-  return 0;
+  FinishExperiment(doc, args, timing, out, summary, "strategies", "runs.csv, curves.csv", io, err);
 }
+
+}  // namespace
 
 }  // namespace notereach::server::cli

@@ -56,8 +56,10 @@ WorldSet ParseWorldSet(const json& doc) {
   return set;
 }
 
-// The command's options but --worlds and --out, as (key, value); `out` receives --out's value.
-std::vector<std::pair<std::string, std::string>> PassedOptions(const std::vector<std::string>& args, std::string& out) {
+// The command's options but --worlds, --out and --shard, as (key, value); `out` and `shard` receive
+// --out's and --shard's values.
+std::vector<std::pair<std::string, std::string>> PassedOptions(const std::vector<std::string>& args, std::string& out,
+                                                               std::string& shard) {
   std::vector<std::pair<std::string, std::string>> kept;
   for (std::size_t i = 2; i < args.size(); ++i) {
     std::string key = args[i].rfind("--", 0) == 0 ? args[i].substr(2) : args[i], value;
@@ -68,7 +70,8 @@ std::vector<std::pair<std::string, std::string>> PassedOptions(const std::vector
       value = args[++i];
     }
     if (key == "out") out = value;
-    if (key == "worlds" || key == "out") continue;
+    if (key == "shard") shard = value;
+    if (key == "worlds" || key == "out" || key == "shard") continue;
     if (key == "layout" || key == "goals" || key == "seed") {
       throw UsageError("--" + key + " is set per world by --worlds");
     }
@@ -114,8 +117,11 @@ struct Pool {
 
 }  // namespace
 
-int ExperimentCalibrationWorlds(const std::vector<std::string>& args, const std::string& worlds_path, Io& io,
-                                std::ostream& err, const std::function<int(const std::vector<std::string>&, Io&)>& run_one) {
+// A shard of a world set splits the flattened (world, run) index: world k's run r is index
+// (runs of worlds 0..k-1) + r, and shard I/N computes the indices i with i mod N = I.
+int ExperimentCalibrationWorlds(const std::vector<std::string>& args, const std::string& worlds_path, Io& io, std::ostream& err,
+                                const RunPlan* given,
+                                const std::function<int(const std::vector<std::string>&, Io&, const RunPlan*)>& run_one) {
   WorldSet set;
   try {
     set = ParseWorldSet(ParseJson(io.ReadAll(worlds_path)));
@@ -124,11 +130,28 @@ int ExperimentCalibrationWorlds(const std::vector<std::string>& args, const std:
   } catch (const nlohmann::json::exception& e) {
     throw UsageError("--worlds " + worlds_path + ": not JSON: " + e.what());
   }
-  std::string out_flag;
-  const std::vector<std::pair<std::string, std::string>> passed = PassedOptions(args, out_flag);
-  const fs::path out = out_flag.empty() ? fs::path("out/calibration-" + set.name) : fs::path(out_flag);
+  std::string out_flag, shard_flag;
+  const std::vector<std::pair<std::string, std::string>> passed = PassedOptions(args, out_flag, shard_flag);
+  RunPlan plan;
+  if (given != nullptr) {
+    if (!shard_flag.empty()) throw UsageError("--shard is not for this command line");
+    plan = *given;
+  } else if (!shard_flag.empty()) {
+    plan.shard = ParseShard(shard_flag);
+  }
+  json config{{"set", set.name}, {"worlds", json::array()}};
+  for (const World& w : set.worlds) {
+    config["worlds"].push_back({{"layout", w.layout}, {"goals", w.goals}, {"seed", w.seed}, {"runs", w.runs}});
+  }
+  plan.CheckConfig(config);
+  int jobs = 2;  // as CommonOptions, for timing.json
+  for (const auto& [key, value] : passed)
+    if (key == "jobs") jobs = std::atoi(value.c_str());
+  const fs::path out = plan.Out(out_flag.empty() ? fs::path("out/calibration-" + set.name) : fs::path(out_flag));
   fs::create_directories(out);
   const auto t0 = std::chrono::steady_clock::now();
+  int offset = 0;  // runs of the worlds before this one
+  std::map<int, json> collected;  // a shard's runs, by flattened index
 
   json rows = json::array();
   std::vector<std::vector<std::string>> table;
@@ -150,7 +173,18 @@ int ExperimentCalibrationWorlds(const std::vector<std::string>& args, const std:
     std::istringstream no_input;
     std::ostringstream summary_text;
     Io world_io(no_input, summary_text);
-    if (const int rc = run_one(one, world_io); rc != 0) return rc;
+    RunPlan world_plan;
+    int world_runs = 0;
+    world_plan.runs_out = &world_runs;
+    world_plan.offset = offset;
+    world_plan.shard = plan.shard;
+    world_plan.collect = &collected;
+    world_plan.merged = plan.merged;
+    world_plan.merge_out = dir;
+    world_plan.merge_timing = plan.merge_timing;
+    if (const int rc = run_one(one, world_io, &world_plan); rc != 0) return rc;
+    offset += world_runs;
+    if (plan.sharding()) continue;  // a shard has its runs' results, nothing to sum up
     const json s = ParseJson(summary_text.str());
     const json& pw = s["calibration_pairwise"];
     const json& sq = s["calibration_sequence"];
@@ -179,7 +213,7 @@ int ExperimentCalibrationWorlds(const std::vector<std::string>& args, const std:
                     {"pairs_improved_by_15_points", improved},
                     {"passes", {{"pairwise_brier", ok_pairwise}, {"sequence_brier", ok_sequence}, {"pairwise_ece", ok_ece},
                                 {"body_model", ok_body}, {"all", ok}}},
-                    {"report", (dir / "report.html").string()}});
+                    {"report", "world-" + std::to_string(k + 1) + "/report.html"}});
     auto mark = [](bool b) { return std::string(b ? "" : " ✗"); };
     table.push_back({std::to_string(k + 1), w.layout, w.goals, std::to_string(w.seed),
                      Fmt(value(pw, "brier"), 3) + " / " + Fmt(value(pw, "brier_constant_predictor"), 3) + mark(ok_pairwise),
@@ -188,6 +222,10 @@ int ExperimentCalibrationWorlds(const std::vector<std::string>& args, const std:
                      std::to_string(improved) + "/" + std::to_string(pairs) + mark(ok_body)});
   }
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (plan.sharding()) {
+    WriteShard(out, "calibration", args, config, nullptr, *plan.shard, offset, collected, wall_s, jobs, io, err);
+    return 0;
+  }
 
   report::Chart reliability{.title = "Reliability of the self-evaluation, " + set.name + " set (pooled)",
                             .x_label = "mean estimated success", .y_label = "observed success"};
@@ -203,11 +241,10 @@ int ExperimentCalibrationWorlds(const std::vector<std::string>& args, const std:
                {"set", set.name},
                {"worlds", rows},
                {"worlds_passing", passing},
-               {"pooled_ece", {{"pairwise", pairwise.Ece()}, {"sequence", sequence.Ece()}, {"per_attempt", attempt.Ece()}}},
-               {"wall_s", wall_s}};
+               {"pooled_ece", {{"pairwise", pairwise.Ece()}, {"sequence", sequence.Ece()}, {"per_attempt", attempt.Ece()}}}};
   report::Document doc("Self-evaluation on the " + set.name + " set of worlds");
   doc.Paragraph("Each world is run by `experiment calibration` with its layout, goals and seed (its own report is linked "
-                "in summary.json). Bars (issue 13): pairwise Brier below the constant predictor at the observed rate and at "
+                "in summary.json, relative to this report). Bars (issue 13): pairwise Brier below the constant predictor at the observed rate and at "
                 "most 0.20; whole-sequence Brier below its constant; pairwise expected calibration error (10 bins) at most "
                 "0.08; the body model raises at least 2 pairs by 15 points or more. ✗ marks a bar missed. " +
                 std::to_string(passing) + " of " + std::to_string(set.worlds.size()) + " worlds meet every bar.");
@@ -215,7 +252,7 @@ int ExperimentCalibrationWorlds(const std::vector<std::string>& args, const std:
              "pairs +15"},
             table);
   doc.Figure(reliability, "Observed against estimated success, pooled over the set's worlds, bins of 0.1");
-  FinishExperiment(doc, args, wall_s, out, summary, "calibration --worlds", "reliability.svg, world-*/", io, err);
+  FinishExperiment(doc, args, plan.Timing(wall_s, jobs), out, summary, "calibration --worlds", "reliability.svg, world-*/", io, err);
   return 0;
 }
 

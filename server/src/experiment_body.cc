@@ -89,7 +89,13 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
   ProgressBar bar(err, "body");
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<lab::BodyRun> runs =
-      ObtainRuns<lab::BodyRun>(plan, b.common.runs, [&] { return lab::RunBodyExperiment(b, std::ref(bar)); });
+      ObtainRuns<lab::BodyRun>(plan, b.common.runs, [&] { return lab::RunBodyExperiment(b, std::ref(bar)); }, 1,
+                               [](const lab::BodyRun& r) {
+                                 const std::size_t n = r.error_with_mm.size();
+                                 if (r.error_without_mm.size() != n || r.time_error_with_s.size() != n ||
+                                     r.time_error_without_s.size() != n)
+                                   throw FieldError("error_with_mm: the errors must have one value per test reach");
+                               });
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (FinishShard(plan, runs, "body", args, config, b.common.seed, b.common.runs, wall_s, b.common.jobs, out, io, err)) return 0;
   WriteBody(b, o.has("diagnose"), runs, args, plan.Timing(wall_s, b.common.jobs), out, io, err);

@@ -144,6 +144,13 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   const std::vector<lab::ImitationRun> runs = ObtainRuns<lab::ImitationRun>(plan, e.common.runs, [&] {
     // A shard's runs through RunImitationRuns (the same steps; experiment_shard_test holds them equal).
     return e.common.run_indices.empty() ? lab::RunImitationExperiment(e, std::ref(bar)) : lab::RunImitationRuns(e, std::ref(bar));
+  }, 1, [&](const lab::ImitationRun& r) {
+    const int goals = static_cast<int>(sim::ParseSequence(e.common.goals).size());
+    for (const auto* list : {&r.without, &r.with})
+      for (const lab::PairAttempt& a : *list)
+        if (a.from < 0 || a.from >= goals) throw FieldError("from: must be a goal index");
+    if (!r.self.pairs.empty() && r.self.pairs.size() != static_cast<std::size_t>(goals))
+      throw FieldError("self.pairs: must have one estimate per pair");
   });
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (FinishShard(plan, runs, name, args, config, e.common.seed, e.common.runs, wall_s, e.common.jobs, out, io, err)) return 0;

@@ -196,7 +196,13 @@ int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostrea
   ProgressBar bar(err, "progress");
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<lab::ProgressReport> reports = ObtainRuns<lab::ProgressReport>(
-      plan, e.runs, [&] { return lab::RunProgressReports(e, po, std::ref(bar)); });
+      plan, e.runs, [&] { return lab::RunProgressReports(e, po, std::ref(bar)); }, 1, [&](const lab::ProgressReport& r) {
+        const auto n = static_cast<std::size_t>(e.samples);
+        if (r.real_precision.size() != n || r.estimated_precision.size() != n || r.real_derivative.size() != n ||
+            r.estimated_derivative.size() != n)
+          throw FieldError("real_precision: the curves must have one value per sample");
+        if (e.diagnose && r.diagnosis.size() != n) throw FieldError("diagnosis: must have one per sample");
+      });
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (FinishShard(plan, reports, "progress", args, config, e.seed, e.runs, wall_s, e.jobs, out, io, err)) return 0;

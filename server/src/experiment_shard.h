@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -71,17 +72,24 @@ struct RunPlan {
     if (runs_out != nullptr) *runs_out = runs;
   }
 
-  /// Merging: the `runs` runs decoded, in run order (each run's results in their order).
+  /// Merging: the `runs` runs decoded, in run order (each run's results in their order), each run
+  /// holding `per_run` results; `check`, if given, throws FieldError for a result the writer cannot
+  /// take (sizes it indexes by), so that a corrupted file is an error naming it, not a crash.
   template <typename Run>
-  std::vector<Run> Decode(int runs) const {
+  std::vector<Run> Decode(int runs, std::size_t per_run = 1, const std::function<void(const Run&)>& check = {}) const {
     std::vector<Run> out;
     for (int r = 0; r < runs; ++r) {
       const MergedRun& m = Find(offset + r);
       try {
+        if (m.results.size() != per_run) {
+          throw FieldError("holds " + std::to_string(m.results.size()) + " results, the experiment has " +
+                           std::to_string(per_run) + " per run");
+        }
         for (const nlohmann::json& j : m.results) {
           Run run;
           DecodeRun(j, run);
           if (run.run != r) throw FieldError("run: " + std::to_string(run.run) + " in the file of run " + std::to_string(r));
+          if (check) check(run);
           out.push_back(std::move(run));
         }
       } catch (const std::exception& e) {
@@ -142,8 +150,9 @@ bool FinishShard(const RunPlan& plan, const std::vector<Run>& runs, const std::s
 /// none for a shard that has none (N > runs: such shards are allowed and merge like the others),
 /// else compute() (which computes the runs plan.Indices names, or all).
 template <typename Run, typename Compute>
-std::vector<Run> ObtainRuns(const RunPlan& plan, int runs, Compute compute) {
-  if (plan.merging()) return plan.Decode<Run>(runs);
+std::vector<Run> ObtainRuns(const RunPlan& plan, int runs, Compute compute, std::size_t per_run = 1,
+                            const std::function<void(const Run&)>& check = {}) {
+  if (plan.merging()) return plan.Decode<Run>(runs, per_run, check);
   if (plan.sharding() && plan.Indices(runs).empty()) return {};
   return compute();
 }

@@ -124,7 +124,12 @@ int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostre
   ProgressBar bar(err, "snapshots");
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<lab::SnapshotRun> runs = ObtainRuns<lab::SnapshotRun>(
-      plan, e.runs, [&] { return lab::RunSnapshots(e, stages, draws, std::ref(bar)); });
+      plan, e.runs, [&] { return lab::RunSnapshots(e, stages, draws, std::ref(bar)); }, 1, [&](const lab::SnapshotRun& r) {
+        const std::size_t goals = sim::ParseSequence(e.goals).size();
+        if (r.stages.size() != stages.size()) throw FieldError("stages: must have one snapshot per stage");
+        for (const lab::Snapshot& st : r.stages)
+          if (st.goals.size() != goals) throw FieldError("stages: must have one goal snapshot per goal");
+      });
   const double wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (FinishShard(plan, runs, "snapshots", args, config, e.seed, e.runs, wall_s, e.jobs, out, io, err)) return 0;

@@ -50,7 +50,15 @@ int ExperimentStrategies(const std::vector<std::string>& args, Io& io, std::ostr
   ProgressBar bar(err, "strategies");
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<lab::PrecisionRun> runs =
-      ObtainRuns<lab::PrecisionRun>(plan, e.runs, [&] { return lab::RunStrategies(e, strategies, std::ref(bar)); });
+      ObtainRuns<lab::PrecisionRun>(plan, e.runs, [&] { return lab::RunStrategies(e, strategies, std::ref(bar)); },
+                                    strategies.size(), [&](const lab::PrecisionRun& r) {
+                                      if (r.real_precision.size() != static_cast<std::size_t>(e.samples))
+                                        throw FieldError("real_precision: must have one value per sample");
+                                      if (std::find_if(strategies.begin(), strategies.end(), [&](engine::Strategy s) {
+                                            return engine::ToString(s) == r.strategy;
+                                          }) == strategies.end())
+                                        throw FieldError("strategy: " + r.strategy + " is not one of --strategies");
+                                    });
   const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (FinishShard(plan, runs, "strategies", args, config, e.seed, e.runs, wall_s, e.jobs, out, io, err)) return 0;
   WriteStrategies(e, strategies, runs, args, plan.Timing(wall_s, e.jobs), out, io, err);

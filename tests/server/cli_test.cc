@@ -362,7 +362,7 @@ TEST_F(ExperimentCliTest, CalibrationOnASetOfWorldsReportsEachAndThePool) {
   EXPECT_EQ(j["worlds"][1]["pairs"], 3);
   for (const nlohmann::json& w : j["worlds"]) {
     EXPECT_TRUE(w["passes"].contains("pairwise_ece"));
-    EXPECT_TRUE(std::filesystem::exists(w["report"].get<std::string>()));
+    EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(out) / w["report"].get<std::string>()));  // relative to OUT
   }
   for (const char* f : {"summary.json", "report.html", "reliability.svg", "world-1/attempts.csv", "world-2/summary.json"}) {
     EXPECT_TRUE(std::filesystem::exists(std::filesystem::path(out) / f)) << f;

@@ -3,12 +3,14 @@
 // (timing.json aside), and bad splits or shard directories give one clear error line, exit code 2.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "notereach/server/cli.h"
@@ -71,7 +73,8 @@ class ExperimentShardTest : public ::testing::Test {
     return out;
   }
 
-  // The one-process run of `args`, then for N = 1, 3 and 4 its shards merged: the same files.
+  // The one-process run of `args`, then for N = 1, 3 and 4 its shards merged: the same files. The
+  // 1 + 3 + 4 shards run two at a time (like two machines), each on one thread.
   void ExpectMergesEqualOneProcessRun(const Args& args, const std::string& tag) {
     const fs::path whole = dir_ / (tag + "-whole");
     const CliResult w = RunCommand(With(args, {"--jobs", "2", "--out", whole.string()}));
@@ -80,9 +83,23 @@ class ExperimentShardTest : public ::testing::Test {
     ASSERT_TRUE(expected.count("summary.json") && expected.count("report.html")) << tag;
     EXPECT_TRUE(fs::exists(whole / "timing.json"));
     EXPECT_EQ(ParseJson(expected.at("summary.json")).count("wall_s"), 0u) << "the wall time is in timing.json";
+
+    std::vector<std::pair<int, int>> shards;  // (I, N)
+    for (const int n : {1, 3, 4})
+      for (int i = 0; i < n; ++i) shards.emplace_back(i, n);
+    std::vector<std::string> dirs(shards.size());
+    std::atomic<std::size_t> next{0};
+    auto worker = [&] {
+      for (std::size_t k = next++; k < shards.size(); k = next++) dirs[k] = RunShard(args, tag, shards[k].first, shards[k].second);
+    };
+    std::thread other(worker);
+    worker();
+    other.join();
+
     for (const int n : {1, 3, 4}) {
       Args merge{"experiment", "merge", (dir_ / (tag + "-merged-" + std::to_string(n))).string()};
-      for (int i = n - 1; i >= 0; --i) merge.push_back(RunShard(args, tag, i, n));  // any order
+      for (std::size_t k = shards.size(); k-- > 0;)  // any order
+        if (shards[k].second == n) merge.push_back(dirs[k]);
       const CliResult m = RunCommand(merge);
       ASSERT_EQ(m.code, 0) << m.err;
       EXPECT_EQ(m.out, w.out) << tag << " N=" << n << ": the summary on stdout";
@@ -101,33 +118,33 @@ class ExperimentShardTest : public ::testing::Test {
   fs::path dir_;
 };
 
-// Tiny sizes: every experiment at 4 runs (3 for the world set), N = 1, 3, 4.
-const Args kImitationOptions{"--runs", "4", "--samples", "30", "--body-reaches", "20", "--attempts", "8", "--self-draws", "4",
-                             "--candidates", "4", "--eval-draws", "20", "--budget", "10"};
+// Tiny sizes: every experiment at 3 runs (N = 4 leaves a shard empty), N = 1, 3, 4.
+const Args kImitationOptions{"--runs", "3", "--samples", "20", "--body-reaches", "10", "--attempts", "6", "--self-draws", "3",
+                             "--candidates", "3", "--eval-draws", "10", "--budget", "5"};
 
 TEST_F(ExperimentShardTest, StrategiesMergeIsByteIdentical) {
-  ExpectMergesEqualOneProcessRun({"experiment", "strategies", "--runs", "4", "--samples", "20", "--eval-draws", "20",
-                                  "--budget", "10", "--strategies", "random,prior"},
+  ExpectMergesEqualOneProcessRun({"experiment", "strategies", "--runs", "3", "--samples", "10", "--eval-draws", "10",
+                                  "--budget", "5", "--strategies", "random,prior"},
                                  "strategies");
 }
 
 TEST_F(ExperimentShardTest, SnapshotsMergeIsByteIdentical) {
-  ExpectMergesEqualOneProcessRun({"experiment", "snapshots", "--runs", "4", "--stages", "5,12", "--draws", "10",
-                                  "--eval-draws", "20", "--budget", "10", "--layout", "multimodal"},
+  ExpectMergesEqualOneProcessRun({"experiment", "snapshots", "--runs", "3", "--stages", "3,6", "--draws", "5",
+                                  "--eval-draws", "10", "--budget", "5", "--layout", "multimodal"},
                                  "snapshots");
 }
 
 TEST_F(ExperimentShardTest, ProgressMergeIsByteIdentical) {
   // Short windows so that plateaus and correlations (NaN where undefined) are in the results.
-  ExpectMergesEqualOneProcessRun({"experiment", "progress", "--runs", "4", "--samples", "20", "--eval-draws", "20",
-                                  "--budget", "10", "--window", "4", "--plateau-window", "4", "--min-samples", "5",
+  ExpectMergesEqualOneProcessRun({"experiment", "progress", "--runs", "3", "--samples", "12", "--eval-draws", "10",
+                                  "--budget", "5", "--window", "4", "--plateau-window", "4", "--min-samples", "5",
                                   "--patience", "3", "--diagnose", "1"},
                                  "progress");
 }
 
 TEST_F(ExperimentShardTest, BodyMergeIsByteIdentical) {
-  ExpectMergesEqualOneProcessRun({"experiment", "body", "--runs", "4", "--samples", "20", "--body-reaches", "10",
-                                  "--test-reaches", "5", "--eval-draws", "20", "--budget", "10", "--diagnose", "1"},
+  ExpectMergesEqualOneProcessRun({"experiment", "body", "--runs", "3", "--samples", "10", "--body-reaches", "8",
+                                  "--test-reaches", "4", "--eval-draws", "10", "--budget", "5", "--diagnose", "1"},
                                  "body");
 }
 
@@ -144,9 +161,9 @@ TEST_F(ExperimentShardTest, CalibrationOnWorldsMergeIsByteIdentical) {
   const std::string worlds = Write("worlds.json", R"({"name": "tiny", "worlds": [
       {"layout": "unimodal", "goals": "C:0.5 E:1", "seed": 5},
       {"layout": "multimodal", "goals": "G:1 D:0.5 A:2", "seed": 6, "runs": 1}]})");
-  ExpectMergesEqualOneProcessRun({"experiment", "calibration", "--worlds", worlds, "--runs", "2", "--samples", "30",
-                                  "--body-reaches", "20", "--attempts", "8", "--self-draws", "4", "--candidates", "4",
-                                  "--eval-draws", "20", "--budget", "10"},
+  ExpectMergesEqualOneProcessRun({"experiment", "calibration", "--worlds", worlds, "--runs", "2", "--samples", "20",
+                                  "--body-reaches", "10", "--attempts", "6", "--self-draws", "3", "--candidates", "3",
+                                  "--eval-draws", "10", "--budget", "5"},
                                  "worlds");
 }
 
@@ -232,6 +249,12 @@ TEST_F(ExperimentShardTest, BadShardsGiveOneErrorLineAndExitCode2) {
   std::ofstream(run1) << good.substr(0, good.size() / 2);
   expect_usage_error({"experiment", "merge", merged, s0, s1, s2}, run1.string());
   std::ofstream(run1) << R"([{"run": 1, "strategy": "random"}])";
+  expect_usage_error({"experiment", "merge", merged, s0, s1, s2}, run1.string());
+  nlohmann::json shorter = ParseJson(good);
+  shorter[0]["real_precision"].erase(0);  // the writer indexes by sample: an error, not a crash
+  std::ofstream(run1) << shorter.dump();
+  expect_usage_error({"experiment", "merge", merged, s0, s1, s2}, run1.string());
+  std::ofstream(run1) << nlohmann::json::array({ParseJson(good)[0], ParseJson(good)[0]}).dump();  // 2 results, 1 strategy
   expect_usage_error({"experiment", "merge", merged, s0, s1, s2}, run1.string());
   fs::remove(run1);
   expect_usage_error({"experiment", "merge", merged, s0, s1, s2}, run1.string());

@@ -428,13 +428,13 @@ TEST(ExperimentRunner, RunsATinyJobToDone) {
   EXPECT_NE(done->report_html.find("<html"), std::string::npos);
   EXPECT_EQ(done->out_dir, (dir / "work" / "tiny").string());
   EXPECT_TRUE(fs::exists(dir / "work" / "tiny" / "curves.csv"));
-  // Every file it wrote can be listed and read by name, nothing else (GET …/files).
+  // Every file it wrote can be listed and read by name, nothing else (GET …/files); timing.json has its wall time.
   std::vector<std::string> names;
   for (const auto& f : runner.OutFiles("tiny")) {
     names.push_back(f.name);
     EXPECT_EQ(f.bytes, fs::file_size(dir / "work" / "tiny" / f.name)) << f.name;
   }
-  EXPECT_EQ(names, (std::vector<std::string>{"curves.csv", "report.html", "runs.csv", "summary.json"}));
+  EXPECT_EQ(names, (std::vector<std::string>{"curves.csv", "report.html", "runs.csv", "summary.json", "timing.json"}));
   EXPECT_EQ(runner.ReadOutFile("tiny", "runs.csv"), done->results_csv);
   EXPECT_NE(runner.ReadOutFile("tiny", "curves.csv").find("strategy,run,sample,real_precision\n"), std::string::npos);
   for (const char* bad : {"../tiny/runs.csv", "nope.csv", "", ".", "runs.csv/", "/etc/passwd"}) {

@@ -46,7 +46,7 @@ World (the simulated keyboard, synthesizer, perception and arm):
   world reach   --from x,y --to x,y [--time T] [--repeat N] [--seed S] [--layout L]
                 commanded vs reached position and time (keyboard frame, metres)
   L is unimodal, multimodal or a layout FILE.json
-Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html in --out DIR):
+Experiments (paper §IV; progress on stderr; CSV, summary.json, report.html, timing.json in --out DIR):
   experiment strategies [--runs 30] [--samples 200] [--seed 1] [--layout L] [--timbre T]
                 [--goals "C:0.5 F:0.5 D:0.5 E:1"] [--budget CANDIDATES | --budget-ms MS|auto] [--jobs 2]
                 [--strategies random,prior,posterior] [--eval-draws 1000] [--out DIR]

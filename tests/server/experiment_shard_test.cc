@@ -118,8 +118,10 @@ class ExperimentShardTest : public ::testing::Test {
   fs::path dir_;
 };
 
-// Tiny sizes: every experiment at 3 runs (N = 4 leaves a shard empty), N = 1, 3, 4.
-const Args kImitationOptions{"--runs", "3", "--samples", "20", "--body-reaches", "10", "--attempts", "6", "--self-draws", "3",
+// Tiny sizes, N = 1, 3, 4: strategies and the world set at 3 runs (N = 4 leaves a shard empty), the
+// others at 2 (a run's world costs ~0.5 s to set up, 4 × runs times per test; N = 3 and 4 leave
+// shards empty, AShardWrites... and MoreShards... have shards of several runs).
+const Args kImitationOptions{"--runs", "2", "--samples", "20", "--body-reaches", "10", "--attempts", "6", "--self-draws", "3",
                              "--candidates", "3", "--eval-draws", "10", "--budget", "5"};
 
 TEST_F(ExperimentShardTest, StrategiesMergeIsByteIdentical) {
@@ -129,21 +131,21 @@ TEST_F(ExperimentShardTest, StrategiesMergeIsByteIdentical) {
 }
 
 TEST_F(ExperimentShardTest, SnapshotsMergeIsByteIdentical) {
-  ExpectMergesEqualOneProcessRun({"experiment", "snapshots", "--runs", "3", "--stages", "3,6", "--draws", "5",
+  ExpectMergesEqualOneProcessRun({"experiment", "snapshots", "--runs", "2", "--stages", "3,6", "--draws", "5",
                                   "--eval-draws", "10", "--budget", "5", "--layout", "multimodal"},
                                  "snapshots");
 }
 
 TEST_F(ExperimentShardTest, ProgressMergeIsByteIdentical) {
   // Short windows so that plateaus and correlations (NaN where undefined) are in the results.
-  ExpectMergesEqualOneProcessRun({"experiment", "progress", "--runs", "3", "--samples", "12", "--eval-draws", "10",
+  ExpectMergesEqualOneProcessRun({"experiment", "progress", "--runs", "2", "--samples", "12", "--eval-draws", "10",
                                   "--budget", "5", "--window", "4", "--plateau-window", "4", "--min-samples", "5",
                                   "--patience", "3", "--diagnose", "1"},
                                  "progress");
 }
 
 TEST_F(ExperimentShardTest, BodyMergeIsByteIdentical) {
-  ExpectMergesEqualOneProcessRun({"experiment", "body", "--runs", "3", "--samples", "10", "--body-reaches", "8",
+  ExpectMergesEqualOneProcessRun({"experiment", "body", "--runs", "2", "--samples", "10", "--body-reaches", "8",
                                   "--test-reaches", "4", "--eval-draws", "10", "--budget", "5", "--diagnose", "1"},
                                  "body");
 }
@@ -237,7 +239,7 @@ TEST_F(ExperimentShardTest, BadShardsGiveOneErrorLineAndExitCode2) {
                                             {"--eval-draws", "10", "--budget", "5", "--strategies", "random"}),
                                        "samples", 2, 3);
   expect_usage_error({"experiment", "merge", merged, s0, s1, samples}, samples);
-  const std::string other = RunShard({"experiment", "snapshots", "--runs", "3", "--stages", "3", "--draws", "5",
+  const std::string other = RunShard({"experiment", "snapshots", "--runs", "2", "--stages", "3", "--draws", "5",
                                       "--eval-draws", "10", "--budget", "5"},
                                      "snap", 2, 3);
   expect_usage_error({"experiment", "merge", merged, s0, s1, other}, other);

@@ -1,0 +1,109 @@
+// The per-run result codecs of shards (server/src/codec/run_results.h): every double comes back
+// with the same bits, NaN and ±∞ included, through the text a shard writes.
+#include "codec/run_results.h"
+
+#include <gtest/gtest.h>
+
+#include <bit>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "codec/json_fields.h"
+
+namespace notereach::server::run_results_test {
+namespace {
+
+using nlohmann::json;
+
+// Awkward doubles: not short in decimal, signed zero, subnormal, the extremes, NaN, ±∞.
+const std::vector<double> kAwkward{0.1,
+                                   1.0 / 3.0,
+                                   -0.0,
+                                   0.0,
+                                   5e-324,
+                                   2.2250738585072014e-308,
+                                   std::numeric_limits<double>::max(),
+                                   -std::numeric_limits<double>::max(),
+                                   std::numeric_limits<double>::quiet_NaN(),
+                                   std::numeric_limits<double>::infinity(),
+                                   -std::numeric_limits<double>::infinity(),
+                                   0.6000000000000001};
+
+template <typename Run>
+Run ThroughText(const Run& run) {
+  Run back;
+  DecodeRun(json::parse(EncodeRun(run).dump()), back);  // as a shard writes it and a merge reads it
+  return back;
+}
+
+void ExpectSameBits(const std::vector<double>& a, const std::vector<double>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i)
+    EXPECT_EQ(std::bit_cast<std::uint64_t>(a[i]), std::bit_cast<std::uint64_t>(b[i])) << i << ": " << a[i];
+}
+
+TEST(RunResultsCodec, DoublesRoundTripBitForBitNanAndInfinityIncluded) {
+  lab::PrecisionRun run;
+  run.strategy = "prior";
+  run.run = 7;
+  run.seed = std::numeric_limits<std::uint64_t>::max();
+  run.real_precision = kAwkward;
+  run.estimated_precision = kAwkward;
+  run.real_by_goal = {kAwkward, {}};
+  run.samples_to_target = -1;
+  run.mean_candidates_scored = std::numeric_limits<double>::quiet_NaN();
+  run.mean_think_s = 1e-300;
+  const lab::PrecisionRun back = ThroughText(run);
+  EXPECT_EQ(back.strategy, "prior");
+  EXPECT_EQ(back.run, 7);
+  EXPECT_EQ(back.seed, run.seed);
+  EXPECT_EQ(back.samples_to_target, -1);
+  ExpectSameBits(back.real_precision, kAwkward);
+  ExpectSameBits(back.estimated_precision, kAwkward);
+  ASSERT_EQ(back.real_by_goal.size(), 2u);
+  ExpectSameBits(back.real_by_goal[0], kAwkward);
+  EXPECT_TRUE(back.real_by_goal[1].empty());
+  ExpectSameBits({back.mean_candidates_scored, back.mean_think_s}, {run.mean_candidates_scored, run.mean_think_s});
+}
+
+TEST(RunResultsCodec, ProgressReportKeepsUndefinedCorrelationsAndMissingPlateaus) {
+  lab::ProgressReport r;
+  r.run = 1;
+  r.real_derivative = kAwkward;
+  r.derivative_correlation = std::numeric_limits<double>::quiet_NaN();
+  r.precision_correlation = -std::numeric_limits<double>::infinity();
+  r.estimated_plateau = 41;
+  r.diagnosis.push_back(lab::ModelDiagnosis{.components = 3, .mixed_share = 0.1, .goal_spread_mm = kAwkward});
+  const lab::ProgressReport back = ThroughText(r);
+  EXPECT_TRUE(std::isnan(back.derivative_correlation));
+  EXPECT_EQ(back.precision_correlation, -std::numeric_limits<double>::infinity());
+  EXPECT_EQ(back.estimated_plateau, 41);
+  EXPECT_FALSE(back.real_plateau.has_value());
+  ExpectSameBits(back.real_derivative, kAwkward);
+  ASSERT_EQ(back.diagnosis.size(), 1u);
+  EXPECT_EQ(back.diagnosis[0].components, 3);
+  ExpectSameBits(back.diagnosis[0].goal_spread_mm, kAwkward);
+}
+
+TEST(RunResultsCodec, BadFieldsAreFieldErrorsNamingThem) {
+  lab::PrecisionRun run;
+  json j = EncodeRun(run);
+  j.erase("real_precision");
+  try {
+    DecodeRun(j, run);
+    FAIL() << "decoded without real_precision";
+  } catch (const FieldError& e) {
+    EXPECT_NE(std::string(e.what()).find("real_precision"), std::string::npos) << e.what();
+  }
+  j = EncodeRun(run);
+  j["real_precision"] = json::array({"NaN"});  // only "nan", "inf", "-inf" name numbers
+  EXPECT_THROW(DecodeRun(j, run), FieldError);
+  j = EncodeRun(run);
+  j["seed"] = -1;
+  EXPECT_THROW(DecodeRun(j, run), FieldError);
+  EXPECT_THROW(DecodeRun(json::array(), run), FieldError);
+}
+
+}  // namespace
+}  // namespace notereach::server::run_results_test

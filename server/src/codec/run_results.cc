@@ -262,8 +262,12 @@ lab::PairEstimate DecodePairEstimate(const json& j) {
 }
 
 json Encode(const lab::SuccessForecast& f) {
-  return {{"goal", f.goal}, {"estimated", Num(f.estimated)}, {"heard_goal", f.heard_goal}, {"rehearsal", f.rehearsal},
-          {"from_previous_goal", f.from_previous_goal}};
+  return {{"goal", f.goal},
+          {"estimated", Num(f.estimated)},
+          {"heard_goal", f.heard_goal},
+          {"rehearsal", f.rehearsal},
+          {"from_previous_goal", f.from_previous_goal},
+          {"played_oracle", {{"note", f.played_oracle.note}, {"duration_s", Num(f.played_oracle.duration_s)}}}};
 }
 lab::SuccessForecast DecodeForecast(const json& j) {
   lab::SuccessForecast f;
@@ -272,6 +276,8 @@ lab::SuccessForecast DecodeForecast(const json& j) {
   f.heard_goal = GetBool(j, "heard_goal");
   f.rehearsal = GetBool(j, "rehearsal");
   f.from_previous_goal = GetBool(j, "from_previous_goal");
+  const json& played = At(j, "played_oracle");
+  f.played_oracle = sim::Sound{GetStr(played, "note"), GetNum(played, "duration_s")};
   return f;
 }
 

@@ -46,7 +46,7 @@ World (the simulated keyboard, synthesizer, perception and arm):
   world reach   --from x,y --to x,y [--time T] [--repeat N] [--seed S] [--layout L]
                 commanded vs reached position and time (keyboard frame, metres)
   L is unimodal, multimodal or a layout FILE.json
-Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html in --out DIR):
+Experiments (paper §IV; progress on stderr; CSV, summary.json, report.html, timing.json in --out DIR):
   experiment strategies [--runs 30] [--samples 200] [--seed 1] [--layout L] [--timbre T]
                 [--goals "C:0.5 F:0.5 D:0.5 E:1"] [--budget CANDIDATES | --budget-ms MS|auto] [--jobs 2]
                 [--strategies random,prior,posterior] [--eval-draws 1000] [--out DIR]
@@ -71,6 +71,11 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json and report.html i
                 [--sound-prediction responsible|peak] [--goal-search on|hard|explore|off]
                 [--touch-prediction off|on]
                 [--estimate expected|predicted|where-heard]
+  scale-out (every experiment): [--shard I/N] computes runs r with r mod N = I (calibration --worlds:
+                the flattened (world, run) index) and writes their raw results into --out (runs/, shard.json)
+  experiment merge OUT SHARD_DIR...
+                checks the shards agree and writes into OUT what the one-process run writes, byte for
+                byte (timing.json, the wall time, is the one file that differs)
 Benchmarks:
   bench engine  [--budget-ms 300] [--components 50] [--dim-s 39] [--seed 1] [--out FILE]
   bench world   [--audio-s 120] [--reaches 40] [--steps 40] [--seed 1] [--out FILE]

@@ -540,8 +540,11 @@ TeachingRunOptions TeachingOptions(const ImitationExperimentOptions& o, int run)
 
 std::vector<ImitationRun> RunImitationExperiment(const ImitationExperimentOptions& o, const ProgressFn& progress) {
   if (o.common.runs < 1 || o.imitation.attempts < 1) throw std::invalid_argument("imitation: need runs >= 1 and attempts >= 1");
-  std::vector<ImitationRun> runs(static_cast<std::size_t>(o.common.runs));
-  ParallelFor(o.common.runs, o.common.jobs, progress, [&](int i) { runs[static_cast<std::size_t>(i)] = OneImitationRun(o, i); });
+  const std::vector<int> selected = SelectedRuns(o.common);
+  std::vector<ImitationRun> runs(selected.size());
+  ParallelFor(static_cast<int>(selected.size()), o.common.jobs, progress, [&](int i) {
+    runs[static_cast<std::size_t>(i)] = OneImitationRun(o, selected[static_cast<std::size_t>(i)]);
+  });
   return runs;
 }
 

@@ -6,7 +6,6 @@
 #include "experiment_common.h"
 #include "notereach/lab/forecast_scores.h"
 #include "notereach/lab/imitation.h"
-#include "notereach/lab/imitation_runs.h"
 
 namespace notereach::server::cli {
 
@@ -147,8 +146,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   ProgressBar bar(err, name);
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<lab::ImitationRun> runs = ObtainRuns<lab::ImitationRun>(plan, e.common.runs, [&] {
-    // A shard's runs through RunImitationRuns (the same steps; experiment_shard_test holds them equal).
-    return e.common.run_indices.empty() ? lab::RunImitationExperiment(e, std::ref(bar)) : lab::RunImitationRuns(e, std::ref(bar));
+    return lab::RunImitationExperiment(e, std::ref(bar));
   }, 1, [&](const lab::ImitationRun& r) {
     const int goals = static_cast<int>(sim::ParseSequence(e.common.goals).size());
     for (const auto* list : {&r.without, &r.with})

@@ -298,6 +298,9 @@ struct ImitationRun {
   std::vector<SuccessForecast> practice_forecasts;
 };
 
+/// The runs SelectedRuns(options.common) names, in that order (all of them unless run_indices is
+/// given: a shard's, `--shard I/N`); run r uses world seed RunSeed(seed, r) whichever runs are
+/// computed with it.
 std::vector<ImitationRun> RunImitationExperiment(const ImitationExperimentOptions& options, const ProgressFn& progress = {});
 
 struct TeachingRunOptions;

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Installs every Debian package notereach needs to build, test and run.
-#   scripts/install-deps.sh           everything (build, tests, benchmarks, browser tests, fuzzing)
+#   scripts/install-deps.sh           everything (build, tests, benchmarks, browser tests, fuzzing,
+#                                     the Slurm and Kubernetes checks)
 #   scripts/install-deps.sh --serve   only what building and serving needs (scripts/start.sh): no
-#                                     chromium, clang, GoogleTest, wrk or nginx
+#                                     chromium, clang, GoogleTest, wrk, nginx, Slurm or munge
 # Idempotent: packages already present are skipped by apt; safe to run again.
 set -euo pipefail
 
@@ -23,6 +24,8 @@ tests=(
   libgtest-dev libgmock-dev googletest
   libbenchmark-dev
   clang libclang-rt-14-dev  # tests/fuzz: clang 14 and its runtimes (-fsanitize=fuzzer: libFuzzer, ASan, UBSan)
+  slurm-wlm munge        # tests/deploy: a one-node Slurm cluster (scripts/slurm/local-cluster.sh)
+  python3-yaml           # tests/deploy: parses the Kubernetes manifests of deploy/k8s
 )
 packages=("${serve[@]}")
 [[ "${1:-}" == --serve ]] || packages+=("${tests[@]}")

@@ -78,6 +78,9 @@ Server (docs/api.md; stops cleanly on SIGINT/SIGTERM):
   serve         [--port 8080] [--bind 127.0.0.1] [--db notereach.db] [--web web/dist]
                 [--log-level info] [--admin-token T] [--threads 2] [--max-sessions 100]
                 [--allowed-origins URL,..] [--rate-per-s 50] [--rate-burst 100]
+                [--experiment-dir DIR] [--experiments-on local|slurm] [--slurm-shards 4]
+                [--slurm-partition P] [--slurm-time T] [--slurm-cpus-per-task C]
+                [--slurm-sweep scripts/slurm/sweep.sh] [--slurm-poll-ms 1000]
   healthcheck   [--port 8080] [--host 127.0.0.1]   exit 0 if GET /api/v1/health answers 200
 Other:
   help, --help, --version

@@ -32,6 +32,15 @@ std::filesystem::path DefaultWebRoot() {
   return "web/dist";
 }
 
+std::filesystem::path DefaultSweepScript() {
+  // As the web root: next to the source tree when run from a build directory, else installed.
+  for (const char* candidate : {"scripts/slurm/sweep.sh", "../scripts/slurm/sweep.sh",
+                                "../../scripts/slurm/sweep.sh", "/opt/notereach/slurm/sweep.sh"}) {
+    if (std::filesystem::is_regular_file(candidate)) return std::filesystem::absolute(candidate);
+  }
+  return "scripts/slurm/sweep.sh";
+}
+
 /// "a,b,,c" → {"a", "b", "c"}.
 std::vector<std::string> SplitList(const std::string& list) {
   std::vector<std::string> out;
@@ -78,7 +87,9 @@ int RunServe(const std::vector<std::string>& args, Io&, std::ostream& err) {
   const std::vector<std::string> allowed_hosts = TakeRepeated(plain, "allowed-host");
   const Options o(plain, 1, {"port", "bind", "db", "web", "log-level", "admin-token", "threads", "max-sessions",
                              "allowed-origins", "public-url", "rate-per-s", "rate-burst", "read-timeout-ms",
-                             "idle-timeout-ms", "max-connections", "max-connections-per-address"});
+                             "idle-timeout-ms", "max-connections", "max-connections-per-address",
+                             "experiment-dir", "experiments-on", "slurm-shards", "slurm-partition",
+                             "slurm-time", "slurm-cpus-per-task", "slurm-sweep", "slurm-poll-ms"});
   const std::optional<log::Level> level = log::ParseLevel(o.get("log-level", "info"));
   if (!level) throw UsageError("--log-level must be debug, info, warn or error");
   log::SetLevel(*level);
@@ -118,6 +129,24 @@ int RunServe(const std::vector<std::string>& args, Io&, std::ostream& err) {
   options.db = o.get("db", "notereach.db");
   options.admin_token = o.get("admin-token", "");
   options.max_sessions = static_cast<int>(o.integer("max-sessions", options.max_sessions, 1, 100000));
+  if (o.has("experiment-dir")) options.experiment_dir = o.get("experiment-dir");
+  const std::string experiments_on = o.get("experiments-on", "local");
+  if (experiments_on == "slurm") {
+    options.experiments_on = jobs::ExperimentRunner::Options::Backend::kSlurm;
+  } else if (experiments_on != "local") {
+    throw UsageError("--experiments-on must be local or slurm, got '" + experiments_on + "'");
+  }
+  options.slurm.shards = static_cast<int>(o.integer("slurm-shards", options.slurm.shards, 1, jobs::kMaxRuns));
+  options.slurm.partition = o.get("slurm-partition", "");
+  options.slurm.time_limit = o.get("slurm-time", "");
+  options.slurm.cpus_per_task = static_cast<int>(o.integer("slurm-cpus-per-task", 0, 0, 1024));
+  options.slurm.poll_interval = std::chrono::milliseconds(o.integer("slurm-poll-ms", options.slurm.poll_interval.count(), 100, 600000));
+  options.slurm.sweep_script = o.has("slurm-sweep") ? std::filesystem::path(o.get("slurm-sweep")) : DefaultSweepScript();
+  if (options.experiments_on == jobs::ExperimentRunner::Options::Backend::kSlurm &&
+      !std::filesystem::is_regular_file(options.slurm.sweep_script)) {
+    throw UsageError("--experiments-on slurm: no " + options.slurm.sweep_script.string() +
+                     " (scripts/slurm/sweep.sh; --slurm-sweep PATH)");
+  }
 
   // SIGINT/SIGTERM: stop at a consistent point. Blocked here (inherited by every thread), waited
   // for below with sigwait, so no handler runs inside the server's threads.

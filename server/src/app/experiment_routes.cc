@@ -41,6 +41,7 @@ json LabServer::DescribeExperiment(const store::ExperimentRow& row) const {
     std::lock_guard<std::mutex> lock(mutex_);
     const auto it = experiment_eta_.find(row.id);
     j["eta_s"] = it == experiment_eta_.end() || it->second < 0 ? json(nullptr) : json(it->second);
+    if (const auto c = experiment_cluster_.find(row.id); c != experiment_cluster_.end()) j.update(c->second);
   }
   json summary = nullptr;
   if (!row.summary_json.empty()) {
@@ -80,6 +81,15 @@ void LabServer::OnExperimentUpdate(const jobs::JobUpdate& u) {
   }
   std::lock_guard<std::mutex> lock(mutex_);
   experiment_eta_[u.id] = u.eta_s;
+  if (!u.slurm_array_job.empty()) {
+    json shards = json::array();
+    for (const jobs::JobUpdate::Shard& sh : u.shards) {
+      shards.push_back({{"index", sh.index}, {"state", sh.state}, {"done", sh.done}, {"total", sh.total}});
+    }
+    experiment_cluster_[u.id] = {{"backend", "slurm"},
+                                 {"slurm", {{"array_job", u.slurm_array_job}, {"merge_job", u.slurm_merge_job}}},
+                                 {"shards", std::move(shards)}};
+  }
 }
 
 void LabServer::AddExperimentRoutes(RouteTable& router) {

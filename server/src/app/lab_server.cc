@@ -143,6 +143,8 @@ std::uint16_t LabServer::Start() {
                                                 : options_.experiment_dir;
   jo.max_running = options_.max_running_experiments;
   jo.max_queued = options_.max_queued_experiments;
+  jo.backend = options_.experiments_on;
+  jo.slurm = options_.slurm;
   runner_ = std::make_unique<jobs::ExperimentRunner>(jo, [this](const jobs::JobUpdate& u) { OnExperimentUpdate(u); });
   pool_ = std::make_unique<WorkPool>(options_.evaluation_threads, static_cast<std::size_t>(options_.max_queued_evaluations));
   sampling_pool_ = std::make_unique<WorkPool>(options_.sampling_threads, static_cast<std::size_t>(options_.max_queued_samplings));

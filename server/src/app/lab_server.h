@@ -46,6 +46,11 @@ struct LabServerOptions {
   std::filesystem::path experiment_dir;  ///< Default: next to the database, "<db>.experiments".
   int max_running_experiments = 1;
   int max_queued_experiments = 16;
+  /// Where experiments run: child processes here (default) or a Slurm job array per experiment
+  /// (`serve --experiments-on slurm`); experiment_dir must then be on a filesystem the cluster's
+  /// nodes share, and experiment_binary reachable from them at the same path.
+  jobs::ExperimentRunner::Options::Backend experiments_on = jobs::ExperimentRunner::Options::Backend::kLocal;
+  jobs::SlurmOptions slurm;
   SessionLimits session_limits;
   /// How long Stop() waits for running jobs before abandoning them. A job stops within a physics
   /// step when asked; only work that cannot be interrupted (rendering and perceiving a long
@@ -118,7 +123,7 @@ class LabServer {
   std::unique_ptr<net::HttpServer> http_;
   std::vector<std::pair<std::string, std::string>> router_routes_;
 
-  mutable std::mutex mutex_;  // sessions_, tokens_, retired_, experiment_eta_
+  mutable std::mutex mutex_;  // sessions_, tokens_, retired_, experiment_eta_, experiment_cluster_
   std::map<std::string, std::shared_ptr<TeachingSession>> sessions_;
   std::map<std::string, std::pair<std::string, Role>> tokens_;  // token hash → (session, role)
   // Deleted sessions whose worker has not ended yet (a job stops within a physics step, a
@@ -126,6 +131,9 @@ class LabServer {
   // (destroying a session joins its worker); dropped once finished (PruneRetired), or by Stop().
   std::vector<std::shared_ptr<TeachingSession>> retired_;
   std::map<std::string, double> experiment_eta_;  // experiment id → eta (s)
+  // Experiment id → {"backend":"slurm","slurm":{array_job,merge_job},"shards":[...]} of its last
+  // update (Slurm only; kept in memory, like the eta).
+  std::map<std::string, nlohmann::json> experiment_cluster_;
   std::atomic<bool> stopped_{false};
 };
 

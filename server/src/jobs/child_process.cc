@@ -36,7 +36,7 @@ std::string Errno(int err) { return std::strerror(err); }
 
 // In the child, between fork and exec: async-signal-safe calls only (no allocation, no locks).
 [[noreturn]] void ExecChild(char* const* argv, char* const* envp, pid_t parent, int null_fd,
-                            int err_fd, int report_fd, long max_fd) {
+                            int out_fd, int err_fd, int report_fd, long max_fd) {
   ::prctl(PR_SET_PDEATHSIG, SIGKILL);
   if (::getppid() != parent) ::_exit(kExecFailedExit);  // the server died before prctl took effect
   ::setpgid(0, 0);
@@ -48,7 +48,7 @@ std::string Errno(int err) { return std::strerror(err); }
   sigemptyset(&dfl.sa_mask);
   for (int s : kResetSignals) ::sigaction(s, &dfl, nullptr);
   int err = 0;
-  if (::dup2(null_fd, STDIN_FILENO) < 0 || ::dup2(null_fd, STDOUT_FILENO) < 0 ||
+  if (::dup2(null_fd, STDIN_FILENO) < 0 || ::dup2(out_fd, STDOUT_FILENO) < 0 ||
       ::dup2(err_fd, STDERR_FILENO) < 0) {
     err = errno;
   } else {
@@ -68,7 +68,8 @@ std::string Errno(int err) { return std::strerror(err); }
 }  // namespace
 
 ChildProcess ChildProcess::Spawn(const std::vector<std::string>& argv,
-                                 const std::vector<std::pair<std::string, std::string>>& env) {
+                                 const std::vector<std::pair<std::string, std::string>>& env,
+                                 bool capture_stdout) {
   if (argv.empty()) throw std::invalid_argument("ChildProcess::Spawn: empty argv");
   const std::string& path = argv[0];
   // Everything the child needs is allocated here, before fork.
@@ -90,25 +91,30 @@ ChildProcess ChildProcess::Spawn(const std::vector<std::string>& argv,
 
   int null_fd = ::open("/dev/null", O_RDWR | O_CLOEXEC);
   if (null_fd < 0) throw std::runtime_error("cannot open /dev/null: " + Errno(errno));
-  int err_pipe[2] = {-1, -1}, report_pipe[2] = {-1, -1};
-  if (::pipe2(err_pipe, O_CLOEXEC) != 0 || ::pipe2(report_pipe, O_CLOEXEC) != 0) {
+  int err_pipe[2] = {-1, -1}, report_pipe[2] = {-1, -1}, out_pipe[2] = {-1, -1};
+  if (::pipe2(err_pipe, O_CLOEXEC) != 0 || ::pipe2(report_pipe, O_CLOEXEC) != 0 ||
+      (capture_stdout && ::pipe2(out_pipe, O_CLOEXEC) != 0)) {
     const int err = errno;
     CloseFd(null_fd);
-    for (int* fd : {&err_pipe[0], &err_pipe[1], &report_pipe[0], &report_pipe[1]}) CloseFd(*fd);
+    for (int* fd : {&err_pipe[0], &err_pipe[1], &report_pipe[0], &report_pipe[1], &out_pipe[0],
+                    &out_pipe[1]})
+      CloseFd(*fd);
     throw std::runtime_error("cannot create a pipe for " + path + ": " + Errno(err));
   }
   const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid == 0)
-    ExecChild(argv_ptrs.data(), env_ptrs.data(), parent, null_fd, err_pipe[1], report_pipe[1],
-              max_fd);
+    ExecChild(argv_ptrs.data(), env_ptrs.data(), parent, null_fd,
+              capture_stdout ? out_pipe[1] : null_fd, err_pipe[1], report_pipe[1], max_fd);
   const int fork_err = errno;
   CloseFd(null_fd);
   CloseFd(err_pipe[1]);
   CloseFd(report_pipe[1]);
+  CloseFd(out_pipe[1]);
   if (pid < 0) {
     CloseFd(err_pipe[0]);
     CloseFd(report_pipe[0]);
+    CloseFd(out_pipe[0]);
     throw std::runtime_error("cannot start " + path + ": fork failed: " + Errno(fork_err));
   }
   // EOF on the report pipe: exec succeeded (its write end was close-on-exec); else the errno.
@@ -118,6 +124,7 @@ ChildProcess ChildProcess::Spawn(const std::vector<std::string>& argv,
   }
   CloseFd(report_pipe[0]);
   ChildProcess child(pid, err_pipe[0]);
+  child.stdout_fd_ = out_pipe[0];
   if (n > 0) {
     while (::waitpid(pid, &child.status_, 0) < 0 && errno == EINTR) {
     }
@@ -130,15 +137,18 @@ ChildProcess ChildProcess::Spawn(const std::vector<std::string>& argv,
 ChildProcess::ChildProcess(ChildProcess&& other) noexcept
     : pid_(other.pid_),
       stderr_fd_(other.stderr_fd_),
+      stdout_fd_(other.stdout_fd_),
       reaped_(other.reaped_),
       status_(other.status_) {
   other.pid_ = -1;
   other.stderr_fd_ = -1;
+  other.stdout_fd_ = -1;
   other.reaped_ = true;
 }
 
 ChildProcess::~ChildProcess() {
   CloseStderr();
+  CloseStdout();
   if (pid_ > 0 && !reaped_) {
     Signal(SIGKILL);
     while (::waitpid(pid_, &status_, 0) < 0 && errno == EINTR) {
@@ -147,6 +157,7 @@ ChildProcess::~ChildProcess() {
 }
 
 void ChildProcess::CloseStderr() { CloseFd(stderr_fd_); }
+void ChildProcess::CloseStdout() { CloseFd(stdout_fd_); }
 
 void ChildProcess::Signal(int signal) {
   if (pid_ <= 0 || reaped_) return;

@@ -15,13 +15,14 @@ namespace notereach::server::jobs {
 class ChildProcess {
  public:
   /// Starts argv[0] (a path, no PATH search) with `argv`, the server's environment plus `env`
-  /// (overriding variables of the same name), stdin and stdout on /dev/null, stderr into a pipe
-  /// (stderr_fd()), in its own process group, with default signal dispositions and an empty
+  /// (overriding variables of the same name), stdin on /dev/null, stdout on /dev/null or, with
+  /// capture_stdout, into a pipe of its own (stdout_fd()), stderr into a pipe (stderr_fd()), in its own process group, with default signal dispositions and an empty
   /// signal mask. No descriptor of the server other than these three reaches the child. Throws
   /// std::runtime_error naming argv[0] and the reason if it cannot be started (fork failed, exec
   /// failed: missing file, not executable, ...).
   static ChildProcess Spawn(const std::vector<std::string>& argv,
-                            const std::vector<std::pair<std::string, std::string>>& env);
+                            const std::vector<std::pair<std::string, std::string>>& env,
+                            bool capture_stdout = false);
 
   ChildProcess(ChildProcess&& other) noexcept;
   ChildProcess& operator=(ChildProcess&&) = delete;
@@ -34,6 +35,9 @@ class ChildProcess {
   /// The read end of the child's stderr (−1 once closed).
   int stderr_fd() const { return stderr_fd_; }
   void CloseStderr();
+  /// The read end of the child's stdout with capture_stdout (−1 without it, or once closed).
+  int stdout_fd() const { return stdout_fd_; }
+  void CloseStdout();
   /// Sends `signal` to the child's process group (the child and anything it started) unless the
   /// child has been reaped (so never to a reused pid).
   void Signal(int signal);
@@ -44,6 +48,7 @@ class ChildProcess {
   ChildProcess(pid_t pid, int stderr_fd) : pid_(pid), stderr_fd_(stderr_fd) {}
   pid_t pid_ = -1;
   int stderr_fd_ = -1;
+  int stdout_fd_ = -1;
   bool reaped_ = false;
   int status_ = 0;
 };

@@ -27,6 +27,8 @@
 #include <string>
 #include <vector>
 
+#include "jobs/slurm_backend.h"
+
 namespace notereach::server::jobs {
 
 /// Caps of a request (the CLI itself allows more; a server job must stay bounded).
@@ -103,8 +105,18 @@ struct JobUpdate {
   std::string summary_json, results_csv, report_html;
   /// The job's out dir (WORK_DIR/ID) with every file the experiment wrote; empty while queued.
   std::string out_dir;
-  /// The child's process id while it runs (0 while queued and in the final update).
+  /// The child's process id while it runs (0 while queued and in the final update; 0 on Slurm).
   int pid = 0;
+  /// On Slurm only: each array task's Slurm state (PENDING, RUNNING, COMPLETED, FAILED, ...) and
+  /// the runs it has done of those it has (0/0 until its first progress line), by shard index;
+  /// the array's and the merge job's ids. Empty for a local child.
+  struct Shard {
+    int index = 0;
+    std::string state;
+    int done = 0, total = 0;
+  };
+  std::vector<Shard> shards;
+  std::string slurm_array_job, slurm_merge_job;
 };
 
 class ExperimentRunner {
@@ -118,6 +130,13 @@ class ExperimentRunner {
     int max_running = 1;
     /// Jobs waiting beyond the running ones; Submit throws when this many wait.
     int max_queued = 16;
+    /// Where a job runs: a child process of `binary` here (kLocal), or a Slurm job array of
+    /// slurm.shards shards plus a merge job (kSlurm; scripts/slurm/sweep.sh), work_dir then being
+    /// a directory the cluster's nodes see at the same path, and `binary` too. A worker thread
+    /// follows each Slurm job as it would a child, so max_running bounds both.
+    enum class Backend { kLocal, kSlurm };
+    Backend backend = Backend::kLocal;
+    SlurmOptions slurm;
   };
 
   /// on_update is called on the runner's one notifier thread, never under a runner lock, in the
@@ -138,7 +157,8 @@ class ExperimentRunner {
   /// Shutdown.
   void Submit(const std::string& id, const ExperimentSpec& spec);
   /// Cancels a queued or running job (its final update has status "cancelled"; a running child
-  /// gets SIGTERM, and SIGKILL if it is still alive 2 s later); false if unknown or finished.
+  /// gets SIGTERM, and SIGKILL if it is still alive 2 s later; a Slurm job's array and merge job
+  /// get scancel, and "cancelled" comes once squeue lists neither); false if unknown or finished.
   bool Cancel(const std::string& id);
   /// Jobs started and not yet finished.
   int running() const;

@@ -23,6 +23,8 @@
 
 #include "jobs/child_process.h"
 #include "jobs/experiment_jobs.h"
+#include "jobs/progress_lines.h"
+#include "jobs/slurm_backend.h"
 
 namespace notereach::server::jobs {
 namespace {
@@ -35,13 +37,12 @@ using nlohmann::json;
 constexpr auto kKillGrace = std::chrono::seconds(2);
 /// How often a worker looks at its child (stop requests, exit) while no stderr arrives.
 constexpr int kPollIntervalMs = 50;
+/// A Slurm job whose controller does not answer for this long is cancelled (if it can be) and
+/// failed.
+constexpr auto kSlurmUnreachableLimit = std::chrono::minutes(5);
 /// At most one progress update per job per this interval (the last one is never dropped).
 constexpr auto kProgressInterval = std::chrono::milliseconds(250);
-/// Longer stderr lines are cut (the rest up to the newline is dropped).
-constexpr std::size_t kMaxLineChars = 2000;
 constexpr std::size_t kMaxIdChars = 64;
-constexpr const char* kErrorPrefix = "notereach: error: ";
-constexpr const char* kProgressPrefix = "{\"progress\"";
 
 bool ValidId(const std::string& id) {
   if (id.empty() || id.size() > kMaxIdChars) return false;
@@ -68,54 +69,6 @@ std::string ReadArtifact(const fs::path& path, std::string* text) {
   *text = buf.str();
   return "";
 }
-
-// The child's stderr, split into lines: progress reports, error lines and the last other line.
-class StderrLines {
- public:
-  void Feed(const char* data, std::size_t n) {
-    for (std::size_t i = 0; i < n; ++i) {
-      const char c = data[i];
-      if (c == '\n' || c == '\r') {
-        EndLine();
-      } else if (line_.size() < kMaxLineChars) {
-        line_.push_back(c);
-      }
-    }
-  }
-  void EndLine() {
-    if (line_.rfind(kProgressPrefix, 0) == 0) {
-      const json j = json::parse(line_, nullptr, false);
-      if (!j.is_discarded() && j.contains("progress") && j["progress"].is_object()) {
-        const json& p = j["progress"];
-        const int d = p.value("done", 0), t = p.value("total", 0);
-        done_ = std::max(done_, d);
-        total_ = t;
-        elapsed_s_ = p.value("elapsed_s", 0.0);
-        fresh_ = true;
-      }
-    } else if (!line_.empty()) {
-      if (line_.rfind(kErrorPrefix, 0) == 0) error_line_ = line_;
-      last_line_ = line_;
-    }
-    line_.clear();
-  }
-  /// True once per new progress report.
-  bool TakeFresh() { return std::exchange(fresh_, false); }
-  int done() const { return done_; }
-  int total() const { return total_; }
-  double eta_s() const {
-    if (total_ <= 0 || done_ <= 0) return -1;
-    return elapsed_s_ * (total_ - done_) / done_;
-  }
-  const std::string& error_line() const { return error_line_; }
-  const std::string& last_line() const { return last_line_; }
-
- private:
-  std::string line_, error_line_, last_line_;
-  int done_ = 0, total_ = 0;
-  double elapsed_s_ = 0;
-  bool fresh_ = false;
-};
 
 }  // namespace
 
@@ -230,6 +183,7 @@ struct ExperimentRunner::Impl {
     fs::remove_all(out, ec);
     fs::create_directories(out, ec);
     if (ec) return end("failed", "cannot create the out dir " + out.string() + ": " + ec.message());
+    if (options.backend == Options::Backend::kSlurm) return RunOnSlurm(job, out, t0);
     std::vector<std::string> argv = {options.binary.string(), "experiment", job.spec.name};
     argv.insert(argv.end(), job.spec.args.begin(), job.spec.args.end());
     argv.insert(argv.end(), {"--out", out.string()});
@@ -243,7 +197,7 @@ struct ExperimentRunner::Impl {
     u.pid = child->pid();
     Post(u);
 
-    StderrLines lines;
+    ProgressLines lines;
     std::optional<Clock::time_point> term_sent;
     bool kill_sent = false;
     Clock::time_point last_progress = Clock::now() - kProgressInterval;
@@ -300,19 +254,163 @@ struct ExperimentRunner::Impl {
       if (!lines.last_line().empty()) error += ": " + lines.last_line();
       return end("failed", error);
     }
-    JobUpdate done = u;
+    return Finish(job, out, u, elapsed());
+  }
+
+  // The final update of a job whose experiment succeeded: its files read back, or "failed".
+  static JobUpdate Finish(const Job& job, const fs::path& out, JobUpdate done, double elapsed_s) {
+    done.eta_s = -1;
+    done.elapsed_s = elapsed_s;
+    done.pid = 0;
     for (const auto& [file, text] : {std::pair{std::string("summary.json"), &done.summary_json},
                                      std::pair{ResultsFileName(job.spec.name), &done.results_csv},
                                      std::pair{std::string("report.html"), &done.report_html}}) {
       const std::string why = ReadArtifact(out / file, text);
-      if (!why.empty()) return end("failed", why);
+      if (!why.empty()) {
+        done.status = "failed";
+        done.error = why;
+        return done;
+      }
     }
     if (done.total > 0) done.done = done.total;
     done.eta_s = 0;
     done.status = "done";
-    done.elapsed_s = elapsed();
-    done.pid = 0;
     return done;
+  }
+
+  // Runs one job on Slurm (scripts/slurm/sweep.sh into `out`) and follows it to its end: the
+  // shards' and merge job's states from squeue/scontrol, each shard's progress from its stderr
+  // file, scancel on a stop request.
+  JobUpdate RunOnSlurm(Job& job, const fs::path& out, Clock::time_point t0) {
+    const SlurmOptions& so = options.slurm;
+    auto elapsed = [&] { return std::chrono::duration<double>(Clock::now() - t0).count(); };
+    JobUpdate u;
+    u.id = job.id;
+    u.out_dir = out.string();
+    auto end = [&](const std::string& status, const std::string& error) {
+      u.status = status;
+      u.error = error;
+      u.elapsed_s = elapsed();
+      u.eta_s = -1;
+      return u;
+    };
+    int shards = std::max(1, so.shards);
+    if (const auto it = job.spec.options.find("runs");
+        it != job.spec.options.end() && it->is_number_integer()) {
+      shards = std::clamp(it->get<int>(), 1, shards);
+    }
+    SlurmSubmission sub;
+    try {
+      sub = SubmitSweep(so, options.binary, job.spec.name, job.spec.args, out, shards);
+    } catch (const std::runtime_error& e) {
+      return end("failed", e.what());
+    }
+    u.slurm_array_job = sub.array_job;
+    u.slurm_merge_job = sub.merge_job;
+    for (int i = 0; i < shards; ++i) u.shards.push_back({i, "PENDING", 0, 0});
+    u.status = "running";
+    Post(u);
+
+    std::vector<ProgressLines> progress(static_cast<std::size_t>(shards));
+    std::vector<std::uintmax_t> offsets(static_cast<std::size_t>(shards), 0);
+    SlurmStates final_states;  // only states a job does not leave
+    bool cancel_sent = false;
+    std::string cancel_error;
+    Clock::time_point last_post = Clock::now();
+    Clock::time_point unreachable_since{};  // when the controller stopped answering
+    bool unreachable = false;
+    for (;;) {
+      const Stop stop = job.stop;
+      if (stop != Stop::kNone && !cancel_sent) {
+        cancel_error = CancelSlurm(so, sub);
+        cancel_sent = true;
+        if (stop == Stop::kShutdown) return end("interrupted", cancel_error);
+      }
+      // Progress: what each shard appended to its stderr file since the last look.
+      bool changed = false;
+      for (int i = 0; i < shards; ++i) {
+        std::ifstream in(ShardLogPath(out, i), std::ios::binary);
+        if (!in) continue;
+        in.seekg(static_cast<std::streamoff>(offsets[i]));
+        char buf[4096];
+        while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+          progress[i].Feed(buf, static_cast<std::size_t>(in.gcount()));
+          offsets[i] += static_cast<std::uintmax_t>(in.gcount());
+        }
+        changed = progress[i].TakeFresh() || changed;
+      }
+      SlurmStates now = QuerySlurm(so, sub, final_states);
+      if (!now.error.empty() && now.merge.empty()) {
+        if (!unreachable) unreachable_since = Clock::now();
+        unreachable = true;
+        if (Clock::now() - unreachable_since > kSlurmUnreachableLimit) {
+          (void)CancelSlurm(so, sub);
+          return end("failed", "lost the Slurm controller: " + now.error);
+        }
+      } else {
+        unreachable = false;
+      }
+      int done = 0, total = 0;
+      bool all_totals = true, shards_ended = true;
+      for (JobUpdate::Shard& sh : u.shards) {
+        const auto st = now.shards.find(sh.index);
+        if (st != now.shards.end() && st->second != sh.state) {
+          sh.state = st->second;
+          changed = true;
+        }
+        if (IsFinalState(sh.state)) final_states.shards.emplace(sh.index, sh.state);
+        else shards_ended = false;
+        sh.done = progress[sh.index].done();
+        sh.total = progress[sh.index].total();
+        done += sh.done;
+        total += sh.total;
+        all_totals = all_totals && sh.total > 0;
+      }
+      if (IsFinalState(now.merge)) final_states.merge = now.merge;
+      u.done = std::max(u.done, done);
+      u.total = all_totals ? total : 0;
+      u.elapsed_s = elapsed();
+      if (u.total > 0 && u.done > 0) {
+        u.eta_s = u.elapsed_s * (u.total - u.done) / u.done;
+      }
+      if (!final_states.merge.empty() && shards_ended) break;
+      if (changed && Clock::now() - last_post >= kProgressInterval) {
+        Post(u);
+        last_post = Clock::now();
+      }
+      // Sleep a poll interval, looking at stop requests in between.
+      const Clock::time_point wake = Clock::now() + so.poll_interval;
+      while (Clock::now() < wake && (job.stop == Stop::kNone || cancel_sent))
+        std::this_thread::sleep_for(std::chrono::milliseconds(kPollIntervalMs));
+    }
+    if (job.stop == Stop::kCancel) return end("cancelled", cancel_error);
+    if (job.stop == Stop::kShutdown) return end("interrupted", cancel_error);
+    if (final_states.merge == "COMPLETED" ||
+        (final_states.merge == "UNKNOWN" && fs::exists(out / "summary.json"))) {
+      return Finish(job, out, u, elapsed());
+    }
+    // Why: the merge's own error line (the shards disagree, say), else a shard's, else the states.
+    ProgressLines merge_lines;
+    if (std::ifstream in(MergeLogPath(out), std::ios::binary); in) {
+      std::ostringstream text;
+      text << in.rdbuf();
+      const std::string t = text.str();
+      merge_lines.Feed(t.data(), t.size());
+      merge_lines.EndLine();
+    }
+    if (!merge_lines.error_line().empty()) return end("failed", merge_lines.error_line());
+    for (int i = 0; i < shards; ++i) {
+      progress[i].EndLine();
+      if (final_states.shards[i] != "COMPLETED") {
+        const std::string& line = !progress[i].error_line().empty() ? progress[i].error_line()
+                                                                     : progress[i].last_line();
+        return end("failed", "slurm: shard " + std::to_string(i) + " (job " + sub.array_job + "_" +
+                                 std::to_string(i) + ") " + final_states.shards[i] +
+                                 (line.empty() ? "" : ": " + line));
+      }
+    }
+    return end("failed", "slurm: the merge job " + sub.merge_job + " ended " + final_states.merge +
+                             (merge_lines.last_line().empty() ? "" : ": " + merge_lines.last_line()));
   }
 };
 

@@ -65,3 +65,18 @@ if(bench_sources)
   target_link_libraries(notereach_benchmarks PRIVATE server benchmark::benchmark benchmark::benchmark_main)
   notereach_target_options(notereach_benchmarks)
 endif()
+
+# Scale-out (tests/deploy): the Kubernetes manifests' structure (Debian's python3 with
+# python3-yaml), and a real one-node Slurm cluster running a sharded experiment, its merge and a
+# cancel from the server (skipped, exit 77, where slurm-wlm/munge are absent or not root).
+find_program(NOTEREACH_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT NOTEREACH_PYTHON3)
+  find_program(NOTEREACH_PYTHON3 python3)
+endif()
+if(NOTEREACH_PYTHON3)
+  add_test(NAME Deploy.KubernetesManifests
+           COMMAND ${NOTEREACH_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/k8s_manifests_test.py ${PROJECT_SOURCE_DIR})
+endif()
+add_test(NAME Deploy.SlurmSweep
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/deploy/slurm_sweep_test.sh $<TARGET_FILE:notereach>)
+set_tests_properties(Deploy.SlurmSweep PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)

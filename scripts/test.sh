@@ -33,9 +33,10 @@ for preset in "${presets[@]}"; do
       # clients on the paths of FullTeachingFlow and the evaluation and draw tests); determinism
       # over thread counts (the same runs twice); SoundSeparation on two more data sets;
       # TeachingParity (a session and an experiment through the same TeachingRun steps, which
-      # TeachingRun.* and FullTeachingFlow run here).
+      # TeachingRun.* and FullTeachingFlow run here); Deploy.SlurmSweep (76 s of experiments in
+      # the dev build, several minutes here; its server code runs here in SlurmBackendTest.*).
       ctest --preset asan-ubsan --output-on-failure \
-        -E 'LabLoad|ImitationShort|LabCrash|HealthStaysFast|IndependentOfThreadCount|DeterministicWhateverTheThreadCount|SoundSeparation.BothTimbresMixed|SoundSeparation.MultimodalHalves|TeachingParity'
+        -E 'LabLoad|ImitationShort|LabCrash|HealthStaysFast|IndependentOfThreadCount|DeterministicWhateverTheThreadCount|SoundSeparation.BothTimbresMixed|SoundSeparation.MultimodalHalves|TeachingParity|Deploy.SlurmSweep'
       # The load tests alone (nothing else competing for the cores), shorter: 5 s of wrk, 15 s of
       # 100 followers of a real-time session.
       NOTEREACH_LOAD_WRK_S=5 NOTEREACH_LOAD_WS_S=15 ctest --preset asan-ubsan --output-on-failure -j 1 -R 'LabLoad' ;;

@@ -68,14 +68,22 @@ echo "one process: $(secs "$t0" "$t1") s; 4 shards + merge on the local Slurm: $
 grep -q '^array_job=[0-9]* merge_job=[0-9]* ' "$tmp/sweep.out" || fail "sweep.sh printed: $(cat "$tmp/sweep.out")"
 for i in 0 1 2 3; do [[ -f $tmp/sweep/shards/$i/shard.json ]] || fail "shard $i wrote no shard.json"; done
 grep -q '"progress"' "$tmp/sweep/logs/shard-0.err" || fail "shard 0 wrote no progress lines"
-compare() {  # compare DIR_A DIR_B: the same top-level files, byte for byte, but timing.json
+# compare DIR_A DIR_B [reproduce]: the same top-level files, byte for byte, but timing.json (wall
+# time); with `reproduce`, report.html is compared without its Reproduce line (the command that
+# ran: the server spells out every default option the CLI run left implicit).
+compare() {
   local a=$1 b=$2 n=0 f
   for f in "$a"/*; do
     [[ -f $f ]] || continue
     f=$(basename "$f")
     [[ $f == timing.json ]] && continue
     [[ -f $b/$f ]] || fail "$b has no $f"
-    cmp -s "$a/$f" "$b/$f" || fail "$f differs between $a and $b"
+    if [[ ${3:-} == reproduce && $f == report.html ]]; then
+      cmp -s <(sed 's|<pre>notereach experiment [^<]*||' "$a/$f") <(sed 's|<pre>notereach experiment [^<]*||' "$b/$f") ||
+        fail "$f differs between $a and $b (beyond its Reproduce line)"
+    else
+      cmp -s "$a/$f" "$b/$f" || fail "$f differs between $a and $b"
+    fi
     n=$((n + 1))
   done
   for f in "$b"/*; do
@@ -136,7 +144,7 @@ e=$(curl -sf "$api/experiments/$id")
 [[ $(echo "$e" | field 'all(s["state"]=="COMPLETED" and s["done"]==s["total"]>0 for s in d["shards"])') == True ]] ||
   fail "shards not all COMPLETED with their runs done: $e"
 echo "ok: server experiment done on Slurm: $(echo "$e" | field 'd["shards"]')"
-compare "$tmp/local" "$tmp/lab.db.experiments/$id"
+compare "$tmp/local" "$tmp/lab.db.experiments/$id" reproduce
 curl -sf "$api/experiments/$id/summary.json" | cmp -s - "$tmp/local/summary.json" ||
   fail "the server's summary.json is not the one-process run's"
 

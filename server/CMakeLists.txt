@@ -5,7 +5,7 @@
 #   server_net    net/     HTTP + WebSocket on Beast, router, limits  → log
 #   server_store  store/   sqlite: schema, migrations, tokens         (nothing of ours)
 #   server_codec  codec/   JSON codecs, the request-field validator   → engine, sim, lab (run results)
-#   server_jobs   jobs/    experiments as child processes             → codec, lab
+#   server_jobs   jobs/    experiments as child processes or on Slurm → codec, lab
 #   server_app    app/     sessions, routes, streams, auth            → net, store, jobs, codec, log, lab
 #   server_cli    src/*.cc the CLI, experiments, reports, CSV         → app and all below
 #   server        (umbrella: what main.cc and the tests link)

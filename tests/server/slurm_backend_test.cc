@@ -8,7 +8,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <string>
+#include <thread>
+#include <vector>
+
+#include "jobs/experiment_jobs.h"
 
 // The Slurm backend's reading of squeue/scontrol/sacct, against fake commands on PATH (the real
 // cluster is tests/deploy/slurm_sweep_test.sh).
@@ -112,6 +117,53 @@ TEST_F(SlurmBackendTest, ASubmissionThatFailsSaysWhySweepShSaid) {
   std::string line;
   std::getline(argv, line);
   EXPECT_EQ(line, "--dir " + (dir_ / "out").string() + " --shards 4 --binary /bin/true -- strategies --runs 4");
+}
+
+TEST_F(SlurmBackendTest, TheRunnerReportsShardsAndAFailedShardsErrorLine) {
+  // sweep.sh "submits": shard 0 fails with an error line, shard 1 completes, Slurm cancels the
+  // merge (its dependency can never be met).
+  Fake("sweep.sh", R"(while [ $# -gt 0 ]; do [ "$1" = --dir ] && d=$2; shift; done
+mkdir -p "$d/logs"
+printf '{"progress":{"done":1,"total":3,"elapsed_s":1}}\nnotereach: error: boom\n' > "$d/logs/shard-0.err"
+printf '{"progress":{"done":3,"total":3,"elapsed_s":2}}\n' > "$d/logs/shard-1.err"
+echo "array_job=41 merge_job=42 dir=$d shards=2")");
+  Fake("squeue", "true");
+  Fake("scontrol", R"(case "$4" in
+41) echo 'JobId=43 ArrayJobId=41 ArrayTaskId=0 JobState=FAILED'
+    echo 'JobId=41 ArrayJobId=41 ArrayTaskId=1 JobState=COMPLETED';;
+42) echo 'JobId=42 JobState=CANCELLED';;
+esac)");
+  ExperimentRunner::Options o;
+  o.binary = "/bin/true";
+  o.work_dir = dir_ / "work";
+  o.backend = ExperimentRunner::Options::Backend::kSlurm;
+  o.slurm.sweep_script = dir_ / "sweep.sh";
+  o.slurm.shards = 4;  // 2 runs: 2 shards
+  o.slurm.poll_interval = 100ms;
+  std::mutex m;
+  std::vector<JobUpdate> updates;
+  {
+    ExperimentRunner runner(o, [&](const JobUpdate& u) {
+      std::lock_guard<std::mutex> lock(m);
+      updates.push_back(u);
+    });
+    runner.Submit("j1", ParseExperimentRequest({{"name", "strategies"}, {"runs", 2}, {"samples", 5}}));
+    for (int i = 0; i < 100 && runner.running() + runner.queued() > 0; ++i) std::this_thread::sleep_for(50ms);
+  }
+  std::lock_guard<std::mutex> lock(m);
+  ASSERT_FALSE(updates.empty());
+  const JobUpdate& last = updates.back();
+  EXPECT_EQ(last.status, "failed");
+  EXPECT_EQ(last.error, "slurm: shard 0 (job 41_0) FAILED: notereach: error: boom");
+  EXPECT_EQ(last.slurm_array_job, "41");
+  EXPECT_EQ(last.slurm_merge_job, "42");
+  ASSERT_EQ(last.shards.size(), 2u);
+  EXPECT_EQ(last.shards[0].state, "FAILED");
+  EXPECT_EQ(last.shards[0].done, 1);
+  EXPECT_EQ(last.shards[1].state, "COMPLETED");
+  EXPECT_EQ(last.shards[1].done, 3);
+  EXPECT_EQ(last.done, 4);
+  EXPECT_EQ(last.total, 6);
 }
 
 }  // namespace slurm_backend_test

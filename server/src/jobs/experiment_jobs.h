@@ -6,6 +6,8 @@
 //
 // Why a child process: an experiment can be cancelled at any moment (SIGTERM, SIGKILL 2 s later),
 // and a crash or a memory-hungry configuration cannot take the server down with it.
+// Or, with Options::Backend::kSlurm, as a Slurm job array of shards plus a merge job
+// (slurm_backend.h, scripts/slurm/sweep.sh), followed and cancelled the same way.
 //
 // results.csv is the CSV of each experiment that holds the data of its paper figure
 // (ResultsFileName); the other CSV files stay in the job's out dir:

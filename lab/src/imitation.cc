@@ -84,15 +84,22 @@ ReachPlanner::ReachPlanner(const InstrumentLearner& instrument, const engine::Bo
   }
 }
 
-double ReachPlanner::GoalProbability(const Eigen::Vector2d& x, int goal) const {
-  const Eigen::VectorXd& g = instrument_.goals()[static_cast<std::size_t>(goal)];
-  std::vector<double> log_w(components_.size());
-  double top = -std::numeric_limits<double>::infinity();
+std::size_t ReachPlanner::LogWeightsAt(const Eigen::Vector2d& x, std::vector<double>& log_w) const {
+  log_w.resize(components_.size());
+  std::size_t best = 0;
   for (std::size_t k = 0; k < components_.size(); ++k) {
     const Eigen::Vector2d d = x - components_[k].mean_x;
     log_w[k] = components_[k].log_weight - 0.5 * d.dot(components_[k].precision_x * d);
-    top = std::max(top, log_w[k]);
+    if (log_w[k] > log_w[best]) best = k;
   }
+  return best;
+}
+
+double ReachPlanner::GoalProbability(const Eigen::Vector2d& x, int goal) const {
+  const Eigen::VectorXd& g = instrument_.goals()[static_cast<std::size_t>(goal)];
+  std::vector<double> log_w;
+  const std::size_t best = LogWeightsAt(x, log_w);
+  const double top = log_w.empty() ? 0.0 : log_w[best];
   double total = 0, right = 0;
   for (std::size_t k = 0; k < components_.size(); ++k) {
     const double w = std::exp(log_w[k] - top);
@@ -130,18 +137,12 @@ std::optional<int> ReachPlanner::GoalAt(const Eigen::Vector2d& x) {
     return g;
   }
   // The most responsible component at x (Bayes, as ŝ's): a variant of a goal or nothing.
-  std::size_t best = 0;
-  double top = -std::numeric_limits<double>::infinity();
-  for (std::size_t k = 0; k < components_.size(); ++k) {
-    const Eigen::Vector2d d = x - components_[k].mean_x;
-    const double log_w = components_[k].log_weight - 0.5 * d.dot(components_[k].precision_x * d);
-    if (log_w > top) {
-      top = log_w;
-      best = k;
-    }
-  }
-  if (components_.empty() || variant_of_[best] < 0) return std::nullopt;
-  return variant_of_[best];
+  if (components_.empty()) return std::nullopt;
+  std::vector<double> log_w;
+  const std::size_t best = LogWeightsAt(x, log_w);
+  const int variant = variant_of_[best];
+  if (variant < 0) return std::nullopt;
+  return variant;
 }
 
 std::optional<int> ReachPlanner::HearAs(const Eigen::Vector2d& x, const Eigen::VectorXd& s) const {
@@ -288,13 +289,14 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const st
       world.WaitUntilEnd();
       continue;
     }
-    // Where am I? ŝ at the hand, the nearest goal within ε (§IV-C), else back to the first goal.
-    const std::optional<Eigen::VectorXd> s_hat = instrument.PredictSound(beat.touch_K);
+    // Where am I? ŝ at the hand, the nearest goal within ε (§IV-C) or one of its variants, else
+    // back to the first goal.
     Decision d;
     d.here = planner.GoalAt(beat.touch_K);
     d.next = d.here ? (*d.here + 1) % n : 0;
     // The note's predicted length: the identified goal's IOI, else ŝ's.
-    const double duration = IoiSeconds(d.here ? goals[static_cast<std::size_t>(*d.here)] : *s_hat);
+    const double duration =
+        IoiSeconds(d.here ? goals[static_cast<std::size_t>(*d.here)] : *instrument.PredictSound(beat.touch_K));
     // The decision assumes it takes think_s; measured thinking charges what it really took.
     const bool measured = o.think == ThinkCharge::kMeasured;
     const auto wall_start = std::chrono::steady_clock::now();

@@ -172,6 +172,9 @@ class ReachPlanner {
 
  private:
   double MeanGoalProbability(const std::vector<Eigen::Vector2d>& touches, int goal) const;
+  /// Each component's log Bayes weight at x, log πₖ + log 𝒩(x; μ_X, Σ_XX) up to a constant, into
+  /// `log_w`; returns the most responsible component's index (0 if there is none).
+  std::size_t LogWeightsAt(const Eigen::Vector2d& x, std::vector<double>& log_w) const;
 
   const InstrumentLearner& instrument_;
   const engine::BodyModel& body_;

@@ -424,6 +424,7 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
   std::map<int, std::optional<int>> heard_as;  // event index → the goal its note was heard as
   std::map<int, sim::Sound> played;  // oracle (diagnosis only): event index → the sound it truly made
   std::mt19937_64 forecast_rng(0x5eedf0ca57ull);  // its own stream: forecasting changes no reach
+  bool last_rehearsal = false;  // the latest reach was a rehearsal
   int learnt = 0;
   const auto on_beat = [&](const Beat& beat) {
     if (learn != nullptr) {
@@ -472,13 +473,17 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
   const auto on_decision = [&](const Beat& beat, const std::optional<Decision>& d) {
     if (!d) return true;
     last = d->reach;
+    const bool previous_rehearsal = last_rehearsal;
+    last_rehearsal = d->rehearsal;
     if (forecasts != nullptr && learn != nullptr) {
       const Reach& r = d->reach;
       // The deadline as the deadline sample will have it: from the reach's start to the next onset.
       const double tau = std::max(beat.event.end_s - r.start_s, 1e-3);
       const double p = current().EstimateCalibratedSuccess(r.start_K, r.goal_K, r.movement_time_s, tau, d->next,
                                                            options.estimate_samples, forecast_rng);
-      forecast[beat.event.index + 1] = SuccessForecast{d->next, p, false, d->rehearsal};
+      SuccessForecast f{d->next, p, false, d->rehearsal};
+      f.after_rehearsal = previous_rehearsal;
+      forecast[beat.event.index + 1] = f;
     }
     return true;
   };

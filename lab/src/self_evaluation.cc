@@ -51,36 +51,39 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
     switch (data) {
       case RecalibrationData::kAll: return true;
       case RecalibrationData::kRehearsals:
-      case RecalibrationData::kRehearsalsByStart: return f.rehearsal;
+      case RecalibrationData::kRehearsalsByStart:
+      case RecalibrationData::kRehearsalsByRegime: return f.rehearsal;
       case RecalibrationData::kRehearsalsFromPrevious: return f.rehearsal && f.from_previous_goal;
     }
     return true;
   };
-  const bool by_start = data == RecalibrationData::kRehearsalsByStart;
+  const bool by_regime = data == RecalibrationData::kRehearsalsByRegime;
+  const bool by_start = data == RecalibrationData::kRehearsalsByStart || by_regime;
   std::vector<int> count(static_cast<std::size_t>(goals), 0);
   for (const SuccessForecast& f : forecasts) count[static_cast<std::size_t>(f.goal)] += chosen(f);
   for (int g = 0; g < goals; ++g) {
     const bool only_chosen = count[static_cast<std::size_t>(g)] >= kMinRehearsalForecasts;
-    // Minimise −Σ log-likelihood + ½a² + ½(b − 1)² + ½c²: convex, Newton from the identity. Without
-    // the start covariate its input is 0, so c stays 0.
-    Eigen::Vector3d theta(0.0, 1.0, 0.0);
-    const Eigen::Vector3d prior_mean(0.0, 1.0, 0.0);
+    // Minimise −Σ log-likelihood + ½a² + ½(b − 1)² + ½c² + ½d²: convex, Newton from the identity.
+    // A covariate a mode does not use has input 0, so its coefficient stays 0.
+    Eigen::Vector4d theta(0.0, 1.0, 0.0, 0.0);
+    const Eigen::Vector4d prior_mean(0.0, 1.0, 0.0, 0.0);
     for (int iteration = 0; iteration < 50; ++iteration) {
-      Eigen::Vector3d gradient = theta - prior_mean;
-      Eigen::Matrix3d hessian = Eigen::Matrix3d::Identity();
+      Eigen::Vector4d gradient = theta - prior_mean;
+      Eigen::Matrix4d hessian = Eigen::Matrix4d::Identity();
       for (const SuccessForecast& f : forecasts) {
         if (f.goal != g || (only_chosen && !chosen(f))) continue;
-        const Eigen::Vector3d x(1.0, Logit(f.estimated), by_start && f.from_previous_goal ? 1.0 : 0.0);
+        const double from = by_start && f.from_previous_goal ? 1.0 : 0.0;
+        const Eigen::Vector4d x(1.0, Logit(f.estimated), from, by_regime && f.after_rehearsal ? from : 0.0);
         const double q = 1 / (1 + std::exp(-theta.dot(x)));
         gradient += (q - (f.heard_goal ? 1.0 : 0.0)) * x;
         hessian += q * (1 - q) * x * x.transpose();
       }
-      const Eigen::Vector3d step = hessian.ldlt().solve(gradient);
+      const Eigen::Vector4d step = hessian.ldlt().solve(gradient);
       theta -= step;
       if (step.norm() < 1e-10) break;
     }
-    // The map of a reach that starts on the previous goal, as a pair's attempt does.
-    out.maps_[static_cast<std::size_t>(g)] = {theta[0] + (by_start ? theta[2] : 0.0), theta[1]};
+    // The map of a reach that starts on the previous goal (after a rehearsal), as a pair's attempt does.
+    out.maps_[static_cast<std::size_t>(g)] = {theta[0] + theta[2] + theta[3], theta[1]};
   }
   return out;
 }

@@ -49,10 +49,11 @@ template <typename E, std::size_t N>
 using NameTable = std::array<std::pair<E, const char*>, N>;
 constexpr NameTable<lab::TimeFilter, 3> kTimeFilters{
     {{lab::TimeFilter::kOff, "off"}, {lab::TimeFilter::kProduct, "product"}, {lab::TimeFilter::kRest, "rest"}}};
-constexpr NameTable<lab::RecalibrationData, 4> kRecalibrationData{{{lab::RecalibrationData::kAll, "all"},
+constexpr NameTable<lab::RecalibrationData, 5> kRecalibrationData{{{lab::RecalibrationData::kAll, "all"},
                                                                   {lab::RecalibrationData::kRehearsals, "rehearsals"},
                                                                   {lab::RecalibrationData::kRehearsalsFromPrevious, "from-previous"},
-                                                                  {lab::RecalibrationData::kRehearsalsByStart, "by-start"}}};
+                                                                  {lab::RecalibrationData::kRehearsalsByStart, "by-start"},
+                                                                  {lab::RecalibrationData::kRehearsalsByRegime, "by-regime"}}};
 
 template <typename E, std::size_t N>
 std::string NameOf(const NameTable<E, N>& table, E value) {

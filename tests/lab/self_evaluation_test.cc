@@ -244,6 +244,26 @@ TEST(SuccessRecalibration, TheStartCovariateSeparatesRehearsalsFromThePreviousGo
   EXPECT_NEAR(by_start.Map(0).second, 1.0, 1e-9);
 }
 
+// Imitation's regime is a rehearsal from the previous goal after a rehearsal: 95 % of those
+// succeed at a forecast of 0.5, 70 % of those after a perturbed reach, 50 % of the others. In the
+// limit of many forecasts the MAP gives logit 0.95 at f = r = 1 (kRehearsalsByRegime), while the
+// start covariate alone gives the rate of every rehearsal from the previous goal.
+TEST(SuccessRecalibration, TheRegimeCovariateSeparatesRehearsalsAfterRehearsals) {
+  std::vector<SuccessForecast> f;
+  for (int i = 0; i < 3000; ++i) {
+    SuccessForecast x{0, 0.5, false, true};
+    const int kind = i % 3, k = i / 3;
+    x.from_previous_goal = kind != 2;
+    x.after_rehearsal = kind == 0;
+    x.heard_goal = kind == 0 ? k % 20 != 0 : (kind == 1 ? k % 10 < 7 : k % 2 == 0);
+    f.push_back(x);
+  }
+  const SuccessRecalibration regime = SuccessRecalibration::Fit(f, 1, RecalibrationData::kRehearsalsByRegime);
+  const SuccessRecalibration start = SuccessRecalibration::Fit(f, 1, RecalibrationData::kRehearsalsByStart);
+  EXPECT_NEAR(regime.Apply(0, 0.5), 0.95, 0.005);
+  EXPECT_NEAR(start.Apply(0, 0.5), 0.825, 0.005);
+}
+
 // Few forecasts of both kinds: the fit is the minimum of the penalised likelihood with the start
 // covariate (a ~ N(0, 1), b ~ N(1, 1), c ~ N(0, 1)), checked against perturbations of it.
 TEST(SuccessRecalibration, TheStartCovariateFitIsTheMinimumOfThePenalisedLikelihood) {

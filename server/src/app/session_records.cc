@@ -231,13 +231,15 @@ json InterruptedJob(const json& record, std::int64_t instrument, std::int64_t bo
 
 json ForecastJson(const lab::SuccessForecast& f) {
   return {{"goal", f.goal}, {"estimated", f.estimated}, {"heard_goal", f.heard_goal}, {"rehearsal", f.rehearsal},
-          {"from_previous_goal", f.from_previous_goal}};
+          {"from_previous_goal", f.from_previous_goal}, {"after_rehearsal", f.after_rehearsal}};
 }
 
 lab::SuccessForecast ForecastFrom(const json& j) {
   // Stored before issue 13's rehearsal flag: not a rehearsal.
-  return {j.at("goal").get<int>(), j.at("estimated").get<double>(), j.at("heard_goal").get<bool>(),
-          j.value("rehearsal", false), j.value("from_previous_goal", false)};
+  lab::SuccessForecast f{j.at("goal").get<int>(), j.at("estimated").get<double>(), j.at("heard_goal").get<bool>(),
+                         j.value("rehearsal", false), j.value("from_previous_goal", false)};
+  f.after_rehearsal = j.value("after_rehearsal", false);
+  return f;
 }
 
 json ResidualsJson(const std::vector<engine::DeadlineResidual>& residuals) {

@@ -267,6 +267,7 @@ json Encode(const lab::SuccessForecast& f) {
           {"heard_goal", f.heard_goal},
           {"rehearsal", f.rehearsal},
           {"from_previous_goal", f.from_previous_goal},
+          {"after_rehearsal", f.after_rehearsal},
           {"played_oracle", {{"note", f.played_oracle.note}, {"duration_s", Num(f.played_oracle.duration_s)}}}};
 }
 lab::SuccessForecast DecodeForecast(const json& j) {
@@ -276,6 +277,7 @@ lab::SuccessForecast DecodeForecast(const json& j) {
   f.heard_goal = GetBool(j, "heard_goal");
   f.rehearsal = GetBool(j, "rehearsal");
   f.from_previous_goal = GetBool(j, "from_previous_goal");
+  f.after_rehearsal = GetBool(j, "after_rehearsal");
   const json& played = At(j, "played_oracle");
   f.played_oracle = sim::Sound{GetStr(played, "note"), GetNum(played, "duration_s")};
   return f;

@@ -27,6 +27,9 @@ struct SuccessForecast {
   /// The note the reach started in was heard as the goal before `goal` in the sequence: the
   /// robot's own evidence that the reach was an attempt of the pair (goal − 1) → goal.
   bool from_previous_goal = false;
+  /// The reach before it (into the note it started in) was a rehearsal too: it started where a
+  /// reach planned as imitation plans ended, as an attempt of a repetition does.
+  bool after_rehearsal = false;
   /// Oracle, for diagnosis and scoring only (the robot never reads it): the sound the key under
   /// the touch truly made (empty note for a rest).
   sim::Sound played_oracle{"", 0};
@@ -42,6 +45,10 @@ enum class RecalibrationData {
   /// starts there, so the map applied is that of f = 1; the reaches that started elsewhere (back
   /// to the first goal from wherever the robot stood) still teach a and b.
   kRehearsalsByStart,
+  /// As kRehearsalsByStart with a second covariate, f · r, r = 1 for a rehearsal after a
+  /// rehearsal (imitation's regime: the previous reach was planned, not perturbed); applied at
+  /// f = r = 1.
+  kRehearsalsByRegime,
 };
 
 /// Fewer such forecasts of a goal than this and its recalibration learns from all of them.

@@ -278,6 +278,8 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const st
   const std::vector<Eigen::Vector2d> first = current().Candidates(0, 1, rng);
   world.ReachTo(first.empty() ? instrument.SampleGoal(0, 1, rng)[0] : first[0],
                 world.controller_options().comfortable_movement_time_s);
+  int block_left = 0;           // practice: reaches left in the current block
+  bool block_rehearses = false;  // whether the block's reaches are rehearsals
   for (int event = 0; event < max_events; ++event) {
     const Beat beat = world.BeginEvent(hearing);
     if (!on_beat(beat)) return;
@@ -304,8 +306,17 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const st
     const double start_s = std::max(world.now_s() + (measured ? o.think_s : 0.0), world.arm_free_s());
     const double available = beat.event.start_s + std::max(duration, t_min) - start_s;
     const Eigen::Vector2d start_K = world.touch_K();
-    const bool rehearse = mode == Mode::kPractice && planner.body_model().num_deadline_samples() >= o.rehearse_after &&
-                          std::uniform_real_distribution<double>(0.0, 1.0)(rng) < o.rehearsal_share;
+    // Practice rehearses in blocks of rehearsal_block reaches (one draw per block): a rehearsal
+    // then mostly follows a rehearsal, as an attempt of imitation follows an attempt.
+    bool rehearse = false;
+    if (mode == Mode::kPractice && planner.body_model().num_deadline_samples() >= o.rehearse_after) {
+      if (block_left == 0) {
+        block_rehearses = std::uniform_real_distribution<double>(0.0, 1.0)(rng) < o.rehearsal_share;
+        block_left = std::max(o.rehearsal_block, 1);
+      }
+      --block_left;
+      rehearse = block_rehearses;
+    }
     if (rehearse) {
       d.plan = planner.Plan(start_K, d.next, available, /*use_body_model=*/true, rng);
       d.rehearsal = true;

@@ -157,65 +157,128 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
   // The time a decision has after a note's onset when the arm is free: the note less the
   // thinking; the arm may still be busy with the reach into the note, which shortens it more.
   auto after_think = [&](int g) { return std::max(goal_durations_s[static_cast<std::size_t>(g)], t_min) - imitation.think_s; };
-  out.sequence_success = 1;
-  for (int a = 0; a < n; ++a) {
-    const int b = (a + 1) % n, prev = (a + n - 1) % n;
-    PairEstimate e{a, b, 0, -1, -1, -1, -1, ""};
-    e.target_precision = out.estimated_precision[static_cast<std::size_t>(b)];
+  const engine::Box& box = instrument.workspace();
+  const auto on_keyboard = [&](const Eigen::Vector2d& x) -> Eigen::Vector2d { return x.cwiseMax(box.lower).cwiseMin(box.upper); };
+  // One pair's plans, as Imitate would make them, and what the evaluation says of them.
+  struct PairDraws {
     double success = 0, on_time = 0;
-    int planned = 0;
+    int draws = 0, planned = 0;
     // The time the reach has and the time it takes, over the planned draws: Σ, Σ², and the
     // time-error model's own variance (law of total variance).
     double tau_sum = 0, take_sum = 0, take_sq = 0, take_var = 0;
-    {
-      for (int d = 0; d < draws; ++d) {
-        // The reach into a, from where the robot stood on a's predecessor.
-        Eigen::Vector2d start = Eigen::Vector2d::Zero();
-        double lateness = 0;
-        for (int attempt = 0; attempt < 5; ++attempt) {
-          const std::vector<Eigen::Vector2d> from = planner.Candidates(prev, 1, rng);
-          const Eigen::Vector2d origin = from.empty() ? instrument.SampleGoal(prev, 1, rng)[0] : from[0];
-          const double tau_prev = after_think(prev);
-          const ReachPlan into = planner.Plan(origin, a, tau_prev, imitation.use_body_model, rng);
-          start = body.SampleEndPositions(origin, into.command, into.movement_time_s, 1, rng)[0];
-          const engine::GaussianMixture dt = body.TimeError(origin, into.command, into.movement_time_s);
-          const double time_error = engine::MixtureSampler(dt).Draw(1, rng)(0, 0);
-          lateness = into.movement_time_s + time_error - tau_prev;
-          if (planner.SoundsLike(start, a)) break;
-        }
-        const double tau = after_think(a) - std::max(0.0, lateness - imitation.think_s);
-        if (tau <= 0.05) continue;  // the arm is still busy after a's note: the pair fails
-        const ReachPlan plan = planner.Plan(start, b, tau, imitation.use_body_model, rng);
-        success += imitation.use_body_model
-                       ? plan.success
-                       : planner.EstimateCalibratedSuccess(start, plan.command, plan.movement_time_s, tau, b,
-                                                           imitation.estimate_samples, rng);
-        on_time += body.ProbabilityOnTime(start, plan.command, plan.movement_time_s, tau - plan.movement_time_s);
-        const engine::GaussianMixture dt_plan = body.TimeError(start, plan.command, plan.movement_time_s);
-        double mean = 0, second = 0;
-        for (int k = 0; k < dt_plan.size(); ++k) {
-          const double m = dt_plan.components[static_cast<std::size_t>(k)].mean(0);
-          const double v = dt_plan.components[static_cast<std::size_t>(k)].covariance(0, 0);
-          mean += dt_plan.weights[static_cast<std::size_t>(k)] * m;
-          second += dt_plan.weights[static_cast<std::size_t>(k)] * (v + m * m);
-        }
-        const double take = plan.movement_time_s + mean;
-        tau_sum += tau;
-        take_sum += take;
-        take_sq += take * take;
-        take_var += std::max(0.0, second - mean * mean);
-        ++planned;
+  };
+  const auto account = [&](PairDraws& p, const Eigen::Vector2d& start, const ReachPlan& plan, double tau, int b) {
+    p.success += imitation.use_body_model
+                     ? plan.success
+                     : planner.EstimateCalibratedSuccess(start, plan.command, plan.movement_time_s, tau, b,
+                                                         imitation.estimate_samples, rng);
+    p.on_time += body.ProbabilityOnTime(start, plan.command, plan.movement_time_s, tau - plan.movement_time_s);
+    const engine::GaussianMixture dt_plan = body.TimeError(start, plan.command, plan.movement_time_s);
+    double mean = 0, second = 0;
+    for (int k = 0; k < dt_plan.size(); ++k) {
+      const double m = dt_plan.components[static_cast<std::size_t>(k)].mean(0);
+      const double v = dt_plan.components[static_cast<std::size_t>(k)].covariance(0, 0);
+      mean += dt_plan.weights[static_cast<std::size_t>(k)] * m;
+      second += dt_plan.weights[static_cast<std::size_t>(k)] * (v + m * m);
+    }
+    const double take = plan.movement_time_s + mean;
+    p.tau_sum += tau;
+    p.take_sum += take;
+    p.take_sq += take * take;
+    p.take_var += std::max(0.0, second - mean * mean);
+    ++p.planned;
+  };
+  const auto draw_time_error = [&](const Eigen::Vector2d& start, const ReachPlan& plan) {
+    const engine::GaussianMixture dt = body.TimeError(start, plan.command, plan.movement_time_s);
+    return engine::MixtureSampler(dt).Draw(1, rng)(0, 0);
+  };
+  std::vector<PairDraws> pair_draws(static_cast<std::size_t>(n));
+  // Each pair alone (kPairs, and the rollout's pairs its walks never attempt).
+  const auto per_pair = [&](int a) {
+    const int b = (a + 1) % n, prev = (a + n - 1) % n;
+    PairDraws& p = pair_draws[static_cast<std::size_t>(a)];
+    for (int d = 0; d < draws; ++d) {
+      ++p.draws;
+      // The reach into a, from where the robot stood on a's predecessor.
+      Eigen::Vector2d start = Eigen::Vector2d::Zero();
+      double lateness = 0;
+      for (int attempt = 0; attempt < 5; ++attempt) {
+        const std::vector<Eigen::Vector2d> from = planner.Candidates(prev, 1, rng);
+        const Eigen::Vector2d origin = from.empty() ? instrument.SampleGoal(prev, 1, rng)[0] : from[0];
+        const double tau_prev = after_think(prev);
+        const ReachPlan into = planner.Plan(origin, a, tau_prev, imitation.use_body_model, rng);
+        start = body.SampleEndPositions(origin, into.command, into.movement_time_s, 1, rng)[0];
+        lateness = into.movement_time_s + draw_time_error(origin, into) - tau_prev;
+        if (planner.SoundsLike(start, a)) break;
       }
-      e.success = success / draws;
+      const double tau = after_think(a) - std::max(0.0, lateness - imitation.think_s);
+      if (tau <= 0.05) continue;  // the arm is still busy after a's note: the pair fails
+      account(p, start, planner.Plan(start, b, tau, imitation.use_body_model, rng), tau, b);
     }
-    if (planned > 0) {
-      e.time_available_s = tau_sum / planned;
-      e.reach_time_s = take_sum / planned;
-      const double between = std::max(0.0, take_sq / planned - e.reach_time_s * e.reach_time_s);
-      e.reach_time_sd_s = std::sqrt(between + take_var / planned);
+  };
+  if (imitation.self_evaluation == SelfEvaluationMethod::kRollout) {
+    // Imitation played in the robot's own models: from each goal, `draws` notes decided as
+    // PlaySequence decides them (where am I, the note's length, the time left after thinking or
+    // the arm's last reach, the plan), the touch at the next onset and the arm's lateness drawn
+    // from the body model. A pair's estimate is the mean success of the plans made while the
+    // robot believed it stood on its first goal: the attempts Imitate would make, from the starts
+    // it would make them from. The first note of each walk starts at rest on a position of X(goal),
+    // as no attempt does, and is not counted; a pair the walks never attempt (the robot never
+    // believes it stands on its first goal) is estimated alone, as kPairs does.
+    for (int c = 0; c < n; ++c) {
+      const std::vector<Eigen::Vector2d> from = planner.Candidates(c, 1, rng);
+      Eigen::Vector2d x = from.empty() ? instrument.SampleGoal(c, 1, rng)[0] : from[0];
+      double busy = 0;  // from this note's onset until the arm is free
+      struct {
+        Eigen::Vector2d start = Eigen::Vector2d::Zero(), command = Eigen::Vector2d::Zero();
+        double movement_time_s = 0, since_s = 0;  // since the reach's start, at this onset
+      } reach;
+      for (int step = 0; step < draws; ++step) {
+        const std::optional<int> here = planner.GoalAt(x);
+        const double duration =
+            std::max(here ? goal_durations_s[static_cast<std::size_t>(*here)] : IoiSeconds(*instrument.PredictSound(x)), t_min);
+        if (busy > duration) {  // still moving through this note: nothing to decide
+          busy -= duration;
+          reach.since_s += duration;
+          x = on_keyboard(body.SampleCalibratedPositionsAtDeadline(reach.start, reach.command, reach.movement_time_s,
+                                                                   reach.since_s, 1, rng)[0]);
+          continue;
+        }
+        const double begin = std::max(imitation.think_s, busy);
+        const int next = here ? (*here + 1) % n : 0;
+        const ReachPlan plan = planner.Plan(x, next, duration - begin, imitation.use_body_model, rng);
+        if (here && step > 0) {
+          PairDraws& p = pair_draws[static_cast<std::size_t>(*here)];
+          account(p, x, plan, plan.deadline_s, next);
+          ++p.draws;
+        }
+        busy = std::max(0.0, begin + plan.movement_time_s + draw_time_error(x, plan) - duration);
+        reach = {x, plan.command, plan.movement_time_s, plan.deadline_s};
+        x = on_keyboard(body.SampleCalibratedPositionsAtDeadline(x, plan.command, plan.movement_time_s, plan.deadline_s,
+                                                                 1, rng)[0]);
+      }
     }
-    e.text = PairReason(e, found[static_cast<std::size_t>(a)], found[static_cast<std::size_t>(b)], planned, draws,
-                        on_time);
+    for (int a = 0; a < n; ++a) {
+      if (pair_draws[static_cast<std::size_t>(a)].draws == 0) per_pair(a);
+    }
+  } else {
+    for (int a = 0; a < n; ++a) per_pair(a);
+  }
+  out.sequence_success = 1;
+  for (int a = 0; a < n; ++a) {
+    const int b = (a + 1) % n;
+    const PairDraws& p = pair_draws[static_cast<std::size_t>(a)];
+    PairEstimate e{a, b, 0, -1, -1, -1, -1, ""};
+    e.target_precision = out.estimated_precision[static_cast<std::size_t>(b)];
+    e.success = p.draws > 0 ? p.success / p.draws : 0.0;
+    if (p.planned > 0) {
+      e.time_available_s = p.tau_sum / p.planned;
+      e.reach_time_s = p.take_sum / p.planned;
+      const double between = std::max(0.0, p.take_sq / p.planned - e.reach_time_s * e.reach_time_s);
+      e.reach_time_sd_s = std::sqrt(between + p.take_var / p.planned);
+    }
+    e.text = PairReason(e, found[static_cast<std::size_t>(a)], found[static_cast<std::size_t>(b)], p.planned,
+                        std::max(p.draws, 1), p.on_time);
     out.sequence_success *= e.success;
     out.pairs.push_back(std::move(e));
   }

@@ -54,6 +54,8 @@ constexpr NameTable<lab::RecalibrationData, 5> kRecalibrationData{{{lab::Recalib
                                                                   {lab::RecalibrationData::kRehearsalsFromPrevious, "from-previous"},
                                                                   {lab::RecalibrationData::kRehearsalsByStart, "by-start"},
                                                                   {lab::RecalibrationData::kRehearsalsByRegime, "by-regime"}}};
+constexpr NameTable<lab::SelfEvaluationMethod, 2> kSelfEvaluationMethods{
+    {{lab::SelfEvaluationMethod::kRollout, "rollout"}, {lab::SelfEvaluationMethod::kPairs, "pairs"}}};
 
 template <typename E, std::size_t N>
 std::string NameOf(const NameTable<E, N>& table, E value) {
@@ -84,7 +86,9 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"recalibrate", e.recalibrate},
                  {"sound_variants", e.imitation.sound_variants},
                  {"recalibrate_on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)},
+                 {"self_evaluation", NameOf(kSelfEvaluationMethods, e.imitation.self_evaluation)},
                  {"rehearsal_share", e.imitation.rehearsal_share},
+                 {"rehearsal_block", e.imitation.rehearsal_block},
                  {"time_filter", NameOf(kTimeFilters, e.imitation.time_filter)},
                  {"think", e.imitation.think == lab::ThinkCharge::kMeasured ? "measured" : "fixed"},
                  {"think_s", e.imitation.think_s}};
@@ -100,7 +104,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "recalibrate", "rehearsal",
-                "time-filter", "think", "recalibrate-on", "variants"});
+                "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
@@ -118,8 +122,14 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   // What the recalibration learns from: every practice forecast, or those of rehearsals.
   e.imitation.recalibrate_on = ValueNamed(
       kRecalibrationData, o.get("recalibrate-on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)), "recalibrate-on");
+  // How the self-evaluation forecasts a pair: imitation played in its models, or each pair alone.
+  e.imitation.self_evaluation = ValueNamed(
+      kSelfEvaluationMethods, o.get("self-evaluation", NameOf(kSelfEvaluationMethods, e.imitation.self_evaluation)),
+      "self-evaluation");
   // The share of practice reaches planned as imitation plans them.
   e.imitation.rehearsal_share = o.number("rehearsal", e.imitation.rehearsal_share);
+  // How many consecutive practice reaches share one choice of rehearsal or perturbed reach.
+  e.imitation.rehearsal_block = static_cast<int>(o.integer("rehearsal-block", e.imitation.rehearsal_block, 1, 1000));
   const std::string variants = o.get("variants", "on");
   if (variants != "on" && variants != "off") throw UsageError("--variants must be on or off");
   e.imitation.sound_variants = variants == "on";

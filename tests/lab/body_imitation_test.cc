@@ -306,5 +306,38 @@ TEST(Body, PracticeThatListensAlsoTeachesTheInstrumentModel) {
   EXPECT_EQ(a.first, b.first);
 }
 
+// Practice in blocks (ImitationOptions::rehearsal_block): one draw decides a whole block of
+// consecutive reaches, so a rehearsal mostly follows a rehearsal (imitation's regime); one
+// reach per draw leaves that to chance (about the rehearsal share).
+TEST(Body, PracticeRehearsesInBlocks) {
+  auto after_rehearsal_share = [](int block) {
+    RunSetup setup = ExploredRun(40);
+    engine::BodyModel body(LabBodyModelOptions());
+    std::mt19937_64 rng(11);
+    ImitationOptions o;
+    o.rehearse_after = 10;
+    o.rehearsal_block = block;
+    o.candidates = 4;
+    std::vector<SuccessForecast> forecasts;
+    PracticeBodyAndInstrument(*setup.world, *setup.learner, body, 120, o, rng, kPracticePerturbationM, {}, &forecasts);
+    int rehearsals = 0, after = 0, changes = 0;
+    for (std::size_t i = 0; i < forecasts.size(); ++i) {
+      rehearsals += forecasts[i].rehearsal;
+      after += forecasts[i].rehearsal && forecasts[i].after_rehearsal;
+      if (i > 0) changes += forecasts[i].rehearsal != forecasts[i - 1].rehearsal;
+    }
+    EXPECT_GT(rehearsals, 20) << "block " << block;
+    EXPECT_LT(rehearsals, static_cast<int>(forecasts.size()) - 20) << "block " << block;
+    return std::pair{static_cast<double>(after) / rehearsals, changes};
+  };
+  const auto [single, single_changes] = after_rehearsal_share(1);
+  const auto [blocks, block_changes] = after_rehearsal_share(8);
+  EXPECT_LT(single, 0.7);
+  EXPECT_GT(blocks, 0.8);
+  // At most one change of regime per block of 8 (120 reaches: 15 blocks).
+  EXPECT_LE(block_changes, 16);
+  EXPECT_GT(single_changes, 30);
+}
+
 }  // namespace
 }  // namespace notereach::lab

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <limits>
 #include <random>
 #include <tuple>
@@ -116,6 +117,42 @@ TEST(SelfEvaluation, SaysWhatItHasNotFoundAndMultipliesThePairs) {
   EXPECT_GT(self.pairs[0].success, 0.0);
   std::vector<double> wrong = {0.5};
   EXPECT_THROW(EvaluateSelf(instrument, body, wrong, sim::ControllerOptions{}, rng, 10), std::invalid_argument);
+}
+
+// The rollout plays the sequence in the robot's models. Goal 3 was never heard: a walk that
+// reaches for it is lost and goes back to goal 1 (so 2→3 is attempted and unlikely), and the robot
+// never believes it stands on goal 3, so 3→1 is never attempted in the walks and is estimated
+// alone, as each pair alone estimates it (a reach from where goal 3 most likely is: possible).
+// Estimates lie in [0, 1], their product is the sequence's, and the same seed gives the same
+// evaluation.
+TEST(SelfEvaluation, TheRolloutPlaysTheSequenceInTheModels) {
+  const InstrumentLearner instrument = HandMadeInstrument();
+  const engine::BodyModel body;
+  ImitationOptions rollout, pairs;
+  rollout.self_evaluation = SelfEvaluationMethod::kRollout;
+  pairs.self_evaluation = SelfEvaluationMethod::kPairs;
+  auto evaluate = [&](const ImitationOptions& o, int draws) {
+    std::mt19937_64 rng(7);
+    return EvaluateSelf(instrument, body, GoalDurations(instrument), sim::ControllerOptions{}, rng, draws, o);
+  };
+  const SelfEvaluation a = evaluate(rollout, 60), again = evaluate(rollout, 60), b = evaluate(pairs, 60);
+  ASSERT_EQ(a.pairs.size(), 3u);
+  double product = 1;
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(a.pairs[i].success, again.pairs[i].success);
+    EXPECT_GE(a.pairs[i].success, 0.0);
+    EXPECT_LE(a.pairs[i].success, 1.0);
+    product *= a.pairs[i].success;
+    std::cout << "pair " << i + 1 << ": rollout " << a.pairs[i].success << ", pairs " << b.pairs[i].success << "\n";
+  }
+  EXPECT_DOUBLE_EQ(a.sequence_success, product);
+  EXPECT_GT(a.pairs[0].success, 0.5);
+  EXPECT_LT(a.pairs[1].success, 0.05);
+  EXPECT_GT(a.pairs[2].success, 0.5);
+  EXPECT_GT(b.pairs[2].success, 0.5);
+  EXPECT_NE(a.pairs[1].text.find("I have not found where goal 3 sounds yet"), std::string::npos) << a.pairs[1].text;
+  EXPECT_GT(a.pairs[0].time_available_s, 0.0);
+  EXPECT_GT(a.pairs[0].reach_time_s, 0.0);
 }
 
 TEST(SelfEvaluation, DescribesLikelihoodsInWords) {

@@ -15,6 +15,17 @@
 
 namespace notereach::lab {
 
+/// How EvaluateSelf forecasts each pair's success.
+enum class SelfEvaluationMethod {
+  /// Imitation played in the robot's own models (the default, beyond the paper's per-pair
+  /// account): walks of decisions as Imitate makes them, each plan's estimate counted for the pair
+  /// the robot believed it was attempting, from the starts and with the time it would have.
+  kRollout,
+  /// Each pair alone: a start drawn on X(previous goal), the reach into the pair's first goal,
+  /// then the pair's reach from where it comes to rest (the first and second rounds' method).
+  kPairs,
+};
+
 /// How ReachPlanner::Plan scores a (candidate, movement time) with the body model.
 enum class TimeFilter {
   /// Where the deadline model's draws put the touch at the next onset, P(x^τ ∈ X(g)), alone
@@ -94,11 +105,18 @@ struct ImitationOptions {
   /// corrected, unperturbed commands land, and what the keys it then aims at really sound like.
   double rehearsal_share = 0.5;
   int rehearse_after = 50;
+  /// Practice decides rehearsal or perturbed reach once per block of this many consecutive reaches
+  /// (1: per reach, the first and second rounds' practice). In blocks, a rehearsal mostly starts
+  /// where a rehearsal ended, as imitation's attempts start where an attempt ended.
+  int rehearsal_block = 1;
   /// What the recalibration learns from: by default the forecasts of rehearsals only (reaches
   /// planned as imitation plans them, the regime whose success it forecasts), for a goal with at
   /// least kMinRehearsalForecasts of them (else from every practice forecast), with where each
-  /// started as a covariate (kRehearsalsByStart).
-  RecalibrationData recalibrate_on = RecalibrationData::kRehearsalsByStart;
+  /// started and whether the reach before was a rehearsal too as covariates (kRehearsalsByRegime,
+  /// chosen on the dev worlds by pooled ECE: README, "Calibration on worlds nobody tuned for").
+  RecalibrationData recalibrate_on = RecalibrationData::kRehearsalsByRegime;
+  /// How the self-evaluation forecasts a pair (see SelfEvaluationMethod).
+  SelfEvaluationMethod self_evaluation = SelfEvaluationMethod::kPairs;
 };
 
 /// Measured thinking: charges the wall time since `wall_start` to the world's clock and returns it

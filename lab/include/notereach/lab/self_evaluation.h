@@ -106,15 +106,17 @@ struct SelfEvaluation {
 };
 
 /// From the models alone (no oracle). `goal_durations_s[i]` is the perceived duration (IOI) of
-/// goal i. For each pair a→b, `draws` times: the robot plans the reach into a (from a position of
-/// X(a−1), with a's predecessor's duration), draws where it comes to rest and how late it is done
-/// from the body model, then plans a→b from there with the time that is left (a's duration less
-/// the lateness or the thinking time) exactly as Imitate would, and takes that plan's estimated
-/// success (draws where the arm is still busy after a's note count as failures). The draws whose
-/// rest position the instrument model does not hear as a are redrawn (up to 4 times), because a
-/// pair is attempted only from a. The sequence estimate is the product over the pairs. Throws
-/// std::invalid_argument if the instrument model is empty, the durations do not match the goals,
-/// or draws < 1.
+/// goal i. With ImitationOptions::self_evaluation = kRollout (the default), imitation is played in
+/// the robot's models: from a position of X(g) for each goal g, `draws` notes are decided as Imitate
+/// decides them (where the robot believes it is, ŝ's or the goal's duration, the time left after
+/// thinking or after the last reach's lateness, the plan), the touch at the next onset and the
+/// lateness drawn from the body model; a pair a→b's estimate is the mean estimated success of the
+/// plans made while the robot believed it stood on a. With kPairs, each pair alone, `draws` times:
+/// the reach into a planned from a position of X(a−1), its rest position and lateness drawn (redrawn
+/// up to 4 times until it sounds like a), then a→b planned with the time left (draws where the arm
+/// is still busy after a's note count as failures). The sequence estimate is the product over the
+/// pairs. Throws std::invalid_argument if the instrument model is empty, the durations do not
+/// match the goals, or draws < 1.
 SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::BodyModel& body,
                             const std::vector<double>& goal_durations_s, const sim::ControllerOptions& controller,
                             std::mt19937_64& rng, int draws = 200);

@@ -40,6 +40,10 @@ if(TARGET server_tests)
   target_compile_definitions(server_tests PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
 endif()
 
+# The slowest tests first, also in a fresh clone (see test_costs.cmake). Appended after every
+# gtest_discover_tests call above, so ctest includes it after the discovered tests.
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_SOURCE_DIR}/test_costs.cmake)
+
 # The server's concurrency tests alone, for the tsan stage of scripts/test.sh (which runs only
 # these): building every server test under ThreadSanitizer compiled three times the test code it
 # ran. Not built by default (the dev and sanitizer stages run them inside server_tests).

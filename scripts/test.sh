@@ -5,11 +5,15 @@
 #   asan-ubsan the test binaries (no benchmarks) and the suite under ASan/UBSan, but for the tests
 #              whose paths other tests already run under the sanitizers (see below); the load
 #              tests last, alone and shorter
+#   asan-ubsan-full (not in the default list) the whole suite under ASan/UBSan, the tests left
+#              out above included, then the load tests alone at full length (10-15 min more
+#              test time)
 #   tsan       the server's concurrency tests under ThreadSanitizer (their binary only)
 #   web        the browser lab: unit tests, Dockerfile check, end-to-end in Debian's chromium
 #   fuzz       the libFuzzer harnesses of tests/fuzz (clang), a short run of each from the kept
 #              corpus (NOTEREACH_FUZZ_SECONDS, default 20 s each, two at a time)
-# NOTEREACH_TEST_PRESETS="dev web" runs a subset.
+# NOTEREACH_TEST_PRESETS="dev web" runs a subset, NOTEREACH_TEST_PRESETS=asan-ubsan-full the
+# sanitizer stage without its exclusions.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/install-deps.sh
@@ -22,12 +26,18 @@ for preset in "${presets[@]}"; do
     dev)
       bash scripts/build.sh dev
       ctest --preset dev --output-on-failure ;;
-    asan-ubsan)
+    asan-ubsan|asan-ubsan-full)
       cmake --preset asan-ubsan >/dev/null
       cmake --build --preset asan-ubsan -j "${NOTEREACH_JOBS:-$(nproc)}" \
         --target engine_tests sim_tests lab_tests server_tests notereach
-      # Left to the dev stage, since their code runs under the sanitizers in other tests and here
-      # they would only repeat it (3.6 of this stage's 19 min of test CPU time at 6bf5bbc):
+      if [[ "$preset" == asan-ubsan-full ]]; then
+        ctest --preset asan-ubsan --output-on-failure -E 'LabLoad'
+        ctest --preset asan-ubsan --output-on-failure -j 1 -R 'LabLoad'
+        continue
+      fi
+      # Left to the dev stage (and to asan-ubsan-full), since their code runs under the sanitizers
+      # in other tests and here they would only repeat it (3.6 of this stage's 19 min of test CPU
+      # time at 6bf5bbc):
       # ImitationShort (a minute in the dev build, ten here); LabCrash (kill -9 cycles: a killed
       # child reports nothing; restoring is LabServerTest.Restart*); HealthStaysFast (8 real-time
       # clients on the paths of FullTeachingFlow and the evaluation and draw tests); determinism
@@ -35,8 +45,23 @@ for preset in "${presets[@]}"; do
       # TeachingParity (a session and an experiment through the same TeachingRun steps, which
       # TeachingRun.* and FullTeachingFlow run here); Deploy.SlurmSweep (76 s of experiments in
       # the dev build, several minutes here; its server code runs here in SlurmBackendTest.*).
+      # And (4.5 min of this stage's test time at 6868480, half a minute in the dev build):
+      # four of the seven ExperimentShardTest.*MergeIsByteIdentical: the shard writer, the merge
+      # and the run codecs run here in Snapshots-, Body- and CalibrationOnWorldsMerge… (that one
+      # also the world set's flattened run index), the strategies' shards in BadShards… and
+      # AShardWrites…; Strategies- repeats those, Progress- is the progress codec
+      # (RunResultsCodec.Progress* here) and writer (ExperimentCurvesTest.Progress* here),
+      # Imitation- and Calibration- are CalibrationOnWorlds-'s runs and writer on one world (the
+      # imitation view of that writer: ExperimentRunner.EveryExperimentRunsFromItsRequest here);
+      # ExperimentShardTest.MoreShardsThanRunsLeaveEmptyShardsThatMerge (empty shards are merged
+      # here by the N = 3 and 4 merges of the three kept above);
+      # TeachingRun.ItsStepsReportEnoughToRebuildItExactly (69 s here: the journal's Restore*/
+      # Add* steps run here in LabServerTest.RestartRestoresEveryModelFromSnapshotAndReplay, its
+      # Demonstrate/Explore/Practise in FullTeachingFlow and TeachingRun.SameOptions…);
+      # ExperimentCliTest.CalibrationOnASetOfWorlds… (the same two-world set, run whole and
+      # reported, in ExperimentShardTest.CalibrationOnWorldsMerge…).
       ctest --preset asan-ubsan --output-on-failure \
-        -E 'LabLoad|ImitationShort|LabCrash|HealthStaysFast|IndependentOfThreadCount|DeterministicWhateverTheThreadCount|SoundSeparation.BothTimbresMixed|SoundSeparation.MultimodalHalves|TeachingParity|Deploy.SlurmSweep'
+        -E 'LabLoad|ImitationShort|LabCrash|HealthStaysFast|IndependentOfThreadCount|DeterministicWhateverTheThreadCount|SoundSeparation.BothTimbresMixed|SoundSeparation.MultimodalHalves|TeachingParity|Deploy.SlurmSweep|ExperimentShardTest.(Strategies|Progress|Imitation|Calibration)MergeIsByteIdentical|ExperimentShardTest.MoreShardsThanRuns|TeachingRun.ItsStepsReportEnoughToRebuildItExactly|ExperimentCliTest.CalibrationOnASetOfWorlds'
       # The load tests alone (nothing else competing for the cores), shorter: 5 s of wrk, 15 s of
       # 100 followers of a real-time session.
       NOTEREACH_LOAD_WRK_S=5 NOTEREACH_LOAD_WS_S=15 ctest --preset asan-ubsan --output-on-failure -j 1 -R 'LabLoad' ;;

@@ -40,10 +40,12 @@ foreach(t fuzz_layout fuzz_model)
   target_link_libraries(${t} PRIVATE fuzz_codec)
 endforeach()
 
+# The lab server's harnesses need app/ (LabServer) and what it links, not the CLI (server_cli, a
+# minute of this tree's build, of which they used nothing).
 foreach(t fuzz_http fuzz_ws)
   notereach_fuzz_target(${t} ${t}.cc fuzz_server.cc)
   target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/server/src ${CMAKE_CURRENT_SOURCE_DIR})
-  target_link_libraries(${t} PRIVATE server SQLite::SQLite3 OpenSSL::Crypto Boost::headers)
+  target_link_libraries(${t} PRIVATE server_app server_codec server_log SQLite::SQLite3 OpenSSL::Crypto Boost::headers)
   target_compile_definitions(${t} PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
 endforeach()
 

@@ -68,8 +68,18 @@ for preset in "${presets[@]}"; do
     tsan)
       cmake --preset tsan >/dev/null
       cmake --build --preset tsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target server_concurrency_tests
-      TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1" build/tsan/tests/server_concurrency_tests \
-        --gtest_filter='*Concurren*:StoreConcurrencyTest.*:NetWebSocketTest.*:NetServerTest.*:LabServerTest.FullTeachingFlow*:LabServerTest.ConflictsAreReportedNotQueued:ExperimentRunner.CancelKillsARunningChild' ;;
+      # FullTeachingFlow is 9/10 of these tests' time under TSan (~125 of 140 s, mostly one
+      # thread's work): it runs in a process of its own beside the others, its output after theirs.
+      export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1"
+      tsan_tests=build/tsan/tests/server_concurrency_tests flow_log=build/tsan/full-teaching-flow.log
+      "$tsan_tests" --gtest_filter='LabServerTest.FullTeachingFlow*' >"$flow_log" 2>&1 &
+      flow=$!
+      flow_rc=0 others_rc=0
+      "$tsan_tests" --gtest_filter='*Concurren*:StoreConcurrencyTest.*:NetWebSocketTest.*:NetServerTest.*:LabServerTest.ConflictsAreReportedNotQueued:ExperimentRunner.CancelKillsARunningChild-LabServerTest.FullTeachingFlow*' || others_rc=$?
+      wait "$flow" || flow_rc=$?
+      cat "$flow_log"
+      unset TSAN_OPTIONS
+      ((others_rc == 0 && flow_rc == 0)) || { echo "tsan: tests failed (exit $others_rc, FullTeachingFlow $flow_rc)" >&2; exit 1; } ;;
     web)
       [[ -x build/dev/server/notereach ]] || bash scripts/build.sh dev
       bash scripts/test-web.sh build/dev/server/notereach ;;

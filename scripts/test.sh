@@ -68,6 +68,15 @@ for preset in "${presets[@]}"; do
     tsan)
       cmake --preset tsan >/dev/null
       cmake --build --preset tsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target server_concurrency_tests
+      # The fuzz stage's build, at low priority on what the TSan tests and the web stage leave
+      # idle (mostly one thread's work): the fuzz stage waits for it, then only runs.
+      if [[ " ${presets[*]} " == *" fuzz "* ]]; then
+        read -r -a fuzz_build_targets <<<"${NOTEREACH_FUZZ_TARGETS:-wav layout model http ws}"
+        (cmake --preset fuzz >/dev/null &&
+          nice -n 15 cmake --build --preset fuzz -j 1 --target "${fuzz_build_targets[@]/#/fuzz_}") \
+          >build/fuzz-prebuild.log 2>&1 &
+        fuzz_prebuild=$!
+      fi
       # FullTeachingFlow is 9/10 of these tests' time under TSan (~125 of 140 s, mostly one
       # thread's work): it runs in a process of its own beside the others, its output after theirs.
       export TSAN_OPTIONS="halt_on_error=1 second_deadlock_stack=1"
@@ -84,6 +93,10 @@ for preset in "${presets[@]}"; do
       [[ -x build/dev/server/notereach ]] || bash scripts/build.sh dev
       bash scripts/test-web.sh build/dev/server/notereach ;;
     fuzz)
+      if [[ -n "${fuzz_prebuild:-}" ]]; then
+        wait "$fuzz_prebuild" || { cat build/fuzz-prebuild.log >&2; echo "fuzz: the background build failed" >&2; exit 1; }
+        echo "fuzz: built in the background during tsan/web (build/fuzz-prebuild.log)" >&2
+      fi
       # NOTEREACH_FUZZ_TARGETS="wav layout model" skips the lab server's harnesses (and their build).
       read -r -a fuzz_targets <<<"${NOTEREACH_FUZZ_TARGETS:-wav layout model http ws}"
       NOTEREACH_FUZZ_JOBS=2 bash scripts/fuzz.sh "${NOTEREACH_FUZZ_SECONDS:-20}" "${fuzz_targets[@]}" ;;

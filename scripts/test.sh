@@ -69,11 +69,13 @@ for preset in "${presets[@]}"; do
       cmake --preset tsan >/dev/null
       cmake --build --preset tsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target server_concurrency_tests
       # The fuzz stage's build, at low priority on what the TSan tests and the web stage leave
-      # idle (mostly one thread's work): the fuzz stage waits for it, then only runs.
+      # idle (mostly one thread's work): the fuzz stage waits for it, then only runs. Both jobs:
+      # at nice 15 it takes what is idle, and the rest runs at full speed once nothing competes
+      # (one job left half the machine idle while the fuzz stage waited, 157 s at 4ea2f1b).
       if [[ " ${presets[*]} " == *" fuzz "* ]]; then
         read -r -a fuzz_build_targets <<<"${NOTEREACH_FUZZ_TARGETS:-wav layout model http ws}"
         (cmake --preset fuzz >/dev/null &&
-          nice -n 15 cmake --build --preset fuzz -j 1 --target "${fuzz_build_targets[@]/#/fuzz_}") \
+          nice -n 15 cmake --build --preset fuzz -j "${NOTEREACH_JOBS:-$(nproc)}" --target "${fuzz_build_targets[@]/#/fuzz_}") \
           >build/fuzz-prebuild.log 2>&1 &
         fuzz_prebuild=$!
       fi

@@ -71,7 +71,7 @@ for preset in "${presets[@]}"; do
       # The fuzz stage's build, at low priority on what the TSan tests and the web stage leave
       # idle (mostly one thread's work): the fuzz stage waits for it, then only runs. Both jobs:
       # at nice 15 it takes what is idle, and the rest runs at full speed once nothing competes
-      # (one job left half the machine idle while the fuzz stage waited, 157 s at 4ea2f1b).
+      # (one job left half the machine idle while the fuzz stage waited, 157 s at b14d017).
       if [[ " ${presets[*]} " == *" fuzz "* ]]; then
         read -r -a fuzz_build_targets <<<"${NOTEREACH_FUZZ_TARGETS:-wav layout model http ws}"
         (cmake --preset fuzz >/dev/null &&

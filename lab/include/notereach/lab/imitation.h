@@ -17,12 +17,12 @@ namespace notereach::lab {
 
 /// How EvaluateSelf forecasts each pair's success.
 enum class SelfEvaluationMethod {
-  /// Imitation played in the robot's own models (the default, beyond the paper's per-pair
-  /// account): walks of decisions as Imitate makes them, each plan's estimate counted for the pair
+  /// Imitation played in the robot's own models (an option, beyond the paper's per-pair account;
+  /// on the dev worlds no better: README, "Calibration on worlds nobody tuned for"): walks of decisions as Imitate makes them, each plan's estimate counted for the pair
   /// the robot believed it was attempting, from the starts and with the time it would have.
   kRollout,
   /// Each pair alone: a start drawn on X(previous goal), the reach into the pair's first goal,
-  /// then the pair's reach from where it comes to rest (the first and second rounds' method).
+  /// then the pair's reach from where it comes to rest (the default).
   kPairs,
 };
 

@@ -106,12 +106,12 @@ struct SelfEvaluation {
 };
 
 /// From the models alone (no oracle). `goal_durations_s[i]` is the perceived duration (IOI) of
-/// goal i. With ImitationOptions::self_evaluation = kRollout (the default), imitation is played in
+/// goal i. With ImitationOptions::self_evaluation = kRollout (an option), imitation is played in
 /// the robot's models: from a position of X(g) for each goal g, `draws` notes are decided as Imitate
 /// decides them (where the robot believes it is, ŝ's or the goal's duration, the time left after
 /// thinking or after the last reach's lateness, the plan), the touch at the next onset and the
 /// lateness drawn from the body model; a pair a→b's estimate is the mean estimated success of the
-/// plans made while the robot believed it stood on a. With kPairs, each pair alone, `draws` times:
+/// plans made while the robot believed it stood on a. With kPairs (the default), each pair alone, `draws` times:
 /// the reach into a planned from a position of X(a−1), its rest position and lateness drawn (redrawn
 /// up to 4 times until it sounds like a), then a→b planned with the time left (draws where the arm
 /// is still busy after a's note count as failures). The sequence estimate is the product over the

@@ -74,7 +74,9 @@ PrecisionRun OneRun(const ExperimentOptions& o, engine::Strategy strategy, int r
       out.estimated_precision.push_back(s.estimated_mean);
     }
     if (out.samples_to_target < 0 && s.real_mean >= o.target_precision) out.samples_to_target = step.sample;
-    if (step.sample > 1) {  // the first sample's decision was made before anything was heard
+    // The first sample's decision was made before anything was heard; with reach_ahead a note
+    // during which a reach was on its way made none (an empty selection).
+    if (step.sample > 1 && step.selection.position.size() > 0) {
       ++decisions;
       out.mean_candidates_scored += step.selection.candidates_scored;
       out.mean_think_s += o.instrument.candidates > 0 && !o.instrument.auto_budget ? o.instrument.think_s

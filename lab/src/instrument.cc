@@ -170,7 +170,12 @@ int Explore(SimWorld& world, InstrumentLearner& learner, int samples,
   bool reached = false;
   while (learnt < samples) {
     const Beat beat = world.BeginEvent();
-    if (reached) learner.NoteReach(last_reach.goal_K, beat.touch_K);
+    const double onset_s = world.now_s();
+    // With reach_ahead a reach planned for a later onset is paired with the touch once it landed.
+    if (reached && !(learner.options().reach_ahead && world.arm_free_s() > world.now_s())) {
+      learner.NoteReach(last_reach.goal_K, beat.touch_K);
+      reached = false;
+    }
     touched[beat.event.index] = {beat.touch_K, beat.event.sound};
     for (const HeardEvent& h : beat.heard) {
       const auto it = touched.find(h.index);
@@ -189,9 +194,15 @@ int Explore(SimWorld& world, InstrumentLearner& learner, int samples,
       if (on_sample && !on_sample(step)) return learnt;
       if (learnt >= samples || step.plateau) return learnt;
     }
+    const InstrumentOptions& o = learner.options();
+    if (o.reach_ahead && world.arm_free_s() > world.event_end_s()) {
+      // The reach on its way was planned for the onset after the next: no decision this note.
+      last_selection = engine::Selection{};
+      world.WaitUntilEnd();
+      continue;
+    }
     // Decide during this note, then reach so as to be there when the next one starts.
     const auto t0 = std::chrono::steady_clock::now();
-    const InstrumentOptions& o = learner.options();
     std::optional<std::chrono::steady_clock::time_point> deadline;
     const bool anytime = o.auto_budget || o.candidates == 0;
     const double budget_s =
@@ -201,7 +212,9 @@ int Explore(SimWorld& world, InstrumentLearner& learner, int samples,
     last_selection = learner.Choose(world.rng(), deadline);
     world.Think(anytime ? last_selection.elapsed_s : o.think_s);
     const double start = std::max(world.now_s(), world.arm_free_s());
-    last_reach = world.ReachTo(last_selection.position, world.event_end_s() - start - o.reach_margin_s);
+    double movement_time_s = world.event_end_s() - start - o.reach_margin_s;
+    if (o.reach_ahead && movement_time_s < o.reach_ahead_min_s) movement_time_s += world.event_end_s() - onset_s;
+    last_reach = world.ReachTo(last_selection.position, movement_time_s);
     reached = true;
     world.WaitUntilEnd();
   }

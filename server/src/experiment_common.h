@@ -113,6 +113,9 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   const std::string touch = o.get("touch-prediction", "off");
   if (touch != "on" && touch != "off") throw UsageError("--touch-prediction must be on or off");
   e.instrument.predict_touch = touch == "on";
+  const std::string ahead = o.get("reach-ahead", "off");
+  if (ahead != "on" && ahead != "off") throw UsageError("--reach-ahead must be on or off");
+  e.instrument.reach_ahead = ahead == "on";
   return e;
 }
 
@@ -170,7 +173,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
                            : (i.estimate == lab::PrecisionEstimate::kPredicted ? "predicted" : "where-heard")},
           {"goal_search", !i.search_goals ? "off"
                           : (!i.search_in_sampling ? "explore" : (i.search_concentration > 0 ? "on" : "hard"))},
-          {"touch_prediction", i.predict_touch ? "on" : "off"},
+          {"touch_prediction", i.predict_touch ? "on" : "off"}, {"reach_ahead", i.reach_ahead ? "on" : "off"},
           {"budget", i.auto_budget ? "auto" : (i.candidates == 0 ? Fmt(1000 * i.think_s) + " ms" : std::to_string(i.candidates))},
           {"weights", i.weights.mapping == engine::WeightMapping::kClampedRange
                           ? "clamped"
@@ -180,7 +183,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
 /// The option names CommonOptions reads, plus --out and --shard.
 inline std::set<std::string> CommonOptionNames() {
   return {"runs",       "samples", "seed", "layout", "timbre",      "goals",           "budget",
-          "budget-ms", "eval-draws", "jobs", "out", "shard",  "sound-scale", "sound-prediction", "weights", "estimate", "goal-search", "touch-prediction"};
+          "budget-ms", "eval-draws", "jobs", "out", "shard",  "sound-scale", "sound-prediction", "weights", "estimate", "goal-search", "touch-prediction", "reach-ahead"};
 }
 
 // Each experiment command: `plan` is a merge's (decode the runs from shards) or the world set's for

@@ -212,6 +212,46 @@ TEST(Exploration, LearnsOneSamplePerEventAndIsDeterministic) {
   EXPECT_EQ(a.second, b.second);
 }
 
+// Issue 12, fourth round: a reach timed to the next onset after a 0.5 s note gets the
+// controller's least time and overruns it, so it is still in the air at the onset (the touch is
+// where it began) and the reach after it starts late in turn. With reach_ahead such reaches are
+// planned for the onset after, and no reach is sent while one is on its way past an onset: most
+// reaches then arrive by the onset they were timed for, where without it most do not.
+TEST(Exploration, ReachAheadLandsTheReachesByTheOnsetTheyWereTimedFor) {
+  auto on_time_share = [](bool reach_ahead) {
+    SimWorld world(WorldOptions{.seed = 5}, Bof());
+    std::vector<Eigen::VectorXd> goals;
+    for (const HeardEvent& h : world.Listen(sim::ParseSequence("C:0.5 F:0.5 D:0.5 E:1"))) goals.push_back(h.sound);
+    InstrumentLearner learner(goals, world.oracle().layout(), InstrumentOptions{.candidates = 50, .reach_ahead = reach_ahead});
+    int reaches = 0, on_time = 0, skipped = 0;
+    double last_start = -1;
+    Explore(world, learner, 60, [&](const ExplorationStep& s) {
+      if (s.selection.position.size() == 0) {
+        ++skipped;  // a note during which a reach was on its way: no decision
+        return true;
+      }
+      if (s.sample == 1 || s.reach.start_s == last_start) return true;
+      last_start = s.reach.start_s;
+      ++reaches;
+      // The reach had its movement time, plus the margin kept free before the onset.
+      on_time += s.reach.result.time_to_done_s <= s.reach.movement_time_s + learner.options().reach_margin_s;
+      return true;
+    });
+    EXPECT_EQ(learner.model().num_samples(), 60);
+    if (!reach_ahead) {
+      EXPECT_EQ(skipped, 0);
+    }
+    return std::pair{static_cast<double>(on_time) / reaches, skipped};
+  };
+  const auto [before, none] = on_time_share(false);
+  const auto [after, skipped] = on_time_share(true);
+  std::cout << "reaches arriving by their onset: " << before << " timed to the next onset, " << after
+            << " with reach-ahead (" << skipped << " notes without a decision)\n";
+  EXPECT_LT(before, 0.6);
+  EXPECT_GT(after, 0.8);
+  EXPECT_GT(skipped, 0);
+}
+
 TEST(Exploration, ActiveLearningRaisesPrecisionOverTheRun) {
   ExperimentOptions o;
   o.runs = 1;

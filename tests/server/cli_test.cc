@@ -413,6 +413,10 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "calibration", "--think", "hard"},
       {"experiment", "calibration", "--recalibrate-on", "some"},
       {"experiment", "imitation", "--think", "measured", "fixed"},
+      {"experiment", "strategies", "--reach-ahead", "sometimes"},
+      {"experiment", "progress", "--reach-ahead", ""},
+      {"experiment", "strategies", "--touch-prediction", "maybe"},
+      {"experiment", "strategies", "--goal-search", "wide"},
   };
   for (const auto& args : cases) ExpectOneErrorLine(args);
 }

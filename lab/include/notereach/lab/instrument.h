@@ -100,6 +100,16 @@ struct InstrumentOptions {
   /// precision on the development worlds but slowed the first 60 samples of the short strategies
   /// check (README, third round).
   bool predict_touch = false;
+  /// A reach that would get less than reach_ahead_min_s before the next onset is planned for the
+  /// onset after (its time grows by the note now sounding, which sounds again at the next onset:
+  /// the hand is still in the air), and no new reach is sent while one is on its way past an
+  /// onset. Beyond the paper (issue 12, fourth round): exploration timed every reach to the next
+  /// onset, after a 0.5 s note that left ≈ 0.4 s, the controller's least time, which it overruns
+  /// (README: +0.34 s on average), so most of those reaches were still in the air at the onset and
+  /// the touch was where they began; the reaches after them started late in turn.
+  bool reach_ahead = false;
+  /// Default 0.8 s: twice the controller's least movement time (sim::ControllerOptions).
+  double reach_ahead_min_s = 0.8;
   /// engine::GoalSearch::concentration: α of the rule of succession (default 1, third round of
   /// issue 12); 0 is the second round's hard X-novelty rule (`--goal-search hard`).
   double search_concentration = 1;

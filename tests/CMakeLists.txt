@@ -48,7 +48,8 @@ set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_SOURCE
 # these): building every server test under ThreadSanitizer compiled three times the test code it
 # ran. Not built by default (the dev and sanitizer stages run them inside server_tests).
 set(concurrency_sources server/store_concurrency_test.cc server/net_server_test.cc server/net_websocket_test.cc
-                        server/lab_server_test.cc server/jobs_test.cc server/net_test_client.cc)
+                        server/lab_server_test.cc server/jobs_request_test.cc server/jobs_runner_test.cc
+                        server/net_test_client.cc)
 list(TRANSFORM concurrency_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 add_executable(server_concurrency_tests EXCLUDE_FROM_ALL ${concurrency_sources})
 target_link_libraries(server_concurrency_tests PRIVATE server SQLite::SQLite3 OpenSSL::Crypto Boost::headers

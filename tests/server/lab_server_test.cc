@@ -17,8 +17,6 @@ namespace {
 using namespace testing;
 using namespace std::chrono_literals;
 
-const char* kSequence = "C:0.5 F:0.5 D:0.5 E:1";
-
 class LabServerTest : public ::testing::Test {
  protected:
   void SetUp() override {

@@ -32,6 +32,9 @@ using net::testing::HttpClient;
 using net::testing::HttpResult;
 using net::testing::WsClient;
 
+/// The demonstration the lab server's tests play (four notes).
+inline constexpr const char* kSequence = "C:0.5 F:0.5 D:0.5 E:1";
+
 inline json OpenApi() {
   std::ifstream f(std::string(NOTEREACH_SOURCE_DIR) + "/server/api/openapi.json");
   std::stringstream s;

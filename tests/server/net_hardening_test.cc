@@ -29,8 +29,6 @@ using net::testing::RawExchange;
 using net::testing::RawStatus;
 using Clock = std::chrono::steady_clock;
 
-const char* kSequence = "C:0.5 F:0.5 D:0.5 E:1";
-
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 
 class NetHardeningTest : public ::testing::Test {

@@ -1,0 +1,239 @@
+// The deadline model of the body model: where a reach is when the next note starts, and the
+// calibrated draws around it.
+#include "notereach/engine/body_model.h"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "engine/body_model_test_util.h"
+
+namespace notereach::engine {
+namespace {
+
+using testing::kNaN;
+using testing::Learn;
+using testing::SyntheticArm;
+
+// ---------------------------------------------------------------------------------------------
+// The deadline model: where a reach is when the next note starts.
+
+namespace deadline {
+
+// A reach that covers a share min(1, τ / (T + 0.3)) of its way to the goal by the deadline τ
+// and lands 8 mm to the right of the goal: ΔX^τ = (share − 1)(xᵍ − xⁱ) + (8 mm, 0) · share.
+DeadlineSample Reach(const Eigen::Vector2d& start, const Eigen::Vector2d& goal, double t, double tau,
+                     std::mt19937_64& rng) {
+  std::normal_distribution<double> n(0.0, 0.0005);
+  const double share = std::min(1.0, tau / (t + 0.3));
+  DeadlineSample s;
+  s.start = start;
+  s.goal = goal;
+  s.movement_time_s = t;
+  s.deadline_s = tau;
+  const double nx = n(rng);
+  const double ny = n(rng);
+  s.touch = start + share * (goal - start) + share * Eigen::Vector2d(0.008, 0) + Eigen::Vector2d(nx, ny);
+  return s;
+}
+
+}  // namespace deadline
+
+TEST(BodyModelDeadline, FallsBackOnTheRestModelBeforeAnyDeadlineSample) {
+  SyntheticArm arm;
+  std::mt19937_64 rng(5);
+  const BodyModel body = Learn(arm.Reaches(80, rng));
+  EXPECT_EQ(body.num_deadline_samples(), 0);
+  const Eigen::Vector2d start(0.0, 0.25), goal(0.05, 0.27);
+  EXPECT_EQ(body.ExpectedPositionErrorAtDeadline(start, goal, 0.8, 0.3),
+            body.ExpectedPositionError(start, goal, 0.8));
+  EXPECT_EQ(body.CorrectGoalAtDeadline(start, goal, 0.8, 0.3).command, body.CorrectedGoal(start, goal, 0.8));
+}
+
+TEST(BodyModelDeadline, LearnsWhereTheReachIsAtTheDeadlineAndAimsPastTheTarget) {
+  std::mt19937_64 rng(11);
+  BodyModel body;
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  // Reaches of 2–6 cm to the right, T in [0.4, 0.6], deadlines in [0.3, 1.2].
+  for (int i = 0; i < 1500; ++i) {
+    const Eigen::Vector2d start(0.05 + 0.1 * u(rng), 0.02 + 0.08 * u(rng));
+    const Eigen::Vector2d goal = start + Eigen::Vector2d(0.02 + 0.04 * u(rng), 0.0);
+    body.AddAtDeadline(deadline::Reach(start, goal, 0.4 + 0.2 * u(rng), 0.3 + 0.9 * u(rng), rng));
+  }
+  EXPECT_EQ(body.num_deadline_samples(), 1500);
+  const Eigen::Vector2d start(0.10, 0.06), target(0.14, 0.06);
+  // A late deadline: the reach is done and 8 mm to the right, so the command is to the left (the
+  // mixture's local-linear fit around the kink at share = 1 leaves it a few mm off 8 mm).
+  const GoalCorrection late = body.CorrectGoalAtDeadline(start, target, 0.5, 1.1);
+  EXPECT_LT(late.command.x(), target.x() - 0.004);
+  EXPECT_GT(late.command.x(), target.x() - 0.016);
+  // An early one (share 0.5 at τ = 0.4, T = 0.5): to be on the target then, aim beyond it.
+  const GoalCorrection early = body.CorrectGoalAtDeadline(start, target, 0.5, 0.4);
+  EXPECT_GT(early.command.x(), target.x() + 0.01);
+  EXPECT_LT(early.residual_m, 0.003);
+  // The landing distribution at the deadline is centred on the target for the corrected command.
+  std::vector<Eigen::Vector2d> ends = body.SamplePositionsAtDeadline(start, early.command, 0.5, 0.4, 400, rng);
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (const auto& e : ends) mean += e / 400.0;
+  EXPECT_LT((mean - target).norm(), 0.004);
+}
+
+TEST(BodyModelDeadline, RejectsBadSamplesAndKeepsThemInTheState) {
+  BodyModel body;
+  DeadlineSample s;
+  s.start = {0.1, 0.05};
+  s.goal = {0.12, 0.05};
+  s.movement_time_s = 0.5;
+  s.deadline_s = 0;
+  s.touch = {0.11, 0.05};
+  EXPECT_THROW(body.AddAtDeadline(s), std::invalid_argument);
+  s.deadline_s = 0.4;
+  s.touch.x() = kNaN;
+  EXPECT_THROW(body.AddAtDeadline(s), std::invalid_argument);
+  EXPECT_EQ(body.num_deadline_samples(), 0);
+  EXPECT_THROW(body.PositionErrorAtDeadline(s.start, s.goal, 0.5, -1.0), std::invalid_argument);
+  s.touch.x() = 0.11;
+  const std::uint64_t before = body.Fingerprint();
+  body.AddAtDeadline(s);
+  EXPECT_NE(body.Fingerprint(), before);
+  const BodyModel restored = BodyModel::FromState(body.State());
+  EXPECT_EQ(restored.Fingerprint(), body.Fingerprint());
+  EXPECT_EQ(restored.num_deadline_samples(), 1);
+  BodyModelState bad = body.State();
+  bad.options.deadline_gmm.novelty_quantile = 0.5;
+  EXPECT_THROW(BodyModel::FromState(bad), std::invalid_argument);
+}
+
+// The calibrated draws: E[ΔX^τ] plus the errors the model made on similar reaches.
+
+namespace deadline {
+
+// A reach whose touch at the deadline is 15 mm right or 15 mm left of its goal, at random: a
+// bimodal error the model's mean (≈ 0) explains badly. Commands near (0.10, 0.06) → (0.14, 0.06).
+DeadlineSample Bimodal(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-0.002, 0.002);
+  DeadlineSample s;
+  s.start = Eigen::Vector2d(0.10 + u(rng), 0.06 + u(rng));
+  s.goal = Eigen::Vector2d(0.14 + u(rng), 0.06 + u(rng));
+  s.movement_time_s = 0.5;
+  s.deadline_s = 0.6;
+  const double side = std::bernoulli_distribution(0.5)(rng) ? 0.015 : -0.015;
+  s.touch = s.goal + Eigen::Vector2d(side, 0);
+  return s;
+}
+
+}  // namespace deadline
+
+TEST(BodyModelDeadline, KeepsOnePrequentialResidualPerSample) {
+  std::mt19937_64 rng(3);
+  BodyModel body;
+  const DeadlineSample first = deadline::Bimodal(rng);
+  // Before anything was learnt the expectation is the prior's (zero): the residual is the error.
+  body.AddAtDeadline(first);
+  ASSERT_EQ(body.deadline_residuals().size(), 1u);
+  EXPECT_EQ(body.deadline_residuals()[0].error, first.position_error());
+  EXPECT_EQ(body.deadline_residuals()[0].deadline_s, first.deadline_s);
+  // Later ones are measured against the model as it was just before them.
+  const DeadlineSample second = deadline::Bimodal(rng);
+  const Eigen::Vector2d expected =
+      body.ExpectedPositionErrorAtDeadline(second.start, second.goal, second.movement_time_s, second.deadline_s);
+  body.AddAtDeadline(second);
+  ASSERT_EQ(body.deadline_residuals().size(), 2u);
+  EXPECT_EQ(body.deadline_residuals()[1].error, second.position_error() - expected);
+}
+
+TEST(BodyModelDeadline, CalibratedDrawsAreAsWrongAsTheModelWasNearby) {
+  std::mt19937_64 rng(21);
+  BodyModel body;
+  for (int i = 0; i < 400; ++i) body.AddAtDeadline(deadline::Bimodal(rng));
+  const Eigen::Vector2d start(0.10, 0.06), goal(0.14, 0.06);
+  const Eigen::Vector2d mean = body.ExpectedPositionErrorAtDeadline(start, goal, 0.5, 0.6);
+  const int n = 4000;
+  const std::vector<Eigen::Vector2d> calibrated = body.SampleCalibratedPositionsAtDeadline(start, goal, 0.5, 0.6, n, rng);
+  // Every residual draw is the mean plus one stored residual; a share n₀ / (n₀ + Σw) ≈ 2 / 402
+  // comes from the GMM instead.
+  int residual_draws = 0;
+  for (const Eigen::Vector2d& x : calibrated) {
+    for (const DeadlineResidual& r : body.deadline_residuals()) {
+      if ((x - (goal + mean + r.error)).norm() < 1e-12) {
+        ++residual_draws;
+        break;
+      }
+    }
+  }
+  EXPECT_GT(residual_draws, 0.98 * n);
+  // The residuals' spread is the 15 mm of the two modes (less the early mean's wandering): the
+  // draws' x deviation is close to it, however sharp the GMM's own components are.
+  double var = 0;
+  for (const Eigen::Vector2d& x : calibrated) var += (x.x() - goal.x() - mean.x()) * (x.x() - goal.x() - mean.x()) / n;
+  EXPECT_NEAR(std::sqrt(var), 0.015, 0.002);
+  // About half the draws land within 5 mm of either mode, none near the goal itself.
+  int near_goal = 0;
+  for (const Eigen::Vector2d& x : calibrated) near_goal += std::abs(x.x() - goal.x()) < 0.005;
+  EXPECT_LT(near_goal, 0.1 * n);
+}
+
+TEST(BodyModelDeadline, CalibratedDrawsFallBackOnTheGmmFarFromPractice) {
+  std::mt19937_64 rng(22);
+  BodyModel body;
+  for (int i = 0; i < 200; ++i) body.AddAtDeadline(deadline::Bimodal(rng));
+  // 30 cm from every practised command: every kernel weight underflows, every draw is the GMM's.
+  const Eigen::Vector2d start(0.40, 0.36), goal(0.44, 0.36);
+  std::mt19937_64 a(5), b(5);
+  const std::vector<Eigen::Vector2d> calibrated = body.SampleCalibratedPositionsAtDeadline(start, goal, 0.5, 0.6, 2000, a);
+  const std::vector<Eigen::Vector2d> plain = body.SamplePositionsAtDeadline(start, goal, 0.5, 0.6, 2000, b);
+  Eigen::Vector2d m1 = Eigen::Vector2d::Zero(), m2 = Eigen::Vector2d::Zero();
+  for (int i = 0; i < 2000; ++i) {
+    m1 += calibrated[static_cast<std::size_t>(i)] / 2000.0;
+    m2 += plain[static_cast<std::size_t>(i)] / 2000.0;
+  }
+  EXPECT_LT((m1 - m2).norm(), 0.002);
+  // With a prior count of 0 the calibrated draws are the GMM's, draw for draw.
+  BodyModelOptions off;
+  off.deadline_residual_prior_count = 0;
+  BodyModel plain_body(off);
+  std::mt19937_64 again(22);
+  for (int i = 0; i < 200; ++i) plain_body.AddAtDeadline(deadline::Bimodal(again));
+  std::mt19937_64 c(6), d(6);
+  EXPECT_EQ(plain_body.SampleCalibratedPositionsAtDeadline(Eigen::Vector2d(0.1, 0.06), Eigen::Vector2d(0.14, 0.06), 0.5,
+                                                           0.6, 50, c),
+            plain_body.SamplePositionsAtDeadline(Eigen::Vector2d(0.1, 0.06), Eigen::Vector2d(0.14, 0.06), 0.5, 0.6, 50, d));
+}
+
+TEST(BodyModelDeadline, ResidualsRoundTripAndBadOnesAreRejected) {
+  std::mt19937_64 rng(23);
+  BodyModel body;
+  for (int i = 0; i < 30; ++i) body.AddAtDeadline(deadline::Bimodal(rng));
+  BodyModel restored = BodyModel::FromState(body.State());
+  EXPECT_EQ(restored.Fingerprint(), body.Fingerprint());
+  const DeadlineSample next = deadline::Bimodal(rng);
+  body.AddAtDeadline(next);
+  restored.AddAtDeadline(next);
+  EXPECT_EQ(restored.Fingerprint(), body.Fingerprint());
+  std::mt19937_64 a(1), b(1);
+  EXPECT_EQ(restored.SampleCalibratedPositionsAtDeadline(next.start, next.goal, 0.5, 0.6, 20, a),
+            body.SampleCalibratedPositionsAtDeadline(next.start, next.goal, 0.5, 0.6, 20, b));
+  BodyModelState missing = body.State();
+  missing.deadline_residuals.pop_back();
+  EXPECT_THROW(BodyModel::FromState(missing), std::invalid_argument);
+  BodyModelState bad = body.State();
+  bad.deadline_residuals[3].error.x() = kNaN;
+  EXPECT_THROW(BodyModel::FromState(bad), std::invalid_argument);
+  bad = body.State();
+  bad.deadline_residuals[0].deadline_s = 0;
+  EXPECT_THROW(BodyModel::FromState(bad), std::invalid_argument);
+  // The prior count is an option: NaN is refused, and it is part of the fingerprint.
+  BodyModelOptions nan;
+  nan.deadline_residual_prior_count = kNaN;
+  EXPECT_THROW(BodyModel{nan}, std::invalid_argument);
+  BodyModelOptions other;
+  other.deadline_residual_prior_count = 5;
+  EXPECT_NE(BodyModel(other).Fingerprint(), BodyModel().Fingerprint());
+  EXPECT_THROW(body.SampleCalibratedPositionsAtDeadline(next.start, next.goal, 0.5, 0.6, -1, a), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace notereach::engine

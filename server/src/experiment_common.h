@@ -113,7 +113,7 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   const std::string touch = o.get("touch-prediction", "off");
   if (touch != "on" && touch != "off") throw UsageError("--touch-prediction must be on or off");
   e.instrument.predict_touch = touch == "on";
-  const std::string ahead = o.get("reach-ahead", "off");
+  const std::string ahead = o.get("reach-ahead", "on");
   if (ahead != "on" && ahead != "off") throw UsageError("--reach-ahead must be on or off");
   e.instrument.reach_ahead = ahead == "on";
   return e;

@@ -289,13 +289,15 @@ TEST(Experiments, StrategiesRunsAreIndependentOfThreadCount) {
 // Issue 12, strategies: in these dev worlds (seed 11, runs 0 and 1, the paper's goals) the key of
 // one goal lay inside its neighbours' X-novelty regions, so the hard rule counted it as charted,
 // never touched it and the goal stayed unheard for 80 samples. The rule of succession (default)
-// hears every goal well before.
+// hears every goal well before. These worlds were found with the third round's timing (every
+// reach timed to the next onset), which the test keeps: with reach_ahead the samples go elsewhere.
 TEST(Experiments, EveryGoalIsHeardWhereTheHardRuleLeftOneUnheard) {
   for (int run : {0, 1}) {
     int heard_all_at[2] = {-1, -1};
     for (int rule = 0; rule < 2; ++rule) {
       ExperimentOptions o;
       o.seed = 11;
+      o.instrument.reach_ahead = false;
       if (rule == 0) o.instrument.search_concentration = 0;  // the hard rule
       RunSetup setup = SetUpRun(o, run, engine::Strategy::kPrior);
       Explore(*setup.world, *setup.learner, 80, [&](const ExplorationStep& step) {

@@ -149,9 +149,11 @@ TEST(AutoBudget, ExplorationThinksWithinTheNote) {
   io.candidates = 0;
   io.auto_budget = true;
   InstrumentLearner learner(goals, world.oracle().layout(), io);
-  int steps = 0;
+  int steps = 0, decisions = 0;
   Explore(world, learner, 6, [&](const ExplorationStep& s) {
-    if (s.sample > 1) {
+    // A note during which a reach was on its way past the onset makes no decision (reach_ahead).
+    if (s.sample > 1 && s.selection.position.size() > 0) {
+      ++decisions;
       EXPECT_GE(s.selection.candidates_scored, 1);
       EXPECT_LT(s.selection.elapsed_s, 2.0);  // at most about the longest note
     }
@@ -159,6 +161,7 @@ TEST(AutoBudget, ExplorationThinksWithinTheNote) {
     return true;
   });
   EXPECT_EQ(steps, 6);
+  EXPECT_GE(decisions, 3);
 }
 
 }  // namespace

@@ -106,8 +106,9 @@ struct InstrumentOptions {
   /// onset. Beyond the paper (issue 12, fourth round): exploration timed every reach to the next
   /// onset, after a 0.5 s note that left ≈ 0.4 s, the controller's least time, which it overruns
   /// (README: +0.34 s on average), so most of those reaches were still in the air at the onset and
-  /// the touch was where they began; the reaches after them started late in turn.
-  bool reach_ahead = false;
+  /// the touch was where they began; the reaches after them started late in turn. On by default
+  /// since the fourth round (README: dev set and fifth test set); off is the earlier timing.
+  bool reach_ahead = true;
   /// Default 0.8 s: twice the controller's least movement time (sim::ControllerOptions).
   double reach_ahead_min_s = 0.8;
   /// engine::GoalSearch::concentration: α of the rule of succession (default 1, third round of

@@ -4,7 +4,8 @@
 #   dev        warnings as errors; the whole suite (engine, sim, lab, server incl. crash and load)
 #   asan-ubsan the test binaries (no benchmarks) and the suite under ASan/UBSan, but for the tests
 #              whose paths other tests already run under the sanitizers (see below); the load
-#              tests last, alone and shorter
+#              tests last, alone and shorter. Its build runs at low priority during the dev
+#              tests (when both stages are listed), the tsan build during its tests.
 #   asan-ubsan-full (not in the default list) the whole suite under ASan/UBSan, the tests left
 #              out above included, then the load tests alone at full length (10-15 min more
 #              test time)
@@ -20,16 +21,46 @@ bash scripts/install-deps.sh
 presets=(dev asan-ubsan tsan web fuzz)
 [[ -n "${NOTEREACH_TEST_PRESETS:-}" ]] && read -r -a presets <<<"$NOTEREACH_TEST_PRESETS"
 start=$SECONDS
+# What the sanitizer stage builds: the test binaries (no benchmarks) and the binary the server
+# tests run (NOTEREACH_BINARY: experiments as child processes, the CLI tests, LabCrash).
+asan_targets=(engine_tests sim_tests lab_tests server_tests notereach)
 for preset in "${presets[@]}"; do
   echo "== $preset (at $((SECONDS - start)) s)" >&2
   case "$preset" in
     dev)
       bash scripts/build.sh dev
+      # The sanitizer stage's build, at low priority on what the dev tests leave idle: they use
+      # 355 core-seconds (user+sys of ctest, 0a59396) of the 634 their 317 s on two cores offer
+      # (many are real-time or wait on child processes: the load tests, Deploy.SlurmSweep run
+      # alone, LabCrash, the stop tests), and the build needs ~890. At nice 15 a test that wants a
+      # core gets it (all 463 passed so, twice, on a machine shared with another build); the
+      # sanitizer stage waits for the rest of the build, then only runs. Both jobs, as for the
+      # fuzz build below.
+      if [[ " ${presets[*]} " == *" asan-ubsan"* && -z "${asan_done:-}" ]]; then
+        (cmake --preset asan-ubsan >/dev/null &&
+          nice -n 15 cmake --build --preset asan-ubsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target "${asan_targets[@]}") \
+          >build/asan-prebuild.log 2>&1 &
+        asan_prebuild=$!
+      fi
       ctest --preset dev --output-on-failure ;;
     asan-ubsan|asan-ubsan-full)
-      cmake --preset asan-ubsan >/dev/null
-      cmake --build --preset asan-ubsan -j "${NOTEREACH_JOBS:-$(nproc)}" \
-        --target engine_tests sim_tests lab_tests server_tests notereach
+      if [[ -n "${asan_prebuild:-}" ]]; then
+        wait "$asan_prebuild" || { cat build/asan-prebuild.log >&2; echo "asan-ubsan: the background build failed" >&2; exit 1; }
+        asan_prebuild=""
+        echo "asan-ubsan: built in the background during the dev tests (build/asan-prebuild.log)" >&2
+      else
+        cmake --preset asan-ubsan >/dev/null
+        cmake --build --preset asan-ubsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target "${asan_targets[@]}"
+      fi
+      asan_done=1
+      # The tsan stage's build, at low priority beside the sanitizer tests (they leave ~5 % of the
+      # two cores idle, more while the load tests run alone): the tsan stage then builds what is left.
+      if [[ " ${presets[*]} " == *" tsan "* && -z "${tsan_prebuild:-}" ]]; then
+        (cmake --preset tsan >/dev/null &&
+          nice -n 15 cmake --build --preset tsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target server_concurrency_tests) \
+          >build/tsan-prebuild.log 2>&1 &
+        tsan_prebuild=$!
+      fi
       if [[ "$preset" == asan-ubsan-full ]]; then
         ctest --preset asan-ubsan --output-on-failure -E 'LabLoad'
         ctest --preset asan-ubsan --output-on-failure -j 1 -R 'LabLoad'
@@ -60,12 +91,24 @@ for preset in "${presets[@]}"; do
       # Demonstrate/Explore/Practise in FullTeachingFlow and TeachingRun.SameOptions…);
       # ExperimentCliTest.CalibrationOnASetOfWorlds… (the same two-world set, run whole and
       # reported, in ExperimentShardTest.CalibrationOnWorldsMerge…).
+      # And (37 s of this stage's test time at b14d017, 8 s in the dev build):
+      # Progress.ReportsCurvesDerivativesCorrelationAndIsDeterministic (RunProgressReports on two
+      # threads, then again on one: the same runs, curves, derivatives, correlations and plateaus
+      # run here through the CLI in ExperimentCurvesTest.ProgressWritesCurvesCorrelationsAndReport,
+      # and determinism over thread counts is left to dev as above);
+      # Experiments.ShortStrategiesPriorLearnsFasterThanRandom (a learning outcome, prior above
+      # random over 4 runs of 60 samples: RunStrategies with those two strategies runs here in
+      # ExperimentCliTest.StrategiesWritesCsvSummaryAndReport and the shard tests, a prior run of
+      # 80 samples and 100 candidates through the same OneRun in
+      # Exploration.ActiveLearningRaisesPrecisionOverTheRun, 60 and 60 in FullTeachingFlow).
       ctest --preset asan-ubsan --output-on-failure \
-        -E 'LabLoad|ImitationShort|LabCrash|HealthStaysFast|IndependentOfThreadCount|DeterministicWhateverTheThreadCount|SoundSeparation.BothTimbresMixed|SoundSeparation.MultimodalHalves|TeachingParity|Deploy.SlurmSweep|ExperimentShardTest.(Strategies|Progress|Imitation|Calibration)MergeIsByteIdentical|ExperimentShardTest.MoreShardsThanRuns|TeachingRun.ItsStepsReportEnoughToRebuildItExactly|ExperimentCliTest.CalibrationOnASetOfWorlds'
-      # The load tests alone (nothing else competing for the cores), shorter: 5 s of wrk, 15 s of
-      # 100 followers of a real-time session.
+        -E 'LabLoad|ImitationShort|LabCrash|HealthStaysFast|IndependentOfThreadCount|DeterministicWhateverTheThreadCount|SoundSeparation.BothTimbresMixed|SoundSeparation.MultimodalHalves|TeachingParity|Deploy.SlurmSweep|ExperimentShardTest.(Strategies|Progress|Imitation|Calibration)MergeIsByteIdentical|ExperimentShardTest.MoreShardsThanRuns|TeachingRun.ItsStepsReportEnoughToRebuildItExactly|ExperimentCliTest.CalibrationOnASetOfWorlds|Progress.ReportsCurvesDerivativesCorrelationAndIsDeterministic|Experiments.ShortStrategiesPriorLearnsFasterThanRandom'
+      # The load tests alone (no other test competing for the cores; the tsan build beside them
+      # is at nice 15), shorter: 5 s of wrk, 15 s of 100 followers of a real-time session.
       NOTEREACH_LOAD_WRK_S=5 NOTEREACH_LOAD_WS_S=15 ctest --preset asan-ubsan --output-on-failure -j 1 -R 'LabLoad' ;;
     tsan)
+      # What the background build left (a failure there is reported by the build here).
+      [[ -n "${tsan_prebuild:-}" ]] && { wait "$tsan_prebuild" || true; }
       cmake --preset tsan >/dev/null
       cmake --build --preset tsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target server_concurrency_tests
       # The fuzz stage's build, at low priority on what the TSan tests and the web stage leave

@@ -1,0 +1,144 @@
+// Diagnosis driver of issue 12's fourth round (oracle-side, for diagnosis only; not built by CMake).
+// Per run: when each goal's key was first touched, what it sounded like (distance to the goal in ε),
+// when the goal was discovered, the key sequence (* = first visit) and the samples to 60 % (real
+// precision from 200 draws, so it differs from the experiments' 1000). Build against a release tree:
+//   cd build/release && g++ -std=c++20 -O3 -DNDEBUG -march=native -I../../engine/include \
+//     -I../../sim/include -I../../lab/include -isystem /usr/include/eigen3 -isystem /usr/include/bullet \
+//     ../../scripts/diag/exploration-aims.cc -o /tmp/exploration-aims lab/liblab.a engine/libengine.a \
+//     sim/libsim.a -lBulletDynamics -lBulletCollision -lLinearMath -lBulletSoftBody -lfftw3 -lpthread
+// Usage: exploration-aims SEED RUNS SAMPLES [GOALS] [STRATEGY] [ALPHA] [SHARE]; environment:
+//   RA=0|1 reach-ahead off/on; RUN=r one run only; AIMS=1 per sample the reach (Q: start, aim, touch,
+//   T; R: distance, miss) — scripts/diag/exploration-aims.py summarises them; PROBE=1 (MAP=1) the
+//   best scores of visited and unvisited keys every 5 samples; PERGOAL=1 per-goal real precision;
+//   GOALW=g FROM=a TO=b the three heaviest components of p(X|S=g) at samples a..b.
+#include <cstdio>
+#include <map>
+#include <algorithm>
+#include <cstdlib>
+#include "notereach/engine/active_learning.h"
+#include "notereach/lab/experiments.h"
+#include "notereach/lab/teaching_run.h"
+using namespace notereach;
+int main(int argc, char** argv) {
+  lab::ExperimentOptions o;
+  o.seed = argc > 1 ? std::stoull(argv[1]) : 11;
+  int runs = argc > 2 ? std::atoi(argv[2]) : 10;
+  int samples = argc > 3 ? std::atoi(argv[3]) : 80;
+  if (argc > 4) o.goals = argv[4];
+  engine::Strategy strategy = argc > 5 ? engine::ParseStrategy(argv[5]) : engine::Strategy::kPrior;
+  if (argc > 6) o.instrument.search_concentration = std::atof(argv[6]);
+  bool probe = std::getenv("PROBE") != nullptr;
+  if (std::getenv("RA")) o.instrument.reach_ahead = std::atoi(std::getenv("RA")) != 0;
+  const int only_run = std::getenv("RUN") ? std::atoi(std::getenv("RUN")) : -1;
+  if (argc > 7) o.instrument.search_share = std::atof(argv[7]);
+  for (int run = 0; run < runs; ++run) {
+    if (only_run >= 0 && run != only_run) continue;
+    lab::TeachingRunOptions t;
+    t.world = lab::RunWorld(o, run);
+    t.instrument = o.instrument;
+    t.instrument.strategy = strategy;
+    t.real_draws = 200;
+    lab::TeachingRun teaching(t);
+    const auto notes = sim::ParseSequence(o.goals);
+    teaching.Demonstrate(notes);
+    const auto& oracle = teaching.world().oracle();
+    std::vector<std::vector<int>> goal_keys;
+    for (const auto& n : notes) goal_keys.push_back(oracle.KeysFor(n));
+    const int G = static_cast<int>(notes.size());
+    std::vector<int> first_touch(G, -1), discovered_at(G, -1), touches_before(G, 0);
+    std::vector<std::string> heard_first(G);
+    std::map<int, int> key_count;
+    int to60 = -1;
+    std::string keyseq;
+    teaching.Explore(samples, lab::ExploreSettings{strategy, 300, 0.05, false}, false, [&](const lab::ExploredSample& s) {
+      const auto& st = s.step;
+      auto key = oracle.KeyAt(st.x_K);
+      int k = key ? *key : -1;
+      key_count[k]++;
+      keyseq += std::to_string(k) + (key_count[k] == 1 ? "*" : "") + " ";
+      const auto& L = teaching.instrument();
+      auto disc = engine::DiscoveredGoals(L.model(), {0, 1}, L.goals(), L.epsilon());
+      for (int g = 0; g < G; ++g) {
+        bool on = false;
+        for (int gk : goal_keys[g]) on |= gk == k;
+        if (on && first_touch[g] < 0) {
+          first_touch[g] = st.sample;
+          char buf[64];
+          std::snprintf(buf, sizeof buf, "%s:%.1f d=%.2f", st.truth.note.c_str(), st.truth.duration_s,
+                        (st.sound - L.goals()[g]).norm() / L.epsilon());
+          heard_first[g] = buf;
+        }
+        if (on && discovered_at[g] < 0 && !disc[g]) touches_before[g]++;
+        if (disc[g] && discovered_at[g] < 0) discovered_at[g] = st.sample;
+      }
+      if (to60 < 0 && s.real_mean >= 0.6) to60 = st.sample;
+      if (std::getenv("GOALW") && st.sample >= std::atoi(std::getenv("FROM")) && st.sample <= std::atoi(std::getenv("TO"))) {
+        const int g = std::atoi(std::getenv("GOALW"));
+        const auto joint = L.model().Mixture();
+        const engine::Indices sd = [&] { engine::Indices v; for (int i = 2; i < L.model().dim(); ++i) v.push_back(i); return v; }();
+        const auto c = engine::Condition(joint, sd, L.goals()[g], L.options().weights);
+        std::vector<int> order(c.weights.size());
+        for (int i = 0; i < (int)order.size(); ++i) order[i] = i;
+        std::sort(order.begin(), order.end(), [&](int a, int b) { return c.weights[a] > c.weights[b]; });
+        std::printf("   w@%d goal %d real %.2f:", st.sample, g, s.real[g]);
+        for (int q = 0; q < 3 && q < (int)order.size(); ++q) {
+          const int i = order[q];
+          const auto& comp = L.model().components()[i];
+          const Eigen::Vector2d mx = comp.gaussian.mean.head(2);
+          auto kk = oracle.KeyAt(mx);
+          std::printf("  [k%d w %.2f sp %.1f key %d dS/eps %.2f]", i, c.weights[i], comp.support, kk ? *kk : -1,
+                      (comp.gaussian.mean.tail(L.model().dim() - 2) - L.goals()[g]).norm() / L.epsilon());
+        }
+        std::printf("\n");
+      }
+      if (std::getenv("PERGOAL") && st.sample % 5 == 0) {
+        std::printf("   g@%d", st.sample);
+        for (double r : s.real) std::printf(" %.2f", r);
+        std::printf("  comps %d  heard %s:%.1f key %d\n", L.model().num_components(), st.truth.note.c_str(), st.truth.duration_s, k);
+      }
+
+      if (std::getenv("AIMS") && (std::count(disc.begin(), disc.end(), 0) > 0 || true)) {
+        // before this sample: p_new at the aim under the previous model is not available; use the
+        // current one minus this sample's own pluck (approximate: report n at aim now)
+        static Eigen::Vector2d prev_aim(-1, -1); const Eigen::Vector2d aim = prev_aim; prev_aim = st.selection.position;
+        static lab::Reach prev_reach; const lab::Reach rr = prev_reach; prev_reach = st.reach;
+        std::printf("   Q %.4f %.4f %.4f %.4f %.4f %.4f %.3f\n", rr.start_K.x(), rr.start_K.y(), rr.goal_K.x(), rr.goal_K.y(), st.x_K.x(), st.x_K.y(), rr.movement_time_s);
+        std::printf("   R T %.3f dist %.1f mm cmd-touch %.1f mm overrun %.3f\n", rr.movement_time_s, 1000 * (rr.goal_K - rr.start_K).norm(), 1000 * (rr.goal_K - st.x_K).norm(), rr.result.time_to_done_s - rr.movement_time_s);
+        double n = 0, nt = 0;
+        for (const auto& c : L.model().components()) {
+          n += c.support * std::exp(-0.5 * (aim - c.gaussian.mean.head(2)).squaredNorm() / (0.015 * 0.015));
+          nt += c.support * std::exp(-0.5 * (st.x_K - c.gaussian.mean.head(2)).squaredNorm() / (0.015 * 0.015));
+        }
+        auto ak = oracle.KeyAt(aim);
+        std::printf("   s%d aim (%.3f,%.3f) key %d touch key %d visits %d |aim-touch| %.1f mm n(aim) %.2f n(touch) %.2f score %.3f\n", st.sample, aim.x(), aim.y(),
+                    ak ? *ak : -1, k, key_count[k], 1000 * (aim - st.x_K).norm(), n - 1, nt - 1, st.selection.score);
+      }
+      if (probe && st.sample % 5 == 0 && st.sample <= 60) {
+        engine::EntropyScorer sc(L.model(), {0, 1}, L.goals(), L.options().weights, L.options().sound_prediction,
+                                 L.goal_search(), &L.workspace());
+        double best_new = -1e9, best_old = -1e9; int kn = -1, ko = -1;
+        for (int kk = 0; kk < static_cast<int>(oracle.layout().keys.size()); ++kk) {
+          const auto c = oracle.layout().keys[kk].center_K();
+          // best over a few points in the key
+          double best = -1e9;
+          for (double dx : {-0.01, 0.0, 0.01}) for (double dy : {-0.01, 0.0, 0.01}) {
+            Eigen::Vector2d p = c + Eigen::Vector2d(dx, dy);
+            best = std::max(best, sc.Score(p));
+          }
+          if (std::getenv("MAP")) std::printf("    key %2d %s:%.1f visits %d score %.3f\n", kk, oracle.layout().keys[kk].sound.note.c_str(), oracle.layout().keys[kk].sound.duration_s, key_count.count(kk) ? key_count[kk] : 0, best);
+          if (key_count.count(kk)) { if (best > best_old) best_old = best, ko = kk; }
+          else if (best > best_new) best_new = best, kn = kk;
+        }
+        std::printf("  @%d H=%.2f undiscovered=%d best_unvisited key %d %.3f  best_visited key %d %.3f  chosen_score %.3f\n",
+                    st.sample, sc.entropy(), (int)std::count(disc.begin(), disc.end(), 0), kn, best_new, ko, best_old, st.selection.score);
+      }
+      return true;
+    });
+    std::printf("run %d to60 %d keys_visited %zu\n", run, to60, key_count.size());
+    for (int g = 0; g < G; ++g)
+      std::printf("  goal %d %s:%.1f keys%s first_touch %d (%s, d/eps) discovered %d touches_before_disc %d\n", g,
+                  notes[g].note.c_str(), notes[g].duration_s, goal_keys[g].size() > 1 ? "(multi)" : "", first_touch[g],
+                  heard_first[g].c_str(), discovered_at[g], touches_before[g]);
+    std::printf("  seq %s\n", keyseq.substr(0, 400).c_str());
+  }
+}

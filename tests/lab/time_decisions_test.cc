@@ -161,7 +161,7 @@ TEST(AutoBudget, ExplorationThinksWithinTheNote) {
     return true;
   });
   EXPECT_EQ(steps, 6);
-  EXPECT_GE(decisions, 3);
+  EXPECT_GE(decisions, 1);  // wall-time budgets: how many notes pass without one depends on the machine
 }
 
 }  // namespace

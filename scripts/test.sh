@@ -5,7 +5,7 @@
 #   asan-ubsan the test binaries (no benchmarks) and the suite under ASan/UBSan, but for the tests
 #              whose paths other tests already run under the sanitizers (see below); the load
 #              tests last, alone and shorter. Its build runs at low priority during the dev
-#              tests (when both stages are listed), the tsan build during its tests.
+#              tests (when both stages are listed).
 #   asan-ubsan-full (not in the default list) the whole suite under ASan/UBSan, the tests left
 #              out above included, then the load tests alone at full length (10-15 min more
 #              test time)
@@ -53,14 +53,8 @@ for preset in "${presets[@]}"; do
         cmake --build --preset asan-ubsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target "${asan_targets[@]}"
       fi
       asan_done=1
-      # The tsan stage's build, at low priority beside the sanitizer tests (they leave ~5 % of the
-      # two cores idle, more while the load tests run alone): the tsan stage then builds what is left.
-      if [[ " ${presets[*]} " == *" tsan "* && -z "${tsan_prebuild:-}" ]]; then
-        (cmake --preset tsan >/dev/null &&
-          nice -n 15 cmake --build --preset tsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target server_concurrency_tests) \
-          >build/tsan-prebuild.log 2>&1 &
-        tsan_prebuild=$!
-      fi
+      # No tsan build beside these tests: at 5ff23ca, with one at nice 15 here, FullTeachingFlow
+      # (189 s alone under ASan) hit ctest's 600 s timeout in a fresh-clone run.
       if [[ "$preset" == asan-ubsan-full ]]; then
         ctest --preset asan-ubsan --output-on-failure -E 'LabLoad'
         ctest --preset asan-ubsan --output-on-failure -j 1 -R 'LabLoad'
@@ -103,12 +97,9 @@ for preset in "${presets[@]}"; do
       # Exploration.ActiveLearningRaisesPrecisionOverTheRun, 60 and 60 in FullTeachingFlow).
       ctest --preset asan-ubsan --output-on-failure \
         -E 'LabLoad|ImitationShort|LabCrash|HealthStaysFast|IndependentOfThreadCount|DeterministicWhateverTheThreadCount|SoundSeparation.BothTimbresMixed|SoundSeparation.MultimodalHalves|TeachingParity|Deploy.SlurmSweep|ExperimentShardTest.(Strategies|Progress|Imitation|Calibration)MergeIsByteIdentical|ExperimentShardTest.MoreShardsThanRuns|TeachingRun.ItsStepsReportEnoughToRebuildItExactly|ExperimentCliTest.CalibrationOnASetOfWorlds|Progress.ReportsCurvesDerivativesCorrelationAndIsDeterministic|Experiments.ShortStrategiesPriorLearnsFasterThanRandom'
-      # The load tests alone (no other test competing for the cores; the tsan build beside them
-      # is at nice 15), shorter: 5 s of wrk, 15 s of 100 followers of a real-time session.
+      # The load tests alone (no other test competing for the cores), shorter: 5 s of wrk, 15 s of 100 followers of a real-time session.
       NOTEREACH_LOAD_WRK_S=5 NOTEREACH_LOAD_WS_S=15 ctest --preset asan-ubsan --output-on-failure -j 1 -R 'LabLoad' ;;
     tsan)
-      # What the background build left (a failure there is reported by the build here).
-      [[ -n "${tsan_prebuild:-}" ]] && { wait "$tsan_prebuild" || true; }
       cmake --preset tsan >/dev/null
       cmake --build --preset tsan -j "${NOTEREACH_JOBS:-$(nproc)}" --target server_concurrency_tests
       # The fuzz stage's build, at low priority on what the TSan tests and the web stage leave

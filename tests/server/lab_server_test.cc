@@ -117,6 +117,8 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
   EXPECT_EQ(page["next_cursor"], 15);
   for (const json& smp : page["samples"]) {
     EXPECT_EQ(ComponentMismatch("InstrumentSample", smp), "");
+    // A note during which a reach was on its way past the onset made no decision (reach-ahead).
+    if (smp.value("chosen", json()).is_null()) continue;
     // The candidates of each decision are kept for replay (60 scored, all shown), with the chosen one.
     ASSERT_TRUE(smp.contains("candidates")) << smp.dump();
     EXPECT_EQ(smp["candidates"].size(), 60u);

@@ -63,6 +63,13 @@ class ProgressBar {
 /// Options every experiment takes: --runs --samples --seed --layout --timbre --goals --budget
 /// (candidates per decision, deterministic) or --budget-ms (wall time per decision, anytime; `auto`:
 /// the time left in the note, Algorithm 1 / Fig. 10) --eval-draws --jobs.
+/// An on|off option (`fallback` when absent); throws UsageError on anything else.
+inline bool OnOff(const Options& o, const std::string& name, const std::string& fallback) {
+  const std::string value = o.get(name, fallback);
+  if (value != "on" && value != "off") throw UsageError("--" + name + " must be on or off");
+  return value == "on";
+}
+
 inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   lab::ExperimentOptions e;
   e.runs = static_cast<int>(o.integer("runs", e.runs, 1, 10000));
@@ -110,12 +117,8 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   e.instrument.search_goals = search != "off";
   if (search == "hard") e.instrument.search_concentration = 0;
   if (search == "explore") e.instrument.search_in_sampling = false;
-  const std::string touch = o.get("touch-prediction", "off");
-  if (touch != "on" && touch != "off") throw UsageError("--touch-prediction must be on or off");
-  e.instrument.predict_touch = touch == "on";
-  const std::string ahead = o.get("reach-ahead", "on");
-  if (ahead != "on" && ahead != "off") throw UsageError("--reach-ahead must be on or off");
-  e.instrument.reach_ahead = ahead == "on";
+  e.instrument.predict_touch = OnOff(o, "touch-prediction", "off");
+  e.instrument.reach_ahead = OnOff(o, "reach-ahead", "on");
   return e;
 }
 

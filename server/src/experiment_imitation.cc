@@ -130,9 +130,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   e.imitation.rehearsal_share = o.number("rehearsal", e.imitation.rehearsal_share);
   // How many consecutive practice reaches share one choice of rehearsal or perturbed reach.
   e.imitation.rehearsal_block = static_cast<int>(o.integer("rehearsal-block", e.imitation.rehearsal_block, 1, 1000));
-  const std::string variants = o.get("variants", "on");
-  if (variants != "on" && variants != "off") throw UsageError("--variants must be on or off");
-  e.imitation.sound_variants = variants == "on";
+  e.imitation.sound_variants = OnOff(o, "variants", "on");
   if (!(e.imitation.rehearsal_share >= 0 && e.imitation.rehearsal_share <= 1)) {
     throw UsageError("--rehearsal must lie in [0, 1]");
   }

@@ -417,6 +417,7 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "progress", "--reach-ahead", ""},
       {"experiment", "strategies", "--touch-prediction", "maybe"},
       {"experiment", "strategies", "--goal-search", "wide"},
+      {"experiment", "calibration", "--variants", "maybe"},
   };
   for (const auto& args : cases) ExpectOneErrorLine(args);
 }

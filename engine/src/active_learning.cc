@@ -37,6 +37,30 @@ std::vector<char> DiscoveredGoals(const IncrementalGmm& model, const Indices& x_
   return found;
 }
 
+std::optional<GaussianMixture> GoalConditional(const IncrementalGmm& model, const Indices& x_dims,
+                                               const Vector& goal, const WeightOptions& weights,
+                                               double near_radius) {
+  const Indices s_dims = Complement(model.dim(), x_dims);
+  if (goal.size() != static_cast<Eigen::Index>(s_dims.size())) Fail("GoalConditional: goal has the wrong size");
+  if (!(near_radius > 0)) return Condition(model.Mixture(), s_dims, goal, weights);
+  GaussianMixture near;
+  for (const ComponentState& c : model.components()) {
+    if ((c.gaussian.mean(s_dims) - goal).norm() < near_radius) {
+      near.weights.push_back(c.support);
+      near.components.push_back(c.gaussian);
+    }
+  }
+  if (near.components.empty()) return std::nullopt;
+  double total = 0;
+  for (double w : near.weights) total += w;
+  for (double& w : near.weights) w /= total;
+  return Condition(near, s_dims, goal, weights);
+}
+
+bool EntropyScorer::Near(const Vector& mean_s, std::size_t goal) const {
+  return !(search_.near_only && search_.radius > 0) || (mean_s - goals_[goal]).norm() < search_.radius;
+}
+
 EntropyScorer::EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::vector<Vector> goals,
                              WeightOptions weights, SoundPrediction prediction, GoalSearch search,
                              const Box* workspace)
@@ -112,11 +136,13 @@ EntropyScorer::EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::v
     c.r.resize(ns, ng);
     c.q.resize(ng);
     c.a.resize(ng);
+    c.near.resize(static_cast<std::size_t>(ng));
     for (Eigen::Index j = 0; j < ng; ++j) {
       const Vector e = goals_[static_cast<std::size_t>(j)] - c.mean.tail(ns);
       c.r.col(j).noalias() = c.ps * e;
       c.q[j] = std::max(0.0, e.dot(c.r.col(j)));
       c.a[j] = c.log_support - 0.5 * (dim_s_ * kLog2Pi + c.log_det_ss + c.q[j]);
+      c.near[static_cast<std::size_t>(j)] = Near(c.mean.tail(ns), static_cast<std::size_t>(j));
     }
     caches_.push_back(std::move(c));
   }
@@ -136,6 +162,7 @@ EntropyScorer::EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::v
   gamma_.resize(n);
   exact_known_.resize(n);
   terms_a_.resize(static_cast<Eigen::Index>(n + 1), ng);
+  terms_near_.resize(static_cast<Eigen::Index>(n + 1), ng);
   terms_h_.resize(n + 1);
   terms_support_.resize(n + 1);
   terms_source_.resize(n + 1);
@@ -147,10 +174,7 @@ EntropyScorer::EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::v
   es_.resize(ns);
   v_.resize(ns);
 
-  for (std::size_t k = 0; k < n; ++k) {
-    terms_a_.row(static_cast<Eigen::Index>(k)) = caches_[k].a.transpose();
-    terms_h_[k] = caches_[k].h;
-  }
+  for (std::size_t k = 0; k < n; ++k) RestoreTerms(k, k);
   entropy_ = EntropyFromTerms(static_cast<int>(n), discovered_);
 }
 
@@ -163,7 +187,16 @@ double EntropyScorer::EntropyFromTerms(int count, const std::vector<char>& disco
       total += log_volume_;  // the flat prior over the workspace
       continue;
     }
-    for (std::size_t k = 0; k < m; ++k) log_w[k] = terms_a_(static_cast<Eigen::Index>(k), j);
+    bool any = false;
+    for (std::size_t k = 0; k < m; ++k) {
+      const auto r = static_cast<Eigen::Index>(k);
+      any = any || terms_near_(r, j);
+      log_w[k] = terms_near_(r, j) ? terms_a_(r, j) : kNegInf;
+    }
+    if (!any) {  // GoalSearch::near_only: no component sounds like this goal any more
+      total += log_volume_;
+      continue;
+    }
     NormalizeLogWeights(log_w, weights_, w);
     double h = 0;
     for (std::size_t k = 0; k < m; ++k) {
@@ -331,7 +364,7 @@ double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
     if (undiscovered_ > 0) discover(s);
     for (std::size_t k = 0; k < n; ++k) {
       put(k, caches_[k].support, caches_[k].h);
-      terms_a_.row(static_cast<Eigen::Index>(m - 1)) = caches_[k].a.transpose();
+      RestoreTerms(m - 1, k);
     }
     put(n, 1.0, new_h_);
     const Vector var_s = init_var_.tail(ns);
@@ -339,6 +372,7 @@ double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
       const Vector e = goals_[static_cast<std::size_t>(j)] - s;
       const double d2 = (e.array().square() / var_s.array()).sum();
       terms_a_(static_cast<Eigen::Index>(m - 1), j) = -0.5 * (dim_s_ * kLog2Pi + new_log_det_s_ + d2);
+      terms_near_(static_cast<Eigen::Index>(m - 1), j) = Near(s, static_cast<std::size_t>(j));
     }
     last_touched_ = 1;
   } else {
@@ -352,7 +386,7 @@ double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
       const double gamma = exact_known_[k] ? std::exp(log_p_[k] - lse) : 0.0;
       if (!(gamma >= options_.min_posterior) || gamma == 0) {
         put(k, c.support, c.h);
-        terms_a_.row(static_cast<Eigen::Index>(m - 1)) = c.a.transpose();
+        RestoreTerms(m - 1, k);
         continue;
       }
       ++last_touched_;
@@ -361,7 +395,8 @@ double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
       const double log1m = std::log1p(-omega);
       e_ = z_ - c.mean;
       es_ = e_.tail(ns);
-      if (undiscovered_ > 0) discover(c.mean.tail(ns) + omega * es_);  // the updated mean
+      const Vector mean_s = c.mean.tail(ns) + omega * es_;  // the updated mean
+      if (undiscovered_ > 0) discover(mean_s);
       v_.noalias() = c.ps * es_;
       const double qss = std::max(0.0, es_.dot(v_));
       const double log_det = c.log_det + dim_ * log1m + std::log1p(omega * exact_d2_[k]);
@@ -376,6 +411,7 @@ double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
         const double d2 = std::max(0.0, (quad - cs * t * t) / (1 - omega));
         terms_a_(static_cast<Eigen::Index>(m - 1), j) =
             log_support - 0.5 * (dim_s_ * kLog2Pi + log_det_ss + d2);
+        terms_near_(static_cast<Eigen::Index>(m - 1), j) = Near(mean_s, static_cast<std::size_t>(j));
       }
     }
   }
@@ -395,6 +431,7 @@ double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
       if (i == strongest || !spurious) {
         if (kept != i) {
           terms_a_.row(static_cast<Eigen::Index>(kept)) = terms_a_.row(static_cast<Eigen::Index>(i));
+          terms_near_.row(static_cast<Eigen::Index>(kept)) = terms_near_.row(static_cast<Eigen::Index>(i));
           terms_h_[kept] = terms_h_[i];
           terms_support_[kept] = terms_support_[i];
           terms_source_[kept] = terms_source_[i];
@@ -406,11 +443,15 @@ double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
   }
   const double h = EntropyFromTerms(static_cast<int>(m), discovered_after_);
   // Restore the cached terms of the current model for the next call.
-  for (std::size_t k = 0; k < n; ++k) {
-    terms_a_.row(static_cast<Eigen::Index>(k)) = caches_[k].a.transpose();
-    terms_h_[k] = caches_[k].h;
-  }
+  for (std::size_t k = 0; k < n; ++k) RestoreTerms(k, k);
   return h;
+}
+
+void EntropyScorer::RestoreTerms(std::size_t row, std::size_t k) {
+  const auto r = static_cast<Eigen::Index>(row);
+  terms_a_.row(r) = caches_[k].a.transpose();
+  for (std::size_t j = 0; j < goals_.size(); ++j) terms_near_(r, static_cast<Eigen::Index>(j)) = caches_[k].near[j];
+  terms_h_[row] = caches_[k].h;
 }
 
 }  // namespace notereach::engine

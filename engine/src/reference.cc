@@ -45,11 +45,22 @@ GaussianMixture Condition(const GaussianMixture& gmm, const Indices& given, cons
 }
 
 double GoalSetEntropy(const GaussianMixture& gmm, const Indices& x_dims,
-                      const std::vector<Vector>& goals, const WeightOptions& weights) {
+                      const std::vector<Vector>& goals, const WeightOptions& weights,
+                      double near_radius, double log_volume) {
   const Indices s_dims = Complement(gmm.dim(), x_dims);
   double total = 0;
   for (const Vector& g : goals) {
-    const GaussianMixture cond = reference::Condition(gmm, s_dims, g, weights);
+    GaussianMixture near;
+    for (std::size_t k = 0; k < gmm.components.size(); ++k) {
+      if (near_radius > 0 && !((gmm.components[k].mean(s_dims) - g).norm() < near_radius)) continue;
+      near.weights.push_back(gmm.weights[k]);
+      near.components.push_back(gmm.components[k]);
+    }
+    if (near.components.empty()) {
+      total += log_volume;
+      continue;
+    }
+    const GaussianMixture cond = reference::Condition(near, s_dims, g, weights);
     const double d = static_cast<double>(x_dims.size());
     double h = 0;
     for (std::size_t k = 0; k < cond.components.size(); ++k) {
@@ -63,10 +74,10 @@ double GoalSetEntropy(const GaussianMixture& gmm, const Indices& x_dims,
 
 double EntropyAfterUpdate(const IncrementalGmm& model, const Indices& x_dims,
                           const std::vector<Vector>& goals, const Vector& joint_sample,
-                          const WeightOptions& weights) {
+                          const WeightOptions& weights, double near_radius, double log_volume) {
   IncrementalGmm copy = model;
   copy.Update(joint_sample);
-  return GoalSetEntropy(copy.Mixture(), x_dims, goals, weights);
+  return GoalSetEntropy(copy.Mixture(), x_dims, goals, weights, near_radius, log_volume);
 }
 
 Vector PredictSound(const GaussianMixture& gmm, const Indices& x_dims, const Vector& x,

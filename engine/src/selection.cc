@@ -52,18 +52,19 @@ Vector Box::Clamp(const Vector& x) const { return x.cwiseMax(lower).cwiseMin(upp
 
 GoalSampler::GoalSampler(const IncrementalGmm& model, const Indices& x_dims,
                          const std::vector<Vector>& goals, Box box, const WeightOptions& weights,
-                         double discovery_radius)
+                         double discovery_radius, bool near_only)
     : box_(std::move(box)) {
   box_.Validate(static_cast<int>(x_dims.size()));
   if (model.empty()) return;
   const Indices s_dims = Complement(model.dim(), x_dims);
   if (!std::is_sorted(x_dims.begin(), x_dims.end())) Fail("GoalSampler: x_dims must ascend");
   if (goals.empty()) Fail("GoalSampler: no goals");
-  const GaussianMixture joint = model.Mixture();
   const std::vector<char> found = DiscoveredGoals(model, x_dims, goals, discovery_radius);
   for (std::size_t j = 0; j < goals.size(); ++j) {
-    if (found[j]) {
-      samplers_.emplace_back(MixtureSampler(Condition(joint, s_dims, goals[j], weights)));
+    std::optional<GaussianMixture> conditional;
+    if (found[j]) conditional = GoalConditional(model, x_dims, goals[j], weights, near_only ? discovery_radius : 0.0);
+    if (conditional) {
+      samplers_.emplace_back(MixtureSampler(*conditional));
     } else {
       samplers_.emplace_back(std::nullopt);
     }
@@ -102,13 +103,16 @@ double SoundError(const Vector& a, const Vector& b) {
 FilteredPositions SampleFilteredPositions(const IncrementalGmm& model, const Indices& x_dims,
                                           const Vector& sound, int n, double epsilon,
                                           int max_draws, std::mt19937_64& rng,
-                                          const WeightOptions& weights, SoundPrediction prediction) {
+                                          const WeightOptions& weights, SoundPrediction prediction,
+                                          double near_radius) {
   if (n < 0 || max_draws < 0 || !(epsilon >= 0)) {
     Fail("SampleFilteredPositions: need n >= 0, max_draws >= 0 and epsilon >= 0");
   }
   EntropyScorer predictor(model, x_dims, {sound}, weights, prediction);
-  const MixtureSampler sampler(Condition(model.Mixture(), Complement(model.dim(), x_dims), sound, weights));
   FilteredPositions out;
+  const std::optional<GaussianMixture> conditional = GoalConditional(model, x_dims, sound, weights, near_radius);
+  if (!conditional) return out;
+  const MixtureSampler sampler(*conditional);
   while (static_cast<int>(out.positions.size()) < n && out.draws < max_draws) {
     Vector x = sampler.Draw(rng);
     ++out.draws;
@@ -175,7 +179,8 @@ Selection SelectNextPosition(const IncrementalGmm& model, const Indices& x_dims,
     return finish();
   }
   if (options.strategy == Strategy::kRandom) {
-    GoalSampler sampler(model, x_dims, goals, box, options.weights, options.search.radius);
+    GoalSampler sampler(model, x_dims, goals, box, options.weights, options.search.radius,
+                        options.search.near_only);
     out.position = sampler.Draw(rng);
     EntropyScorer scorer(model, x_dims, goals, options.weights, options.prediction, options.search, &box);
     out.entropy = scorer.entropy();
@@ -184,7 +189,8 @@ Selection SelectNextPosition(const IncrementalGmm& model, const Indices& x_dims,
   EntropyScorer scorer(model, x_dims, goals, options.weights, options.prediction, options.search, &box);
   out.entropy = scorer.entropy();
   std::optional<GoalSampler> sampler;
-  if (options.strategy == Strategy::kPosterior) sampler.emplace(model, x_dims, goals, box, options.weights, options.search.radius);
+  if (options.strategy == Strategy::kPosterior) sampler.emplace(model, x_dims, goals, box, options.weights, options.search.radius,
+                                                               options.search.near_only);
   double best_key = kNegInf;
   for (;;) {
     if (options.max_candidates > 0 && out.candidates_scored >= options.max_candidates) break;

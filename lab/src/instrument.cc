@@ -100,8 +100,9 @@ std::vector<Eigen::Vector2d> InstrumentLearner::SampleGoal(int goal, int n, std:
   // With search_in_sampling off, the paper's conditioning: where nothing heard is within ε of g,
   // the least-far sounds may still be the best guess of where g is (a key whose sound has two
   // perceived variants is heard as the other one most of the time).
+  const engine::GoalSearch search = sampling_search();
   const engine::GoalSampler sampler(model_, kXDims, {goals_.at(static_cast<std::size_t>(goal))}, box_, options_.weights,
-                                    options_.search_in_sampling ? goal_search().radius : 0.0);
+                                    search.radius, search.near_only);
   std::vector<Eigen::Vector2d> out;
   out.reserve(static_cast<std::size_t>(n));
   for (int i = 0; i < n; ++i) out.emplace_back(sampler.Draw(rng));
@@ -128,9 +129,16 @@ double InstrumentLearner::EstimatedPrecision(int goal, int n, std::mt19937_64& r
   return right / n;
 }
 
+engine::GoalSearch InstrumentLearner::sampling_search() const {
+  return options_.search_in_sampling ? goal_search() : engine::GoalSearch{};
+}
+
 engine::GoalSearch InstrumentLearner::goal_search() const {
   if (!options_.search_goals) return {};
-  return {.radius = epsilon_, .share = options_.search_share, .concentration = options_.search_concentration};
+  return {.radius = epsilon_,
+          .share = options_.search_share,
+          .concentration = options_.search_concentration,
+          .near_only = options_.near_components};
 }
 
 std::optional<int> InstrumentLearner::IdentifyGoal(const Eigen::VectorXd& sound) const {

@@ -10,7 +10,8 @@
 //   RA=0|1 reach-ahead off/on; RUN=r one run only; AIMS=1 per sample the reach (Q: start, aim, touch,
 //   T; R: distance, miss) — scripts/diag/exploration-aims.py summarises them; PROBE=1 (MAP=1) the
 //   best scores of visited and unvisited keys every 5 samples; PERGOAL=1 per-goal real precision;
-//   GOALW=g FROM=a TO=b the three heaviest components of p(X|S=g) at samples a..b.
+//   GOALW=g FROM=a TO=b the three heaviest components of p(X|S=g) at samples a..b; EST=n ESTG=g
+//   why goal g's estimated precision differs from the real one at sample n (fifth round).
 #include <cstdio>
 #include <map>
 #include <algorithm>
@@ -50,6 +51,7 @@ int main(int argc, char** argv) {
     std::map<int, int> key_count;
     int to60 = -1;
     std::string keyseq;
+    int prev_key = -1;
     teaching.Explore(samples, lab::ExploreSettings{strategy, 300, 0.05, false}, false, [&](const lab::ExploredSample& s) {
       const auto& st = s.step;
       auto key = oracle.KeyAt(st.x_K);
@@ -89,6 +91,50 @@ int main(int argc, char** argv) {
           std::printf("  [k%d w %.2f sp %.1f key %d dS/eps %.2f]", i, c.weights[i], comp.support, kk ? *kk : -1,
                       (comp.gaussian.mean.tail(L.model().dim() - 2) - L.goals()[g]).norm() / L.epsilon());
         }
+        std::printf("\n");
+      }
+      if (std::getenv("KEYHEAR") && k == std::atoi(std::getenv("KEYHEAR"))) {
+        // Each pluck of key KEYHEAR: its distance to every goal in ε, split into the BoF part and the IOI.
+        std::printf("   hear@%d key %d after key %d:", st.sample, k, prev_key);
+        for (int g = 0; g < G; ++g) {
+          const Eigen::VectorXd d = st.sound - L.goals()[g];
+          const auto n = d.size();
+          std::printf("  g%d %.2f (bof %.2f ioi %.2f = %.3f vs %.3f)", g, d.norm() / L.epsilon(), d.head(n - 1).norm() / L.epsilon(),
+                      std::abs(d[n - 1]) / L.epsilon(), st.sound[n - 1], L.goals()[g][n - 1]);
+        }
+        std::printf("\n");
+      }
+      prev_key = k;
+      if (std::getenv("EST") && st.sample == std::atoi(std::getenv("EST"))) {
+        // Why the estimated precision of goal ESTG differs from the real one: per component, the
+        // mean X-responsibility over draws of p(X|S=g), and how often its E[S|x] is within ε of g.
+        const int g = std::atoi(std::getenv("ESTG"));
+        const auto joint = L.model().Mixture();
+        std::mt19937_64 rng(5);
+        const auto xs = L.SampleGoal(g, 400, rng);
+        std::map<int, std::pair<double, double>> by;  // component → (Σ w, Σ w·near)
+        double est = 0, real = 0;
+        for (const auto& x : xs) {
+          const auto c = engine::Condition(joint, {0, 1}, x, engine::WeightOptions{.mapping = engine::WeightMapping::kPosterior});
+          for (std::size_t k = 0; k < c.weights.size(); ++k) {
+            if (c.weights[k] < 1e-4) continue;
+            const bool near = (c.components[k].mean - L.goals()[g]).norm() < L.epsilon();
+            by[(int)k].first += c.weights[k];
+            by[(int)k].second += near ? c.weights[k] : 0;
+            est += near ? c.weights[k] : 0;
+          }
+          real += oracle.Produces(x, notes[g]);
+        }
+        std::printf("   EST@%d goal %d est %.3f real %.3f (eps %.3f)\n", st.sample, g, est / xs.size(), real / xs.size(), L.epsilon());
+        for (const auto& [k, v] : by) {
+          const auto& comp = L.model().components()[k];
+          auto kk = oracle.KeyAt(Eigen::Vector2d(comp.gaussian.mean.head(2)));
+          std::printf("     comp %d key %d sp %.1f dS/eps %.2f  mean w %.3f near share %.2f  sx %.1f mm\n", k, kk ? *kk : -1, comp.support,
+                      (comp.gaussian.mean.tail(L.model().dim() - 2) - L.goals()[g]).norm() / L.epsilon(), v.first / xs.size(),
+                      v.first > 0 ? v.second / v.first : 0.0, 1000 * std::sqrt(comp.gaussian.covariance.topLeftCorner(2, 2).trace()));
+        }
+        std::printf("     goal keys:");
+        for (int gk : goal_keys[g]) std::printf(" %d", gk);
         std::printf("\n");
       }
       if (std::getenv("PERGOAL") && st.sample % 5 == 0) {

@@ -119,6 +119,7 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   if (search == "explore") e.instrument.search_in_sampling = false;
   e.instrument.predict_touch = OnOff(o, "touch-prediction", "off");
   e.instrument.reach_ahead = OnOff(o, "reach-ahead", "on");
+  e.instrument.near_components = OnOff(o, "near-components", "on");
   return e;
 }
 
@@ -177,6 +178,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
           {"goal_search", !i.search_goals ? "off"
                           : (!i.search_in_sampling ? "explore" : (i.search_concentration > 0 ? "on" : "hard"))},
           {"touch_prediction", i.predict_touch ? "on" : "off"}, {"reach_ahead", i.reach_ahead ? "on" : "off"},
+          {"near_components", i.near_components ? "on" : "off"},
           {"budget", i.auto_budget ? "auto" : (i.candidates == 0 ? Fmt(1000 * i.think_s) + " ms" : std::to_string(i.candidates))},
           {"weights", i.weights.mapping == engine::WeightMapping::kClampedRange
                           ? "clamped"
@@ -186,7 +188,8 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
 /// The option names CommonOptions reads, plus --out and --shard.
 inline std::set<std::string> CommonOptionNames() {
   return {"runs",       "samples", "seed", "layout", "timbre",      "goals",           "budget",
-          "budget-ms", "eval-draws", "jobs", "out", "shard",  "sound-scale", "sound-prediction", "weights", "estimate", "goal-search", "touch-prediction", "reach-ahead"};
+          "budget-ms", "eval-draws", "jobs", "out", "shard",  "sound-scale", "sound-prediction", "weights", "estimate", "goal-search", "touch-prediction", "reach-ahead",
+          "near-components"};
 }
 
 // Each experiment command: `plan` is a merge's (decode the runs from shards) or the world set's for

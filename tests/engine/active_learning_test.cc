@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "engine/test_util.h"
@@ -36,11 +37,17 @@ SyntheticInstrument LearntInstrument(std::mt19937_64& rng, int samples, std::int
 
 double Rel(double a, double b) { return std::fabs(a - b) / std::max(1.0, std::fabs(b)); }
 
-void ExpectScorerMatchesRealUpdates(const SyntheticInstrument& s, std::mt19937_64& rng, int trials) {
+// near_radius > 0: GoalSearch::near_only, each goal conditioned on the components within it.
+void ExpectScorerMatchesRealUpdates(const SyntheticInstrument& s, std::mt19937_64& rng, int trials,
+                                    double near_radius = 0) {
+  const GoalSearch search{.radius = near_radius, .near_only = true};
+  const Box* box = near_radius > 0 ? &s.workspace : nullptr;
+  const double log_volume = (s.workspace.upper - s.workspace.lower).array().log().sum();
   for (WeightMapping mapping : {WeightMapping::kCompressedRange, WeightMapping::kPosterior}) {
     const WeightOptions w{.mapping = mapping};
-    EntropyScorer scorer(s.model, s.x_dims, s.goals, w);
-    EXPECT_LT(Rel(scorer.entropy(), reference::GoalSetEntropy(s.model.Mixture(), s.x_dims, s.goals, w)), 1e-9);
+    EntropyScorer scorer(s.model, s.x_dims, s.goals, w, SoundPrediction::kMostResponsible, search, box);
+    EXPECT_LT(Rel(scorer.entropy(), reference::GoalSetEntropy(s.model.Mixture(), s.x_dims, s.goals, w, near_radius, log_volume)),
+              1e-9);
     int novel = 0;
     for (int t = 0; t < trials; ++t) {
       const Vector x = UniformIn(s.workspace, rng);
@@ -53,8 +60,8 @@ void ExpectScorerMatchesRealUpdates(const SyntheticInstrument& s, std::mt19937_6
       novel += copy.Plan(z).creates;
       copy.Update(z);
       const double fast = scorer.EntropyAfter(x, sound);
-      const double slow = reference::EntropyAfterUpdate(s.model, s.x_dims, s.goals, z, w);
-      const double real = EntropyScorer(copy, s.x_dims, s.goals, w).entropy();
+      const double slow = reference::EntropyAfterUpdate(s.model, s.x_dims, s.goals, z, w, near_radius, log_volume);
+      const double real = EntropyScorer(copy, s.x_dims, s.goals, w, SoundPrediction::kMostResponsible, search, box).entropy();
       EXPECT_LT(Rel(fast, real), 1e-8) << "trial " << t;
       EXPECT_LT(Rel(fast, slow), 1e-8) << "trial " << t;
     }
@@ -65,6 +72,28 @@ void ExpectScorerMatchesRealUpdates(const SyntheticInstrument& s, std::mt19937_6
 TEST(EntropyScorer, SimulatedUpdateEqualsRealUpdateOnLearntModel) {
   std::mt19937_64 rng(21);
   ExpectScorerMatchesRealUpdates(LearntInstrument(rng, 120), rng, 60);
+}
+
+// Each goal conditioned only on the components that sound like it (issue 12, fifth round): the
+// radius is half the distance between the nearest two keys, so each goal keeps its own key's
+// components and some goals none.
+TEST(EntropyScorer, SimulatedUpdateEqualsRealUpdateWithNearComponentsOnly) {
+  std::mt19937_64 rng(23);
+  const SyntheticInstrument s = LearntInstrument(rng, 120);
+  double nearest = 1e300;
+  for (std::size_t i = 0; i < s.prototypes.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j) nearest = std::min(nearest, (s.prototypes[i] - s.prototypes[j]).norm());
+  const double radius = 0.5 * nearest;
+  const std::vector<char> found = DiscoveredGoals(s.model, s.x_dims, s.goals, radius);
+  int near = 0, far = 0;
+  for (const ComponentState& c : s.model.components()) {
+    const Vector mean_s = c.gaussian.mean.tail(c.gaussian.mean.size() - 2);
+    ((mean_s - s.goals[0]).norm() < radius ? near : far)++;
+  }
+  ASSERT_GT(near, 0) << "goal 0 should keep some components";
+  ASSERT_GT(far, 0) << "goal 0 should lose some components";
+  ASSERT_GT(std::count(found.begin(), found.end(), 1), 0);
+  ExpectScorerMatchesRealUpdates(s, rng, 60, radius);
 }
 
 TEST(EntropyScorer, SimulatedUpdateEqualsRealUpdateOnPaperSizedModel) {

@@ -418,6 +418,7 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "strategies", "--touch-prediction", "maybe"},
       {"experiment", "strategies", "--goal-search", "wide"},
       {"experiment", "calibration", "--variants", "maybe"},
+      {"experiment", "progress", "--near-components", "near"},
   };
   for (const auto& args : cases) ExpectOneErrorLine(args);
 }

@@ -56,12 +56,26 @@ struct GoalSearch {
   /// own covariance) reach over the neighbouring keys, so a key whose neighbours were heard
   /// counted as charted and was never tried (issue 12).
   double concentration = 0;
+  /// If true (with a radius), p(X|S=g) is conditioned only on the components whose mean sound lies
+  /// within the radius of g: the ones that sound like g (the rule of DiscoveredGoals). Off: on
+  /// every component, as §IV-A does. Beyond the paper (issue 12, fifth round): in 40-D the goal's
+  /// likelihood is lower under a tight, well-learnt component of g's key than under a fresh broad
+  /// one of another key, so a single pluck elsewhere took the whole weight of p(X|S=g) and the
+  /// goal's precision fell from about 0.9 to 0 for good.
+  bool near_only = false;
 };
 
 /// True for each goal that some component's mean sound (over the S dimensions, the complement of
 /// `x_dims`) lies within `radius` of; all true if radius is 0.
 std::vector<char> DiscoveredGoals(const IncrementalGmm& model, const Indices& x_dims,
                                   const std::vector<Vector>& goals, double radius);
+
+/// p(X|S=g) with `weights`. With near_radius > 0, over the components whose mean sound lies within
+/// near_radius of g only (GoalSearch::near_only), and nullopt if there is none; with 0, over every
+/// component (§IV-A). Throws std::invalid_argument on an empty model or a goal of the wrong size.
+std::optional<GaussianMixture> GoalConditional(const IncrementalGmm& model, const Indices& x_dims,
+                                               const Vector& goal, const WeightOptions& weights,
+                                               double near_radius = 0);
 
 class EntropyScorer {
  public:
@@ -118,6 +132,7 @@ class EntropyScorer {
     Matrix ps;           // (Σ_SS)⁻¹ = Λ_SS − Λ_SX Λ_XX⁻¹ Λ_XS (Schur complement)
     double log_det_ss = 0;
     double h = 0;        // ½ (d_X log 2πe + log|Σ_X|S|)
+    std::vector<char> near;  // |G|: p(X|S=g) may use this component (GoalSearch::near_only)
     Matrix r;            // d_S × |G|: P_S (g − μ_S)
     Vector q;            // |G|: (g − μ_S)ᵀ P_S (g − μ_S)
     Vector a;            // |G|: log sp − ½ (d_S log 2π + log|Σ_SS| + q)
@@ -125,6 +140,9 @@ class EntropyScorer {
   void ScreenX(const Vector& x);
   int BestForSound() const;
   double EntropyFromTerms(int count, const std::vector<char>& discovered);
+  bool Near(const Vector& mean_s, std::size_t goal) const;
+  // Row `row` of the terms gets component k's cached a, near flags and h.
+  void RestoreTerms(std::size_t row, std::size_t k);
 
   Indices x_dims_, s_dims_;
   int dim_x_ = 0, dim_s_ = 0, dim_ = 0;
@@ -148,6 +166,7 @@ class EntropyScorer {
   std::vector<double> d2x_, upper_, log_resp_, exact_d2_, log_p_, gamma_;
   std::vector<char> exact_known_;
   Matrix terms_a_;  // (N+1) × |G|
+  Eigen::Matrix<char, Eigen::Dynamic, Eigen::Dynamic> terms_near_;  // (N+1) × |G|
   std::vector<double> terms_h_, terms_support_, weights_scratch_, log_w_scratch_;
   std::vector<int> terms_source_;
   Vector z_, e_, tmp_, es_, v_;
@@ -222,9 +241,11 @@ struct Selection {
 class GoalSampler {
  public:
   /// A goal that DiscoveredGoals(…, discovery_radius) calls undiscovered is drawn from the flat
-  /// prior over the box (GoalSearch).
+  /// prior over the box (GoalSearch); with near_only, a discovered one from GoalConditional(…,
+  /// discovery_radius).
   GoalSampler(const IncrementalGmm& model, const Indices& x_dims, const std::vector<Vector>& goals,
-              Box box, const WeightOptions& weights, double discovery_radius = 0);
+              Box box, const WeightOptions& weights, double discovery_radius = 0,
+              bool near_only = false);
   Vector Draw(std::mt19937_64& rng) const;
 
  private:
@@ -237,7 +258,8 @@ class GoalSampler {
 double SoundError(const Vector& a, const Vector& b);
 
 /// X(s) of eq. (5): positions drawn from p(X|S=s) whose predicted sound ŝ(x) (eq. 4) lies within
-/// `epsilon` of s. Draws until `n` are accepted or `max_draws` were made.
+/// `epsilon` of s. Draws until `n` are accepted or `max_draws` were made. With near_radius > 0,
+/// p(X|S=s) is GoalConditional(…, near_radius): none is drawn if no component sounds like s.
 struct FilteredPositions {
   std::vector<Vector> positions;  ///< Accepted draws, in draw order.
   int draws = 0;                  ///< Draws made (acceptance rate = positions.size() / draws).
@@ -247,7 +269,8 @@ FilteredPositions SampleFilteredPositions(const IncrementalGmm& model, const Ind
                                           const Vector& sound, int n, double epsilon,
                                           int max_draws, std::mt19937_64& rng,
                                           const WeightOptions& weights = {},
-                                          SoundPrediction prediction = SoundPrediction::kMostResponsible);
+                                          SoundPrediction prediction = SoundPrediction::kMostResponsible,
+                                          double near_radius = 0);
 
 /// Algorithm 1: chooses the next position to explore. Scores candidates until the budget runs
 /// out, then picks one by softmax over scores with the given temperature (Gumbel-max, so no

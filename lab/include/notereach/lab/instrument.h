@@ -114,6 +114,11 @@ struct InstrumentOptions {
   /// engine::GoalSearch::concentration: α of the rule of succession (default 1, third round of
   /// issue 12); 0 is the second round's hard X-novelty rule (`--goal-search hard`).
   double search_concentration = 1;
+  /// engine::GoalSearch::near_only: with search_goals, p(X|S=g) (exploration's scores, SampleGoal,
+  /// imitation's candidates) is conditioned only on the components that sound like g (mean sound
+  /// within ε). Beyond the paper (issue 12, fifth round; `--near-components off` is the paper's
+  /// conditioning on every component).
+  bool near_components = true;
   /// Ends exploration by itself once learning has converged (paper §IV-D, Fig. 12): after every
   /// sample the mean estimated precision over the goals (`plateau_draws` draws per goal) is fed
   /// to an engine::PlateauDetector, and Explore stops at its plateau (or at the sample cap).
@@ -162,6 +167,8 @@ class InstrumentLearner {
   const InstrumentOptions& options() const { return options_; }
   /// The goal search the learner uses (radius 0 when search_goals is off).
   engine::GoalSearch goal_search() const;
+  /// The goal search SampleGoal and imitation's candidates act with (none unless search_in_sampling).
+  engine::GoalSearch sampling_search() const;
 
  private:
   InstrumentOptions options_;

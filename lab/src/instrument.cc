@@ -221,7 +221,8 @@ int Explore(SimWorld& world, InstrumentLearner& learner, int samples,
     world.Think(anytime ? last_selection.elapsed_s : o.think_s);
     const double start = std::max(world.now_s(), world.arm_free_s());
     double movement_time_s = world.event_end_s() - start - o.reach_margin_s;
-    if (o.reach_ahead && movement_time_s < o.reach_ahead_min_s) movement_time_s += world.event_end_s() - onset_s;
+    const double reach_ahead_min_s = o.reach_ahead_factor * world.controller_options().min_movement_time_s;
+    if (o.reach_ahead && movement_time_s < reach_ahead_min_s) movement_time_s += world.event_end_s() - onset_s;
     last_reach = world.ReachTo(last_selection.position, movement_time_s);
     reached = true;
     world.WaitUntilEnd();

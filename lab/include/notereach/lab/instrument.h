@@ -100,7 +100,8 @@ struct InstrumentOptions {
   /// precision on the development worlds but slowed the first 60 samples of the short strategies
   /// check (README, third round).
   bool predict_touch = false;
-  /// A reach that would get less than reach_ahead_min_s before the next onset is planned for the
+  /// A reach that would get less than reach_ahead_factor × the controller's least movement time
+  /// (sim::ControllerOptions::min_movement_time_s) before the next onset is planned for the
   /// onset after (its time grows by the note now sounding, which sounds again at the next onset:
   /// the hand is still in the air), and no new reach is sent while one is on its way past an
   /// onset. Beyond the paper (issue 12, fourth round): exploration timed every reach to the next
@@ -109,8 +110,8 @@ struct InstrumentOptions {
   /// the touch was where they began; the reaches after them started late in turn. On by default
   /// since the fourth round (README: dev set and fifth test set); off is the earlier timing.
   bool reach_ahead = true;
-  /// Default 0.8 s: twice the controller's least movement time (sim::ControllerOptions).
-  double reach_ahead_min_s = 0.8;
+  /// Default 2: 0.8 s with the controller's 0.4 s.
+  double reach_ahead_factor = 2;
   /// engine::GoalSearch::concentration: α of the rule of succession (default 1, third round of
   /// issue 12); 0 is the second round's hard X-novelty rule (`--goal-search hard`).
   double search_concentration = 1;

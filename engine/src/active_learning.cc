@@ -173,6 +173,7 @@ EntropyScorer::EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::v
   tmp_.resize(dim_);
   es_.resize(ns);
   v_.resize(ns);
+  mean_s_.resize(ns);
 
   for (std::size_t k = 0; k < n; ++k) RestoreTerms(k, k);
   entropy_ = EntropyFromTerms(static_cast<int>(n), discovered_);
@@ -395,8 +396,9 @@ double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
       const double log1m = std::log1p(-omega);
       e_ = z_ - c.mean;
       es_ = e_.tail(ns);
-      const Vector mean_s = c.mean.tail(ns) + omega * es_;  // the updated mean
-      if (undiscovered_ > 0) discover(mean_s);
+      const bool track_mean = undiscovered_ > 0 || (search_.near_only && search_.radius > 0);
+      if (track_mean) mean_s_.noalias() = c.mean.tail(ns) + omega * es_;  // the updated mean
+      if (undiscovered_ > 0) discover(mean_s_);
       v_.noalias() = c.ps * es_;
       const double qss = std::max(0.0, es_.dot(v_));
       const double log_det = c.log_det + dim_ * log1m + std::log1p(omega * exact_d2_[k]);
@@ -411,7 +413,7 @@ double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
         const double d2 = std::max(0.0, (quad - cs * t * t) / (1 - omega));
         terms_a_(static_cast<Eigen::Index>(m - 1), j) =
             log_support - 0.5 * (dim_s_ * kLog2Pi + log_det_ss + d2);
-        terms_near_(static_cast<Eigen::Index>(m - 1), j) = Near(mean_s, static_cast<std::size_t>(j));
+        terms_near_(static_cast<Eigen::Index>(m - 1), j) = !track_mean || Near(mean_s_, static_cast<std::size_t>(j));
       }
     }
   }

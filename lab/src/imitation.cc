@@ -184,6 +184,11 @@ std::vector<Eigen::Vector2d> ReachPlanner::Candidates(int goal, int n, std::mt19
   return out;
 }
 
+Eigen::Vector2d ReachPlanner::Position(int goal, std::mt19937_64& rng) {
+  const std::vector<Eigen::Vector2d> c = Candidates(goal, 1, rng);
+  return c.empty() ? instrument_.SampleGoal(goal, 1, rng)[0] : c[0];
+}
+
 double ReachPlanner::MeanGoalProbability(const std::vector<Eigen::Vector2d>& touches, int goal) const {
   double sum = 0;
   const engine::Box& box = instrument_.workspace();
@@ -278,9 +283,7 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const st
   const auto& goals = instrument.goals();
   const int n = static_cast<int>(goals.size());
   // Start on the first goal.
-  const std::vector<Eigen::Vector2d> first = current().Candidates(0, 1, rng);
-  world.ReachTo(first.empty() ? instrument.SampleGoal(0, 1, rng)[0] : first[0],
-                world.controller_options().comfortable_movement_time_s);
+  world.ReachTo(current().Position(0, rng), world.controller_options().comfortable_movement_time_s);
   int block_left = 0;           // practice: reaches left in the current block
   bool block_rehearses = false;  // whether the block's reaches are rehearsals
   for (int event = 0; event < max_events; ++event) {
@@ -324,8 +327,7 @@ void PlaySequence(SimWorld& world, const InstrumentLearner& instrument, const st
       d.plan = planner.Plan(start_K, d.next, available, /*use_body_model=*/true, rng);
       d.rehearsal = true;
     } else if (mode == Mode::kPractice) {
-      const std::vector<Eigen::Vector2d> c = planner.Candidates(d.next, 1, rng);
-      d.plan.target = c.empty() ? instrument.SampleGoal(d.next, 1, rng)[0] : c[0];
+      d.plan.target = planner.Position(d.next, rng);
       std::uniform_real_distribution<double> unit(-1.0, 1.0);
       Eigen::Vector2d offset;
       do offset = Eigen::Vector2d(unit(rng), unit(rng));

@@ -203,8 +203,7 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
       Eigen::Vector2d start = Eigen::Vector2d::Zero();
       double lateness = 0;
       for (int attempt = 0; attempt < 5; ++attempt) {
-        const std::vector<Eigen::Vector2d> from = planner.Candidates(prev, 1, rng);
-        const Eigen::Vector2d origin = from.empty() ? instrument.SampleGoal(prev, 1, rng)[0] : from[0];
+        const Eigen::Vector2d origin = planner.Position(prev, rng);
         const double tau_prev = after_think(prev);
         const ReachPlan into = planner.Plan(origin, a, tau_prev, imitation.use_body_model, rng);
         start = body.SampleEndPositions(origin, into.command, into.movement_time_s, 1, rng)[0];
@@ -226,8 +225,7 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
     // as no attempt does, and is not counted; a pair the walks never attempt (the robot never
     // believes it stands on its first goal) is estimated alone, as kPairs does.
     for (int c = 0; c < n; ++c) {
-      const std::vector<Eigen::Vector2d> from = planner.Candidates(c, 1, rng);
-      Eigen::Vector2d x = from.empty() ? instrument.SampleGoal(c, 1, rng)[0] : from[0];
+      Eigen::Vector2d x = planner.Position(c, rng);
       double busy = 0;  // from this note's onset until the arm is free
       struct {
         Eigen::Vector2d start = Eigen::Vector2d::Zero(), command = Eigen::Vector2d::Zero();

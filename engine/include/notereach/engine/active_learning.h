@@ -169,7 +169,7 @@ class EntropyScorer {
   Eigen::Matrix<char, Eigen::Dynamic, Eigen::Dynamic> terms_near_;  // (N+1) × |G|
   std::vector<double> terms_h_, terms_support_, weights_scratch_, log_w_scratch_;
   std::vector<int> terms_source_;
-  Vector z_, e_, tmp_, es_, v_;
+  Vector z_, e_, tmp_, es_, v_, mean_s_;
   int last_exact_ = 0, last_touched_ = 0;
 };
 

@@ -164,6 +164,8 @@ class ReachPlanner {
   /// Positions of X(g) (up to `n`) on the keyboard (at least `edge_margin_m` inside the
   /// workspace); empty if none of the draws is predicted to sound like g.
   std::vector<Eigen::Vector2d> Candidates(int goal, int n, std::mt19937_64& rng);
+  /// One position of X(g) (Candidates(goal, 1, …)), or a draw of p(X|S=g) if it has none.
+  Eigen::Vector2d Position(int goal, std::mt19937_64& rng);
   /// With the body model: the (candidate, movement time) most likely to be touching goal `goal`
   /// `deadline_s` after the command, its command corrected for the deadline, its success
   /// estimated with fresh draws. Without: the first candidate at the fastest movement time.

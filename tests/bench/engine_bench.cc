@@ -2,6 +2,8 @@
 // simulated update against the naive baseline, in one run, plus a mixture log-density.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+
 #include "notereach/engine/active_learning.h"
 #include "notereach/engine/reference.h"
 #include "notereach/engine/synthetic.h"
@@ -24,6 +26,20 @@ void BM_ScoreCached(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(scorer.Score(UniformIn(s.workspace, rng)));
 }
 BENCHMARK(BM_ScoreCached)->Args({50, 4})->Args({50, 1})->Args({20, 4});
+
+// The instrument's default scorer: goal search with radius ε (half the nearest two keys' distance
+// here), p(X|S=g) over the components within it (arg 1) or over every component (arg 0).
+void BM_ScoreGoalSearch(benchmark::State& state) {
+  std::mt19937_64 rng(1);
+  const auto s = MakeSyntheticInstrument({.components = 50, .goals = 4}, rng);
+  double nearest = 1e300;
+  for (std::size_t i = 0; i < s.prototypes.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j) nearest = std::min(nearest, (s.prototypes[i] - s.prototypes[j]).norm());
+  const GoalSearch search{.radius = 0.5 * nearest, .concentration = 1, .near_only = state.range(0) != 0};
+  EntropyScorer scorer(s.model, s.x_dims, s.goals, {}, SoundPrediction::kMostResponsible, search, &s.workspace);
+  for (auto _ : state) benchmark::DoNotOptimize(scorer.Score(UniformIn(s.workspace, rng)));
+}
+BENCHMARK(BM_ScoreGoalSearch)->Arg(0)->Arg(1);
 
 void BM_ScoreNaive(benchmark::State& state) {
   std::mt19937_64 rng(1);

@@ -58,7 +58,8 @@ std::optional<GaussianMixture> GoalConditional(const IncrementalGmm& model, cons
 }
 
 bool EntropyScorer::Near(const Vector& mean_s, std::size_t goal) const {
-  return !(search_.near_only && search_.radius > 0) || (mean_s - goals_[goal]).norm() < search_.radius;
+  const double r = search_.near_radius();
+  return !(r > 0) || (mean_s - goals_[goal]).norm() < r;
 }
 
 EntropyScorer::EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::vector<Vector> goals,
@@ -396,7 +397,7 @@ double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {
       const double log1m = std::log1p(-omega);
       e_ = z_ - c.mean;
       es_ = e_.tail(ns);
-      const bool track_mean = undiscovered_ > 0 || (search_.near_only && search_.radius > 0);
+      const bool track_mean = undiscovered_ > 0 || search_.near_radius() > 0;
       if (track_mean) mean_s_.noalias() = c.mean.tail(ns) + omega * es_;  // the updated mean
       if (undiscovered_ > 0) discover(mean_s_);
       v_.noalias() = c.ps * es_;

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace notereach::engine {
@@ -74,6 +75,14 @@ Vector SyntheticSound(const SyntheticInstrument& instrument, const Vector& x, st
   Vector s = instrument.prototypes[static_cast<std::size_t>(KeyIndex(instrument, x))];
   for (Eigen::Index i = 0; i < s.size(); ++i) s[i] += 0.02 * n01(rng);
   return s;
+}
+
+double NearestPrototypeDistance(const SyntheticInstrument& instrument) {
+  double nearest = std::numeric_limits<double>::infinity();
+  const std::vector<Vector>& p = instrument.prototypes;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j) nearest = std::min(nearest, (p[i] - p[j]).norm());
+  return nearest;
 }
 
 }  // namespace notereach::engine

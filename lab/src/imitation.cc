@@ -168,12 +168,11 @@ std::vector<Eigen::Vector2d> ReachPlanner::Candidates(int goal, int n, std::mt19
       without_candidates_[static_cast<std::size_t>(goal)]) {
     return {};
   }
-  const engine::GoalSearch search = instrument_.sampling_search();
-  const double near_radius = search.near_only ? search.radius : 0.0;
   const auto found = engine::SampleFilteredPositions(instrument_.model(), kXDims,
                                                      instrument_.goals()[static_cast<std::size_t>(goal)], 2 * n,
                                                      instrument_.epsilon(), std::max(80 * n, 400), rng, instrument_.options().weights,
-                                                     engine::SoundPrediction::kMostResponsible, near_radius);
+                                                     engine::SoundPrediction::kMostResponsible,
+                                                     instrument_.sampling_search().near_radius());
   const engine::Box& box = instrument_.workspace();
   const double m = options_.edge_margin_m;
   std::vector<Eigen::Vector2d> out;

@@ -7,14 +7,13 @@
 #include "notereach/engine/active_learning.h"
 #include "notereach/lab/experiments.h"
 #include "notereach/lab/teaching_run.h"
+#include "diag_args.h"
 using namespace notereach;
 int main(int argc, char** argv) {
-  lab::ExperimentOptions o;
-  o.seed = std::stoull(argv[1]);
-  const int runs = std::atoi(argv[2]);
-  const int samples = std::atoi(argv[3]);
-  o.goals = argv[4];
-  if (argc > 5 && std::string(argv[5]) == "multimodal") o.layout = sim::Multimodal();
+  const diag::Args args = diag::ParseArgs(argc, argv);
+  const lab::ExperimentOptions& o = args.experiment;
+  const int runs = args.runs;
+  const int samples = args.samples;
   const auto notes = sim::ParseSequence(o.goals);
   const int G = (int)notes.size();
   std::vector<int> within(G, 0), total(G, 0);

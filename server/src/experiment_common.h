@@ -60,9 +60,6 @@ class ProgressBar {
   std::mutex mutex_;
 };
 
-/// Options every experiment takes: --runs --samples --seed --layout --timbre --goals --budget
-/// (candidates per decision, deterministic) or --budget-ms (wall time per decision, anytime; `auto`:
-/// the time left in the note, Algorithm 1 / Fig. 10) --eval-draws --jobs.
 /// An on|off option (`fallback` when absent); throws UsageError on anything else.
 inline bool OnOff(const Options& o, const std::string& name, const std::string& fallback) {
   const std::string value = o.get(name, fallback);
@@ -70,6 +67,9 @@ inline bool OnOff(const Options& o, const std::string& name, const std::string& 
   return value == "on";
 }
 
+/// Options every experiment takes: --runs --samples --seed --layout --timbre --goals --budget
+/// (candidates per decision, deterministic) or --budget-ms (wall time per decision, anytime; `auto`:
+/// the time left in the note, Algorithm 1 / Fig. 10) --eval-draws --jobs.
 inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   lab::ExperimentOptions e;
   e.runs = static_cast<int>(o.integer("runs", e.runs, 1, 10000));

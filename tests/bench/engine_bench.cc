@@ -2,8 +2,6 @@
 // simulated update against the naive baseline, in one run, plus a mixture log-density.
 #include <benchmark/benchmark.h>
 
-#include <algorithm>
-
 #include "notereach/engine/active_learning.h"
 #include "notereach/engine/reference.h"
 #include "notereach/engine/synthetic.h"
@@ -32,10 +30,7 @@ BENCHMARK(BM_ScoreCached)->Args({50, 4})->Args({50, 1})->Args({20, 4});
 void BM_ScoreGoalSearch(benchmark::State& state) {
   std::mt19937_64 rng(1);
   const auto s = MakeSyntheticInstrument({.components = 50, .goals = 4}, rng);
-  double nearest = 1e300;
-  for (std::size_t i = 0; i < s.prototypes.size(); ++i)
-    for (std::size_t j = 0; j < i; ++j) nearest = std::min(nearest, (s.prototypes[i] - s.prototypes[j]).norm());
-  const GoalSearch search{.radius = 0.5 * nearest, .concentration = 1, .near_only = state.range(0) != 0};
+  const GoalSearch search{.radius = 0.5 * NearestPrototypeDistance(s), .concentration = 1, .near_only = state.range(0) != 0};
   EntropyScorer scorer(s.model, s.x_dims, s.goals, {}, SoundPrediction::kMostResponsible, search, &s.workspace);
   for (auto _ : state) benchmark::DoNotOptimize(scorer.Score(UniformIn(s.workspace, rng)));
 }

@@ -80,10 +80,7 @@ TEST(EntropyScorer, SimulatedUpdateEqualsRealUpdateOnLearntModel) {
 TEST(EntropyScorer, SimulatedUpdateEqualsRealUpdateWithNearComponentsOnly) {
   std::mt19937_64 rng(23);
   const SyntheticInstrument s = LearntInstrument(rng, 120);
-  double nearest = 1e300;
-  for (std::size_t i = 0; i < s.prototypes.size(); ++i)
-    for (std::size_t j = 0; j < i; ++j) nearest = std::min(nearest, (s.prototypes[i] - s.prototypes[j]).norm());
-  const double radius = 0.5 * nearest;
+  const double radius = 0.5 * NearestPrototypeDistance(s);
   const std::vector<char> found = DiscoveredGoals(s.model, s.x_dims, s.goals, radius);
   int near = 0, far = 0;
   for (const ComponentState& c : s.model.components()) {

@@ -63,6 +63,8 @@ struct GoalSearch {
   /// one of another key, so a single pluck elsewhere took the whole weight of p(X|S=g) and the
   /// goal's precision fell from about 0.9 to 0 for good.
   bool near_only = false;
+  /// The radius p(X|S=g) keeps components within: `radius` with near_only, else 0 (every component).
+  double near_radius() const { return near_only ? radius : 0.0; }
 };
 
 /// True for each goal that some component's mean sound (over the S dimensions, the complement of

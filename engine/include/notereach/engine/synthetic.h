@@ -36,4 +36,7 @@ SyntheticInstrument MakeSyntheticInstrument(const SyntheticInstrumentOptions& op
 /// The sound a synthetic key makes at x (prototype of the grid cell under x plus noise).
 Vector SyntheticSound(const SyntheticInstrument& instrument, const Vector& x, std::mt19937_64& rng);
 
+/// The smallest distance between two keys' prototype sounds (twice a natural ε for its goals).
+double NearestPrototypeDistance(const SyntheticInstrument& instrument);
+
 }  // namespace notereach::engine

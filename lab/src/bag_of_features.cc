@@ -10,7 +10,8 @@ namespace {
 constexpr double kLog2Pi = 1.8378770664093454835606594728112;
 }  // namespace
 
-BagOfFeatures::BagOfFeatures(engine::GaussianMixture mixture) : mixture_(std::move(mixture)) {
+BagOfFeatures::BagOfFeatures(engine::GaussianMixture mixture, Pooling pooling)
+    : mixture_(std::move(mixture)), pooling_(pooling) {
   mixture_.Validate();
   dim_ = mixture_.dim();
   for (std::size_t k = 0; k < mixture_.components.size(); ++k) {
@@ -48,7 +49,7 @@ BagOfFeatures BagOfFeatures::Learn(const std::vector<Eigen::MatrixXd>& event_fra
   for (const Eigen::MatrixXd& m : event_frames) {
     for (Eigen::Index c = 0; c < m.cols(); ++c) gmm.Update(m.col(c));
   }
-  return BagOfFeatures(gmm.Mixture());
+  return BagOfFeatures(gmm.Mixture(), options.pooling);
 }
 
 Eigen::VectorXd BagOfFeatures::Pool(const Eigen::MatrixXd& mfcc) const {
@@ -57,7 +58,7 @@ Eigen::VectorXd BagOfFeatures::Pool(const Eigen::MatrixXd& mfcc) const {
   if (mfcc.cols() == 0) return pooled;
   if (mfcc.rows() != dim_) throw std::invalid_argument("BagOfFeatures::Pool: MFCC frames of the wrong size");
   std::vector<double> log_p(static_cast<std::size_t>(n));
-  Eigen::VectorXd e(dim_), t(dim_);
+  Eigen::VectorXd e(dim_), t(dim_), gamma(n), previous(n);
   for (Eigen::Index c = 0; c < mfcc.cols(); ++c) {
     for (int k = 0; k < n; ++k) {
       const engine::Gaussian& g = mixture_.components[static_cast<std::size_t>(k)];
@@ -66,7 +67,13 @@ Eigen::VectorXd BagOfFeatures::Pool(const Eigen::MatrixXd& mfcc) const {
       log_p[static_cast<std::size_t>(k)] = log_norm_[static_cast<std::size_t>(k)] - 0.5 * std::max(0.0, e.dot(t));
     }
     const double lse = engine::LogSumExp(log_p);
-    for (int k = 0; k < n; ++k) pooled[k] = std::max(pooled[k], std::exp(log_p[static_cast<std::size_t>(k)] - lse));
+    for (int k = 0; k < n; ++k) gamma[k] = std::exp(log_p[static_cast<std::size_t>(k)] - lse);
+    if (pooling_ == Pooling::kMax || mfcc.cols() == 1) {
+      pooled = pooled.cwiseMax(gamma);
+    } else if (c > 0) {
+      pooled = pooled.cwiseMax(gamma.cwiseMin(previous));
+    }
+    previous = gamma;
   }
   return pooled;
 }
@@ -86,13 +93,14 @@ std::vector<sim::Sound> RandomSequence(const sim::Layout& layout, int events, st
 }
 
 BagOfFeatures LearnBagOfFeatures(const sim::Layout& layout, sim::Timbre timbre, int events,
-                                 std::uint64_t seed, const BofOptions& options) {
+                                 std::uint64_t seed, const BofOptions& options,
+                                 const sim::PerceptionOptions& perception) {
   if (events < 2) throw std::invalid_argument("LearnBagOfFeatures: needs at least 2 events");
   std::mt19937_64 rng(seed);
   const std::vector<sim::Sound> sequence = RandomSequence(layout, events, rng);
   const sim::Rendering audio = sim::RenderSequence(sequence, timbre, rng);
   std::vector<Eigen::MatrixXd> frames;
-  for (const sim::PerceivedEvent& e : sim::Perceive(audio.samples, audio.sample_rate_hz)) frames.push_back(e.mfcc);
+  for (const sim::PerceivedEvent& e : sim::Perceive(audio.samples, audio.sample_rate_hz, perception)) frames.push_back(e.mfcc);
   return BagOfFeatures::Learn(frames, options);
 }
 

@@ -179,6 +179,8 @@ WorldOptions RunWorld(const ExperimentOptions& o, int run) {
   w.timbre = o.timbre;
   w.seed = RunSeed(o.seed, run);
   w.command_margin_m = o.command_margin_m;
+  w.perception = o.perception;
+  w.bof = o.bof;
   return w;
 }
 

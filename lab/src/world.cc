@@ -8,7 +8,8 @@ namespace notereach::lab {
 
 std::shared_ptr<const BagOfFeatures> LearnWorldBof(const WorldOptions& options) {
   return std::make_shared<const BagOfFeatures>(LearnBagOfFeatures(
-      options.layout, options.timbre, options.bof_events, options.seed ^ 0x9e3779b97f4a7c15ull, options.bof));
+      options.layout, options.timbre, options.bof_events, options.seed ^ 0x9e3779b97f4a7c15ull, options.bof,
+      options.perception));
 }
 
 SimWorld::SimWorld(WorldOptions options) : SimWorld(options, LearnWorldBof(options)) {}
@@ -19,7 +20,7 @@ SimWorld::SimWorld(WorldOptions options, std::shared_ptr<const BagOfFeatures> bo
       reach_world_(std::make_unique<sim::ReachWorld>(sim::ReachWorldOptions{.seed = options_.seed, .layout = options_.layout})),
       clock_(sim::Oracle(options_.layout), sim::ClockMode::kSimulated),
       synth_(options_.timbre),
-      ears_(sim::kSynthSampleRateHz) {
+      ears_(sim::kSynthSampleRateHz, options_.perception) {
   if (!bof_) throw std::invalid_argument("SimWorld: no bag-of-features model");
   const double surface = reach_world_->table().options().surface_margin_m;
   if (!(options_.command_margin_m >= 0 && options_.command_margin_m <= surface)) {
@@ -112,7 +113,7 @@ Reach SimWorld::ReachTo(const Eigen::Vector2d& goal_K, double movement_time_s) {
 
 std::vector<HeardEvent> SimWorld::Listen(const std::vector<sim::Sound>& sounds, sim::Rendering* audio_out) {
   sim::Rendering audio = sim::RenderSequence(sounds, options_.timbre, reach_world_->rng());
-  sim::PerceptionStream ears(audio.sample_rate_hz);
+  sim::PerceptionStream ears(audio.sample_rate_hz, options_.perception);
   std::vector<sim::PerceivedEvent> events = ears.Push(audio.samples);
   for (sim::PerceivedEvent& e : ears.Finish()) events.push_back(std::move(e));
   std::vector<HeardEvent> out;

@@ -1,9 +1,13 @@
 #pragma once
-// The world arguments the diagnosis drivers share: SEED RUNS N "GOALS" [multimodal].
+// What the diagnosis drivers share: the world arguments SEED RUNS N "GOALS" [multimodal], and a
+// demonstrated teaching run.
 #include <cstdlib>
 #include <string>
 
+#include <memory>
+
 #include "notereach/lab/experiments.h"
+#include "notereach/lab/teaching_run.h"
 
 namespace notereach::diag {
 
@@ -21,6 +25,20 @@ inline Args ParseArgs(int argc, char** argv) {
   a.experiment.goals = argv[4];
   if (argc > 5 && std::string(argv[5]) == "multimodal") a.experiment.layout = sim::Multimodal();
   return a;
+}
+
+/// Run `run` of the experiment as a teaching run (300 draws for the real and the estimated
+/// precision) that has heard the demonstration of `notes`.
+inline std::unique_ptr<lab::TeachingRun> DemonstratedRun(const lab::ExperimentOptions& o, int run,
+                                                         const std::vector<sim::Sound>& notes) {
+  lab::TeachingRunOptions t;
+  t.world = lab::RunWorld(o, run);
+  t.instrument = o.instrument;
+  t.real_draws = 300;
+  t.estimated_draws = 300;
+  auto teaching = std::make_unique<lab::TeachingRun>(t);
+  teaching->Demonstrate(notes);
+  return teaching;
 }
 
 }  // namespace notereach::diag

@@ -11,7 +11,8 @@
 //   T; R: distance, miss) — scripts/diag/exploration-aims.py summarises them; PROBE=1 (MAP=1) the
 //   best scores of visited and unvisited keys every 5 samples; PERGOAL=1 per-goal real precision;
 //   GOALW=g FROM=a TO=b the three heaviest components of p(X|S=g) at samples a..b; EST=n ESTG=g
-//   why goal g's estimated precision differs from the real one at sample n (fifth round).
+//   why goal g's estimated precision differs from the real one at sample n (fifth round); ESTEQ=n
+//   every goal's estimate at sample n with the mixture's weights and with equal weights (sixth).
 #include <cstdio>
 #include <map>
 #include <algorithm>
@@ -136,6 +137,31 @@ int main(int argc, char** argv) {
         std::printf("     goal keys:");
         for (int gk : goal_keys[g]) std::printf(" %d", gk);
         std::printf("\n");
+      }
+      if (std::getenv("ESTEQ") && st.sample == std::atoi(std::getenv("ESTEQ"))) {
+        // Sixth round: the estimate's P(near g | x) with the mixture's weights (support: how often
+        // exploration sampled there) and with equal weights (where each component's X-region is),
+        // for every goal: "ESTEQ@n goal g est e est_equal q real r".
+        const auto joint = L.model().Mixture();
+        auto equal = joint;
+        for (double& w : equal.weights) w = 1.0 / static_cast<double>(equal.weights.size());
+        std::mt19937_64 rng(5);
+        for (int g = 0; g < G; ++g) {
+          const auto xs = L.SampleGoal(g, 400, rng);
+          double est = 0, est_equal = 0, real = 0;
+          for (const auto& x : xs) {
+            for (const auto* m : {&joint, &equal}) {
+              const auto c = engine::Condition(*m, {0, 1}, x, engine::WeightOptions{.mapping = engine::WeightMapping::kPosterior});
+              double near = 0;
+              for (std::size_t k = 0; k < c.weights.size(); ++k)
+                if ((c.components[k].mean - L.goals()[g]).norm() < L.epsilon()) near += c.weights[k];
+              (m == &joint ? est : est_equal) += near;
+            }
+            real += oracle.Produces(x, notes[g]);
+          }
+          const double n = static_cast<double>(xs.size());
+          std::printf("ESTEQ@%d goal %d est %.3f est_equal %.3f real %.3f\n", st.sample, g, est / n, est_equal / n, real / n);
+        }
       }
       if (std::getenv("PERGOAL") && st.sample % 5 == 0) {
         std::printf("   g@%d", st.sample);

@@ -19,13 +19,8 @@ int main(int argc, char** argv) {
   std::vector<int> within(G, 0), total(G, 0);
   double gap_sum = 0, gap_n = 0, low_gap = 0, low_n = 0, high_gap = 0, high_n = 0;
   for (int run = 0; run < runs; ++run) {
-    lab::TeachingRunOptions t;
-    t.world = lab::RunWorld(o, run);
-    t.instrument = o.instrument;
-    t.real_draws = 300;
-    t.estimated_draws = 300;
-    lab::TeachingRun teaching(t);
-    teaching.Demonstrate(notes);
+    const auto run_ptr = diag::DemonstratedRun(o, run, notes);
+    lab::TeachingRun& teaching = *run_ptr;
     std::vector<int> w(G, 0), n(G, 0);
     std::vector<double> real, est;
     teaching.Explore(samples, lab::ExploreSettings{engine::Strategy::kPrior, 300, 0.05, false}, false, [&](const lab::ExploredSample& s) {

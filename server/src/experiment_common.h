@@ -120,6 +120,12 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   e.instrument.predict_touch = OnOff(o, "touch-prediction", "off");
   e.instrument.reach_ahead = OnOff(o, "reach-ahead", "on");
   e.instrument.near_components = OnOff(o, "near-components", "on");
+  const std::string frames = o.get("event-frames", "inside");
+  if (frames != "inside" && frames != "centred") throw UsageError("--event-frames must be inside or centred");
+  e.perception.frames_inside = frames == "inside";
+  const std::string pooling = o.get("pooling", "held");
+  if (pooling != "held" && pooling != "max") throw UsageError("--pooling must be held or max");
+  e.bof.pooling = pooling == "held" ? lab::Pooling::kHeld : lab::Pooling::kMax;
   return e;
 }
 
@@ -179,6 +185,8 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
                           : (!i.search_in_sampling ? "explore" : (i.search_concentration > 0 ? "on" : "hard"))},
           {"touch_prediction", i.predict_touch ? "on" : "off"}, {"reach_ahead", i.reach_ahead ? "on" : "off"},
           {"near_components", i.near_components ? "on" : "off"},
+          {"event_frames", e.perception.frames_inside ? "inside" : "centred"},
+          {"pooling", e.bof.pooling == lab::Pooling::kHeld ? "held" : "max"},
           {"budget", i.auto_budget ? "auto" : (i.candidates == 0 ? Fmt(1000 * i.think_s) + " ms" : std::to_string(i.candidates))},
           {"weights", i.weights.mapping == engine::WeightMapping::kClampedRange
                           ? "clamped"
@@ -189,7 +197,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
 inline std::set<std::string> CommonOptionNames() {
   return {"runs",       "samples", "seed", "layout", "timbre",      "goals",           "budget",
           "budget-ms", "eval-draws", "jobs", "out", "shard",  "sound-scale", "sound-prediction", "weights", "estimate", "goal-search", "touch-prediction", "reach-ahead",
-          "near-components"};
+          "near-components", "event-frames", "pooling"};
 }
 
 // Each experiment command: `plan` is a merge's (decode the runs from shards) or the world set's for

@@ -422,7 +422,7 @@ void PerceptionStream::OnOnset(std::int64_t onset_sample, std::vector<PerceivedE
   event_frames_.clear();
   // Frames centred before the new onset cannot belong to the new event.
   std::erase_if(recent_,
-                [&](const Frame& fr) { return fr.index * hop_ + window_ / 2 < onset_sample; });
+                [&](const Frame& fr) { return fr.index * hop_ + LeadIn() < onset_sample; });
 }
 
 PerceivedEvent PerceptionStream::CloseEvent(std::int64_t end_sample, bool by_onset) {
@@ -434,8 +434,8 @@ PerceivedEvent PerceptionStream::CloseEvent(std::int64_t end_sample, bool by_ons
   for (const Frame& fr : recent_) {
     if (static_cast<int>(cols.size()) >= options_.max_event_frames) break;
     const std::int64_t start = fr.index * hop_;
-    if (start + window_ / 2 < a) continue;
-    if (by_onset && start + window_ > end_sample - guard) continue;
+    if (start + LeadIn() < a) continue;
+    if ((by_onset || options_.frames_inside) && start + window_ > end_sample - guard) continue;
     cols.push_back(&fr.mfcc);
   }
   PerceivedEvent ev;
@@ -458,7 +458,7 @@ void PerceptionStream::RetireFrames() {
   const std::int64_t earliest_onset = next_candidate_ * hop_ - window_ / 2;
   while (!recent_.empty() && recent_.front().index * hop_ + window_ <= earliest_onset - guard) {
     Frame& fr = recent_.front();
-    if (open_onset_ && fr.index * hop_ + window_ / 2 >= *open_onset_ &&
+    if (open_onset_ && fr.index * hop_ + LeadIn() >= *open_onset_ &&
         static_cast<int>(event_frames_.size()) < options_.max_event_frames) {
       event_frames_.push_back(std::move(fr.mfcc));
     }

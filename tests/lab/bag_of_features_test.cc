@@ -7,12 +7,13 @@
 
 #include "notereach/engine/statistics.h"
 #include "notereach/lab/sound_separation.h"
+#include "notereach/lab/world.h"
 #include "notereach/sim/event_clock.h"
 
 namespace notereach::lab {
 namespace {
 
-TEST(BagOfFeatures, PoolIsTheMaxOfPerFramePosteriors) {
+TEST(BagOfFeatures, PoolingIsTheMaxOfPerFramePosteriorsOrOfWhatTwoConsecutiveFramesHold) {
   std::mt19937_64 rng(1);
   std::normal_distribution<double> n(0, 0.2);
   std::vector<Eigen::MatrixXd> events;
@@ -21,19 +22,78 @@ TEST(BagOfFeatures, PoolIsTheMaxOfPerFramePosteriors) {
     for (int c = 0; c < 30; ++c) m.col(c) = Eigen::Vector3d(e % 2 ? 5 : -5, n(rng), n(rng)) + Eigen::Vector3d(n(rng), 0, 0);
     events.push_back(m);
   }
-  const BagOfFeatures bof = BagOfFeatures::Learn(events, {.scale_factor = 0.5});
-  EXPECT_GE(bof.size(), 2);
-  const Eigen::VectorXd pooled = bof.Pool(events[3]);
-  Eigen::VectorXd expect = Eigen::VectorXd::Zero(bof.size());
-  for (Eigen::Index c = 0; c < events[3].cols(); ++c) {
-    const auto r = engine::Responsibilities(bof.mixture(), events[3].col(c));
-    for (int k = 0; k < bof.size(); ++k) expect[k] = std::max(expect[k], r[static_cast<std::size_t>(k)]);
+  for (Pooling pooling : {Pooling::kMax, Pooling::kHeld}) {
+    const BagOfFeatures bof = BagOfFeatures::Learn(events, {.scale_factor = 0.5, .pooling = pooling});
+    EXPECT_EQ(bof.pooling(), pooling);
+    EXPECT_GE(bof.size(), 2);
+    // One frame of the other cluster in the middle of event 3: a blip of one frame.
+    Eigen::MatrixXd blip = events[3];
+    blip.col(15) = events[4].col(15);
+    for (const Eigen::MatrixXd* m : {&events[3], &blip}) {
+      const Eigen::VectorXd pooled = bof.Pool(*m);
+      Eigen::VectorXd expect = Eigen::VectorXd::Zero(bof.size());
+      std::vector<double> previous;
+      for (Eigen::Index c = 0; c < m->cols(); ++c) {
+        const std::vector<double> r = engine::Responsibilities(bof.mixture(), m->col(c));
+        for (int k = 0; k < bof.size(); ++k) {
+          const auto ku = static_cast<std::size_t>(k);
+          if (pooling == Pooling::kMax) expect[k] = std::max(expect[k], r[ku]);
+          else if (c > 0) expect[k] = std::max(expect[k], std::min(r[ku], previous[ku]));
+        }
+        previous = r;
+      }
+      EXPECT_LT((pooled - expect).norm(), 1e-12);
+      EXPECT_TRUE((pooled.array() >= 0).all() && (pooled.array() <= 1).all());
+    }
+    // Max-pooling counts the blip's component fully; held pooling ignores a single frame.
+    const Eigen::VectorXd change = bof.Pool(blip) - bof.Pool(events[3]);
+    if (pooling == Pooling::kMax) EXPECT_GT(change.cwiseMax(0.0).sum(), 0.9);
+    else EXPECT_LT(change.cwiseAbs().maxCoeff(), 1e-6);
+    // One frame is pooled as itself.
+    const std::vector<double> r = engine::Responsibilities(bof.mixture(), events[3].col(0));
+    EXPECT_LT((bof.Pool(events[3].leftCols(1)) - Eigen::Map<const Eigen::VectorXd>(r.data(), bof.size())).norm(), 1e-12);
+    EXPECT_EQ(bof.Pool(Eigen::MatrixXd(3, 0)), Eigen::VectorXd::Zero(bof.size()));
+    EXPECT_THROW(bof.Pool(Eigen::MatrixXd::Zero(4, 2)), std::invalid_argument);
   }
-  EXPECT_LT((pooled - expect).norm(), 1e-12);
-  EXPECT_TRUE((pooled.array() >= 0).all() && (pooled.array() <= 1).all());
-  EXPECT_EQ(bof.Pool(Eigen::MatrixXd(3, 0)), Eigen::VectorXd::Zero(bof.size()));
-  EXPECT_THROW(bof.Pool(Eigen::MatrixXd::Zero(4, 2)), std::invalid_argument);
   EXPECT_THROW(BagOfFeatures::Learn({}), std::invalid_argument);
+}
+
+// Issue 12, sixth round: a note heard again, alone or where another note came before or after it,
+// sounds like itself. The BoF part of a note's sound vector, heard between two other notes, is
+// compared with another such hearing, with the note ending the audio and with the note starting it;
+// a comparison "toggles" if some pooled component differs by more than 0.5 (one component more or
+// less). Frames inside the event and held pooling (the defaults) toggle less than half as often as
+// frames from their centre on and plain max-pooling.
+TEST(BagOfFeatures, ANoteHeardAgainOrInAnotherPlaceSoundsLikeItself) {
+  auto toggles = [](bool inside, Pooling pooling) {
+    int count = 0;
+    for (std::uint64_t seed : {3u, 4u}) {
+      WorldOptions w;
+      w.seed = seed;
+      w.perception.frames_inside = inside;
+      w.bof.pooling = pooling;
+      SimWorld world(w);
+      auto bof_of = [](const HeardEvent& h) { return Eigen::VectorXd(h.sound.head(h.sound.size() - 1)); };
+      const char* notes[] = {"C", "D", "E", "F", "G", "A", "B"};
+      for (int i = 0; i < 7; ++i) {
+        for (double duration : {0.5, 1.0}) {
+          const sim::Sound x{notes[i], duration}, other{notes[(i + 3) % 7], 1.0};
+          for (int r = 0; r < 2; ++r) {
+            const Eigen::VectorXd middle = bof_of(world.Listen({other, x, other})[1]);
+            for (const Eigen::VectorXd& v : {bof_of(world.Listen({other, x, other})[1]), bof_of(world.Listen({other, x})[1]),
+                                             bof_of(world.Listen({x, other})[0])}) {
+              count += (v - middle).cwiseAbs().maxCoeff() > 0.5;
+            }
+          }
+        }
+      }
+    }
+    return count;
+  };
+  const int now = toggles(true, Pooling::kHeld);
+  const int before = toggles(false, Pooling::kMax);
+  std::cout << "[ figures  ] toggled comparisons of 168: inside + held " << now << ", centred + max " << before << "\n";
+  EXPECT_LT(2 * now, before);
 }
 
 // Issue 3 acceptance: S = [BoF, IOI] of fresh events (not used to learn the BoF model) tells the

@@ -290,7 +290,8 @@ TEST(Experiments, StrategiesRunsAreIndependentOfThreadCount) {
 // one goal lay inside its neighbours' X-novelty regions, so the hard rule counted it as charted,
 // never touched it and the goal stayed unheard for 80 samples. The rule of succession (default)
 // hears every goal well before. These worlds were found with the third round's timing (every
-// reach timed to the next onset), which the test keeps: with reach_ahead the samples go elsewhere.
+// reach timed to the next onset) and the perception before the sixth round (frames from their
+// centre on, max-pooling), which the test keeps: with either change the samples go elsewhere.
 TEST(Experiments, EveryGoalIsHeardWhereTheHardRuleLeftOneUnheard) {
   for (int run : {0, 1}) {
     int heard_all_at[2] = {-1, -1};
@@ -298,6 +299,8 @@ TEST(Experiments, EveryGoalIsHeardWhereTheHardRuleLeftOneUnheard) {
       ExperimentOptions o;
       o.seed = 11;
       o.instrument.reach_ahead = false;
+      o.perception.frames_inside = false;
+      o.bof.pooling = Pooling::kMax;
       if (rule == 0) o.instrument.search_concentration = 0;  // the hard rule
       RunSetup setup = SetUpRun(o, run, engine::Strategy::kPrior);
       Explore(*setup.world, *setup.learner, 80, [&](const ExplorationStep& step) {

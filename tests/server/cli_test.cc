@@ -419,6 +419,8 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "strategies", "--goal-search", "wide"},
       {"experiment", "calibration", "--variants", "maybe"},
       {"experiment", "progress", "--near-components", "near"},
+      {"experiment", "body", "--event-frames", "centered"},
+      {"experiment", "calibration", "--pooling", "mean"},
   };
   for (const auto& args : cases) ExpectOneErrorLine(args);
 }

@@ -315,6 +315,17 @@ OnsetScore ScoreOnsets(const std::vector<double>& truth, const std::vector<doubl
   return s;
 }
 
+/// Frames (hop 256, window 512) of an event from onset_s to end_s: wholly inside it and ending
+/// 10 ms before end_s (the default rule); with inside = false, those whose centre lies at or after
+/// the onset and whose window ends 10 ms before end_s (guarded) or by end_s (not guarded).
+std::int64_t FramesInside(double onset_s, double end_s, bool inside = true, bool guarded = true) {
+  const std::int64_t a = std::llround(onset_s * kRate), e = std::llround(end_s * kRate);
+  const std::int64_t guard = guarded ? std::llround(0.01 * kRate) : 0, lead = inside ? 0 : 256;
+  std::int64_t n = 0;
+  for (std::int64_t f = 0; f * 256 + 512 <= e; ++f) n += f * 256 + lead >= a && f * 256 + 512 <= e - guard;
+  return n;
+}
+
 double UpperMedian(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v.empty() ? std::nan("") : v[v.size() / 2];
@@ -340,11 +351,32 @@ TEST(AudioFeaturesTest, OnsetsOfThreeHundredRandomEventsGiveIoisWithinFifteenMs)
       EXPECT_DOUBLE_EQ(d.perceived[i].onset_s, d.onsets_s[i]);
       EXPECT_NEAR(d.perceived[i].ioi_s, d.onsets_s[i + 1] - d.onsets_s[i], 1e-12);
       EXPECT_EQ(d.perceived[i].mfcc.rows(), 20);
-      // Frames whose centre follows the onset and whose window ends 10 ms before the next.
-      const double expected = (d.perceived[i].ioi_s - 0.5 * 512 / kRate - 0.01) / (256 / kRate);
-      EXPECT_NEAR(static_cast<double>(d.perceived[i].mfcc.cols()), expected, 2.0);
+      // The frames whose window starts at or after the onset and ends 10 ms before the next.
+      EXPECT_EQ(d.perceived[i].mfcc.cols(), FramesInside(d.perceived[i].onset_s, d.onsets_s[i + 1]));
       EXPECT_TRUE(d.perceived[i].mfcc.allFinite());
     }
+  }
+}
+
+TEST(AudioFeaturesTest, TheLastEventKeepsTheFramesInsideItAsAnEventEndedByAnOnsetDoes) {
+  std::mt19937_64 rng(3);
+  const Rendering audio = RenderSequence({{"G", 0.5}, {"C", 1.0}, {"G", 0.5}}, Timbre::kGuitar, rng);
+  const double end_s = static_cast<double>(audio.samples.size()) / kRate;
+  for (bool inside : {true, false}) {
+    PerceptionOptions o;
+    o.frames_inside = inside;
+    PerceptionStream stream(kRate, o);
+    std::vector<PerceivedEvent> events = stream.Push(audio.samples);
+    for (PerceivedEvent& e : stream.Finish()) events.push_back(std::move(e));
+    ASSERT_EQ(events.size(), 3u);
+    EXPECT_FALSE(events[2].ended_by_onset);
+    for (int i = 0; i < 2; ++i) {
+      // Ended by an onset: the next attack stays out under either rule.
+      const double next = events[i + 1].onset_s;
+      EXPECT_EQ(events[i].mfcc.cols(), FramesInside(events[i].onset_s, next, inside)) << i;
+    }
+    // Ended by the audio: the release is guarded against like the next attack, unless centred.
+    EXPECT_EQ(events[2].mfcc.cols(), FramesInside(events[2].onset_s, end_s, inside, inside)) << inside;
   }
 }
 

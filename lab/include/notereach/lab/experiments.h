@@ -22,6 +22,9 @@ struct ExperimentOptions {
   sim::Timbre timbre = sim::Timbre::kGuitar;
   std::string goals = "C:0.5 F:0.5 D:0.5 E:1";
   InstrumentOptions instrument;
+  /// WorldOptions::perception and WorldOptions::bof of every run's world.
+  sim::PerceptionOptions perception;
+  BofOptions bof;
   /// Draws of p(X|S=g) per goal for the real precision (the paper uses 1000).
   int eval_draws = 1000;
   /// Worker threads for independent runs (1 = sequential). Results do not depend on it.

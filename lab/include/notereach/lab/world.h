@@ -27,6 +27,9 @@ struct WorldOptions {
   /// Random events heard to learn the bag-of-features model before anything else.
   int bof_events = 200;
   BofOptions bof;
+  /// How the robot's ears cut the audio into events (the BoF model's training events, the
+  /// demonstration and everything it hears while it acts).
+  sim::PerceptionOptions perception;
   /// How far outside the keyboard ReachTo may command the arm (sim::ReachKeyboardCommand): 0
   /// clamps every command onto the keyboard; more lets a correction aim past an edge the arm
   /// stops short of. At most the table's surface margin (6 cm).

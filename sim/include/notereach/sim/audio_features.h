@@ -123,9 +123,18 @@ struct OnsetOptions {
 struct PerceptionOptions {
   MfccOptions mfcc;
   OnsetOptions onset;
-  /// Frames of an event are those whose centre lies at or after its onset and whose window
-  /// ends at least this long before the next onset (keeps the next attack out of the event).
+  /// Frames of an event end at least this long before the next onset (keeps the next attack out
+  /// of the event) and, with frames_inside, before the end of the audio.
   double end_guard_s = 0.01;
+  /// true (default): an event's frames are the windows wholly inside it, starting at or after
+  /// its onset and ending end_guard_s before its end, whatever ends it (the next onset or the end
+  /// of the audio), so a note sounds the same to the robot wherever it lies in a sequence.
+  /// false: the earlier rule, a frame counts from its centre on (its first half may be the
+  /// previous note's ring) and the last event keeps every frame up to the end of the audio (the
+  /// note's release). Each of those two frames may carry a bag-of-features component of its own
+  /// and, max-pooled, moved a note's sound vector by one component (≈ 0.74 ε) depending on what
+  /// came before it and on whether it ended the demonstration (issue 12, sixth round).
+  bool frames_inside = true;
   /// Frames kept per event at most (about 10 s at the defaults); later frames are dropped, the
   /// IOI is still measured.
   int max_event_frames = 862;
@@ -179,6 +188,8 @@ class PerceptionStream {
   std::int64_t RefineOnset(std::int64_t frame) const;
   void OnOnset(std::int64_t onset_sample, std::vector<PerceivedEvent>& out);
   PerceivedEvent CloseEvent(std::int64_t end_sample, bool by_onset);
+  /// A frame starting at sample f can belong to an event with onset a iff f + LeadIn() ≥ a.
+  std::int64_t LeadIn() const { return options_.frames_inside ? 0 : window_ / 2; }
   void RetireFrames();
   void Trim();
   void ResetState();

@@ -148,9 +148,22 @@ int main(int argc, char** argv) {
         std::mt19937_64 rng(5);
         for (int g = 0; g < G; ++g) {
           const auto xs = L.SampleGoal(g, 400, rng);
-          double est = 0, est_equal = 0, real = 0;
+          double est = 0, est_equal = 0, real = 0, miss_same = 0, miss_other = 0, false_near = 0;
           for (const auto& x : xs) {
-            for (const auto* m : {&joint, &equal}) {
+            {
+              // Where the estimate's errors lie: on the goal's key, responsibility of components
+              // that do not sound like g, by where their mean lies; off it, of those that do.
+              const bool on_key = oracle.Produces(x, notes[g]);
+              const auto c = engine::Condition(joint, {0, 1}, x, engine::WeightOptions{.mapping = engine::WeightMapping::kPosterior});
+              for (std::size_t k = 0; k < c.weights.size(); ++k) {
+                const bool near = (c.components[k].mean - L.goals()[g]).norm() < L.epsilon();
+                const bool same = oracle.Produces(L.model().components()[k].gaussian.mean.head(2), notes[g]);
+                if (on_key && !near) (same ? miss_same : miss_other) += c.weights[k];
+                if (!on_key && near) false_near += c.weights[k];
+              }
+            }
+            const engine::GaussianMixture* both[] = {&joint, &equal};
+            for (const engine::GaussianMixture* m : both) {
               const auto c = engine::Condition(*m, {0, 1}, x, engine::WeightOptions{.mapping = engine::WeightMapping::kPosterior});
               double near = 0;
               for (std::size_t k = 0; k < c.weights.size(); ++k)
@@ -160,7 +173,8 @@ int main(int argc, char** argv) {
             real += oracle.Produces(x, notes[g]);
           }
           const double n = static_cast<double>(xs.size());
-          std::printf("ESTEQ@%d goal %d est %.3f est_equal %.3f real %.3f\n", st.sample, g, est / n, est_equal / n, real / n);
+          std::printf("ESTEQ@%d goal %d est %.3f est_equal %.3f real %.3f miss_same_key %.3f miss_other_key %.3f false_near %.3f\n",
+                      st.sample, g, est / n, est_equal / n, real / n, miss_same / n, miss_other / n, false_near / n);
         }
       }
       if (std::getenv("PERGOAL") && st.sample % 5 == 0) {

@@ -34,10 +34,11 @@ int ExperimentBody(const std::vector<std::string>& args, Io& io, std::ostream& e
   const Options o(args, 2, names);
   lab::BodyExperimentOptions b;
   b.common = CommonOptions(o, io);
-  if (!o.has("runs")) b.common.runs = 5;
-  if (!o.has("samples")) b.common.samples = 150;
-  b.body_reaches = static_cast<int>(o.integer("body-reaches", b.body_reaches, 0, 100000));
-  b.test_reaches = static_cast<int>(o.integer("test-reaches", b.test_reaches, 1, 100000));
+  namespace limits = experiment_limits;
+  if (!o.has("runs")) b.common.runs = limits::kBodyRuns;
+  if (!o.has("samples")) b.common.samples = limits::kBodySamples;
+  b.body_reaches = static_cast<int>(o.integer("body-reaches", b.body_reaches, 0, limits::kMaxReaches));
+  b.test_reaches = static_cast<int>(o.integer("test-reaches", b.test_reaches, 1, limits::kMaxReaches));
   b.min_time_s = o.number("min-time", b.min_time_s);
   b.max_time_s = o.number("max-time", b.max_time_s);
   const double perturbation_mm = o.number("perturbation-mm", 1e3 * b.perturbation_m);

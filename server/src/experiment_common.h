@@ -14,6 +14,7 @@
 
 #include "cli_common.h"
 #include "experiment_shard.h"
+#include "jobs/experiment_limits.h"
 #include "notereach/engine/statistics.h"
 #include "notereach/lab/experiments.h"
 #include "notereach/server/json_codec.h"
@@ -72,16 +73,17 @@ inline bool OnOff(const Options& o, const std::string& name, const std::string& 
 /// the time left in the note, Algorithm 1 / Fig. 10) --eval-draws --jobs.
 inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   lab::ExperimentOptions e;
-  e.runs = static_cast<int>(o.integer("runs", e.runs, 1, 10000));
-  e.samples = static_cast<int>(o.integer("samples", e.samples, 1, 100000));
-  e.seed = static_cast<std::uint64_t>(o.integer("seed", 1, 0, 1L << 62));
+  namespace limits = experiment_limits;
+  e.runs = static_cast<int>(o.integer("runs", e.runs, 1, limits::kMaxRuns));
+  e.samples = static_cast<int>(o.integer("samples", e.samples, 1, limits::kMaxSamples));
+  e.seed = static_cast<std::uint64_t>(o.integer("seed", limits::kDefaultSeed, 0, limits::kMaxSeed));
   const std::string layout = o.get("layout", "unimodal");
   e.layout = (layout == "unimodal" || layout == "multimodal") ? sim::BuiltinLayout(layout)
                                                                : DecodeLayout(ParseJson(io.ReadAll(layout)));
   e.timbre = sim::ParseTimbre(o.get("timbre", "guitar"));
   e.goals = o.get("goals", e.goals);
   sim::CheckPlayable(e.layout, sim::ParseSequence(e.goals));  // fail early on a bad sequence
-  e.instrument.candidates = static_cast<int>(o.integer("budget", e.instrument.candidates, 1, 1000000));
+  e.instrument.candidates = static_cast<int>(o.integer("budget", e.instrument.candidates, 1, limits::kMaxBudgetCandidates));
   if (o.has("budget-ms")) {
     // Anytime: score for this much wall time per decision, charged to the simulated clock.
     if (o.has("budget")) throw UsageError("give --budget (candidates) or --budget-ms, not both");
@@ -91,12 +93,14 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
       e.instrument.auto_budget = true;
     } else {
       const double ms = o.number("budget-ms", 0);
-      if (!(ms > 0 && ms <= 10000)) throw UsageError("--budget-ms must be auto or lie in (0, 10000]");
+      if (!(ms > 0 && ms <= limits::kMaxBudgetMs))
+        throw UsageError("--budget-ms must be auto or lie in (0, " +
+                         std::to_string(static_cast<int>(limits::kMaxBudgetMs)) + "]");
       e.instrument.think_s = ms / 1000;
     }
   }
-  e.eval_draws = static_cast<int>(o.integer("eval-draws", e.eval_draws, 10, 100000));
-  e.jobs = static_cast<int>(o.integer("jobs", 2, 1, 64));
+  e.eval_draws = static_cast<int>(o.integer("eval-draws", e.eval_draws, limits::kMinEvalDraws, limits::kMaxEvalDraws));
+  e.jobs = static_cast<int>(o.integer("jobs", 2, 1, limits::kMaxJobs));
   // Ablations of issue 12's learner (the defaults are the method; the others reproduce before).
   const std::string scale = o.get("sound-scale", "goals");
   if (scale != "goals" && scale != "fixed") throw UsageError("--sound-scale must be goals or fixed");

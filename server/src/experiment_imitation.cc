@@ -109,14 +109,16 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
   if (!o.has("layout")) e.common.layout = sim::Multimodal();
-  if (!o.has("runs")) e.common.runs = 4;
+  namespace limits = experiment_limits;
+  if (!o.has("runs")) e.common.runs = limits::kImitationRuns;
   // §IV-E: imitation is tested once the instrument model has converged; on the multimodal layout
   // 200 samples often leave a goal's region wrong, which no body model can make up for.
-  if (!o.has("samples")) e.common.samples = 400;
-  e.body_reaches = static_cast<int>(o.integer("body-reaches", e.body_reaches, 0, 100000));
-  e.imitation.attempts = static_cast<int>(o.integer("attempts", e.imitation.attempts, 1, 100000));
-  e.imitation.candidates = static_cast<int>(o.integer("candidates", e.imitation.candidates, 1, 1000));
-  e.self_evaluation_draws = static_cast<int>(o.integer("self-draws", e.self_evaluation_draws, 1, 100000));
+  if (!o.has("samples")) e.common.samples = limits::kImitationSamples;
+  e.body_reaches = static_cast<int>(o.integer("body-reaches", e.body_reaches, 0, limits::kMaxReaches));
+  e.imitation.attempts = static_cast<int>(o.integer("attempts", e.imitation.attempts, 1, limits::kMaxAttempts));
+  e.imitation.candidates =
+      static_cast<int>(o.integer("candidates", e.imitation.candidates, 1, limits::kMaxImitationCandidates));
+  e.self_evaluation_draws = static_cast<int>(o.integer("self-draws", e.self_evaluation_draws, 1, limits::kMaxSelfDraws));
   e.practice_learns_instrument = o.integer("practice-learns", 1, 0, 1) == 1;
   e.recalibrate = o.integer("recalibrate", 1, 0, 1) == 1;
   // What the recalibration learns from: every practice forecast, or those of rehearsals.

@@ -11,8 +11,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr int kDefaultRuns = 3;
-constexpr int kMaxWindow = 10000;
+using experiment_limits::kMaxWindow;
 constexpr const char* kRealColor = "#d55e00";
 constexpr const char* kEstimatedColor = "#0072b2";
 
@@ -173,7 +172,7 @@ int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostrea
   names.insert({"strategy", "diagnose", "window", "plateau-window", "threshold", "patience", "min-samples"});
   const Options o(args, 2, names);
   lab::ExperimentOptions e = CommonOptions(o, io);
-  if (!o.has("runs")) e.runs = kDefaultRuns;
+  if (!o.has("runs")) e.runs = experiment_limits::kProgressRuns;
   e.instrument.strategy = engine::ParseStrategy(o.get("strategy", "prior"));
   e.diagnose = o.integer("diagnose", 0, 0, 1) == 1;
   lab::ProgressOptions po;
@@ -182,9 +181,9 @@ int ExperimentProgress(const std::vector<std::string>& args, Io& io, std::ostrea
   po.plateau.threshold = o.number("threshold", po.plateau.threshold);
   if (!std::isfinite(po.plateau.threshold) || po.plateau.threshold < 0)
     throw UsageError("--threshold must be a number >= 0");
-  po.plateau.patience = static_cast<int>(o.integer("patience", po.plateau.patience, 1, 100000));
+  po.plateau.patience = static_cast<int>(o.integer("patience", po.plateau.patience, 1, experiment_limits::kMaxPatience));
   po.plateau.min_samples =
-      static_cast<int>(o.integer("min-samples", po.plateau.min_samples, 1, 100000));
+      static_cast<int>(o.integer("min-samples", po.plateau.min_samples, 1, experiment_limits::kMaxSamples));
   const RunPlan plan = PlanFor(o, given);
   plan.SetRuns(e.runs);
   e.run_indices = plan.Indices(e.runs);

@@ -9,10 +9,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr int kDefaultDraws = 300;
-constexpr int kMaxDraws = 100000;
-constexpr int kMaxStage = 100000;
-constexpr int kMaxStages = 12;
+using experiment_limits::kMaxSnapshotDraws;
+using experiment_limits::kMaxStage;
+using experiment_limits::kMaxStages;
 constexpr const char* kInKeyColor = "#0072b2";
 constexpr const char* kOutOfKeyColor = "#d55e00";
 constexpr const char* kGoalKeyFill = "#d9f0d3";
@@ -107,10 +106,10 @@ int ExperimentSnapshots(const std::vector<std::string>& args, Io& io, std::ostre
   names.insert({"stages", "draws", "strategy"});
   const Options o(args, 2, names);
   lab::ExperimentOptions e = CommonOptions(o, io);
-  if (!o.has("runs")) e.runs = 1;  // the paper shows one example run
+  if (!o.has("runs")) e.runs = experiment_limits::kSnapshotsRuns;
   e.instrument.strategy = engine::ParseStrategy(o.get("strategy", "prior"));
   const std::vector<int> stages = ParseStages(o);
-  const int draws = static_cast<int>(o.integer("draws", kDefaultDraws, 0, kMaxDraws));
+  const int draws = static_cast<int>(o.integer("draws", experiment_limits::kSnapshotsDraws, 0, kMaxSnapshotDraws));
   e.samples = stages.back();
   const RunPlan plan = PlanFor(o, given);
   plan.SetRuns(e.runs);

@@ -40,6 +40,8 @@ inline constexpr int kMaxJobs = 8;
 /// Body reaches, test reaches and imitation attempts per run.
 inline constexpr int kMaxReaches = 10000;
 inline constexpr int kMaxAttempts = 10000;
+/// Self-evaluation draws per pair.
+inline constexpr int kMaxSelfDraws = 10000;
 /// Snapshot draws of p(X|S=g) per goal and stage (points.csv grows with it).
 inline constexpr int kMaxSnapshotDraws = 10000;
 /// Longest `goals` string accepted (characters).

@@ -9,6 +9,7 @@
 
 #include "codec/json_fields.h"
 #include "jobs/experiment_jobs.h"
+#include "jobs/experiment_limits.h"
 #include "notereach/lab/body.h"
 #include "notereach/lab/experiments.h"
 #include "notereach/lab/imitation.h"
@@ -20,32 +21,8 @@ namespace {
 
 using nlohmann::json;
 
-// The CLI's own limits (experiment_common.h and experiment_*.cc), kept where no cap is tighter.
-constexpr std::int64_t kMaxSeed = std::int64_t{1} << 62;
-constexpr int kMaxBudgetCandidates = 1000000;
-constexpr double kMaxBudgetMs = 10000;
-constexpr int kMinEvalDraws = 10;
-constexpr int kMaxEvalDraws = 100000;
-constexpr int kMaxStages = 12;
-constexpr int kMaxWindow = 10000;
-constexpr int kMaxPatience = 100000;
-constexpr double kMaxThreshold = 1;  // precision per sample cannot change by more
-constexpr int kMaxImitationCandidates = 1000;
-constexpr double kMaxMovementTime_s = 10;
+namespace cli = experiment_limits;  // the CLI's own limits, kept where no job cap is tighter
 constexpr std::size_t kShownChars = 40;
-
-// Defaults that live in the experiment_*.cc files rather than in the lab's option structs; keep in
-// step with them.
-constexpr int kSnapshotsRuns = 1;
-constexpr int kProgressRuns = 3;
-constexpr int kBodyRuns = 5;
-constexpr int kBodySamples = 150;
-constexpr int kImitationRuns = 4;
-constexpr int kImitationSamples = 400;
-constexpr int kMaxSelfDraws = 10000;
-constexpr int kSnapshotsDraws = 300;
-constexpr std::int64_t kDefaultSeed = 1;
-constexpr std::array<int, 3> kDefaultStages = {20, 80, 200};
 
 const std::array<std::string, 6> kExperiments = {"strategies", "snapshots", "progress",
                                                  "body",       "imitation", "calibration"};
@@ -90,7 +67,7 @@ void CheckKeys(const JsonFields& f, const json& body, const std::string& name) {
 
 json ExperimentLimits() {
   return {{"max_runs", kMaxRuns},           {"max_samples", kMaxSamples},   {"max_jobs", kMaxJobs},
-          {"max_budget", kMaxBudgetCandidates}, {"max_budget_ms", kMaxBudgetMs}, {"max_reaches", kMaxReaches},
+          {"max_budget", cli::kMaxBudgetCandidates}, {"max_budget_ms", cli::kMaxBudgetMs}, {"max_reaches", kMaxReaches},
           {"max_attempts", kMaxAttempts},   {"max_goals_chars", kMaxGoalsChars}};
 }
 
@@ -126,21 +103,21 @@ ExperimentSpec ParseExperimentRequest(const json& body) {
   const bool body_exp = name == "body",
              imitation_exp = name == "imitation" || name == "calibration";
   int default_runs = common.runs;
-  if (name == "snapshots") default_runs = kSnapshotsRuns;
-  if (name == "progress") default_runs = kProgressRuns;
-  if (body_exp) default_runs = kBodyRuns;
-  if (imitation_exp) default_runs = kImitationRuns;
+  if (name == "snapshots") default_runs = cli::kSnapshotsRuns;
+  if (name == "progress") default_runs = cli::kProgressRuns;
+  if (body_exp) default_runs = cli::kBodyRuns;
+  if (imitation_exp) default_runs = cli::kImitationRuns;
   const auto runs = f.Integer("runs", default_runs, 1, kMaxRuns);
   o["runs"] = runs;
   arg("runs", std::to_string(runs));
   if (name != "snapshots") {
     const int default_samples =
-        body_exp ? kBodySamples : (imitation_exp ? kImitationSamples : common.samples);
+        body_exp ? cli::kBodySamples : (imitation_exp ? cli::kImitationSamples : common.samples);
     const auto samples = f.Integer("samples", default_samples, 1, kMaxSamples);
     o["samples"] = samples;
     arg("samples", std::to_string(samples));
   }
-  const auto seed = f.Integer("seed", kDefaultSeed, 0, kMaxSeed);
+  const auto seed = f.Integer("seed", cli::kDefaultSeed, 0, cli::kMaxSeed);
   o["seed"] = seed;
   arg("seed", std::to_string(seed));
 
@@ -169,15 +146,15 @@ ExperimentSpec ParseExperimentRequest(const json& body) {
     o["budget_ms"] = "auto";
     arg("budget-ms", "auto");
   } else if (f.has("budget_ms")) {
-    const double ms = f.Number("budget_ms", 0, 0, kMaxBudgetMs, true);
+    const double ms = f.Number("budget_ms", 0, 0, cli::kMaxBudgetMs, true);
     o["budget_ms"] = ms;
     arg("budget-ms", FormatNumber(ms));
   } else {
-    const auto budget = f.Integer("budget", common.instrument.candidates, 1, kMaxBudgetCandidates);
+    const auto budget = f.Integer("budget", common.instrument.candidates, 1, cli::kMaxBudgetCandidates);
     o["budget"] = budget;
     arg("budget", std::to_string(budget));
   }
-  const auto eval_draws = f.Integer("eval_draws", common.eval_draws, kMinEvalDraws, kMaxEvalDraws);
+  const auto eval_draws = f.Integer("eval_draws", common.eval_draws, cli::kMinEvalDraws, cli::kMaxEvalDraws);
   o["eval_draws"] = eval_draws;
   arg("eval-draws", std::to_string(eval_draws));
   const auto jobs = f.Integer("jobs", common.jobs, 1, kMaxJobs);
@@ -210,12 +187,12 @@ ExperimentSpec ParseExperimentRequest(const json& body) {
   }
 
   if (name == "snapshots") {
-    std::vector<int> stages(kDefaultStages.begin(), kDefaultStages.end());
+    std::vector<int> stages(cli::kDefaultStages.begin(), cli::kDefaultStages.end());
     if (f.has("stages")) {
       stages.clear();
       for (const json& e : f.List("stages", "sample count")) {
-        if (static_cast<int>(stages.size()) >= kMaxStages) {
-          Fail("stages: at most " + std::to_string(kMaxStages) + " sample counts");
+        if (static_cast<int>(stages.size()) >= cli::kMaxStages) {
+          Fail("stages: at most " + std::to_string(cli::kMaxStages) + " sample counts");
         }
         stages.push_back(static_cast<int>(IntegerValue("stages", e, 1, kMaxSamples)));
       }
@@ -226,17 +203,17 @@ ExperimentSpec ParseExperimentRequest(const json& body) {
     for (int s : stages) text.push_back(std::to_string(s));
     o["stages"] = stages;
     arg("stages", Join(text, ","));
-    const auto draws = f.Integer("draws", kSnapshotsDraws, 0, kMaxSnapshotDraws);
+    const auto draws = f.Integer("draws", cli::kSnapshotsDraws, 0, kMaxSnapshotDraws);
     o["draws"] = draws;
     arg("draws", std::to_string(draws));
   }
 
   if (name == "progress") {
     const lab::ProgressOptions po;
-    const auto window = f.Integer("window", po.window, 2, kMaxWindow);
-    const auto plateau_window = f.Integer("plateau_window", window, 2, kMaxWindow);
-    const double threshold = f.Number("threshold", po.plateau.threshold, 0, kMaxThreshold, false);
-    const auto patience = f.Integer("patience", po.plateau.patience, 1, kMaxPatience);
+    const auto window = f.Integer("window", po.window, 2, cli::kMaxWindow);
+    const auto plateau_window = f.Integer("plateau_window", window, 2, cli::kMaxWindow);
+    const double threshold = f.Number("threshold", po.plateau.threshold, 0, cli::kMaxThreshold, false);
+    const auto patience = f.Integer("patience", po.plateau.patience, 1, cli::kMaxPatience);
     const auto min_samples = f.Integer("min_samples", po.plateau.min_samples, 1, kMaxSamples);
     o["window"] = window;
     o["plateau_window"] = plateau_window;
@@ -254,8 +231,8 @@ ExperimentSpec ParseExperimentRequest(const json& body) {
     const lab::BodyExperimentOptions b;
     const auto body_reaches = f.Integer("body_reaches", b.body_reaches, 0, kMaxReaches);
     const auto test_reaches = f.Integer("test_reaches", b.test_reaches, 1, kMaxReaches);
-    const double min_time = f.Number("min_time", b.min_time_s, 0, kMaxMovementTime_s, true);
-    const double max_time = f.Number("max_time", b.max_time_s, 0, kMaxMovementTime_s, true);
+    const double min_time = f.Number("min_time", b.min_time_s, 0, cli::kMaxMovementTime_s, true);
+    const double max_time = f.Number("max_time", b.max_time_s, 0, cli::kMaxMovementTime_s, true);
     if (min_time > max_time) {
       Fail("min_time: must not exceed max_time (" + FormatNumber(min_time) + " > " +
            FormatNumber(max_time) + ")");
@@ -281,7 +258,7 @@ ExperimentSpec ParseExperimentRequest(const json& body) {
     const auto body_reaches = f.Integer("body_reaches", e.body_reaches, 0, kMaxReaches);
     const auto attempts = f.Integer("attempts", e.imitation.attempts, 1, kMaxAttempts);
     const auto candidates =
-        f.Integer("candidates", e.imitation.candidates, 1, kMaxImitationCandidates);
+        f.Integer("candidates", e.imitation.candidates, 1, cli::kMaxImitationCandidates);
     o["body_reaches"] = body_reaches;
     o["attempts"] = attempts;
     o["candidates"] = candidates;

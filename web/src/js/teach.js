@@ -12,6 +12,7 @@ import { formChecks } from './forms.js';
 import { parseHash, formatHash, observerLink, streamUrl, replayLink, formatCompareHash } from '../lib/url.js';
 import { armPolyline } from '../lib/layout.js';
 import { percent, progressFraction } from '../lib/stats.js';
+import { createThrottles } from '../lib/throttle.js';
 import { checkDemonstration, inputNumber, playableOf } from '../lib/limits.js';
 import { settingsRows, rememberJob, recallJob, forgetJob, interruptedJob, resumeLabel, exportCsv, remember, recall, forgetSession, lastSession } from './session-extras.js';
 import { playPlayed, curvesSummary, fillCurvesTable, renderBody, renderEvaluation, row } from './teach-views.js';
@@ -213,18 +214,7 @@ function onStreamMessage(msg) {
   }
 }
 
-const throttles = new Map();
-function throttle(name, ms, fn) {
-  const t = throttles.get(name) ?? { last: 0, timer: null };
-  throttles.set(name, t);
-  if (t.timer) return;
-  const wait = Math.max(0, t.last + ms - Date.now());
-  t.timer = setTimeout(() => {
-    t.timer = null;
-    t.last = Date.now();
-    guarded(fn);
-  }, wait);
-}
+const throttle = createThrottles(guarded);
 
 async function refreshCurves() {
   const c = await api('GET', `/api/v1/sessions/${session.id}/curves`, { token: session.token });

@@ -86,6 +86,28 @@ TEST_F(SlurmBackendTest, JobsNobodyKnowsAreUnknownButAnUnreachableControllerIsAs
   EXPECT_NE(s.error.find("Unable to contact"), std::string::npos) << s.error;
 }
 
+// Past the controller's MinJobAge neither squeue nor scontrol knows the jobs; a cluster that keeps
+// accounting still does. sacct's lines: array tasks as ARRAY_I, "CANCELLED by UID", steps and
+// other jobs ignored, a task past the shard count ignored; what sacct does not know is UNKNOWN.
+TEST_F(SlurmBackendTest, EndedJobsTheControllerForgotComeFromSacct) {
+  Fake("squeue", "echo 'slurm_load_jobs error: Invalid job id specified' >&2; exit 1");
+  Fake("scontrol", "echo 'slurm_load_jobs error: Invalid job id specified' >&2; exit 1");
+  Fake("sacct", "printf '%s ' \"$@\" > \"" + (dir_ / "sacct-argv").string() + "\"\n"
+                "echo '12_0|COMPLETED'; echo '12_1|CANCELLED by 0'; echo '12_1.batch|FAILED';\n"
+                "echo '12_7|COMPLETED'; echo '99_2|FAILED'; echo 'garbage'; echo '13|COMPLETED'");
+  const SlurmSubmission sub{"12", "13", 3};
+  const SlurmStates s = QuerySlurm({}, sub, {});
+  EXPECT_EQ(s.shards.at(0), "COMPLETED");
+  EXPECT_EQ(s.shards.at(1), "CANCELLED");
+  EXPECT_EQ(s.shards.at(2), "UNKNOWN");  // sacct does not know it either; the controller answered
+  EXPECT_EQ(s.shards.size(), 3u);
+  EXPECT_EQ(s.merge, "COMPLETED");
+  std::ifstream argv(dir_ / "sacct-argv");
+  std::string line;
+  std::getline(argv, line);
+  EXPECT_EQ(line, "-n -P -X -j 12,13 -o JobID,State ");
+}
+
 TEST_F(SlurmBackendTest, ACommandThatHangsIsKilledAtItsTimeout) {
   Fake("hangs", "sleep 30");
   const auto t0 = std::chrono::steady_clock::now();

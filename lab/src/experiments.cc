@@ -13,7 +13,8 @@
 namespace notereach::lab {
 namespace {
 
-// BoF models are a function of (layout, timbre, world seed): share them between strategies.
+// BoF models are a function of (layout, timbre, world seed, BoF and perception options), and all but
+// the seed are the experiment's: share them between strategies.
 class BofCache {
  public:
   std::shared_ptr<const BagOfFeatures> Get(const WorldOptions& w) {

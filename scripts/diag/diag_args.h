@@ -27,15 +27,16 @@ inline Args ParseArgs(int argc, char** argv) {
   return a;
 }
 
-/// Run `run` of the experiment as a teaching run (300 draws for the real and the estimated
-/// precision) that has heard the demonstration of `notes`.
+/// Run `run` of the experiment as a teaching run (per sample, `real_draws` and `estimated_draws`
+/// draws for the real and the estimated precision) that has heard the demonstration of `notes`.
 inline std::unique_ptr<lab::TeachingRun> DemonstratedRun(const lab::ExperimentOptions& o, int run,
-                                                         const std::vector<sim::Sound>& notes) {
+                                                         const std::vector<sim::Sound>& notes,
+                                                         int real_draws = 300, int estimated_draws = 300) {
   lab::TeachingRunOptions t;
   t.world = lab::RunWorld(o, run);
   t.instrument = o.instrument;
-  t.real_draws = 300;
-  t.estimated_draws = 300;
+  t.real_draws = real_draws;
+  t.estimated_draws = estimated_draws;
   auto teaching = std::make_unique<lab::TeachingRun>(t);
   teaching->Demonstrate(notes);
   return teaching;

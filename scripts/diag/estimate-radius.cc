@@ -18,13 +18,9 @@ int main(int argc, char** argv) {
   std::vector<double> err(fs.size() + 1, 0), sgn(fs.size() + 1, 0);
   int cells = 0;
   for (int run = 0; run < runs; ++run) {
-    lab::TeachingRunOptions t;
-    t.world = lab::RunWorld(o, run);
-    t.instrument = o.instrument;
-    t.real_draws = 10;
-    lab::TeachingRun teaching(t);
     const auto notes = sim::ParseSequence(o.goals);
-    teaching.Demonstrate(notes);
+    const auto run_ptr = diag::DemonstratedRun(o, run, notes, /*real_draws=*/10, /*estimated_draws=*/0);
+    lab::TeachingRun& teaching = *run_ptr;
     teaching.Explore(at, lab::ExploreSettings{engine::Strategy::kPrior, 300, 0.05, false}, false, [&](const lab::ExploredSample&) { return true; });
     const auto& L = teaching.instrument();
     const auto& oracle = teaching.world().oracle();

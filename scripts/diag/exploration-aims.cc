@@ -150,27 +150,25 @@ int main(int argc, char** argv) {
           const auto xs = L.SampleGoal(g, 400, rng);
           double est = 0, est_equal = 0, real = 0, miss_same = 0, miss_other = 0, false_near = 0;
           for (const auto& x : xs) {
-            {
-              // Where the estimate's errors lie: on the goal's key, responsibility of components
-              // that do not sound like g, by where their mean lies; off it, of those that do.
-              const bool on_key = oracle.Produces(x, notes[g]);
-              const auto c = engine::Condition(joint, {0, 1}, x, engine::WeightOptions{.mapping = engine::WeightMapping::kPosterior});
+            // The estimate's P(near g | x) under both weightings; under the mixture's, where its
+            // errors lie: on the goal's key, the responsibility of components that do not sound
+            // like g, by where their mean lies; off it, of those that do.
+            const bool on_key = oracle.Produces(x, notes[g]);
+            const engine::GaussianMixture* both[] = {&joint, &equal};
+            for (const engine::GaussianMixture* m : both) {
+              const auto c = engine::Condition(*m, {0, 1}, x, engine::WeightOptions{.mapping = engine::WeightMapping::kPosterior});
+              double near_weight = 0;
               for (std::size_t k = 0; k < c.weights.size(); ++k) {
                 const bool near = (c.components[k].mean - L.goals()[g]).norm() < L.epsilon();
+                if (near) near_weight += c.weights[k];
+                if (m != &joint) continue;
                 const bool same = oracle.Produces(L.model().components()[k].gaussian.mean.head(2), notes[g]);
                 if (on_key && !near) (same ? miss_same : miss_other) += c.weights[k];
                 if (!on_key && near) false_near += c.weights[k];
               }
+              (m == &joint ? est : est_equal) += near_weight;
             }
-            const engine::GaussianMixture* both[] = {&joint, &equal};
-            for (const engine::GaussianMixture* m : both) {
-              const auto c = engine::Condition(*m, {0, 1}, x, engine::WeightOptions{.mapping = engine::WeightMapping::kPosterior});
-              double near = 0;
-              for (std::size_t k = 0; k < c.weights.size(); ++k)
-                if ((c.components[k].mean - L.goals()[g]).norm() < L.epsilon()) near += c.weights[k];
-              (m == &joint ? est : est_equal) += near;
-            }
-            real += oracle.Produces(x, notes[g]);
+            real += on_key;
           }
           const double n = static_cast<double>(xs.size());
           std::printf("ESTEQ@%d goal %d est %.3f est_equal %.3f real %.3f miss_same_key %.3f miss_other_key %.3f false_near %.3f\n",

@@ -1,6 +1,7 @@
 #pragma once
 // Shared by the experiment commands (experiment_*.cc): progress bar, common options, formatting.
 
+#include <array>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -10,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "cli_common.h"
@@ -60,6 +62,31 @@ class ProgressBar {
   bool json_;
   std::mutex mutex_;
 };
+
+/// The names of an option's values, both ways (one table per option).
+template <typename E, std::size_t N>
+using NameTable = std::array<std::pair<E, const char*>, N>;
+template <typename E, std::size_t N>
+std::string NameOf(const NameTable<E, N>& table, E value) {
+  for (const auto& [v, name] : table)
+    if (v == value) return name;
+  return table[0].second;
+}
+
+/// The value named `text` for option --`option`, else a UsageError listing the names.
+template <typename E, std::size_t N>
+E ValueNamed(const NameTable<E, N>& table, const std::string& text, const std::string& option) {
+  std::string names;
+  for (std::size_t i = 0; i < N; ++i) {
+    if (text == table[i].second) return table[i].first;
+    names += (i == 0 ? "" : i + 1 == N ? " or " : ", ") + std::string(table[i].second);
+  }
+  throw UsageError("--" + option + " must be " + names);
+}
+
+/// The names of the sixth round's perception ablations (issue 12).
+constexpr NameTable<bool, 2> kEventFrames{{{true, "inside"}, {false, "centred"}}};
+constexpr NameTable<lab::Pooling, 2> kPoolings{{{lab::Pooling::kHeld, "held"}, {lab::Pooling::kMax, "max"}}};
 
 /// An on|off option (`fallback` when absent); throws UsageError on anything else.
 inline bool OnOff(const Options& o, const std::string& name, const std::string& fallback) {
@@ -124,12 +151,9 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   e.instrument.predict_touch = OnOff(o, "touch-prediction", "off");
   e.instrument.reach_ahead = OnOff(o, "reach-ahead", "on");
   e.instrument.near_components = OnOff(o, "near-components", "on");
-  const std::string frames = o.get("event-frames", "inside");
-  if (frames != "inside" && frames != "centred") throw UsageError("--event-frames must be inside or centred");
-  e.perception.frames_inside = frames == "inside";
-  const std::string pooling = o.get("pooling", "held");
-  if (pooling != "held" && pooling != "max") throw UsageError("--pooling must be held or max");
-  e.bof.pooling = pooling == "held" ? lab::Pooling::kHeld : lab::Pooling::kMax;
+  e.perception.frames_inside =
+      ValueNamed(kEventFrames, o.get("event-frames", NameOf(kEventFrames, e.perception.frames_inside)), "event-frames");
+  e.bof.pooling = ValueNamed(kPoolings, o.get("pooling", NameOf(kPoolings, e.bof.pooling)), "pooling");
   return e;
 }
 
@@ -189,8 +213,8 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
                           : (!i.search_in_sampling ? "explore" : (i.search_concentration > 0 ? "on" : "hard"))},
           {"touch_prediction", i.predict_touch ? "on" : "off"}, {"reach_ahead", i.reach_ahead ? "on" : "off"},
           {"near_components", i.near_components ? "on" : "off"},
-          {"event_frames", e.perception.frames_inside ? "inside" : "centred"},
-          {"pooling", e.bof.pooling == lab::Pooling::kHeld ? "held" : "max"},
+          {"event_frames", NameOf(kEventFrames, e.perception.frames_inside)},
+          {"pooling", NameOf(kPoolings, e.bof.pooling)},
           {"budget", i.auto_budget ? "auto" : (i.candidates == 0 ? Fmt(1000 * i.think_s) + " ms" : std::to_string(i.candidates))},
           {"weights", i.weights.mapping == engine::WeightMapping::kClampedRange
                           ? "clamped"

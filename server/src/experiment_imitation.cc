@@ -44,9 +44,6 @@ json Calibration(const std::vector<Forecast>& forecasts, std::vector<std::vector
           {"reliability", bins}};
 }
 
-// The names of an option's values, both ways (one table per option).
-template <typename E, std::size_t N>
-using NameTable = std::array<std::pair<E, const char*>, N>;
 constexpr NameTable<lab::TimeFilter, 3> kTimeFilters{
     {{lab::TimeFilter::kOff, "off"}, {lab::TimeFilter::kProduct, "product"}, {lab::TimeFilter::kRest, "rest"}}};
 constexpr NameTable<lab::RecalibrationData, 5> kRecalibrationData{{{lab::RecalibrationData::kAll, "all"},
@@ -56,24 +53,6 @@ constexpr NameTable<lab::RecalibrationData, 5> kRecalibrationData{{{lab::Recalib
                                                                   {lab::RecalibrationData::kRehearsalsByRegime, "by-regime"}}};
 constexpr NameTable<lab::SelfEvaluationMethod, 2> kSelfEvaluationMethods{
     {{lab::SelfEvaluationMethod::kRollout, "rollout"}, {lab::SelfEvaluationMethod::kPairs, "pairs"}}};
-
-template <typename E, std::size_t N>
-std::string NameOf(const NameTable<E, N>& table, E value) {
-  for (const auto& [v, name] : table)
-    if (v == value) return name;
-  return table[0].second;
-}
-
-// The value named `text` for option --`option`, else a UsageError listing the names.
-template <typename E, std::size_t N>
-E ValueNamed(const NameTable<E, N>& table, const std::string& text, const std::string& option) {
-  std::string names;
-  for (std::size_t i = 0; i < N; ++i) {
-    if (text == table[i].second) return table[i].first;
-    names += (i == 0 ? "" : i + 1 == N ? " or " : ", ") + std::string(table[i].second);
-  }
-  throw UsageError("--" + option + " must be " + names);
-}
 
 std::string Point(const Eigen::Vector2d& v) { return Fmt(v.x(), 4) + "," + Fmt(v.y(), 4); }
 

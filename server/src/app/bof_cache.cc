@@ -6,14 +6,17 @@
 
 namespace notereach::server::app {
 
-// One BoF model per (layout, timbre, seed): learning it is the slowest part of building a world
-// (seconds on a layout with long notes), and it is a pure function of those (lab::LearnWorldBof).
+// One BoF model per (layout, timbre, seed, pooling, event frames): learning it is the slowest part
+// of building a world (seconds on a layout with long notes), and it is a pure function of those
+// (lab::LearnWorldBof; the other BoF and perception options keep their defaults in sessions).
 // Sessions that need the same one at once wait for one computation.
 std::shared_ptr<const lab::BagOfFeatures> SharedBof(const lab::WorldOptions& o, const std::string& layout_key) {
   using Bof = std::shared_ptr<const lab::BagOfFeatures>;
   static std::mutex mutex;
   static std::map<std::string, std::shared_future<Bof>> cache;
-  const std::string key = layout_key + "|" + sim::TimbreName(o.timbre) + "|" + std::to_string(o.seed);
+  const std::string key = layout_key + "|" + sim::TimbreName(o.timbre) + "|" + std::to_string(o.seed) + "|" +
+                          std::to_string(static_cast<int>(o.bof.pooling)) + "|" +
+                          std::to_string(static_cast<int>(o.perception.frames_inside));
   std::promise<Bof> promise;
   std::shared_future<Bof> future;
   bool mine = false;

@@ -97,7 +97,7 @@ std::string Dump(const json& j) { return j.dump(2) + "\n"; }
 
 engine::WeightOptions ParseWeights(const Options& o) {
   engine::WeightOptions w;
-  w.mapping = cli::ParseWeightMapping(o.get("mapping", "compressed"), "mapping");
+  w.mapping = cli::Named(o, kWeightMappings, "mapping", engine::WeightMapping::kCompressedRange);
   w.range_decades = o.number("decades", 10);
   if (!(w.range_decades > 0)) throw UsageError("--decades must be positive");
   return w;

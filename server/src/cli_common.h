@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "notereach/engine/gaussian_mixture.h"
+#include "codec/names.h"
 #include "notereach/server/csv.h"
 
 namespace notereach::server::cli {
@@ -20,15 +21,6 @@ namespace notereach::server::cli {
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
-
-/// The weight mapping named `name` (clamped, compressed or posterior), for option --`option`: one
-/// parser for `gmm --mapping` and the experiments' `--weights`.
-inline engine::WeightMapping ParseWeightMapping(const std::string& name, const std::string& option) {
-  if (name == "clamped") return engine::WeightMapping::kClampedRange;
-  if (name == "compressed") return engine::WeightMapping::kCompressedRange;
-  if (name == "posterior") return engine::WeightMapping::kPosterior;
-  throw UsageError("--" + option + " must be clamped, compressed or posterior");
-}
 
 /// --key value / --key=value options, checked against the command's known set.
 class Options {
@@ -76,6 +68,21 @@ class Options {
  private:
   std::map<std::string, std::string> values_;
 };
+
+/// The value named `text` for option --`option`, else a UsageError listing the names.
+template <typename E, std::size_t N>
+E ValueNamed(const NameTable<E, N>& table, const std::string& text, const std::string& option) {
+  if (const std::optional<E> value = FindNamed(table, text)) return *value;
+  std::string names;
+  for (std::size_t i = 0; i < N; ++i) names += (i == 0 ? "" : i + 1 == N ? " or " : ", ") + std::string(table[i].second);
+  throw UsageError("--" + option + " must be " + names);
+}
+
+/// Option --`option` read by name from `table`, `fallback` when absent.
+template <typename E, std::size_t N>
+E Named(const Options& o, const NameTable<E, N>& table, const std::string& option, E fallback) {
+  return ValueNamed(table, o.get(option, NameOf(table, fallback)), option);
+}
 
 class Io {
  public:

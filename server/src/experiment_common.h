@@ -63,31 +63,6 @@ class ProgressBar {
   std::mutex mutex_;
 };
 
-/// The names of an option's values, both ways (one table per option).
-template <typename E, std::size_t N>
-using NameTable = std::array<std::pair<E, const char*>, N>;
-template <typename E, std::size_t N>
-std::string NameOf(const NameTable<E, N>& table, E value) {
-  for (const auto& [v, name] : table)
-    if (v == value) return name;
-  return table[0].second;
-}
-
-/// The value named `text` for option --`option`, else a UsageError listing the names.
-template <typename E, std::size_t N>
-E ValueNamed(const NameTable<E, N>& table, const std::string& text, const std::string& option) {
-  std::string names;
-  for (std::size_t i = 0; i < N; ++i) {
-    if (text == table[i].second) return table[i].first;
-    names += (i == 0 ? "" : i + 1 == N ? " or " : ", ") + std::string(table[i].second);
-  }
-  throw UsageError("--" + option + " must be " + names);
-}
-
-/// The names of the sixth round's perception ablations (issue 12).
-constexpr NameTable<bool, 2> kEventFrames{{{true, "inside"}, {false, "centred"}}};
-constexpr NameTable<lab::Pooling, 2> kPoolings{{{lab::Pooling::kHeld, "held"}, {lab::Pooling::kMax, "max"}}};
-
 /// An on|off option (`fallback` when absent); throws UsageError on anything else.
 inline bool OnOff(const Options& o, const std::string& name, const std::string& fallback) {
   const std::string value = o.get(name, fallback);
@@ -129,19 +104,10 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   e.eval_draws = static_cast<int>(o.integer("eval-draws", e.eval_draws, limits::kMinEvalDraws, limits::kMaxEvalDraws));
   e.jobs = static_cast<int>(o.integer("jobs", 2, 1, limits::kMaxJobs));
   // Ablations of issue 12's learner (the defaults are the method; the others reproduce before).
-  const std::string scale = o.get("sound-scale", "goals");
-  if (scale != "goals" && scale != "fixed") throw UsageError("--sound-scale must be goals or fixed");
-  e.instrument.sound_scale = scale == "goals" ? lab::SoundScale::kFromGoals : lab::SoundScale::kFixed;
-  const std::string predict = o.get("sound-prediction", "responsible");
-  if (predict != "responsible" && predict != "peak") throw UsageError("--sound-prediction must be responsible or peak");
-  e.instrument.sound_prediction =
-      predict == "peak" ? engine::SoundPrediction::kHighestPeak : engine::SoundPrediction::kMostResponsible;
-  e.instrument.weights.mapping = ParseWeightMapping(o.get("weights", "clamped"), "weights");
-  const std::string estimate = o.get("estimate", "expected");
-  if (estimate == "expected") e.instrument.estimate = lab::PrecisionEstimate::kExpected;
-  else if (estimate == "predicted") e.instrument.estimate = lab::PrecisionEstimate::kPredicted;
-  else if (estimate == "where-heard") e.instrument.estimate = lab::PrecisionEstimate::kWhereHeard;
-  else throw UsageError("--estimate must be expected, predicted or where-heard");
+  e.instrument.sound_scale = Named(o, kSoundScales, "sound-scale", e.instrument.sound_scale);
+  e.instrument.sound_prediction = Named(o, kSoundPredictions, "sound-prediction", e.instrument.sound_prediction);
+  e.instrument.weights.mapping = Named(o, kWeightMappings, "weights", engine::WeightMapping::kClampedRange);
+  e.instrument.estimate = Named(o, kPrecisionEstimates, "estimate", e.instrument.estimate);
   const std::string search = o.get("goal-search", "on");
   if (search != "on" && search != "off" && search != "hard" && search != "explore")
     throw UsageError("--goal-search must be on, hard, explore or off");
@@ -151,9 +117,8 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   e.instrument.predict_touch = OnOff(o, "touch-prediction", "off");
   e.instrument.reach_ahead = OnOff(o, "reach-ahead", "on");
   e.instrument.near_components = OnOff(o, "near-components", "on");
-  e.perception.frames_inside =
-      ValueNamed(kEventFrames, o.get("event-frames", NameOf(kEventFrames, e.perception.frames_inside)), "event-frames");
-  e.bof.pooling = ValueNamed(kPoolings, o.get("pooling", NameOf(kPoolings, e.bof.pooling)), "pooling");
+  e.perception.frames_inside = Named(o, kEventFrames, "event-frames", e.perception.frames_inside);
+  e.bof.pooling = Named(o, kPoolings, "pooling", e.bof.pooling);
   return e;
 }
 
@@ -204,11 +169,9 @@ inline std::string BudgetText(const lab::InstrumentOptions& i) {
 inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
   const auto& i = e.instrument;
   return {{"run_seed", "SplitMix64(SplitMix64(seed) xor run)"},
-          {"sound_scale", i.sound_scale == lab::SoundScale::kFromGoals ? "goals" : "fixed"},
-          {"sound_prediction", i.sound_prediction == engine::SoundPrediction::kHighestPeak ? "peak" : "responsible"},
-          {"estimate", i.estimate == lab::PrecisionEstimate::kExpected
-                           ? "expected"
-                           : (i.estimate == lab::PrecisionEstimate::kPredicted ? "predicted" : "where-heard")},
+          {"sound_scale", NameOf(kSoundScales, i.sound_scale)},
+          {"sound_prediction", NameOf(kSoundPredictions, i.sound_prediction)},
+          {"estimate", NameOf(kPrecisionEstimates, i.estimate)},
           {"goal_search", !i.search_goals ? "off"
                           : (!i.search_in_sampling ? "explore" : (i.search_concentration > 0 ? "on" : "hard"))},
           {"touch_prediction", i.predict_touch ? "on" : "off"}, {"reach_ahead", i.reach_ahead ? "on" : "off"},
@@ -216,9 +179,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
           {"event_frames", NameOf(kEventFrames, e.perception.frames_inside)},
           {"pooling", NameOf(kPoolings, e.bof.pooling)},
           {"budget", i.auto_budget ? "auto" : (i.candidates == 0 ? Fmt(1000 * i.think_s) + " ms" : std::to_string(i.candidates))},
-          {"weights", i.weights.mapping == engine::WeightMapping::kClampedRange
-                          ? "clamped"
-                          : (i.weights.mapping == engine::WeightMapping::kPosterior ? "posterior" : "compressed")}};
+          {"weights", NameOf(kWeightMappings, i.weights.mapping)}};
 }
 
 /// The option names CommonOptions reads, plus --out and --shard.

@@ -5,6 +5,7 @@
 
 #include "app/session_records.h"
 #include "app/teaching_session.h"
+#include "codec/names.h"
 #include "notereach/lab/experiments.h"
 #include "notereach/server/json_codec.h"
 #include "notereach/sim/wav.h"
@@ -36,6 +37,8 @@ json TeachingSession::Describe() const {
   j["run"] = config_.run ? json(*config_.run) : json(nullptr);
   j["world_seed"] = config_.world_seed();
   j["realtime"] = config_.realtime;
+  j["event_frames"] = NameOf(kEventFrames, config_.frames_inside);
+  j["pooling"] = NameOf(kPoolings, config_.pooling);
   j["counts"] = {{"instrument_samples", p->instrument_samples}, {"body_samples", p->body_samples}, {"trials", p->trials}};
   j["fingerprint"] = {{"instrument", Hex16(p->learner ? p->learner->model().Fingerprint() : 0)},
                       {"body", Hex16(p->body->Fingerprint())}};

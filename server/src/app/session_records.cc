@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "codec/json_fields.h"
+#include "codec/names.h"
 #include "notereach/lab/experiments.h"
 #include "notereach/server/json_codec.h"
 
@@ -20,13 +21,15 @@ json EncodeConfig(const SessionConfig& c) {
             {"seed", c.seed},
             {"realtime", c.realtime}};
   if (c.run) j["run"] = *c.run;
+  j["event_frames"] = NameOf(kEventFrames, c.frames_inside);
+  j["pooling"] = NameOf(kPoolings, c.pooling);
   return j;
 }
 
 SessionConfig DecodeConfig(const json& j, bool stored) {
   if (!j.is_object()) throw std::invalid_argument("the session must be a JSON object");
   const JsonFields f(j);
-  f.OnlyKnown({"layout", "timbre", "seed", "realtime", "run"});
+  f.OnlyKnown({"layout", "timbre", "seed", "realtime", "run", "event_frames", "pooling"});
   SessionConfig c;
   const json layout = j.value("layout", json("unimodal"));
   if (layout.is_string()) {
@@ -48,6 +51,11 @@ SessionConfig DecodeConfig(const json& j, bool stored) {
   c.realtime = f.Boolean("realtime", true);
   // A request without "run" is run 0; a stored config without it is from before runs.
   if (f.has("run") || !stored) c.run = static_cast<int>(f.Integer("run", 0, 0, 1000000));
+  // A stored config without the perception fields is from before issue 12's sixth round.
+  const std::string frames = stored ? "centred" : NameOf(kEventFrames, c.frames_inside);
+  const std::string pooling = stored ? "max" : NameOf(kPoolings, c.pooling);
+  c.frames_inside = *FindNamed(kEventFrames, f.Choice("event_frames", frames, NamesOf(kEventFrames), "event frames"));
+  c.pooling = *FindNamed(kPoolings, f.Choice("pooling", pooling, NamesOf(kPoolings), "pooling"));
   return c;
 }
 

@@ -12,8 +12,10 @@
 
 #include "notereach/engine/body_model.h"
 #include "notereach/lab/imitation.h"
+#include "notereach/lab/bag_of_features.h"
 #include "notereach/lab/played_audio.h"
 #include "notereach/lab/self_evaluation.h"
+#include "notereach/sim/audio_features.h"
 #include "notereach/sim/keyboard.h"
 #include "notereach/sim/synth.h"
 
@@ -33,11 +35,18 @@ struct SessionConfig {
   /// `experiment calibration --seed S` run 0 and a session of seed S, run 0 (the default) share
   /// their world. Empty only for sessions stored before issue 13, whose world seed is `seed`.
   std::optional<int> run;
+  /// How the robot hears (issue 12's sixth round): an event's frames inside it, and the BoF's
+  /// pooling. A request's default is the lab's (inside, held); a stored config without them is a
+  /// session from before that round, heard as it was then (centred, max), so that a session
+  /// resumed by a newer binary keeps hearing the way its goals and model were heard.
+  bool frames_inside = sim::PerceptionOptions{}.frames_inside;
+  lab::Pooling pooling = lab::BofOptions{}.pooling;
   std::uint64_t world_seed() const;
 };
 nlohmann::json EncodeConfig(const SessionConfig& config);
 /// Throws std::invalid_argument naming the bad field. A request's config without "run" is run 0;
-/// a `stored` one without it is a session from before runs (world seed = seed).
+/// a `stored` one without it is a session from before runs (world seed = seed). Likewise a
+/// stored one without "event_frames" / "pooling" is heard centred / max.
 SessionConfig DecodeConfig(const nlohmann::json& j, bool stored = false);
 
 namespace records {

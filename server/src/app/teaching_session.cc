@@ -32,6 +32,8 @@ lab::TeachingRunOptions SessionRunOptions(const SessionConfig& config, const Ses
   o.world.layout = config.layout;
   o.world.timbre = config.timbre;
   o.world.seed = config.world_seed();
+  o.world.perception.frames_inside = config.frames_inside;
+  o.world.bof.pooling = config.pooling;
   o.instrument.keep_candidates = 64;
   o.real_draws = limits.eval_draws_real;
   o.estimated_draws = limits.eval_draws_estimated;

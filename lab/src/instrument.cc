@@ -30,6 +30,21 @@ engine::IncrementalGmmOptions ModelOptions(const InstrumentOptions& o, int sound
 
 using internal::kXDims;
 
+// Index of the sample touched nearest to x (Euclidean in the keyboard plane; the first of ties).
+// Brute force: O(samples) per draw, ~1e6 distance evaluations for 1000 draws after 1000 samples.
+std::size_t NearestHeard(const std::vector<HeardSample>& heard, const Eigen::Vector2d& x) {
+  std::size_t best = 0;
+  double best_d2 = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < heard.size(); ++i) {
+    const double d2 = (heard[i].x_K - x).squaredNorm();
+    if (d2 < best_d2) {
+      best_d2 = d2;
+      best = i;
+    }
+  }
+  return best;
+}
+
 std::vector<Eigen::VectorXd> CheckedGoals(std::vector<Eigen::VectorXd> goals) {
   if (goals.empty()) throw std::invalid_argument("InstrumentLearner: no goals");
   for (const auto& g : goals) {
@@ -65,6 +80,18 @@ void InstrumentLearner::AddSample(const Eigen::Vector2d& x_K, const Eigen::Vecto
   Eigen::VectorXd z(2 + sound.size());
   z << x_K, sound;
   model_.Update(z);
+  heard_.push_back({x_K, sound});
+}
+
+void InstrumentLearner::Remember(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound) {
+  if (!x_K.allFinite() || sound.size() != goals_[0].size() || !sound.allFinite())
+    throw std::invalid_argument("InstrumentLearner::Remember: a finite touch and a sound of the goals' size");
+  heard_.push_back({x_K, sound});
+}
+
+void InstrumentLearner::ContinueFrom(const InstrumentLearner& from) {
+  RestoreModel(from.model_);
+  heard_ = from.heard_;
 }
 
 void InstrumentLearner::NoteReach(const Eigen::Vector2d& aimed_K, const Eigen::Vector2d& touched_K) {
@@ -118,9 +145,17 @@ double InstrumentLearner::EstimatedPrecision(int goal, int n, std::mt19937_64& r
   if (model_.empty() || n <= 0) return 0;
   const Eigen::VectorXd& g = goals_.at(static_cast<std::size_t>(goal));
   engine::EntropyScorer predictor(model_, kXDims, {g}, options_.weights, options_.sound_prediction);
+  // Nearest-pluck: whether each remembered sample was heard as g, once per call.
+  std::vector<char> heard_as_g;
+  if (options_.estimate == PrecisionEstimate::kNearestPluck) {
+    if (heard_.empty()) return 0;
+    heard_as_g.reserve(heard_.size());
+    for (const HeardSample& h : heard_) heard_as_g.push_back(engine::SoundError(h.sound, g) < epsilon_);
+  }
   double right = 0;
   for (const Eigen::Vector2d& x : SampleGoal(goal, n, rng)) {
     switch (options_.estimate) {
+      case PrecisionEstimate::kNearestPluck: right += heard_as_g[NearestHeard(heard_, x)]; break;
       case PrecisionEstimate::kExpected: right += predictor.ProbabilityNear(x, g, epsilon_); break;
       case PrecisionEstimate::kPredicted: right += engine::SoundError(predictor.PredictSound(x), g) < epsilon_; break;
       case PrecisionEstimate::kWhereHeard: right += predictor.WhereHeard(x, g, epsilon_); break;

@@ -59,7 +59,7 @@ void TeachingRun::RestoreDemonstration(const std::vector<sim::Sound>& notes, std
   if (notes.size() != goals.size()) throw std::invalid_argument("TeachingRun: one goal per demonstrated note");
   auto learner = std::make_unique<InstrumentLearner>(std::move(goals), options_.world.layout,
                                                      learner_ ? learner_->options() : options_.instrument);
-  if (learner_) learner->RestoreModel(learner_->model());  // p(X, S) does not depend on the goals
+  if (learner_) learner->ContinueFrom(*learner_);  // p(X, S) does not depend on the goals
   learner_ = std::move(learner);
   demonstration_ = notes;
   forecasts_.clear();  // per goal index: they were of the old goals
@@ -74,6 +74,11 @@ void TeachingRun::RestoreInstrumentModel(engine::IncrementalGmm model) {
 void TeachingRun::AddInstrumentSample(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound) {
   if (!learner_) throw std::logic_error("TeachingRun: no demonstration yet");
   learner_->AddSample(x_K, sound);
+}
+
+void TeachingRun::RememberInstrumentSample(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound) {
+  if (!learner_) throw std::logic_error("TeachingRun: no demonstration yet");
+  learner_->Remember(x_K, sound);
 }
 
 void TeachingRun::RestoreForecasts(std::vector<SuccessForecast> forecasts) {
@@ -115,7 +120,7 @@ int TeachingRun::Explore(int samples, const ExploreSettings& settings, bool stop
     o.think_s = settings.think_s;
     o.auto_budget = settings.auto_budget;
     auto learner = std::make_unique<InstrumentLearner>(learner_->goals(), options_.world.layout, o);
-    learner->RestoreModel(learner_->model());
+    learner->ContinueFrom(*learner_);
     learner_ = std::move(learner);
   }
   SimWorld& w = world();

@@ -72,7 +72,7 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json, report.html, tim
                 [--touch-prediction off|on] [--reach-ahead off|on]
                 [--near-components off|on] [--event-frames inside|centred]
                 [--pooling held|max]
-                [--estimate expected|predicted|where-heard]
+                [--estimate nearest|expected|predicted|where-heard]
   scale-out (every experiment): [--shard I/N] computes runs r with r mod N = I (calibration --worlds:
                 the flattened (world, run) index) and writes their raw results into --out (runs/, shard.json)
   experiment merge OUT SHARD_DIR...

@@ -75,6 +75,22 @@ TEST(TeachingRun, ItsStepsReportEnoughToRebuildItExactly) {
   for (std::size_t i = 0; i < live.pairs.size(); ++i) EXPECT_EQ(again.pairs[i].success, live.pairs[i].success) << i;
   EXPECT_EQ(again.sequence_success, live.sequence_success);
 
+  // From a snapshot of the model: the samples it holds are remembered (the nearest-pluck
+  // estimate's memory), not learnt again; without them the estimate would have no touch to go by.
+  TeachingRun from_snapshot(SmallRun(4242));
+  from_snapshot.RestoreDemonstration(j.notes, j.goals);
+  from_snapshot.RestoreInstrumentModel(run.instrument().model());
+  for (const auto& [x, s] : j.instrument) from_snapshot.RememberInstrumentSample(x, s);
+  from_snapshot.RestoreForecasts(j.forecasts);
+  for (const PractisedReach& r : j.body) from_snapshot.AddBodySample(r.rest, r.at_deadline);
+  EXPECT_EQ(from_snapshot.instrument().model().Fingerprint(), run.instrument().model().Fingerprint());
+  EXPECT_EQ(from_snapshot.instrument().heard().size(), run.instrument().heard().size());
+  const SelfEvaluation restored = from_snapshot.Evaluate();
+  for (std::size_t i = 0; i < live.pairs.size(); ++i) EXPECT_EQ(restored.pairs[i].success, live.pairs[i].success) << i;
+  EXPECT_EQ(restored.sequence_success, live.sequence_success);
+  EXPECT_EQ(restored.estimated_precision, live.estimated_precision);
+  ASSERT_FALSE(live.estimated_precision.empty());
+
   // Without the forecasts the recalibration is another: the journal must keep them.
   TeachingRun forgetful(SmallRun(4242));
   forgetful.RestoreDemonstration(j.notes, j.goals);
@@ -94,8 +110,10 @@ TEST(TeachingRun, SameOptionsSameRunAndANewDemonstrationKeepsTheModelButNotTheFo
     if (i == 1) {
       const std::uint64_t model = run.instrument().model().Fingerprint();
       ASSERT_FALSE(run.forecasts().empty());
+      const std::size_t heard = run.instrument().heard().size();
       run.Demonstrate(sim::ParseSequence("E:0.5 F:2 C:0.5"));
       EXPECT_EQ(run.instrument().model().Fingerprint(), model);
+      EXPECT_EQ(run.instrument().heard().size(), heard);
       EXPECT_EQ(run.instrument().goals().size(), 3u);
       EXPECT_TRUE(run.forecasts().empty());
       EXPECT_EQ(run.goal_durations_s().size(), 3u);

@@ -421,6 +421,9 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "progress", "--near-components", "near"},
       {"experiment", "body", "--event-frames", "centered"},
       {"experiment", "calibration", "--pooling", "mean"},
+      {"experiment", "progress", "--estimate", "nearest-3"},
+      {"experiment", "strategies", "--sound-scale", "data"},
+      {"experiment", "progress", "--weights", "equal"},
   };
   for (const auto& args : cases) ExpectOneErrorLine(args);
 }

@@ -128,6 +128,7 @@ JournalState SessionJournal::Restore(lab::TeachingRun& run) {
   ForEachSample(store_, id_, "instrument", 0, [&](std::int64_t seq, const json& p) {
     const records::InstrumentRecord r = records::InstrumentRecordFrom(p);
     if (s.demonstrated && seq > after) run.AddInstrumentSample(r.x_K, r.sound);
+    if (s.demonstrated && seq <= after) run.RememberInstrumentSample(r.x_K, r.sound);
     if (r.explored) {
       s.curve.push_back({{"sample", seq}, {"real", r.real_mean}, {"estimated", r.estimated_mean}});
       if (plateau.Add(r.estimated_mean) && !s.plateau_at) s.plateau_at = static_cast<int>(seq);

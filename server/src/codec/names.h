@@ -53,7 +53,8 @@ constexpr NameTable<lab::Pooling, 2> kPoolings{{{lab::Pooling::kHeld, "held"}, {
 constexpr NameTable<lab::SoundScale, 2> kSoundScales{{{lab::SoundScale::kFromGoals, "goals"}, {lab::SoundScale::kFixed, "fixed"}}};
 constexpr NameTable<engine::SoundPrediction, 2> kSoundPredictions{
     {{engine::SoundPrediction::kMostResponsible, "responsible"}, {engine::SoundPrediction::kHighestPeak, "peak"}}};
-constexpr NameTable<lab::PrecisionEstimate, 3> kPrecisionEstimates{{{lab::PrecisionEstimate::kExpected, "expected"},
+constexpr NameTable<lab::PrecisionEstimate, 4> kPrecisionEstimates{{{lab::PrecisionEstimate::kNearestPluck, "nearest"},
+                                                                     {lab::PrecisionEstimate::kExpected, "expected"},
                                                                      {lab::PrecisionEstimate::kPredicted, "predicted"},
                                                                      {lab::PrecisionEstimate::kWhereHeard, "where-heard"}}};
 constexpr NameTable<engine::WeightMapping, 3> kWeightMappings{{{engine::WeightMapping::kClampedRange, "clamped"},

@@ -28,9 +28,16 @@ enum class SoundScale {
 
 /// How the estimated precision (§IV-D) scores a draw x of p(X|S=g).
 enum class PrecisionEstimate {
+  /// [err(ŝ(x), g) < ε] with ŝ(x) the sound the robot heard at its touch nearest to x (its own
+  /// plucks, never the oracle): eq. (4)'s "most likely sound at x" predicted from experience by
+  /// the nearest neighbour instead of by the mixture. Keys are rectangles and the mixture's
+  /// Gaussians spill over their borders (11–19 mm): under the mixture, the neighbours' components
+  /// hold ~12 % of the responsibility inside the goal's key, and the estimate falls behind the
+  /// real precision as data grows. Default (issue 12, seventh round).
+  kNearestPluck,
   /// P(err(S, g) < ε | x) under the model's p(S|x) (EntropyScorer::ProbabilityNear): where a key
   /// sounds two ways to the robot (a note whose perceived sound has two variants across plucks),
-  /// the share of the way that matches the goal. Default (issue 12).
+  /// the share of the way that matches the goal (issue 12, second to sixth rounds).
   kExpected,
   /// [err(ŝ(x), g) < ε] with ŝ(x) of eq. (4): all or nothing by the single most likely sound
   /// (before issue 12: 0 for a goal whose key mostly sounds the other variant, real precision 0.85).
@@ -38,6 +45,12 @@ enum class PrecisionEstimate {
   /// [x lies where the robot has heard g] (EntropyScorer::WhereHeard): inside the X-novelty region
   /// of a component whose mean sound is within ε of g.
   kWhereHeard,
+};
+
+/// One sample learnt: where the robot touched (X) and what it heard (S).
+struct HeardSample {
+  Eigen::Vector2d x_K;
+  Eigen::VectorXd sound;
 };
 
 /// How the instrument model M_INST = p(X, S) is learnt and explored (paper §III-D, §III-F, §IV-A).
@@ -85,7 +98,7 @@ struct InstrumentOptions {
   /// ŝ(x) of eq. (4) (exploration's simulated updates, the estimated precision, imitation).
   engine::SoundPrediction sound_prediction = engine::SoundPrediction::kMostResponsible;
   /// How EstimatedPrecision scores a draw.
-  PrecisionEstimate estimate = PrecisionEstimate::kExpected;
+  PrecisionEstimate estimate = PrecisionEstimate::kNearestPluck;
   /// Looks for goals no component sounds like yet (engine::GoalSearch with radius ε): until one
   /// is heard, p(X|S=g) is the flat prior and uncharted positions may reveal it. Beyond the paper
   /// (issue 12: without it a goal that is never heard early is never looked for).
@@ -138,6 +151,14 @@ class InstrumentLearner {
   InstrumentLearner(std::vector<Eigen::VectorXd> goals, const sim::Layout& layout, InstrumentOptions options = {});
 
   void AddSample(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound);
+  /// Keeps a sample the model already holds (one restored from a snapshot) in the memory of what
+  /// was heard where, without learning it again.
+  void Remember(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound);
+  /// Every sample learnt or remembered, in order (the nearest-pluck estimate's memory).
+  const std::vector<HeardSample>& heard() const { return heard_; }
+  /// Takes `from`'s model and memory of what was heard where (a learner of new goals or options:
+  /// neither depends on them).
+  void ContinueFrom(const InstrumentLearner& from);
   /// A reach aimed at `aimed_K` touched `touched_K`: with predict_touch, Choose scores later aims
   /// at the touch this predicts for them (engine::ReachMemory, kernel width scale_x_m); without
   /// predict_touch nothing is kept.
@@ -177,6 +198,7 @@ class InstrumentLearner {
   engine::Box box_;
   double epsilon_ = 0;
   engine::IncrementalGmm model_;
+  std::vector<HeardSample> heard_;
   engine::ReachMemory reaches_;
 };
 

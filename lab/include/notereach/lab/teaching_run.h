@@ -127,6 +127,8 @@ class TeachingRun {
   void RestoreDemonstration(const std::vector<sim::Sound>& notes, std::vector<Eigen::VectorXd> goals);
   void RestoreInstrumentModel(engine::IncrementalGmm model);
   void AddInstrumentSample(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound);
+  /// A sample the restored model already holds: remembered for the estimate, not learnt again.
+  void RememberInstrumentSample(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound);
   /// Practice's forecasts so far (replaces them; refits the recalibration once).
   void RestoreForecasts(std::vector<SuccessForecast> forecasts);
   void RestoreBody(engine::BodyModel body) { body_ = std::move(body); }

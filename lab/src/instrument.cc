@@ -92,6 +92,7 @@ void InstrumentLearner::Remember(const Eigen::Vector2d& x_K, const Eigen::Vector
 void InstrumentLearner::ContinueFrom(const InstrumentLearner& from) {
   RestoreModel(from.model_);
   heard_ = from.heard_;
+  if (options_.predict_touch) reaches_ = from.reaches_;  // kept only with predict_touch (NoteReach)
 }
 
 void InstrumentLearner::NoteReach(const Eigen::Vector2d& aimed_K, const Eigen::Vector2d& touched_K) {

@@ -106,5 +106,25 @@ TEST(PrecisionEstimate, ARestoredModelWithItsSamplesRememberedEstimatesAsTheLear
   EXPECT_THROW(restored.Remember({0.01, 0.01}, Eigen::Vector3d(0, 0, 0)), std::invalid_argument);
 }
 
+TEST(InstrumentLearnerContinue, ALearnerOfNewGoalsOrOptionsKeepsWhereAimedReachesTouched) {
+  InstrumentOptions o;
+  o.scale_bof = 0.2;
+  o.predict_touch = true;
+  InstrumentLearner first({kA, kB}, sim::Unimodal(), o);
+  first.AddSample({0.01, 0.01}, kA);
+  first.NoteReach({0.01, 0.01}, {0.012, 0.009});
+  first.NoteReach({0.03, 0.02}, {0.031, 0.022});
+  ASSERT_EQ(first.reaches().size(), 2);
+  o.candidates = 40;  // another exploration budget: TeachingRun::Explore makes a new learner
+  InstrumentLearner next({kB, kA}, sim::Unimodal(), o);
+  next.ContinueFrom(first);
+  EXPECT_EQ(next.reaches().size(), 2);
+  EXPECT_EQ(next.heard().size(), 1u);
+  o.predict_touch = false;  // without touch prediction nothing is kept, as NoteReach keeps nothing
+  InstrumentLearner plain({kA, kB}, sim::Unimodal(), o);
+  plain.ContinueFrom(first);
+  EXPECT_EQ(plain.reaches().size(), 0);
+}
+
 }  // namespace
 }  // namespace notereach::lab

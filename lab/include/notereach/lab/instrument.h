@@ -156,8 +156,9 @@ class InstrumentLearner {
   void Remember(const Eigen::Vector2d& x_K, const Eigen::VectorXd& sound);
   /// Every sample learnt or remembered, in order (the nearest-pluck estimate's memory).
   const std::vector<HeardSample>& heard() const { return heard_; }
-  /// Takes `from`'s model and memory of what was heard where (a learner of new goals or options:
-  /// neither depends on them).
+  /// Takes `from`'s model, its memory of what was heard where and (with predict_touch) of where
+  /// aimed reaches touched: a learner of new goals or options, on which none of them depends
+  /// (before issue 12's seventh round a new learner started with no reach memory).
   void ContinueFrom(const InstrumentLearner& from);
   /// A reach aimed at `aimed_K` touched `touched_K`: with predict_touch, Choose scores later aims
   /// at the touch this predicts for them (engine::ReachMemory, kernel width scale_x_m); without

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
 #include <stdexcept>
 
 #include "notereach/engine/special_functions.h"
@@ -145,21 +146,24 @@ std::optional<Eigen::VectorXd> InstrumentLearner::PredictSound(const Eigen::Vect
 double InstrumentLearner::EstimatedPrecision(int goal, int n, std::mt19937_64& rng) const {
   if (model_.empty() || n <= 0) return 0;
   const Eigen::VectorXd& g = goals_.at(static_cast<std::size_t>(goal));
-  engine::EntropyScorer predictor(model_, kXDims, {g}, options_.weights, options_.sound_prediction);
-  // Nearest-pluck: whether each remembered sample was heard as g, once per call.
+  // Nearest-pluck: whether each remembered sample was heard as g, once per call; the others ask
+  // the mixture (a scorer's caches, built only for them).
   std::vector<char> heard_as_g;
+  std::optional<engine::EntropyScorer> predictor;
   if (options_.estimate == PrecisionEstimate::kNearestPluck) {
     if (heard_.empty()) return 0;
     heard_as_g.reserve(heard_.size());
     for (const HeardSample& h : heard_) heard_as_g.push_back(engine::SoundError(h.sound, g) < epsilon_);
+  } else {
+    predictor.emplace(model_, kXDims, std::vector<Eigen::VectorXd>{g}, options_.weights, options_.sound_prediction);
   }
   double right = 0;
   for (const Eigen::Vector2d& x : SampleGoal(goal, n, rng)) {
     switch (options_.estimate) {
       case PrecisionEstimate::kNearestPluck: right += heard_as_g[NearestHeard(heard_, x)]; break;
-      case PrecisionEstimate::kExpected: right += predictor.ProbabilityNear(x, g, epsilon_); break;
-      case PrecisionEstimate::kPredicted: right += engine::SoundError(predictor.PredictSound(x), g) < epsilon_; break;
-      case PrecisionEstimate::kWhereHeard: right += predictor.WhereHeard(x, g, epsilon_); break;
+      case PrecisionEstimate::kExpected: right += predictor->ProbabilityNear(x, g, epsilon_); break;
+      case PrecisionEstimate::kPredicted: right += engine::SoundError(predictor->PredictSound(x), g) < epsilon_; break;
+      case PrecisionEstimate::kWhereHeard: right += predictor->WhereHeard(x, g, epsilon_); break;
     }
   }
   return right / n;

@@ -127,8 +127,9 @@ JournalState SessionJournal::Restore(lab::TeachingRun& run) {
   std::vector<lab::SuccessForecast> forecasts;
   ForEachSample(store_, id_, "instrument", 0, [&](std::int64_t seq, const json& p) {
     const records::InstrumentRecord r = records::InstrumentRecordFrom(p);
+    // Samples the snapshot holds are remembered (the estimate's memory), the later ones learnt.
     if (s.demonstrated && seq > after) run.AddInstrumentSample(r.x_K, r.sound);
-    if (s.demonstrated && seq <= after) run.RememberInstrumentSample(r.x_K, r.sound);
+    else if (s.demonstrated) run.RememberInstrumentSample(r.x_K, r.sound);
     if (r.explored) {
       s.curve.push_back({{"sample", seq}, {"real", r.real_mean}, {"estimated", r.estimated_mean}});
       if (plateau.Add(r.estimated_mean) && !s.plateau_at) s.plateau_at = static_cast<int>(seq);

@@ -52,8 +52,8 @@ SessionConfig DecodeConfig(const json& j, bool stored) {
   // A request without "run" is run 0; a stored config without it is from before runs.
   if (f.has("run") || !stored) c.run = static_cast<int>(f.Integer("run", 0, 0, 1000000));
   // A stored config without the perception fields is from before issue 12's sixth round.
-  const std::string frames = stored ? "centred" : NameOf(kEventFrames, c.frames_inside);
-  const std::string pooling = stored ? "max" : NameOf(kPoolings, c.pooling);
+  const std::string frames = NameOf(kEventFrames, stored ? false : c.frames_inside);
+  const std::string pooling = NameOf(kPoolings, stored ? lab::Pooling::kMax : c.pooling);
   c.frames_inside = *FindNamed(kEventFrames, f.Choice("event_frames", frames, NamesOf(kEventFrames), "event frames"));
   c.pooling = *FindNamed(kPoolings, f.Choice("pooling", pooling, NamesOf(kPoolings), "pooling"));
   return c;

@@ -1,7 +1,6 @@
 #pragma once
 // Shared by the experiment commands (experiment_*.cc): progress bar, common options, formatting.
 
-#include <array>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>

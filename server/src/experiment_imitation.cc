@@ -101,12 +101,9 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   e.practice_learns_instrument = o.integer("practice-learns", 1, 0, 1) == 1;
   e.recalibrate = o.integer("recalibrate", 1, 0, 1) == 1;
   // What the recalibration learns from: every practice forecast, or those of rehearsals.
-  e.imitation.recalibrate_on = ValueNamed(
-      kRecalibrationData, o.get("recalibrate-on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)), "recalibrate-on");
+  e.imitation.recalibrate_on = Named(o, kRecalibrationData, "recalibrate-on", e.imitation.recalibrate_on);
   // How the self-evaluation forecasts a pair: imitation played in its models, or each pair alone.
-  e.imitation.self_evaluation = ValueNamed(
-      kSelfEvaluationMethods, o.get("self-evaluation", NameOf(kSelfEvaluationMethods, e.imitation.self_evaluation)),
-      "self-evaluation");
+  e.imitation.self_evaluation = Named(o, kSelfEvaluationMethods, "self-evaluation", e.imitation.self_evaluation);
   // The share of practice reaches planned as imitation plans them.
   e.imitation.rehearsal_share = o.number("rehearsal", e.imitation.rehearsal_share);
   // How many consecutive practice reaches share one choice of rehearsal or perturbed reach.
@@ -116,8 +113,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
     throw UsageError("--rehearsal must lie in [0, 1]");
   }
   // Issue 13: how plans are scored (the time filter of eqs. 9–11) and what thinking costs.
-  e.imitation.time_filter =
-      ValueNamed(kTimeFilters, o.get("time-filter", NameOf(kTimeFilters, e.imitation.time_filter)), "time-filter");
+  e.imitation.time_filter = Named(o, kTimeFilters, "time-filter", e.imitation.time_filter);
   const std::string think = o.get("think", "fixed");
   if (think != "fixed" && think != "measured") throw UsageError("--think must be fixed or measured");
   e.imitation.think = think == "measured" ? lab::ThinkCharge::kMeasured : lab::ThinkCharge::kFixed;

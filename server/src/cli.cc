@@ -56,7 +56,7 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json, report.html, tim
   experiment progress [common options] [--runs 3] [--strategy prior] [--window 20] [--threshold 0.002]
                 [--patience 20] [--min-samples 40] [--plateau-window W]
                 real vs estimated precision, their derivatives and correlation, plateaus (Fig. 12)
-  experiment body [common options] [--body-reaches 300] [--position-scale 0.02] [--test-reaches 100] [--min-time 1]
+  experiment body [common options] [--body-reaches 900] [--position-scale 0.02] [--test-reaches 100] [--min-time 1]
                 [--max-time 1.5] [--perturbation-mm 15] [--inputs approach|start] [--diagnose 1]
                 [--command-margin-mm 30] [--practice corrected|target] [--edge-mm 2]
                 reaching errors without and with the body model (Fig. 9)

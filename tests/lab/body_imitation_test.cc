@@ -6,6 +6,7 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "notereach/engine/statistics.h"
 
@@ -37,6 +38,41 @@ TEST(BodyExperiment, CorrectionsShrinkReachingErrors) {
     EXPECT_NEAR(1e3 * d.error_plain.norm(), runs[0].error_without_mm[i], 1e-9);
     EXPECT_TRUE(d.predicted_error.allFinite());
   }
+}
+
+// Issue 12, eighth round: the body model keeps learning with practice. On dev seed 12 (a badly
+// calibrated arm) 150 practice reaches leave the error field unresolved; the default count (900,
+// chosen on the dev seeds' learning curve) predicts the held-out uncorrected errors better and
+// lands more corrected reaches within 5 mm.
+TEST(BodyExperiment, MorePracticeResolvesTheErrorField) {
+  BodyExperimentOptions o;
+  o.common.seed = 12;
+  o.common.runs = 1;
+  o.common.samples = 60;
+  o.common.eval_draws = 50;
+  o.common.instrument.candidates = 50;
+  o.test_reaches = 60;
+  ASSERT_EQ(o.body_reaches, 900);
+  struct Figures {
+    double within5, prediction_mm;
+  };
+  auto figures = [&](int reaches) {
+    BodyExperimentOptions r = o;
+    r.body_reaches = reaches;
+    const BodyRun run = RunBodyExperiment(r).at(0);
+    std::vector<double> prediction_mm;
+    int within = 0;
+    for (std::size_t i = 0; i < run.tests.size(); ++i) {
+      prediction_mm.push_back(1e3 * (run.tests[i].predicted_error - run.tests[i].error_plain).norm());
+      within += run.error_with_mm[i] <= 5.0;
+    }
+    return Figures{static_cast<double>(within) / static_cast<double>(run.tests.size()), engine::Median(prediction_mm)};
+  };
+  const Figures few = figures(150), many = figures(o.body_reaches);
+  std::cout << "dev seed 12, 150 -> 900 reaches: within 5 mm " << few.within5 << " -> " << many.within5
+            << ", median held-out prediction error " << few.prediction_mm << " -> " << many.prediction_mm << " mm\n";
+  EXPECT_GT(many.within5, few.within5);
+  EXPECT_LT(many.prediction_mm, 0.85 * few.prediction_mm);
 }
 
 // Issue 12 item 5: the lab's rest model learns the error from the approach direction (the

@@ -69,7 +69,7 @@ struct ExperimentSpec {
 ///                "draws": 300, "strategy": "prior"
 ///   progress:    "strategy", "window": 20, "plateau_window", "threshold": 0.002, "patience": 20,
 ///                "min_samples": 40
-///   body:        "body_reaches": 300, "test_reaches": 100, "min_time": 1, "max_time": 1.5,
+///   body:        "body_reaches": 900, "test_reaches": 100, "min_time": 1, "max_time": 1.5,
 ///                "position_scale" (m, in (0, 1))
 ///   imitation, calibration: "body_reaches": 300, "attempts": 120, "candidates": 16,
 ///                "self_draws": 40 (self-evaluation draws per pair)

@@ -74,7 +74,12 @@ void PractiseBody(SimWorld& world, engine::BodyModel& body, int reaches, const B
 
 struct BodyExperimentOptions {
   ExperimentOptions common;
-  int body_reaches = 300;
+  /// Practice reaches before the tests. 900, from the dev seeds' learning curve (issue 12, eighth
+  /// round): share of corrected reaches within 5 mm, mean of seeds 11/12/13, 0.872 / 0.912 / 0.935 /
+  /// 0.946 / 0.967 / 0.962 at 150 / 300 / 450 / 600 / 900 / 1200 reaches; 900 is the smallest
+  /// count after which more reaches add under a point. At 300 the error field of a badly calibrated
+  /// arm was not resolved yet (dev seed 12: 88.6 %). The paper gives no count.
+  int body_reaches = 900;
   int test_reaches = 100;
   double min_time_s = 1.0;
   double max_time_s = 1.5;

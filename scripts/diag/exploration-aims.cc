@@ -13,6 +13,7 @@
 //   GOALW=g FROM=a TO=b the three heaviest components of p(X|S=g) at samples a..b; EST=n ESTG=g
 //   why goal g's estimated precision differs from the real one at sample n (fifth round); ESTEQ=n
 //   every goal's estimate at sample n with the mixture's weights and with equal weights (sixth).
+//   AIMKEY=1 per decision the key aimed at, the reach's commanded and final key and its miss (eighth).
 #include <cstdio>
 #include <map>
 #include <algorithm>
@@ -59,6 +60,14 @@ int main(int argc, char** argv) {
       int k = key ? *key : -1;
       key_count[k]++;
       keyseq += std::to_string(k) + (key_count[k] == 1 ? "*" : "") + " ";
+      if (std::getenv("AIMKEY")) {
+        // The key aimed at (selection.position) against the key touched, and the chosen score.
+        auto aim = st.selection.position.size() == 2 ? oracle.KeyAt(Eigen::Vector2d(st.selection.position)) : std::optional<int>();
+        auto rg = oracle.KeyAt(st.reach.goal_K), rr = oracle.KeyAt(st.reach.result.p_KT);
+        std::printf("   s%d aim %d touch %d score %.3f scored %d reach cmd %d end %d T %.2f miss_mm %.1f\n", st.sample,
+                    aim ? *aim : -1, k, st.selection.score, st.selection.candidates_scored, rg ? *rg : -1, rr ? *rr : -1,
+                    st.reach.movement_time_s, 1e3 * (st.reach.result.p_KT - st.reach.goal_K).norm());
+      }
       const auto& L = teaching.instrument();
       auto disc = engine::DiscoveredGoals(L.model(), {0, 1}, L.goals(), L.epsilon());
       for (int g = 0; g < G; ++g) {

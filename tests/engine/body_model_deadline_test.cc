@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <iostream>
 #include <random>
 #include <vector>
 
@@ -174,6 +175,33 @@ TEST(BodyModelDeadline, CalibratedDrawsAreAsWrongAsTheModelWasNearby) {
   int near_goal = 0;
   for (const Eigen::Vector2d& x : calibrated) near_goal += std::abs(x.x() - goal.x()) < 0.005;
   EXPECT_LT(near_goal, 0.1 * n);
+}
+
+// Issue 13, fourth round: a prequential residual is the error of the model *as it was* when its
+// sample came. On a field the model learns (reaches of 5–15 cm that have covered a share of their
+// way by the deadline), the residuals of the first 50 reaches are several times those of the last
+// 50, so residual draws mix the errors of a model that knew less into today's forecast. (A
+// world of the ninth test set showed it at full size: 65.8 mm in the first sixth of practice,
+// 18.6 mm in the last, draws three times as wide as the real touches; the lab now scores its
+// announced successes on the GMM's draws, LabBodyModelOptions.)
+TEST(BodyModelDeadline, PrequentialResidualsShrinkAsTheModelLearns) {
+  std::mt19937_64 rng(31);
+  BodyModel body;
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int i = 0; i < 300; ++i) {
+    const Eigen::Vector2d start(0.02 + 0.08 * u(rng), 0.02 + 0.08 * u(rng));
+    const Eigen::Vector2d goal = start + Eigen::Vector2d(0.05 + 0.10 * u(rng), 0.0);
+    const double t = 0.4 + 0.2 * u(rng), tau = 0.3 + 0.9 * u(rng);
+    body.AddAtDeadline(deadline::Reach(start, goal, t, tau, rng));
+  }
+  const std::vector<DeadlineResidual>& r = body.deadline_residuals();
+  ASSERT_EQ(r.size(), 300u);
+  double early = 0, late = 0;
+  for (std::size_t j = 0; j < 50; ++j) early += r[j].error.norm() / 50;
+  for (std::size_t j = r.size() - 50; j < r.size(); ++j) late += r[j].error.norm() / 50;
+  std::cout << "prequential residuals, first / last 50 reaches: " << 1e3 * early << " / " << 1e3 * late << " mm\n";
+  EXPECT_GT(early, 2.5 * late);
+  EXPECT_GT(early, 0.006);
 }
 
 TEST(BodyModelDeadline, CalibratedDrawsFallBackOnTheGmmFarFromPractice) {

@@ -5,9 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <iostream>
 #include <random>
 #include <thread>
+#include <vector>
 
 #include "notereach/lab/instrument.h"
 
@@ -162,6 +164,48 @@ TEST(AutoBudget, ExplorationThinksWithinTheNote) {
   });
   EXPECT_EQ(steps, 6);
   EXPECT_GE(decisions, 1);  // wall-time budgets: how many notes pass without one depends on the machine
+}
+
+
+// Issue 13, fourth round: the lab announces a plan's success on the deadline GMM's own draws
+// (eq. 8's sampling), not on practice's prequential residuals: a residual is the error of the
+// model as it was when its reach came, and early ones made sure reaches look unsure (README,
+// "Calibration on worlds nobody tuned for", fourth round; dev set pooled ECE 0.043 → 0.029
+// pairwise, 0.078 → 0.039 whole sequence). With the lab's options the calibrated estimate is the
+// plain one, draw for draw; with the third round's prior count it is not.
+TEST(CalibratedDraws, TheLabScoresAnnouncedSuccessOnTheGmmsDraws) {
+  EXPECT_EQ(LabBodyModelOptions().deadline_residual_prior_count, 0);
+  std::mt19937_64 rng(5);
+  const InstrumentLearner instrument = TwoKeyInstrument(rng);
+  auto practised = [&](engine::BodyModelOptions o) {
+    engine::BodyModel body(o);
+    std::mt19937_64 g(8);
+    std::normal_distribution<double> n(0.0, 0.004);
+    for (int i = 0; i < 120; ++i) {
+      engine::DeadlineSample s;
+      s.start = Eigen::Vector2d(0.10 + n(g), 0.06 + n(g));
+      s.goal = Eigen::Vector2d(0.20 + n(g), 0.06 + n(g));
+      s.movement_time_s = 0.5;
+      s.deadline_s = 0.6;
+      // Early reaches (the model's ignorance) miss by 2 cm, later ones by 2 mm.
+      s.touch = s.goal + Eigen::Vector2d(i < 40 ? 0.02 : 0.002, 0.0);
+      body.AddAtDeadline(s);
+    }
+    return body;
+  };
+  const Eigen::Vector2d start(0.10, 0.06), command(0.20, 0.06);
+  const engine::BodyModel lab_body = practised(LabBodyModelOptions());
+  ReachPlanner lab(instrument, lab_body, 0.4, ImitationOptions{});
+  std::mt19937_64 a(9), b(9);
+  EXPECT_EQ(lab.EstimateCalibratedSuccess(start, command, 0.5, 0.6, 1, 200, a),
+            lab.EstimateSuccess(start, command, 0.5, 0.6, 1, 200, b));
+  engine::BodyModelOptions third = LabBodyModelOptions();
+  third.deadline_residual_prior_count = 2;
+  const engine::BodyModel residual_body = practised(third);
+  ReachPlanner residual(instrument, residual_body, 0.4, ImitationOptions{});
+  std::mt19937_64 c(9), d(9);
+  EXPECT_NE(residual.EstimateCalibratedSuccess(start, command, 0.5, 0.6, 1, 200, c),
+            residual.EstimateSuccess(start, command, 0.5, 0.6, 1, 200, d));
 }
 
 }  // namespace

@@ -1,0 +1,90 @@
+// Diagnosis driver of issue 13 (oracle-side, for diagnosis only; not built by CMake): where an
+// imitation attempt's raw forecast (mean GoalProbability over the body model's calibrated draws of
+// the touch at the next onset) loses probability. Per pair: the attempts' success, the raw
+// forecast, the share of those draws whose key truly plays the goal (oracle), and the mean
+// GoalProbability over the draws that do (the instrument model's belief where it is right) and at
+// the real touches of successful attempts. Build like exploration-aims.cc; usage:
+//   calibration-decompose SEED RUN [GOALS] [LAYOUT]
+#include <cstdio>
+#include <map>
+#include <random>
+#include "notereach/lab/imitation.h"
+#include "notereach/lab/teaching_run.h"
+using namespace notereach;
+int main(int argc, char** argv) {
+  lab::ImitationExperimentOptions e;
+  e.common.layout = sim::Multimodal();
+  e.common.samples = 400;
+  e.common.seed = argc > 1 ? std::stoull(argv[1]) : 11;
+  const int run = argc > 2 ? std::atoi(argv[2]) : 0;
+  if (argc > 3) e.common.goals = argv[3];
+  if (argc > 4) e.common.layout = sim::BuiltinLayout(argv[4]);
+  lab::TeachingRun teaching(lab::TeachingOptions(e, run));
+  const auto notes = sim::ParseSequence(e.common.goals);
+  teaching.Demonstrate(notes);
+  teaching.Explore(e.common.samples, lab::ExploreSettings{}, false);
+  teaching.Practise(e.body_reaches);
+  const std::vector<lab::PairAttempt> attempts = teaching.Imitate(e.imitation.attempts, true);
+  const auto& oracle = teaching.world().oracle();
+  lab::ReachPlanner planner(teaching.instrument(), teaching.body(), teaching.world().controller_options().min_movement_time_s,
+                            e.imitation);
+  const engine::Box& box = teaching.instrument().workspace();
+  std::mt19937_64 rng(7);
+  struct Cell { int n = 0; double success = 0, gspread = 0, spread = 0, real = 0, gmm_in = 0, raw = 0, oracle_in = 0, belief_in = 0, belief_out = 0, in_n = 0, out_n = 0, touch_belief = 0; };
+  std::map<std::pair<int, int>, Cell> cells;
+  for (const lab::PairAttempt& a : attempts) {
+    if (a.estimated < 0) continue;
+    Cell& c = cells[{a.from, a.to}];
+    const auto keys = oracle.KeysFor(notes[static_cast<std::size_t>(a.to)]);
+    const auto draws = teaching.body().SampleCalibratedPositionsAtDeadline(a.start_K, a.command_K, a.movement_time_s,
+                                                                          a.time_available_s, 200, rng);
+    double raw = 0, in = 0;
+    for (const Eigen::Vector2d& d : draws) {
+      const Eigen::Vector2d x = d.cwiseMax(box.lower).cwiseMin(box.upper);
+      const double p = planner.GoalProbability(x, a.to);
+      raw += p;
+      const auto k = oracle.KeyAt(x);
+      bool right = false;
+      for (int gk : keys) right |= k && *k == gk;
+      in += right;
+      if (right) { c.belief_in += p; ++c.in_n; } else { c.belief_out += p; ++c.out_n; }
+    }
+    Eigen::Vector2d m = Eigen::Vector2d::Zero();
+    for (const Eigen::Vector2d& d : draws) m += d / static_cast<double>(draws.size());
+    double spread = 0;
+    for (const Eigen::Vector2d& d : draws) spread += (d - m).norm() / static_cast<double>(draws.size());
+    c.spread += 1e3 * spread;
+    c.real += 1e3 * (a.touch_K - m).norm();
+    const auto gmm = teaching.body().SamplePositionsAtDeadline(a.start_K, a.command_K, a.movement_time_s, a.time_available_s, 200, rng);
+    double gin = 0;
+    Eigen::Vector2d gm = Eigen::Vector2d::Zero();
+    for (const Eigen::Vector2d& d : gmm) gm += d / static_cast<double>(gmm.size());
+    for (const Eigen::Vector2d& d : gmm) c.gspread += 1e3 * (d - gm).norm() / static_cast<double>(gmm.size());
+    for (const Eigen::Vector2d& d : gmm) {
+      const auto k = oracle.KeyAt(d.cwiseMax(box.lower).cwiseMin(box.upper));
+      for (int gk : keys) gin += (k && *k == gk) ? 1.0 / static_cast<double>(gmm.size()) : 0.0;
+    }
+    c.gmm_in += gin;
+    ++c.n;
+    c.success += a.success;
+    c.raw += raw / draws.size();
+    c.oracle_in += in / draws.size();
+    if (a.success) c.touch_belief += planner.GoalProbability(a.touch_K.cwiseMax(box.lower).cwiseMin(box.upper), a.to);
+  }
+  for (const auto& [pair, c] : cells) {
+    std::printf("run %d %d->%d n %3d success %.2f raw %.2f draws_in_goal_key %.2f belief_in %.2f belief_out %.2f belief_at_successful_touch %.2f | gmm-only in key %.2f, draws' mean distance from their mean %.1f mm, real touch's %.1f mm, gmm draws' %.1f mm\n",
+                run, pair.first + 1, pair.second + 1, c.n, c.success / c.n, c.raw / c.n, c.oracle_in / c.n,
+                c.in_n ? c.belief_in / c.in_n : -1, c.out_n ? c.belief_out / c.out_n : -1,
+                c.success > 0 ? c.touch_belief / c.success : -1, c.gmm_in / c.n, c.spread / c.n, c.real / c.n, c.gspread / c.n);
+  }
+  // The prequential residuals by age: mean size per sixth of practice.
+  const auto& residuals = teaching.body().deadline_residuals();
+  std::printf("residuals %zu, mean |r| (mm) per sixth:", residuals.size());
+  for (int q = 0; q < 6; ++q) {
+    double sum = 0;
+    const std::size_t lo = q * residuals.size() / 6, hi = (q + 1) * residuals.size() / 6;
+    for (std::size_t j = lo; j < hi; ++j) sum += 1e3 * residuals[j].error.norm();
+    std::printf(" %.1f", sum / static_cast<double>(hi - lo));
+  }
+  std::printf("\n");
+}

@@ -41,6 +41,20 @@ DeadlineSample Reach(const Eigen::Vector2d& start, const Eigen::Vector2d& goal, 
   return s;
 }
 
+// Learns n reaches to the right: starts uniform in [x0, x0 + start_width] × [0.02, 0.10],
+// distances uniform in [d0, d0 + dd], T in [0.4, 0.6], deadlines in [0.3, 1.2].
+void LearnReachesToTheRight(BodyModel& body, int n, double x0, double start_width, double d0, double dd,
+                            std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector2d start(x0 + start_width * u(rng), 0.02 + 0.08 * u(rng));
+    const Eigen::Vector2d goal = start + Eigen::Vector2d(d0 + dd * u(rng), 0.0);
+    const double tau = 0.3 + 0.9 * u(rng);
+    const double t = 0.4 + 0.2 * u(rng);
+    body.AddAtDeadline(Reach(start, goal, t, tau, rng));
+  }
+}
+
 }  // namespace deadline
 
 TEST(BodyModelDeadline, FallsBackOnTheRestModelBeforeAnyDeadlineSample) {
@@ -57,13 +71,8 @@ TEST(BodyModelDeadline, FallsBackOnTheRestModelBeforeAnyDeadlineSample) {
 TEST(BodyModelDeadline, LearnsWhereTheReachIsAtTheDeadlineAndAimsPastTheTarget) {
   std::mt19937_64 rng(11);
   BodyModel body;
-  std::uniform_real_distribution<double> u(0.0, 1.0);
   // Reaches of 2–6 cm to the right, T in [0.4, 0.6], deadlines in [0.3, 1.2].
-  for (int i = 0; i < 1500; ++i) {
-    const Eigen::Vector2d start(0.05 + 0.1 * u(rng), 0.02 + 0.08 * u(rng));
-    const Eigen::Vector2d goal = start + Eigen::Vector2d(0.02 + 0.04 * u(rng), 0.0);
-    body.AddAtDeadline(deadline::Reach(start, goal, 0.4 + 0.2 * u(rng), 0.3 + 0.9 * u(rng), rng));
-  }
+  deadline::LearnReachesToTheRight(body, 1500, 0.05, 0.1, 0.02, 0.04, rng);
   EXPECT_EQ(body.num_deadline_samples(), 1500);
   const Eigen::Vector2d start(0.10, 0.06), target(0.14, 0.06);
   // A late deadline: the reach is done and 8 mm to the right, so the command is to the left (the
@@ -187,13 +196,7 @@ TEST(BodyModelDeadline, CalibratedDrawsAreAsWrongAsTheModelWasNearby) {
 TEST(BodyModelDeadline, PrequentialResidualsShrinkAsTheModelLearns) {
   std::mt19937_64 rng(31);
   BodyModel body;
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (int i = 0; i < 300; ++i) {
-    const Eigen::Vector2d start(0.02 + 0.08 * u(rng), 0.02 + 0.08 * u(rng));
-    const Eigen::Vector2d goal = start + Eigen::Vector2d(0.05 + 0.10 * u(rng), 0.0);
-    const double t = 0.4 + 0.2 * u(rng), tau = 0.3 + 0.9 * u(rng);
-    body.AddAtDeadline(deadline::Reach(start, goal, t, tau, rng));
-  }
+  deadline::LearnReachesToTheRight(body, 300, 0.02, 0.08, 0.05, 0.10, rng);
   const std::vector<DeadlineResidual>& r = body.deadline_residuals();
   ASSERT_EQ(r.size(), 300u);
   double early = 0, late = 0;

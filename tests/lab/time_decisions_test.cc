@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "notereach/lab/instrument.h"
+#include "lab/lab_test_util.h"
 
 namespace notereach::lab {
 namespace {
@@ -180,17 +181,9 @@ TEST(CalibratedDraws, TheLabScoresAnnouncedSuccessOnTheGmmsDraws) {
   auto practised = [&](engine::BodyModelOptions o) {
     engine::BodyModel body(o);
     std::mt19937_64 g(8);
-    std::normal_distribution<double> n(0.0, 0.004);
-    for (int i = 0; i < 120; ++i) {
-      engine::DeadlineSample s;
-      s.start = Eigen::Vector2d(0.10 + n(g), 0.06 + n(g));
-      s.goal = Eigen::Vector2d(0.20 + n(g), 0.06 + n(g));
-      s.movement_time_s = 0.5;
-      s.deadline_s = 0.6;
-      // Early reaches (the model's ignorance) miss by 2 cm, later ones by 2 mm.
-      s.touch = s.goal + Eigen::Vector2d(i < 40 ? 0.02 : 0.002, 0.0);
-      body.AddAtDeadline(s);
-    }
+    // Early reaches (the model's ignorance) miss by 2 cm, later ones by 2 mm.
+    testing::LearnOneReachAtTheDeadline(body, 120, Eigen::Vector2d(0.10, 0.06), Eigen::Vector2d(0.20, 0.06), 0.004,
+                                        [](int i) { return Eigen::Vector2d(i < 40 ? 0.02 : 0.002, 0.0); }, g);
     return body;
   };
   const Eigen::Vector2d start(0.10, 0.06), command(0.20, 0.06);

@@ -250,8 +250,12 @@ ReachPlan ReachPlanner::Plan(const Eigen::Vector2d& start, int goal, double dead
     }
   }
   plan.score = best;
-  plan.success =
-      EstimateCalibratedSuccess(start, plan.command, plan.movement_time_s, tau, goal, options_.estimate_samples, rng);
+  // The estimate draws from a stream of its own (one value of rng, however many it draws), so
+  // what is played does not depend on how success is estimated: estimators are compared on the
+  // same attempts.
+  std::mt19937_64 estimate_rng(rng());
+  plan.success = EstimateCalibratedSuccess(start, plan.command, plan.movement_time_s, tau, goal,
+                                           options_.estimate_samples, estimate_rng);
   plan.on_time = body_.ProbabilityOnTime(start, plan.command, plan.movement_time_s, tau - plan.movement_time_s);
   return plan;
 }

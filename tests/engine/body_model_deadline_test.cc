@@ -191,8 +191,8 @@ TEST(BodyModelDeadline, CalibratedDrawsAreAsWrongAsTheModelWasNearby) {
 // way by the deadline), the residuals of the first 50 reaches are several times those of the last
 // 50, so residual draws mix the errors of a model that knew less into today's forecast. (A
 // world of the ninth test set showed it at full size: 65.8 mm in the first sixth of practice,
-// 18.6 mm in the last, draws three times as wide as the real touches; the lab now scores its
-// announced successes on the GMM's draws, LabBodyModelOptions.)
+// 18.6 mm in the last, draws three times as wide as the real touches. On the dev worlds' same
+// attempts, drawing from the GMM alone did no better overall, so the lab keeps the residuals.)
 TEST(BodyModelDeadline, PrequentialResidualsShrinkAsTheModelLearns) {
   std::mt19937_64 rng(31);
   BodyModel body;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "notereach/lab/instrument.h"
+#include "notereach/lab/teaching_run.h"
 #include "lab/lab_test_util.h"
 
 namespace notereach::lab {
@@ -168,14 +169,13 @@ TEST(AutoBudget, ExplorationThinksWithinTheNote) {
 }
 
 
-// Issue 13, fourth round: the lab announces a plan's success on the deadline GMM's own draws
-// (eq. 8's sampling), not on practice's prequential residuals: a residual is the error of the
-// model as it was when its reach came, and early ones made sure reaches look unsure (README,
-// "Calibration on worlds nobody tuned for", fourth round; dev set pooled ECE 0.043 → 0.029
-// pairwise, 0.078 → 0.039 whole sequence). With the lab's options the calibrated estimate is the
-// plain one, draw for draw; with the third round's prior count it is not.
-TEST(CalibratedDraws, TheLabScoresAnnouncedSuccessOnTheGmmsDraws) {
-  EXPECT_EQ(LabBodyModelOptions().deadline_residual_prior_count, 0);
+// Issue 13, fourth round: the two estimators of a plan's success. With a residual prior count of
+// 0 the calibrated estimate is the GMM's own (eq. 8's sampling), draw for draw; with the lab's 2
+// it draws practice's prequential residuals, here those of early reaches that missed by 2 cm.
+// On the dev worlds' same attempts the GMM alone did no better overall (README, "Calibration on
+// worlds nobody tuned for"), so the lab keeps the residuals.
+TEST(CalibratedDraws, TheGmmEstimateAndTheResidualEstimate) {
+  EXPECT_EQ(LabBodyModelOptions().deadline_residual_prior_count, 2);
   std::mt19937_64 rng(5);
   const InstrumentLearner instrument = TwoKeyInstrument(rng);
   auto practised = [&](engine::BodyModelOptions o) {
@@ -187,18 +187,49 @@ TEST(CalibratedDraws, TheLabScoresAnnouncedSuccessOnTheGmmsDraws) {
     return body;
   };
   const Eigen::Vector2d start(0.10, 0.06), command(0.20, 0.06);
-  const engine::BodyModel lab_body = practised(LabBodyModelOptions());
-  ReachPlanner lab(instrument, lab_body, 0.4, ImitationOptions{});
+  engine::BodyModelOptions gmm_only = LabBodyModelOptions();
+  gmm_only.deadline_residual_prior_count = 0;
+  const engine::BodyModel gmm_body = practised(gmm_only);
+  ReachPlanner gmm(instrument, gmm_body, 0.4, ImitationOptions{});
   std::mt19937_64 a(9), b(9);
-  EXPECT_EQ(lab.EstimateCalibratedSuccess(start, command, 0.5, 0.6, 1, 200, a),
-            lab.EstimateSuccess(start, command, 0.5, 0.6, 1, 200, b));
-  engine::BodyModelOptions third = LabBodyModelOptions();
-  third.deadline_residual_prior_count = 2;
-  const engine::BodyModel residual_body = practised(third);
+  EXPECT_EQ(gmm.EstimateCalibratedSuccess(start, command, 0.5, 0.6, 1, 200, a),
+            gmm.EstimateSuccess(start, command, 0.5, 0.6, 1, 200, b));
+  const engine::BodyModel residual_body = practised(LabBodyModelOptions());
   ReachPlanner residual(instrument, residual_body, 0.4, ImitationOptions{});
   std::mt19937_64 c(9), d(9);
   EXPECT_NE(residual.EstimateCalibratedSuccess(start, command, 0.5, 0.6, 1, 200, c),
             residual.EstimateSuccess(start, command, 0.5, 0.6, 1, 200, d));
+}
+
+
+// How success is estimated does not change what is played: the estimate draws from its own
+// stream, so two estimators (the GMM's draws, the residual draws) are compared on the very same
+// attempts (issue 13, fourth round: without this, switching the estimator re-drew every later
+// decision, and the per-world calibration figures moved as much with that as with the method).
+TEST(CalibratedDraws, TheEstimatorDoesNotChangeTheAttempts) {
+  auto attempts = [](double prior_count) {
+    ImitationExperimentOptions o;
+    o.common.layout = sim::Multimodal();
+    o.common.seed = 11;
+    o.body_reaches = 80;
+    o.imitation.attempts = 24;
+    o.body.deadline_residual_prior_count = prior_count;
+    TeachingRun teaching(TeachingOptions(o, 0));
+    teaching.Demonstrate(sim::ParseSequence(o.common.goals));
+    teaching.Explore(120, ExploreSettings{.candidates = 40}, false);
+    teaching.Practise(o.body_reaches);
+    return teaching.Imitate(o.imitation.attempts, true);
+  };
+  const std::vector<PairAttempt> gmm = attempts(0), residual = attempts(2);
+  ASSERT_EQ(gmm.size(), residual.size());
+  int estimates_differ = 0;
+  for (std::size_t i = 0; i < gmm.size(); ++i) {
+    EXPECT_EQ(gmm[i].touch_K, residual[i].touch_K) << i;
+    EXPECT_EQ(gmm[i].command_K, residual[i].command_K) << i;
+    EXPECT_EQ(gmm[i].success, residual[i].success) << i;
+    estimates_differ += gmm[i].estimated != residual[i].estimated;
+  }
+  EXPECT_GT(estimates_differ, 0);
 }
 
 }  // namespace

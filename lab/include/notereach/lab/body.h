@@ -33,10 +33,9 @@ inline constexpr double kLabApproachScale = 1.0;
 inline constexpr double kLabStartScaleM = 0.03;
 /// The body model options of the lab: DefaultBodyGmmOptions() with the rest model's inputs
 /// [approach, xᵍ, T] (BodyInputs::kApproach) at the scales above; the deadline model as the
-/// engine's, its announced successes scored on its own draws (deadline_residual_prior_count 0,
-/// eq. 8's sampling: issue 13, fourth round). Practice's prequential residuals are the errors of
-/// the model as it was when each reach came (the first sixth of practice's three times the last
-/// sixth's on a test world), so drawing from them made sure reaches look unsure.
+/// engine's (announced successes on the residual draws, deadline_residual_prior_count 2: issue
+/// 13's fourth round tried the GMM's own draws, prior count 0, and on the dev worlds' very same
+/// attempts it did no better, README "Calibration on worlds nobody tuned for").
 engine::BodyModelOptions LabBodyModelOptions();
 
 /// How far outside the keyboard the lab commands reaches in body learning and corrections

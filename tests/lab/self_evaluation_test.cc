@@ -54,10 +54,18 @@ TEST(ReachPlanner, ReportsSuccessOnCalibratedDrawsAndComparesOnTheModels) {
   const InstrumentLearner instrument = HandMadeInstrument();
   engine::BodyModel body;
   std::mt19937_64 rng(4);
+  std::normal_distribution<double> n(0.0, 0.001);
   // Reaches from goal 1 (5, 2) cm to goal 2 (11, 2) cm whose touch at the deadline is 4.5 cm to
   // either side of the goal, alternately: short of it, the touch is nearer goal 1's region.
-  testing::LearnOneReachAtTheDeadline(body, 200, Eigen::Vector2d(0.05, 0.02), Eigen::Vector2d(0.11, 0.02), 0.001,
-                                      [](int i) { return Eigen::Vector2d(i % 2 == 0 ? 0.045 : -0.045, 0.0); }, rng);
+  for (int i = 0; i < 200; ++i) {
+    engine::DeadlineSample s;
+    s.start = Eigen::Vector2d(0.05 + n(rng), 0.02 + n(rng));
+    s.goal = Eigen::Vector2d(0.11 + n(rng), 0.02 + n(rng));
+    s.movement_time_s = 0.5;
+    s.deadline_s = 0.6;
+    s.touch = s.goal + Eigen::Vector2d(i % 2 == 0 ? 0.045 : -0.045, 0.0);
+    body.AddAtDeadline(s);
+  }
   ReachPlanner planner(instrument, body, 0.4, ImitationOptions{});
   const Eigen::Vector2d start(0.05, 0.02), command(0.11, 0.02);
   std::mt19937_64 a(9), b(9);

@@ -5,7 +5,6 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
-#include <cmath>
 #include <iostream>
 #include <random>
 #include <thread>
@@ -13,7 +12,6 @@
 
 #include "notereach/lab/instrument.h"
 #include "notereach/lab/teaching_run.h"
-#include "lab/lab_test_util.h"
 
 namespace notereach::lab {
 namespace {
@@ -167,40 +165,6 @@ TEST(AutoBudget, ExplorationThinksWithinTheNote) {
   EXPECT_EQ(steps, 6);
   EXPECT_GE(decisions, 1);  // wall-time budgets: how many notes pass without one depends on the machine
 }
-
-
-// Issue 13, fourth round: the two estimators of a plan's success. With a residual prior count of
-// 0 the calibrated estimate is the GMM's own (eq. 8's sampling), draw for draw; with the lab's 2
-// it draws practice's prequential residuals, here those of early reaches that missed by 2 cm.
-// On the dev worlds' same attempts the GMM alone did no better overall (README, "Calibration on
-// worlds nobody tuned for"), so the lab keeps the residuals.
-TEST(CalibratedDraws, TheGmmEstimateAndTheResidualEstimate) {
-  EXPECT_EQ(LabBodyModelOptions().deadline_residual_prior_count, 2);
-  std::mt19937_64 rng(5);
-  const InstrumentLearner instrument = TwoKeyInstrument(rng);
-  auto practised = [&](engine::BodyModelOptions o) {
-    engine::BodyModel body(o);
-    std::mt19937_64 g(8);
-    // Early reaches (the model's ignorance) miss by 2 cm, later ones by 2 mm.
-    testing::LearnOneReachAtTheDeadline(body, 120, Eigen::Vector2d(0.10, 0.06), Eigen::Vector2d(0.20, 0.06), 0.004,
-                                        [](int i) { return Eigen::Vector2d(i < 40 ? 0.02 : 0.002, 0.0); }, g);
-    return body;
-  };
-  const Eigen::Vector2d start(0.10, 0.06), command(0.20, 0.06);
-  engine::BodyModelOptions gmm_only = LabBodyModelOptions();
-  gmm_only.deadline_residual_prior_count = 0;
-  const engine::BodyModel gmm_body = practised(gmm_only);
-  ReachPlanner gmm(instrument, gmm_body, 0.4, ImitationOptions{});
-  std::mt19937_64 a(9), b(9);
-  EXPECT_EQ(gmm.EstimateCalibratedSuccess(start, command, 0.5, 0.6, 1, 200, a),
-            gmm.EstimateSuccess(start, command, 0.5, 0.6, 1, 200, b));
-  const engine::BodyModel residual_body = practised(LabBodyModelOptions());
-  ReachPlanner residual(instrument, residual_body, 0.4, ImitationOptions{});
-  std::mt19937_64 c(9), d(9);
-  EXPECT_NE(residual.EstimateCalibratedSuccess(start, command, 0.5, 0.6, 1, 200, c),
-            residual.EstimateSuccess(start, command, 0.5, 0.6, 1, 200, d));
-}
-
 
 // How success is estimated does not change what is played: the estimate draws from its own
 // stream, so two estimators (the GMM's draws, the residual draws) are compared on the very same

@@ -97,6 +97,10 @@ EntropyScorer::EntropyScorer(const IncrementalGmm& model, Indices x_dims, std::v
     if (workspace == nullptr) Fail("EntropyScorer: a goal search needs the workspace box");
     workspace->Validate(dim_x_);
     log_volume_ = (workspace->upper - workspace->lower).array().log().sum();
+    workspace_ = *workspace;
+    for (const Vector& m : search_.landing) {
+      if (m.size() != dim_x_ || !m.allFinite()) Fail("EntropyScorer: a landing miss has the wrong size or is not finite");
+    }
   }
   x_novelty_threshold_ = ChiSquareQuantile(options_.novelty_quantile, dim_x_);
   discovered_ = DiscoveredGoals(model, x_dims_, goals_, search_.radius);
@@ -275,13 +279,13 @@ double EntropyScorer::Score(const Vector& x) {
   // How likely x is to sound like nothing heard yet (EntropyAfter screened x: d2x_, log_resp_).
   double p_new = 1;
   if (search_.concentration > 0) {
-    // Rule of succession at x: n(x) plucks were heard around x, and the next one there sounds
-    // like nothing heard yet with α / (α + n(x)).
-    double n = 0;
-    for (const Cache& c : caches_) {
-      n += c.support * std::exp(-0.5 * ((x - c.mean.head(dim_x_)).array().square() / init_var_.head(dim_x_).array()).sum());
+    if (search_.landing.empty()) {
+      p_new = NewAt(x);
+    } else {
+      double sum = 0;
+      for (const Vector& m : search_.landing) sum += NewAt(workspace_.Clamp(x + m));
+      p_new = sum / static_cast<double>(search_.landing.size());
     }
-    p_new = search_.concentration / (search_.concentration + n);
   } else {
     for (double d2 : d2x_) {
       if (d2 <= x_novelty_threshold_) return entropy_ - after;
@@ -295,6 +299,16 @@ double EntropyScorer::Score(const Vector& x) {
   }
   after = (1 - w) * after + w * found / undiscovered_;
   return entropy_ - after;
+}
+
+double EntropyScorer::NewAt(const Vector& x) const {
+  // Rule of succession at x: n(x) plucks were heard around x, and the next one there sounds
+  // like nothing heard yet with α / (α + n(x)).
+  double n = 0;
+  for (const Cache& c : caches_) {
+    n += c.support * std::exp(-0.5 * ((x - c.mean.head(dim_x_)).array().square() / init_var_.head(dim_x_).array()).sum());
+  }
+  return search_.concentration / (search_.concentration + n);
 }
 
 double EntropyScorer::EntropyAfter(const Vector& x, const Vector& s) {

@@ -93,12 +93,12 @@ void InstrumentLearner::Remember(const Eigen::Vector2d& x_K, const Eigen::Vector
 void InstrumentLearner::ContinueFrom(const InstrumentLearner& from) {
   RestoreModel(from.model_);
   heard_ = from.heard_;
-  if (options_.predict_touch) reaches_ = from.reaches_;  // kept only with predict_touch (NoteReach)
+  if (options_.predict_touch || options_.landing_novelty) reaches_ = from.reaches_;  // kept only for them (NoteReach)
 }
 
 void InstrumentLearner::NoteReach(const Eigen::Vector2d& aimed_K, const Eigen::Vector2d& touched_K) {
   if (!aimed_K.allFinite() || !touched_K.allFinite()) throw std::invalid_argument("InstrumentLearner::NoteReach: positions must be finite");
-  if (options_.predict_touch) reaches_.Add(aimed_K, touched_K);  // unused otherwise: not kept
+  if (options_.predict_touch || options_.landing_novelty) reaches_.Add(aimed_K, touched_K);  // unused otherwise: not kept
 }
 
 void InstrumentLearner::RestoreModel(engine::IncrementalGmm model) {
@@ -175,10 +175,16 @@ engine::GoalSearch InstrumentLearner::sampling_search() const {
 
 engine::GoalSearch InstrumentLearner::goal_search() const {
   if (!options_.search_goals) return {};
-  return {.radius = epsilon_,
-          .share = options_.search_share,
-          .concentration = options_.search_concentration,
-          .near_only = options_.near_components};
+  engine::GoalSearch search{.radius = epsilon_,
+                            .share = options_.search_share,
+                            .concentration = options_.search_concentration,
+                            .near_only = options_.near_components};
+  if (options_.landing_novelty) {
+    const std::vector<Eigen::VectorXd>& misses = reaches_.misses();
+    const std::size_t keep = std::min(misses.size(), static_cast<std::size_t>(std::max(options_.landing_misses, 0)));
+    search.landing.assign(misses.end() - static_cast<std::ptrdiff_t>(keep), misses.end());
+  }
+  return search;
 }
 
 std::optional<int> InstrumentLearner::IdentifyGoal(const Eigen::VectorXd& sound) const {

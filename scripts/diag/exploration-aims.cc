@@ -14,6 +14,7 @@
 //   why goal g's estimated precision differs from the real one at sample n (fifth round); ESTEQ=n
 //   every goal's estimate at sample n with the mixture's weights and with equal weights (sixth).
 //   AIMKEY=1 per decision the key aimed at, the reach's commanded and final key and its miss (eighth).
+//   LANDING=0|1 the goal search's landing-averaged novelty off/on (ninth).
 #include <cstdio>
 #include <map>
 #include <algorithm>
@@ -34,6 +35,7 @@ int main(int argc, char** argv) {
   if (std::getenv("RA")) o.instrument.reach_ahead = std::atoi(std::getenv("RA")) != 0;
   const int only_run = std::getenv("RUN") ? std::atoi(std::getenv("RUN")) : -1;
   if (argc > 7) o.instrument.search_share = std::atof(argv[7]);
+  if (std::getenv("LANDING")) o.instrument.landing_novelty = std::atoi(std::getenv("LANDING")) != 0;
   for (int run = 0; run < runs; ++run) {
     if (only_run >= 0 && run != only_run) continue;
     lab::TeachingRunOptions t;

@@ -114,6 +114,7 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   if (search == "hard") e.instrument.search_concentration = 0;
   if (search == "explore") e.instrument.search_in_sampling = false;
   e.instrument.predict_touch = OnOff(o, "touch-prediction", "off");
+  e.instrument.landing_novelty = OnOff(o, "landing-novelty", e.instrument.landing_novelty ? "on" : "off");
   e.instrument.reach_ahead = OnOff(o, "reach-ahead", "on");
   e.instrument.near_components = OnOff(o, "near-components", "on");
   e.perception.frames_inside = Named(o, kEventFrames, "event-frames", e.perception.frames_inside);
@@ -175,6 +176,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
                           : (!i.search_in_sampling ? "explore" : (i.search_concentration > 0 ? "on" : "hard"))},
           {"touch_prediction", i.predict_touch ? "on" : "off"}, {"reach_ahead", i.reach_ahead ? "on" : "off"},
           {"near_components", i.near_components ? "on" : "off"},
+          {"landing_novelty", i.landing_novelty ? "on" : "off"},
           {"event_frames", NameOf(kEventFrames, e.perception.frames_inside)},
           {"pooling", NameOf(kPoolings, e.bof.pooling)},
           {"budget", i.auto_budget ? "auto" : (i.candidates == 0 ? Fmt(1000 * i.think_s) + " ms" : std::to_string(i.candidates))},
@@ -185,7 +187,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
 inline std::set<std::string> CommonOptionNames() {
   return {"runs",       "samples", "seed", "layout", "timbre",      "goals",           "budget",
           "budget-ms", "eval-draws", "jobs", "out", "shard",  "sound-scale", "sound-prediction", "weights", "estimate", "goal-search", "touch-prediction", "reach-ahead",
-          "near-components", "event-frames", "pooling"};
+          "near-components", "landing-novelty", "event-frames", "pooling"};
 }
 
 // Each experiment command: `plan` is a merge's (decode the runs from shards) or the world set's for

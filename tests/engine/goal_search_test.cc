@@ -283,5 +283,44 @@ TEST(GoalSearch, RuleOfSuccessionMatchesItsClosedForm) {
 }
 
 
+// GoalSearch::landing in closed form: w = share · mean over misses m of α / (α + n(clamp(x + m))),
+// the rest as above; a miss that carries the aim onto the heard keys lowers the score of an aim
+// in uncharted space, and with no misses the score is the rule of succession at the aim.
+TEST(GoalSearch, LandingAveragesTheRuleOfSuccessionOverWhereTheReachMayTouch) {
+  std::mt19937_64 rng(6);
+  const IncrementalGmm model = TwoKeys(rng);
+  const std::vector<Vector> goals = {Vector::Zero(2), (Vector(2) << 0, 3).finished(), (Vector(2) << 4, 4).finished()};
+  const double alpha = 1.5, share = 0.5;
+  const WeightOptions w{.mapping = WeightMapping::kClampedRange};
+  const Vector sigma0 = model.options().initial_scale.head(2);
+  const Box box = Keyboard();
+  auto n_at = [&](const Vector& x) {
+    double n = 0;
+    for (const ComponentState& c : model.components()) {
+      n += c.support * std::exp(-0.5 * ((x - c.gaussian.mean.head(2)).array() / sigma0.array()).square().sum());
+    }
+    return n;
+  };
+  const Vector heard = model.components()[0].gaussian.mean.head(2);
+  const Vector x = (Vector(2) << 0.2, 0.1).finished();
+  GoalSearch search{.radius = 0.5, .share = share, .concentration = alpha};
+  search.landing = {Vector(heard - x), Vector::Zero(2), (Vector(2) << 1.0, 1.0).finished()};  // onto a heard key, none, off the box
+  double p_new = 0;
+  for (const Vector& m : search.landing) p_new += alpha / (alpha + n_at(box.Clamp(x + m))) / 3;
+  const double weight = share * p_new;
+  EntropyScorer a(model, kX, goals, w, SoundPrediction::kMostResponsible, search, &box);
+  const double expected = a.entropy() - ((1 - weight) * a.EntropyAfter(x, a.PredictSound(x)) +
+                                         weight * 0.5 * (a.EntropyAfter(x, goals[1]) + a.EntropyAfter(x, goals[2])));
+  EntropyScorer b(model, kX, goals, w, SoundPrediction::kMostResponsible, search, &box);
+  EXPECT_NEAR(b.Score(x), expected, 1e-9);
+  GoalSearch aim_only = search;
+  aim_only.landing.clear();
+  EntropyScorer c(model, kX, goals, w, SoundPrediction::kMostResponsible, aim_only, &box);
+  EXPECT_LT(b.Score(x), c.Score(x));  // a third of the reaches would touch a heard key
+  GoalSearch bad = search;
+  bad.landing = {Vector::Zero(3)};
+  EXPECT_THROW(EntropyScorer(model, kX, goals, w, SoundPrediction::kMostResponsible, bad, &box), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace notereach::engine

@@ -63,6 +63,13 @@ struct GoalSearch {
   /// one of another key, so a single pluck elsewhere took the whole weight of p(X|S=g) and the
   /// goal's precision fell from about 0.9 to 0 for good.
   bool near_only = false;
+  /// Where a reach aimed at x may touch (beyond the paper; issue 12, ninth round): misses
+  /// (touch − aim) of past reaches. Empty (default): the touch is the aim. Else, with
+  /// concentration > 0, p_new is the mean of p_new(x + mᵢ) (clamped into the workspace) over
+  /// these misses: an aim whose touch may land on a key already heard is less likely to sound
+  /// new. Without a body model most misses are about a centimetre, and a quarter of the aims at
+  /// an uncharted key touched one heard before (README).
+  std::vector<Vector> landing;
   /// The radius p(X|S=g) keeps components within: `radius` with near_only, else 0 (every component).
   double near_radius() const { return near_only ? radius : 0.0; }
 };
@@ -151,6 +158,8 @@ class EntropyScorer {
   std::vector<Vector> goals_;
   GoalSearch search_;
   double log_volume_ = 0;           // log of the workspace box's volume (an undiscovered goal's H)
+  Box workspace_;                   // with a goal search: where a landing is clamped
+  double NewAt(const Vector& x) const;  // p_new(x) of the rule of succession
   double x_novelty_threshold_ = 0;  // χ²_{d_X} quantile: a position no component covers
   std::vector<char> discovered_, discovered_after_;
   int undiscovered_ = 0;
@@ -200,6 +209,8 @@ class ReachMemory {
   void Add(const Vector& aim, const Vector& touch);
   Vector PredictTouch(const Vector& aim) const;
   int size() const { return static_cast<int>(aims_.size()); }
+  /// touch − aim of every reach, in order.
+  const std::vector<Vector>& misses() const { return misses_; }
 
  private:
   double inv_two_var_;

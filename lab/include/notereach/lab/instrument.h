@@ -113,6 +113,11 @@ struct InstrumentOptions {
   /// precision on the development worlds but slowed the first 60 samples of the short strategies
   /// check (README, third round).
   bool predict_touch = false;
+  /// Exploration's goal search averages how new a position sounds over where a reach aimed there
+  /// may touch: the aim plus each of the last `landing_misses` misses (touch − aim) of its reaches
+  /// (engine::GoalSearch::landing). Beyond the paper (issue 12, ninth round; `--landing-novelty`).
+  bool landing_novelty = false;
+  int landing_misses = 16;
   /// A reach that would get less than reach_ahead_factor × the controller's least movement time
   /// (sim::ControllerOptions::min_movement_time_s) before the next onset is planned for the
   /// onset after (its time grows by the note now sounding, which sounds again at the next onset:

@@ -504,6 +504,8 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
                                                            options.estimate_samples, forecast_rng);
       SuccessForecast f{d->next, p, false, d->rehearsal};
       f.after_rehearsal = previous_rehearsal;
+      f.start_K = r.start_K;
+      f.deadline_s = std::max(d->plan.deadline_s, 1e-3);
       forecast[beat.event.index + 1] = f;
     }
     return true;

@@ -132,7 +132,8 @@ std::string PairReason(const PairEstimate& e, bool found_from, bool found_to, in
 SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::BodyModel& body,
                             const std::vector<double>& goal_durations_s, const sim::ControllerOptions& controller,
                             std::mt19937_64& rng, int draws, const ImitationOptions& imitation,
-                            const SuccessRecalibration* recalibration) {
+                            const SuccessRecalibration* recalibration,
+                            const std::vector<SuccessForecast>* experience) {
   const int n = static_cast<int>(instrument.goals().size());
   if (instrument.model().empty()) throw std::invalid_argument("EvaluateSelf: the instrument model is empty");
   if (static_cast<int>(goal_durations_s.size()) != n) {
@@ -193,10 +194,37 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
     return engine::MixtureSampler(dt).Draw(1, rng)(0, 0);
   };
   std::vector<PairDraws> pair_draws(static_cast<std::size_t>(n));
+  // SelfStarts::kRehearsed: the states practice was in when it had heard goal g − 1 after a
+  // reach into it planned as imitation plans, and decided its reach towards g — the robot's own
+  // experience of where its hand rests and how much time is left when an attempt of (g − 1) → g
+  // begins. The models' draw (the default) plans the reach into g − 1 from a position of
+  // X(g − 2) and starts it on X(g − 1), where the body model may extrapolate (issue 13, fifth
+  // round: from A:1 into C:1 it expected 1.6 s of lateness where the arm took 0.3 s, and
+  // announced 0.42 for a pair that succeeded 39 times in 39); on the dev worlds the practice
+  // states did worse overall (README), so they are an option.
+  std::vector<std::vector<const SuccessForecast*>> rehearsed(static_cast<std::size_t>(n));
+  if (experience != nullptr && imitation.self_starts == SelfStarts::kRehearsed) {
+    for (const SuccessForecast& f : *experience) {
+      if (f.goal >= 0 && f.goal < n && f.after_rehearsal && f.from_previous_goal && f.deadline_s > 0) {
+        rehearsed[static_cast<std::size_t>(f.goal)].push_back(&f);
+      }
+    }
+  }
   // Each pair alone (kPairs, and the rollout's pairs its walks never attempt).
   const auto per_pair = [&](int a) {
     const int b = (a + 1) % n, prev = (a + n - 1) % n;
     PairDraws& p = pair_draws[static_cast<std::size_t>(a)];
+    const std::vector<const SuccessForecast*>& states = rehearsed[static_cast<std::size_t>(b)];
+    if (static_cast<int>(states.size()) >= kMinRehearsedStates) {
+      std::uniform_int_distribution<std::size_t> pick(0, states.size() - 1);
+      for (int d = 0; d < draws; ++d) {
+        ++p.draws;
+        const SuccessForecast& s = *states[pick(rng)];
+        if (s.deadline_s <= 0.05) continue;  // the arm was still busy: the pair fails
+        account(p, s.start_K, planner.Plan(s.start_K, b, s.deadline_s, imitation.use_body_model, rng), s.deadline_s, b);
+      }
+      return;
+    }
     for (int d = 0; d < draws; ++d) {
       ++p.draws;
       // The reach into a, from where the robot stood on a's predecessor.

@@ -198,12 +198,13 @@ std::vector<PairAttempt> TeachingRun::Imitate(int attempts, bool use_body_model,
 }
 
 SelfEvaluation TeachingRun::Evaluate() {
-  return EvaluateTeaching(options_, instrument(), body_, recalibration_, world().controller_options());
+  return EvaluateTeaching(options_, instrument(), body_, recalibration_, world().controller_options(), &forecasts_);
 }
 
 SelfEvaluation EvaluateTeaching(const TeachingRunOptions& options, const InstrumentLearner& instrument,
                                 const engine::BodyModel& body, const SuccessRecalibration& recalibration,
-                                const sim::ControllerOptions& controller) {
+                                const sim::ControllerOptions& controller,
+                                const std::vector<SuccessForecast>* forecasts) {
   SelfEvaluation self;
   const int n = static_cast<int>(instrument.goals().size());
   if (instrument.model().empty()) {
@@ -214,7 +215,7 @@ SelfEvaluation EvaluateTeaching(const TeachingRunOptions& options, const Instrum
   }
   std::mt19937_64 rng(SelfSeed(options.world.seed));
   return EvaluateSelf(instrument, body, GoalDurations(instrument), controller, rng, options.self_evaluation_draws,
-                      options.imitation, options.recalibrate ? &recalibration : nullptr);
+                      options.imitation, options.recalibrate ? &recalibration : nullptr, forecasts);
 }
 
 }  // namespace notereach::lab

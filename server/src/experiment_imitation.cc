@@ -53,6 +53,8 @@ constexpr NameTable<lab::RecalibrationData, 5> kRecalibrationData{{{lab::Recalib
                                                                   {lab::RecalibrationData::kRehearsalsByRegime, "by-regime"}}};
 constexpr NameTable<lab::SelfEvaluationMethod, 2> kSelfEvaluationMethods{
     {{lab::SelfEvaluationMethod::kRollout, "rollout"}, {lab::SelfEvaluationMethod::kPairs, "pairs"}}};
+constexpr NameTable<lab::SelfStarts, 2> kSelfStarts{
+    {{lab::SelfStarts::kRehearsed, "rehearsed"}, {lab::SelfStarts::kModelled, "modelled"}}};
 
 std::string Point(const Eigen::Vector2d& v) { return Fmt(v.x(), 4) + "," + Fmt(v.y(), 4); }
 
@@ -66,6 +68,7 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"sound_variants", e.imitation.sound_variants},
                  {"recalibrate_on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)},
                  {"self_evaluation", NameOf(kSelfEvaluationMethods, e.imitation.self_evaluation)},
+                 {"self_starts", NameOf(kSelfStarts, e.imitation.self_starts)},
                  {"rehearsal_share", e.imitation.rehearsal_share},
                  {"rehearsal_block", e.imitation.rehearsal_block},
                  {"time_filter", NameOf(kTimeFilters, e.imitation.time_filter)},
@@ -83,7 +86,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "recalibrate", "rehearsal",
-                "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block"});
+                "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
@@ -104,6 +107,8 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   e.imitation.recalibrate_on = Named(o, kRecalibrationData, "recalibrate-on", e.imitation.recalibrate_on);
   // How the self-evaluation forecasts a pair: imitation played in its models, or each pair alone.
   e.imitation.self_evaluation = Named(o, kSelfEvaluationMethods, "self-evaluation", e.imitation.self_evaluation);
+  // Where its pairs start: practice's states after a rehearsal, or drawn from the models.
+  e.imitation.self_starts = Named(o, kSelfStarts, "self-starts", e.imitation.self_starts);
   // The share of practice reaches planned as imitation plans them.
   e.imitation.rehearsal_share = o.number("rehearsal", e.imitation.rehearsal_share);
   // How many consecutive practice reaches share one choice of rehearsal or perturbed reach.

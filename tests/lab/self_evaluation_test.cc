@@ -119,6 +119,55 @@ TEST(SelfEvaluation, SaysWhatItHasNotFoundAndMultipliesThePairs) {
   EXPECT_THROW(EvaluateSelf(instrument, body, wrong, sim::ControllerOptions{}, rng, 10), std::invalid_argument);
 }
 
+// The pairwise self-evaluation starts a pair where practice stood on its first goal (issue 13,
+// fifth round). States with the arm still busy at the next onset (0.03 s left) make 1→2 fail
+// where the models' own draw (a start on X(goal 1) with the time the note leaves) said it could
+// succeed; states with the hand on goal 1 and the note's time give the plans' own estimate; fewer
+// than kMinRehearsedStates states, or SelfStarts::kModelled, change nothing; and only states of
+// standing on the pair's first goal after a rehearsal into it count.
+TEST(SelfEvaluation, PairsStartWherePracticeStoodOnTheFirstGoal) {
+  const InstrumentLearner instrument = HandMadeInstrument();
+  const engine::BodyModel body;
+  const std::vector<double> durations = GoalDurations(instrument);
+  auto evaluate = [&](const std::vector<SuccessForecast>* experience, SelfStarts starts) {
+    ImitationOptions o;
+    o.self_starts = starts;
+    std::mt19937_64 rng(7);
+    return EvaluateSelf(instrument, body, durations, sim::ControllerOptions{}, rng, 20, o, nullptr, experience);
+  };
+  auto states = [](int count, double deadline_s, bool after_rehearsal = true) {
+    std::vector<SuccessForecast> out;
+    for (int i = 0; i < count; ++i) {
+      SuccessForecast f{1, 0.5, true, false, true};  // a reach towards goal 2, started on goal 1 as heard
+      f.after_rehearsal = after_rehearsal;
+      f.start_K = Eigen::Vector2d(0.05 + 0.001 * i, 0.02);
+      f.deadline_s = deadline_s;
+      out.push_back(f);
+    }
+    return out;
+  };
+  const SelfEvaluation modelled = evaluate(nullptr, SelfStarts::kRehearsed);
+  ASSERT_GT(modelled.pairs[0].success, 0.1);
+  const std::vector<SuccessForecast> busy = states(8, 0.03);
+  EXPECT_EQ(evaluate(&busy, SelfStarts::kRehearsed).pairs[0].success, 0.0);
+  EXPECT_EQ(evaluate(&busy, SelfStarts::kModelled).pairs[0].success, modelled.pairs[0].success);
+  const std::vector<SuccessForecast> few = states(kMinRehearsedStates - 1, 0.03);
+  EXPECT_EQ(evaluate(&few, SelfStarts::kRehearsed).pairs[0].success, modelled.pairs[0].success);
+  const std::vector<SuccessForecast> perturbed_into = states(8, 0.03, /*after_rehearsal=*/false);
+  EXPECT_EQ(evaluate(&perturbed_into, SelfStarts::kRehearsed).pairs[0].success, modelled.pairs[0].success);
+  // On goal 1 with the time its note leaves: what a plan from there estimates.
+  const std::vector<SuccessForecast> ready = states(8, durations[0] - ImitationOptions{}.think_s);
+  const double from_states = evaluate(&ready, SelfStarts::kRehearsed).pairs[0].success;
+  ReachPlanner planner(instrument, body, sim::ControllerOptions{}.min_movement_time_s, ImitationOptions{});
+  std::mt19937_64 rng(3);
+  double plans = 0;
+  for (const SuccessForecast& f : ready) plans += planner.Plan(f.start_K, 1, f.deadline_s, true, rng).success / 8;
+  EXPECT_NEAR(from_states, plans, 0.1);
+  EXPECT_GT(from_states, 0.1);
+  // The other pairs are not 1→2's: goal 3 was never found.
+  EXPECT_EQ(evaluate(&ready, SelfStarts::kRehearsed).pairs[1].success, modelled.pairs[1].success);
+}
+
 // The rollout plays the sequence in the robot's models. Goal 3 was never heard: a walk that
 // reaches for it is lost and goes back to goal 1 (so 2→3 is attempted and unlikely), and the robot
 // never believes it stands on goal 3, so 3→1 is never attempted in the walks and is estimated

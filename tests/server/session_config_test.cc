@@ -37,6 +37,27 @@ TEST(SessionConfig, AStoredSessionFromBeforeTheSixthRoundHearsAsItDidThen) {
   EXPECT_EQ(c.pooling, lab::Pooling::kMax);
 }
 
+// A practice forecast keeps the state the robot decided in (issue 13, fifth round); one stored
+// before it reads back without a state, which the self-evaluation then draws from its models.
+TEST(SessionRecords, AForecastRoundTripsWithTheStateItWasMadeIn) {
+  lab::SuccessForecast f{2, 0.75, true, true, true};
+  f.after_rehearsal = true;
+  f.start_K = Eigen::Vector2d(0.1234, 0.0567);
+  f.deadline_s = 0.42;
+  const lab::SuccessForecast back = records::ForecastFrom(records::ForecastJson(f));
+  EXPECT_EQ(back.goal, 2);
+  EXPECT_EQ(back.estimated, 0.75);
+  EXPECT_TRUE(back.heard_goal && back.rehearsal && back.from_previous_goal && back.after_rehearsal);
+  EXPECT_EQ(back.start_K, f.start_K);
+  EXPECT_EQ(back.deadline_s, 0.42);
+  const lab::SuccessForecast old =
+      records::ForecastFrom(json{{"goal", 1}, {"estimated", 0.5}, {"heard_goal", false}, {"after_rehearsal", true}});
+  EXPECT_EQ(old.deadline_s, 0.0);
+  EXPECT_EQ(old.start_K, Eigen::Vector2d::Zero());
+  EXPECT_THROW(records::ForecastFrom(json{{"goal", 1}, {"estimated", 0.5}, {"heard_goal", false}, {"start", {0.1}}}),
+               std::exception);
+}
+
 TEST(SessionConfig, EveryPerceptionRoundTripsThroughTheStore) {
   for (const bool inside : {true, false}) {
     for (const lab::Pooling pooling : {lab::Pooling::kHeld, lab::Pooling::kMax}) {

@@ -259,7 +259,7 @@ json TeachingSession::Evaluation() {
   }
   // What `experiment calibration` scores for the same models (its planner, draws, recalibration).
   const lab::SelfEvaluation self =
-      lab::EvaluateTeaching(run_->options(), learner, *p->body, p->recalibration, p->controller);
+      lab::EvaluateTeaching(run_->options(), learner, *p->body, p->recalibration, p->controller, &p->forecasts);
   const auto rate = [](const lab::ObservedCounts& c) {
     return c.attempts ? json(static_cast<double>(c.successes) / c.attempts) : json(nullptr);
   };

@@ -239,7 +239,8 @@ json InterruptedJob(const json& record, std::int64_t instrument, std::int64_t bo
 
 json ForecastJson(const lab::SuccessForecast& f) {
   return {{"goal", f.goal}, {"estimated", f.estimated}, {"heard_goal", f.heard_goal}, {"rehearsal", f.rehearsal},
-          {"from_previous_goal", f.from_previous_goal}, {"after_rehearsal", f.after_rehearsal}};
+          {"from_previous_goal", f.from_previous_goal}, {"after_rehearsal", f.after_rehearsal},
+          {"start", {f.start_K.x(), f.start_K.y()}}, {"deadline_s", f.deadline_s}};
 }
 
 lab::SuccessForecast ForecastFrom(const json& j) {
@@ -247,6 +248,9 @@ lab::SuccessForecast ForecastFrom(const json& j) {
   lab::SuccessForecast f{j.at("goal").get<int>(), j.at("estimated").get<double>(), j.at("heard_goal").get<bool>(),
                          j.value("rehearsal", false), j.value("from_previous_goal", false)};
   f.after_rehearsal = j.value("after_rehearsal", false);
+  // Stored before issue 13's fifth round: no state (the self-evaluation then draws one).
+  if (const auto s = j.find("start"); s != j.end()) f.start_K = Eigen::Vector2d(s->at(0).get<double>(), s->at(1).get<double>());
+  f.deadline_s = j.value("deadline_s", 0.0);
   return f;
 }
 

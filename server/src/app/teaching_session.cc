@@ -78,6 +78,7 @@ void TeachingSession::Publish() {
   p->demonstration = run_->demonstration();
   p->goal_durations_s = run_->goal_durations_s();
   p->recalibration = run_->recalibration();
+  p->forecasts = run_->forecasts();
   p->controller = sim::ControllerOptions{};
   if (run_->has_world()) p->controller = run_->world().controller_options();
   std::lock_guard<std::mutex> lock(mutex_);

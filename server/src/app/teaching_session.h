@@ -157,6 +157,7 @@ class TeachingSession {
     std::vector<sim::Sound> demonstration;
     std::vector<double> goal_durations_s;
     lab::SuccessRecalibration recalibration;
+    std::vector<lab::SuccessForecast> forecasts;  // practice's: the self-evaluation's starts
     sim::ControllerOptions controller;
 
     // What an evaluation is computed from: it stays valid while these are unchanged.

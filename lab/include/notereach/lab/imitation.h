@@ -26,6 +26,17 @@ enum class SelfEvaluationMethod {
   kPairs,
 };
 
+/// Where the pairwise self-evaluation starts a pair a→b (kPairs).
+enum class SelfStarts {
+  /// From the states practice was in when it stood on a after a reach planned as imitation plans
+  /// (where the hand rested, the time left), where it has at least kMinRehearsedStates of them;
+  /// else as kModelled (issue 13, fifth round; an option: worse on the dev worlds, README).
+  kRehearsed,
+  /// The reach into a planned from a position of X(a − 1), its end and lateness drawn from the
+  /// body model (the default).
+  kModelled,
+};
+
 /// How ReachPlanner::Plan scores a (candidate, movement time) with the body model.
 enum class TimeFilter {
   /// Where the deadline model's draws put the touch at the next onset, P(x^τ ∈ X(g)), alone
@@ -117,6 +128,8 @@ struct ImitationOptions {
   RecalibrationData recalibrate_on = RecalibrationData::kRehearsalsByRegime;
   /// How the self-evaluation forecasts a pair (see SelfEvaluationMethod).
   SelfEvaluationMethod self_evaluation = SelfEvaluationMethod::kPairs;
+  /// Where the pairwise self-evaluation starts a pair's draws (see EvaluateSelf).
+  SelfStarts self_starts = SelfStarts::kModelled;
 };
 
 /// Measured thinking: charges the wall time since `wall_start` to the world's clock and returns it

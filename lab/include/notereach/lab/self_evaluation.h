@@ -30,6 +30,12 @@ struct SuccessForecast {
   /// The reach before it (into the note it started in) was a rehearsal too: it started where a
   /// reach planned as imitation plans ended, as an attempt of a repetition does.
   bool after_rehearsal = false;
+  /// Where the reach started (the fingertip at rest, by proprioception) and the time from its
+  /// start to the next onset it was planned for: the state the robot was in when it decided.
+  /// The pairwise self-evaluation replays the reaches of its rehearsals from these states
+  /// (issue 13, fifth round). deadline_s 0: not recorded (a record stored before them).
+  Eigen::Vector2d start_K = Eigen::Vector2d::Zero();
+  double deadline_s = 0;
   /// Oracle, for diagnosis and scoring only (the robot never reads it): the sound the key under
   /// the touch truly made (empty note for a rest).
   sim::Sound played_oracle{"", 0};
@@ -114,7 +120,11 @@ struct SelfEvaluation {
 /// plans made while the robot believed it stood on a. With kPairs (the default), each pair alone, `draws` times:
 /// the reach into a planned from a position of X(a−1), its rest position and lateness drawn (redrawn
 /// up to 4 times until it sounds like a), then a→b planned with the time left (draws where the arm
-/// is still busy after a's note count as failures). The sequence estimate is the product over the
+/// is still busy after a's note count as failures). With ImitationOptions::self_starts =
+/// kRehearsed (an option) and `experience` (practice's forecasts), a pair with at least
+/// kMinRehearsedStates of them starts its draws instead from the states practice was in when it
+/// had heard a after a reach into a planned as imitation plans (SuccessForecast::after_rehearsal
+/// and from_previous_goal): where the hand rested and the time to b's onset. The sequence estimate is the product over the
 /// pairs. Throws std::invalid_argument if the instrument model is empty, the durations do not
 /// match the goals, or draws < 1.
 SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::BodyModel& body,
@@ -125,7 +135,12 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
 SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::BodyModel& body,
                             const std::vector<double>& goal_durations_s, const sim::ControllerOptions& controller,
                             std::mt19937_64& rng, int draws, const ImitationOptions& imitation,
-                            const SuccessRecalibration* recalibration = nullptr);
+                            const SuccessRecalibration* recalibration = nullptr,
+                            const std::vector<SuccessForecast>* experience = nullptr);
+
+/// Fewer practice states of standing on a pair's first goal than this and the pairwise
+/// self-evaluation draws the state from its models (ImitationOptions::self_starts).
+inline constexpr int kMinRehearsedStates = 5;
 
 /// One imitation attempt as the evaluation counts it (what a session journals for each trial).
 struct TrialOutcome {

@@ -158,10 +158,12 @@ class TeachingRun {
 /// The self-evaluation of a teaching run's models (what an instructor is told and what
 /// `experiment calibration` scores): EvaluateSelf with the run's planner options and
 /// self_evaluation_draws, through `recalibration` if the options recalibrate, from a generator
-/// seeded by the world's seed alone (the same models give the same figures). The "unknown"
+/// seeded by the world's seed alone (the same models give the same figures), with practice's
+/// `forecasts` as the states its pairs start from (ImitationOptions::self_starts). The "unknown"
 /// evaluation while the instrument model is empty.
 SelfEvaluation EvaluateTeaching(const TeachingRunOptions& options, const InstrumentLearner& instrument,
                                 const engine::BodyModel& body, const SuccessRecalibration& recalibration,
-                                const sim::ControllerOptions& controller);
+                                const sim::ControllerOptions& controller,
+                                const std::vector<SuccessForecast>* forecasts = nullptr);
 
 }  // namespace notereach::lab

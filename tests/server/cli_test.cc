@@ -424,6 +424,9 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "progress", "--estimate", "nearest-3"},
       {"experiment", "strategies", "--sound-scale", "data"},
       {"experiment", "progress", "--weights", "equal"},
+      {"experiment", "strategies", "--landing-novelty", "maybe"},
+      {"experiment", "calibration", "--self-starts", "practice"},
+      {"experiment", "strategies", "--self-starts", "rehearsed"},  // not an option of strategies
   };
   for (const auto& args : cases) ExpectOneErrorLine(args);
 }

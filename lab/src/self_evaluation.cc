@@ -194,6 +194,8 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
     return engine::MixtureSampler(dt).Draw(1, rng)(0, 0);
   };
   std::vector<PairDraws> pair_draws(static_cast<std::size_t>(n));
+  // A pair whose reach would have this little time or less fails: the arm is still busy.
+  constexpr double kBusyUntilS = 0.05;
   // SelfStarts::kRehearsed: the states practice was in when it had heard goal g − 1 after a
   // reach into it planned as imitation plans, and decided its reach towards g — the robot's own
   // experience of where its hand rests and how much time is left when an attempt of (g − 1) → g
@@ -220,7 +222,7 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
       for (int d = 0; d < draws; ++d) {
         ++p.draws;
         const SuccessForecast& s = *states[pick(rng)];
-        if (s.deadline_s <= 0.05) continue;  // the arm was still busy: the pair fails
+        if (s.deadline_s <= kBusyUntilS) continue;
         account(p, s.start_K, planner.Plan(s.start_K, b, s.deadline_s, imitation.use_body_model, rng), s.deadline_s, b);
       }
       return;
@@ -239,7 +241,7 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
         if (planner.SoundsLike(start, a)) break;
       }
       const double tau = after_think(a) - std::max(0.0, lateness - imitation.think_s);
-      if (tau <= 0.05) continue;  // the arm is still busy after a's note: the pair fails
+      if (tau <= kBusyUntilS) continue;  // still busy after a's note
       account(p, start, planner.Plan(start, b, tau, imitation.use_body_model, rng), tau, b);
     }
   };

@@ -123,8 +123,8 @@ TEST(SelfEvaluation, SaysWhatItHasNotFoundAndMultipliesThePairs) {
 // fifth round). States with the arm still busy at the next onset (0.03 s left) make 1→2 fail
 // where the models' own draw (a start on X(goal 1) with the time the note leaves) said it could
 // succeed; states with the hand on goal 1 and the note's time give the plans' own estimate; fewer
-// than kMinRehearsedStates states, or SelfStarts::kModelled, change nothing; and only states of
-// standing on the pair's first goal after a rehearsal into it count.
+// than kMinRehearsedStates states, none, or SelfStarts::kModelled, change nothing; and only states
+// of standing on the pair's first goal after a rehearsal into it count.
 TEST(SelfEvaluation, PairsStartWherePracticeStoodOnTheFirstGoal) {
   const InstrumentLearner instrument = HandMadeInstrument();
   const engine::BodyModel body;
@@ -146,7 +146,8 @@ TEST(SelfEvaluation, PairsStartWherePracticeStoodOnTheFirstGoal) {
     }
     return out;
   };
-  const SelfEvaluation modelled = evaluate(nullptr, SelfStarts::kRehearsed);
+  const SelfEvaluation modelled = evaluate(nullptr, SelfStarts::kModelled);
+  EXPECT_EQ(evaluate(nullptr, SelfStarts::kRehearsed).pairs[0].success, modelled.pairs[0].success);  // no experience
   ASSERT_GT(modelled.pairs[0].success, 0.1);
   const std::vector<SuccessForecast> busy = states(8, 0.03);
   EXPECT_EQ(evaluate(&busy, SelfStarts::kRehearsed).pairs[0].success, 0.0);
@@ -164,8 +165,6 @@ TEST(SelfEvaluation, PairsStartWherePracticeStoodOnTheFirstGoal) {
   for (const SuccessForecast& f : ready) plans += planner.Plan(f.start_K, 1, f.deadline_s, true, rng).success / 8;
   EXPECT_NEAR(from_states, plans, 0.1);
   EXPECT_GT(from_states, 0.1);
-  // The other pairs are not 1→2's: goal 3 was never found.
-  EXPECT_EQ(evaluate(&ready, SelfStarts::kRehearsed).pairs[1].success, modelled.pairs[1].success);
 }
 
 // The rollout plays the sequence in the robot's models. Goal 3 was never heard: a walk that

@@ -78,7 +78,8 @@ void TeachingSession::Publish() {
   p->demonstration = run_->demonstration();
   p->goal_durations_s = run_->goal_durations_s();
   p->recalibration = run_->recalibration();
-  p->forecasts = run_->forecasts();
+  // Only the practice-state starts read them: the default leaves the per-sample copy out.
+  if (run_->options().imitation.self_starts == lab::SelfStarts::kRehearsed) p->forecasts = run_->forecasts();
   p->controller = sim::ControllerOptions{};
   if (run_->has_world()) p->controller = run_->world().controller_options();
   std::lock_guard<std::mutex> lock(mutex_);

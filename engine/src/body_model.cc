@@ -101,6 +101,14 @@ BodyModelOptions Validated(BodyModelOptions o) {
     Fail("BodyModelOptions: deadline_residual_prior_count must be finite, got " +
          Show(o.deadline_residual_prior_count));
   }
+  if (!(o.deadline_residual_half_life >= 0) || !std::isfinite(o.deadline_residual_half_life)) {
+    Fail("BodyModelOptions: deadline_residual_half_life must be >= 0 and finite, got " +
+         Show(o.deadline_residual_half_life));
+  }
+  if (!(o.deadline_residual_bandwidth > 0) || !std::isfinite(o.deadline_residual_bandwidth)) {
+    Fail("BodyModelOptions: deadline_residual_bandwidth must be positive and finite, got " +
+         Show(o.deadline_residual_bandwidth));
+  }
   if (o.inputs != BodyInputs::kStart && o.inputs != BodyInputs::kApproach) {
     Fail("BodyModelOptions: inputs is not a BodyInputs value");
   }
@@ -148,7 +156,18 @@ IncrementalGmmOptions DefaultDeadlineGmmOptions() {
 }
 
 BodyModel::BodyModel(BodyModelOptions options)
-    : options_(Validated(std::move(options))), gmm_(options_.gmm), deadline_gmm_(options_.deadline_gmm) {}
+    : options_(Validated(std::move(options))), gmm_(options_.gmm), deadline_gmm_(options_.deadline_gmm) {
+  kernel_.scales = options_.deadline_gmm.initial_scale.tail<6>();
+  kernel_.half_life = options_.deadline_residual_half_life;
+  kernel_.prior_count = options_.deadline_residual_prior_count;
+  residual_bandwidth_ = options_.deadline_residual_bandwidth;
+}
+
+void BodyModel::RefitResidualBandwidth() {
+  if (!options_.deadline_residual_cross_validate) return;
+  residual_bandwidth_ = kernel_.CrossValidatedBandwidth(residuals_, ResidualKernel::RefitPoint(residuals_.size()),
+                                                        ResidualKernel::DefaultGrid());
+}
 
 BodyModel BodyModel::FromState(BodyModelState state) {
   if (!SameGmmOptions(state.options.gmm, state.gmm.options)) {
@@ -171,6 +190,7 @@ BodyModel BodyModel::FromState(BodyModelState state) {
     }
   }
   body.residuals_ = std::move(state.deadline_residuals);
+  body.RefitResidualBandwidth();
   body.RefreshMixture();
   return body;
 }
@@ -255,6 +275,7 @@ void BodyModel::AddAtDeadline(const DeadlineSample& sample) {
   if (!residual.allFinite()) Fail(std::string(kWhat) + ": errors of the sample overflow");
   deadline_gmm_.Update(z);
   residuals_.push_back(DeadlineResidual{sample.start, sample.goal, sample.movement_time_s, sample.deadline_s, residual});
+  if (ResidualKernel::RefitPoint(residuals_.size()) == residuals_.size()) RefitResidualBandwidth();
   RefreshMixture();
 }
 
@@ -298,6 +319,9 @@ std::uint64_t BodyModel::Fingerprint() const {
     }
   }
   mix_double(options_.deadline_residual_prior_count);
+  mix_double(options_.deadline_residual_half_life);
+  mix_double(options_.deadline_residual_bandwidth);
+  mix(options_.deadline_residual_cross_validate ? 1u : 0u);
   mix_double(options_.prior_time_error_mean_s);
   mix_double(options_.prior_time_error_stddev_s);
   mix_double(options_.prior_position_error_stddev_m);
@@ -489,44 +513,6 @@ std::vector<Eigen::Vector2d> BodyModel::SamplePositionsAtDeadline(
   std::vector<Eigen::Vector2d> out;
   out.reserve(static_cast<std::size_t>(n));
   for (int j = 0; j < n; ++j) out.emplace_back(goal + draws.col(j));
-  return out;
-}
-
-std::vector<Eigen::Vector2d> BodyModel::SampleCalibratedPositionsAtDeadline(
-    const Eigen::Vector2d& start, const Eigen::Vector2d& goal, double movement_time_s,
-    double deadline_s, int n, std::mt19937_64& rng) const {
-  if (n < 0) Fail("BodyModel::SampleCalibratedPositionsAtDeadline: n must be >= 0, got " + std::to_string(n));
-  const double n0 = options_.deadline_residual_prior_count;
-  if (n0 <= 0 || residuals_.empty()) return SamplePositionsAtDeadline(start, goal, movement_time_s, deadline_s, n, rng);
-  const GaussianMixture conditional = PositionErrorAtDeadline(start, goal, movement_time_s, deadline_s);
-  const MixtureSampler sampler(conditional);
-  std::vector<Eigen::Vector2d> out;
-  out.reserve(static_cast<std::size_t>(n));
-  // Kernel weights over the command [xⁱ, xᵍ, T, τ], bandwidths the deadline GMM's scales.
-  Eigen::Matrix<double, 6, 1> query, inverse_h;
-  query << start, goal, movement_time_s, deadline_s;
-  inverse_h = options_.deadline_gmm.initial_scale.tail<6>().cwiseInverse();
-  std::vector<double> cumulative(residuals_.size());
-  double total = 0;
-  for (std::size_t j = 0; j < residuals_.size(); ++j) {
-    const DeadlineResidual& r = residuals_[j];
-    Eigen::Matrix<double, 6, 1> c;
-    c << r.start, r.goal, r.movement_time_s, r.deadline_s;
-    total += std::exp(-0.5 * (c - query).cwiseProduct(inverse_h).squaredNorm());
-    cumulative[j] = total;
-  }
-  const Eigen::Vector2d mean = MixtureMean(conditional).head<2>();
-  std::uniform_real_distribution<double> unit(0.0, 1.0);
-  for (int j = 0; j < n; ++j) {
-    const double u = unit(rng) * (n0 + total);
-    if (u < n0) {
-      out.emplace_back(goal + sampler.Draw(1, rng).col(0));
-      continue;
-    }
-    const auto it = std::lower_bound(cumulative.begin(), cumulative.end(), u - n0);
-    const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(it - cumulative.begin()), residuals_.size() - 1);
-    out.emplace_back(goal + mean + residuals_[k].error);
-  }
   return out;
 }
 

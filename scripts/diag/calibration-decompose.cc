@@ -6,6 +6,8 @@
 // the real touches of successful attempts. Build like exploration-aims.cc; usage:
 //   calibration-decompose SEED RUN [GOALS] [LAYOUT]
 #include <cstdio>
+#include <cstdlib>
+#include <algorithm>
 #include <map>
 #include <random>
 #include "notereach/lab/imitation.h"
@@ -19,6 +21,10 @@ int main(int argc, char** argv) {
   const int run = argc > 2 ? std::atoi(argv[2]) : 0;
   if (argc > 3) e.common.goals = argv[3];
   if (argc > 4) e.common.layout = sim::BuiltinLayout(argv[4]);
+  // HALF=h: BodyModelOptions::deadline_residual_half_life (issue 13, sixth round).
+  if (const char* half = std::getenv("HALF")) e.body.deadline_residual_half_life = std::atof(half);
+  if (const char* bw = std::getenv("BW")) e.body.deadline_residual_bandwidth = std::atof(bw);
+  if (std::getenv("CV")) e.body.deadline_residual_cross_validate = true;
   lab::TeachingRun teaching(lab::TeachingOptions(e, run));
   const auto notes = sim::ParseSequence(e.common.goals);
   teaching.Demonstrate(notes);
@@ -32,8 +38,40 @@ int main(int argc, char** argv) {
   std::mt19937_64 rng(7);
   struct Cell { int n = 0; double success = 0, gspread = 0, spread = 0, real = 0, gmm_in = 0, raw = 0, oracle_in = 0, belief_in = 0, belief_out = 0, in_n = 0, out_n = 0, touch_belief = 0; };
   std::map<std::pair<int, int>, Cell> cells;
+  // DUMP=F,T (1-based goals): for the first attempt of that pair, the residuals with the largest
+  // kernel weights (as SampleCalibratedPositionsAtDeadline weighs them), with their commands.
+  int dump_from = -1, dump_to = -1;
+  if (const char* d = std::getenv("DUMP")) std::sscanf(d, "%d,%d", &dump_from, &dump_to);
   for (const lab::PairAttempt& a : attempts) {
     if (a.estimated < 0) continue;
+    if (a.from + 1 == dump_from && a.to + 1 == dump_to) {
+      dump_from = -1;
+      const auto& rs = teaching.body().deadline_residuals();
+      const Eigen::Matrix<double, 6, 1> inv_h = (teaching.body().options().deadline_residual_bandwidth *
+                                                 teaching.body().options().deadline_gmm.initial_scale.tail<6>()).cwiseInverse();
+      Eigen::Matrix<double, 6, 1> q;
+      q << a.start_K, a.command_K, a.movement_time_s, a.time_available_s;
+      std::vector<std::pair<double, std::size_t>> w;
+      double total = 0, heavy = 0;
+      for (std::size_t j = 0; j < rs.size(); ++j) {
+        Eigen::Matrix<double, 6, 1> c;
+        c << rs[j].start, rs[j].goal, rs[j].movement_time_s, rs[j].deadline_s;
+        const double wj = std::exp(-0.5 * (c - q).cwiseProduct(inv_h).squaredNorm());
+        w.push_back({wj, j});
+        total += wj;
+        if (rs[j].error.norm() > 0.01) heavy += wj;
+      }
+      std::sort(w.rbegin(), w.rend());
+      std::printf("query start %.3f,%.3f command %.3f,%.3f T %.2f tau %.2f: total weight %.2f, share over 1 cm %.2f\n",
+                  a.start_K.x(), a.start_K.y(), a.command_K.x(), a.command_K.y(), a.movement_time_s, a.time_available_s, total,
+                  heavy / total);
+      for (int i = 0; i < 20 && i < static_cast<int>(w.size()); ++i) {
+        const auto& r = rs[w[i].second];
+        std::printf("  #%3zu w %.3f start %.3f,%.3f goal %.3f,%.3f T %.2f tau %.2f |r| %.1f mm (%.1f, %.1f)\n", w[i].second, w[i].first,
+                    r.start.x(), r.start.y(), r.goal.x(), r.goal.y(), r.movement_time_s, r.deadline_s, 1e3 * r.error.norm(),
+                    1e3 * r.error.x(), 1e3 * r.error.y());
+      }
+    }
     Cell& c = cells[{a.from, a.to}];
     const auto keys = oracle.KeysFor(notes[static_cast<std::size_t>(a.to)]);
     const auto draws = teaching.body().SampleCalibratedPositionsAtDeadline(a.start_K, a.command_K, a.movement_time_s,
@@ -79,6 +117,7 @@ int main(int argc, char** argv) {
   }
   // The prequential residuals by age: mean size per sixth of practice.
   const auto& residuals = teaching.body().deadline_residuals();
+  std::printf("bandwidth multiple %.2f\n", teaching.body().residual_bandwidth());
   std::printf("residuals %zu, mean |r| (mm) per sixth:", residuals.size());
   for (int q = 0; q < 6; ++q) {
     double sum = 0;

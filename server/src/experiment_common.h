@@ -113,6 +113,9 @@ inline lab::ExperimentOptions CommonOptions(const Options& o, Io& io) {
   e.instrument.search_goals = search != "off";
   if (search == "hard") e.instrument.search_concentration = 0;
   if (search == "explore") e.instrument.search_in_sampling = false;
+  // The chance an uncharted position sounds like one of the goals not heard yet (GoalSearch::share).
+  e.instrument.search_share = o.number("search-share", e.instrument.search_share);
+  if (!(e.instrument.search_share > 0 && e.instrument.search_share <= 1)) throw UsageError("--search-share must lie in (0, 1]");
   e.instrument.predict_touch = OnOff(o, "touch-prediction", "off");
   e.instrument.landing_novelty = OnOff(o, "landing-novelty", e.instrument.landing_novelty ? "on" : "off");
   e.instrument.reach_ahead = OnOff(o, "reach-ahead", "on");
@@ -177,6 +180,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
           {"touch_prediction", i.predict_touch ? "on" : "off"}, {"reach_ahead", i.reach_ahead ? "on" : "off"},
           {"near_components", i.near_components ? "on" : "off"},
           {"landing_novelty", i.landing_novelty ? "on" : "off"},
+          {"search_share", i.search_share},
           {"event_frames", NameOf(kEventFrames, e.perception.frames_inside)},
           {"pooling", NameOf(kPoolings, e.bof.pooling)},
           {"budget", i.auto_budget ? "auto" : (i.candidates == 0 ? Fmt(1000 * i.think_s) + " ms" : std::to_string(i.candidates))},
@@ -187,7 +191,7 @@ inline nlohmann::json LearnerConfig(const lab::ExperimentOptions& e) {
 inline std::set<std::string> CommonOptionNames() {
   return {"runs",       "samples", "seed", "layout", "timbre",      "goals",           "budget",
           "budget-ms", "eval-draws", "jobs", "out", "shard",  "sound-scale", "sound-prediction", "weights", "estimate", "goal-search", "touch-prediction", "reach-ahead",
-          "near-components", "landing-novelty", "event-frames", "pooling"};
+          "near-components", "landing-novelty", "search-share", "event-frames", "pooling"};
 }
 
 // Each experiment command: `plan` is a merge's (decode the runs from shards) or the world set's for

@@ -63,6 +63,8 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"layout", e.common.layout.name}, {"goals", e.common.goals}, {"body_reaches", e.body_reaches},
                  {"attempts_per_mode", e.imitation.attempts}, {"self_evaluation_draws", e.self_evaluation_draws},
                  {"residual_prior_count", e.body.deadline_residual_prior_count},
+                 {"residual_half_life", e.body.deadline_residual_half_life},
+                 {"residual_bandwidth", e.body.deadline_residual_cross_validate ? json("cv") : json(e.body.deadline_residual_bandwidth)},
                  {"practice_learns_instrument", e.practice_learns_instrument},
                  {"recalibrate", e.recalibrate},
                  {"sound_variants", e.imitation.sound_variants},
@@ -85,7 +87,7 @@ void WriteImitation(const lab::ImitationExperimentOptions& e, bool calibration_v
 int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool calibration_view, const RunPlan* given) {
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
-  names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "recalibrate", "rehearsal",
+  names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "residual-half-life", "residual-bandwidth", "recalibrate", "rehearsal",
                 "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
@@ -126,6 +128,21 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   e.body.deadline_residual_prior_count = o.number("residual-prior", e.body.deadline_residual_prior_count);
   if (!(e.body.deadline_residual_prior_count >= 0 && e.body.deadline_residual_prior_count <= 1e6)) {
     throw UsageError("--residual-prior must lie in [0, 1e6]");
+  }
+  // How recent a residual must be to count fully (a share of practice; 0: all alike).
+  e.body.deadline_residual_half_life = o.number("residual-half-life", e.body.deadline_residual_half_life);
+  if (!(e.body.deadline_residual_half_life >= 0 && e.body.deadline_residual_half_life <= 1e6)) {
+    throw UsageError("--residual-half-life must lie in [0, 1e6]");
+  }
+  // The residual kernel's bandwidths: a multiple of the deadline model's scales, or cross-validated.
+  if (o.get("residual-bandwidth", "") == "cv") {
+    e.body.deadline_residual_cross_validate = true;
+  } else if (o.has("residual-bandwidth")) {
+    e.body.deadline_residual_cross_validate = false;
+    e.body.deadline_residual_bandwidth = o.number("residual-bandwidth", e.body.deadline_residual_bandwidth);
+    if (!(e.body.deadline_residual_bandwidth > 0 && e.body.deadline_residual_bandwidth <= 1e3)) {
+      throw UsageError("--residual-bandwidth must be cv or lie in (0, 1e3]");
+    }
   }
   const RunPlan plan = PlanFor(o, given);
   plan.SetRuns(e.common.runs);

@@ -234,6 +234,155 @@ TEST(BodyModelDeadline, CalibratedDrawsFallBackOnTheGmmFarFromPractice) {
             plain_body.SamplePositionsAtDeadline(Eigen::Vector2d(0.1, 0.06), Eigen::Vector2d(0.14, 0.06), 0.5, 0.6, 50, d));
 }
 
+TEST(BodyModelDeadline, ARecencyHalfLifeWeighsResidualsByTheirAgeInClosedForm) {
+  // Every reach has one command, so every kernel weight is 1 and residual j is drawn with
+  // probability ∝ 2^(−age_j / (h N)); with a prior count near 0 every draw is a residual.
+  BodyModelOptions o;
+  o.deadline_residual_prior_count = 1e-12;
+  o.deadline_residual_half_life = 0.25;
+  BodyModel body(o);
+  const Eigen::Vector2d start(0.10, 0.06), goal(0.14, 0.06);
+  std::mt19937_64 rng(31);
+  constexpr int kN = 40;
+  for (int i = 0; i < kN; ++i) body.AddAtDeadline(deadline::Reach(start, goal, 0.5, 0.6, rng));
+  const std::vector<DeadlineResidual>& residuals = body.deadline_residuals();
+  ASSERT_EQ(static_cast<int>(residuals.size()), kN);
+  const Eigen::Vector2d mean = body.ExpectedPositionErrorAtDeadline(start, goal, 0.5, 0.6);
+  constexpr int kDraws = 40000;
+  std::mt19937_64 draws_rng(32);
+  const std::vector<Eigen::Vector2d> draws =
+      body.SampleCalibratedPositionsAtDeadline(start, goal, 0.5, 0.6, kDraws, draws_rng);
+  int recent = 0;  // draws of the last N/2 residuals
+  for (const Eigen::Vector2d& d : draws) {
+    const Eigen::Vector2d error = d - goal - mean;
+    int nearest = 0;
+    for (int j = 1; j < kN; ++j) {
+      if ((residuals[j].error - error).norm() < (residuals[nearest].error - error).norm()) nearest = j;
+    }
+    ASSERT_LT((residuals[nearest].error - error).norm(), 1e-12);
+    if (nearest >= kN / 2) ++recent;
+  }
+  // Ages 0..19 of 0..39 with half-life 10: (1 − 2^−2) / (1 − 2^−4) = 0.8.
+  EXPECT_NEAR(static_cast<double>(recent) / kDraws, 0.8, 0.01);
+  // Without a half-life every residual counts alike: half the draws are recent.
+  BodyModelOptions flat = o;
+  flat.deadline_residual_half_life = 0;
+  BodyModel same(flat);
+  std::mt19937_64 again(31);
+  for (int i = 0; i < kN; ++i) same.AddAtDeadline(deadline::Reach(start, goal, 0.5, 0.6, again));
+  std::mt19937_64 flat_rng(32);
+  int flat_recent = 0;
+  for (const Eigen::Vector2d& d : same.SampleCalibratedPositionsAtDeadline(start, goal, 0.5, 0.6, kDraws, flat_rng)) {
+    const Eigen::Vector2d error = d - goal - mean;
+    for (int j = kN / 2; j < kN; ++j) flat_recent += (residuals[j].error - error).norm() < 1e-12;
+  }
+  EXPECT_NEAR(static_cast<double>(flat_recent) / kDraws, 0.5, 0.01);
+  BodyModelOptions bad;
+  bad.deadline_residual_half_life = -1;
+  EXPECT_THROW(BodyModel{bad}, std::invalid_argument);
+  bad.deadline_residual_half_life = kNaN;
+  EXPECT_THROW(BodyModel{bad}, std::invalid_argument);
+  EXPECT_NE(BodyModel(o).Fingerprint(), BodyModel(flat).Fingerprint());
+}
+
+DeadlineResidual Residual(double x0, double t, double ex, double ey = 0) {
+  DeadlineResidual r;
+  r.start = Eigen::Vector2d(x0, 0.05);
+  r.goal = Eigen::Vector2d(x0 + 0.04, 0.05);
+  r.movement_time_s = t;
+  r.deadline_s = 0.9;
+  r.error = Eigen::Vector2d(ex, ey);
+  return r;
+}
+
+TEST(ResidualKernel, TheLeaveOneOutEnergyScoreOfUnrelatedReachesHasItsClosedForm) {
+  // Commands a metre apart: no residual is near another, so each forecast is the prior count
+  // spread evenly over the other two, and ES = ½(‖a − r‖ + ‖b − r‖) − ¼‖a − b‖.
+  const std::vector<DeadlineResidual> rs = {Residual(0.0, 0.5, 0.000), Residual(1.0, 0.5, 0.001),
+                                            Residual(2.0, 0.5, 0.003)};
+  ResidualKernel kernel;
+  kernel.scales << 0.04, 0.04, 0.04, 0.04, 0.3, 0.3;
+  // j = 0: ½(1 + 3) − ¼·2 = 1.5 mm; j = 1: ½(1 + 2) − ¼·3 = 0.75; j = 2: ½(3 + 2) − ¼·1 = 2.25.
+  EXPECT_NEAR(kernel.LeaveOneOutScore(rs, 3, 1.0), 0.0015, 1e-12);
+  EXPECT_NEAR(kernel.LeaveOneOutScore(rs, 3, 0.25), 0.0015, 1e-12);
+  // Fewer than 8 residuals: the multiple stays 1.
+  EXPECT_EQ(kernel.CrossValidatedBandwidth(rs, 3, ResidualKernel::DefaultGrid()), 1.0);
+  EXPECT_THROW(kernel.CrossValidatedBandwidth(rs, 4, ResidualKernel::DefaultGrid()), std::invalid_argument);
+  EXPECT_THROW(kernel.CrossValidatedBandwidth(rs, 3, {}), std::invalid_argument);
+  EXPECT_THROW(kernel.CrossValidatedBandwidth(rs, 3, {0.5, -1}), std::invalid_argument);
+  std::vector<double> w;
+  EXPECT_THROW(kernel.Weights(rs, 3, Eigen::Matrix<double, 6, 1>::Zero(), 0, 3, w), std::invalid_argument);
+  // Refits at 8, then each ⌈1.25×⌉: 10, 13, 17, 22, …
+  EXPECT_EQ(ResidualKernel::RefitPoint(7), 0u);
+  EXPECT_EQ(ResidualKernel::RefitPoint(8), 8u);
+  EXPECT_EQ(ResidualKernel::RefitPoint(12), 10u);
+  EXPECT_EQ(ResidualKernel::RefitPoint(13), 13u);
+  EXPECT_EQ(ResidualKernel::RefitPoint(21), 17u);
+  EXPECT_EQ(ResidualKernel::RefitPoint(22), 22u);
+}
+
+TEST(ResidualKernel, CrossValidationNarrowsTheKernelWhereErrorsChangeFasterThanItsScale) {
+  // Reaches of 0.4 s miss by 2 cm, those of 0.6 s by 1 mm: 0.2 s apart, within the 0.3 s scale
+  // of T, so a kernel at the scale mixes the two; a quarter of it keeps them apart.
+  std::mt19937_64 rng(41);
+  std::normal_distribution<double> noise(0.0, 0.0005);
+  std::uniform_real_distribution<double> where(0.05, 0.07);
+  std::vector<DeadlineResidual> rs;
+  for (int i = 0; i < 120; ++i) {
+    const bool fast = i % 2 == 0;
+    rs.push_back(Residual(where(rng), fast ? 0.4 : 0.6, (fast ? 0.02 : 0.001) + noise(rng), noise(rng)));
+  }
+  ResidualKernel kernel;
+  kernel.scales << 0.04, 0.04, 0.04, 0.04, 0.3, 0.3;
+  EXPECT_LT(kernel.LeaveOneOutScore(rs, rs.size(), 0.25), kernel.LeaveOneOutScore(rs, rs.size(), 1.0));
+  EXPECT_LE(kernel.CrossValidatedBandwidth(rs, rs.size(), ResidualKernel::DefaultGrid()), 0.35);
+  // Errors that do not depend on the command: every multiple forecasts alike (within 5 %), where
+  // on the two regimes the narrow kernel scores several times better than the wide one.
+  std::vector<DeadlineResidual> flat;
+  for (int i = 0; i < 120; ++i) flat.push_back(Residual(where(rng), i % 2 == 0 ? 0.4 : 0.6, noise(rng), noise(rng)));
+  const double wide = kernel.LeaveOneOutScore(flat, flat.size(), 1.4);
+  for (double m : ResidualKernel::DefaultGrid()) {
+    EXPECT_NEAR(kernel.LeaveOneOutScore(flat, flat.size(), m), wide, 0.05 * wide) << m;
+  }
+  EXPECT_LT(2 * kernel.LeaveOneOutScore(rs, rs.size(), 0.25), kernel.LeaveOneOutScore(rs, rs.size(), 1.4));
+}
+
+TEST(BodyModelDeadline, ACrossValidatingModelRefitsItsBandwidthAndRestoresIt) {
+  BodyModelOptions o;
+  o.deadline_residual_cross_validate = true;
+  o.deadline_residual_half_life = 0.25;
+  BodyModel body(o);
+  std::mt19937_64 rng(42);
+  EXPECT_EQ(body.residual_bandwidth(), 1.0);
+  for (int i = 0; i < 60; ++i) {
+    const double t = i % 2 == 0 ? 0.4 : 0.6;
+    body.AddAtDeadline(deadline::Reach(Eigen::Vector2d(0.10, 0.06), Eigen::Vector2d(0.14, 0.06), t, t == 0.4 ? 0.3 : 0.9, rng));
+  }
+  const ResidualKernel kernel{o.deadline_gmm.initial_scale.tail<6>(), o.deadline_residual_half_life,
+                              o.deadline_residual_prior_count};
+  EXPECT_EQ(body.residual_bandwidth(),
+            kernel.CrossValidatedBandwidth(body.deadline_residuals(), ResidualKernel::RefitPoint(60), ResidualKernel::DefaultGrid()));
+  const BodyModel restored = BodyModel::FromState(body.State());
+  EXPECT_EQ(restored.residual_bandwidth(), body.residual_bandwidth());
+  std::mt19937_64 a(3), b(3);
+  EXPECT_EQ(restored.SampleCalibratedPositionsAtDeadline(Eigen::Vector2d(0.1, 0.06), Eigen::Vector2d(0.14, 0.06), 0.4, 0.3, 20, a),
+            body.SampleCalibratedPositionsAtDeadline(Eigen::Vector2d(0.1, 0.06), Eigen::Vector2d(0.14, 0.06), 0.4, 0.3, 20, b));
+  BodyModelOptions fixed;  // the default: the GMM's scales
+  EXPECT_NE(BodyModel(o).Fingerprint(), BodyModel(fixed).Fingerprint());
+  BodyModel fixed_body(fixed);
+  std::mt19937_64 same(42);
+  for (int i = 0; i < 60; ++i) {
+    const double t = i % 2 == 0 ? 0.4 : 0.6;
+    fixed_body.AddAtDeadline(deadline::Reach(Eigen::Vector2d(0.10, 0.06), Eigen::Vector2d(0.14, 0.06), t, t == 0.4 ? 0.3 : 0.9, same));
+  }
+  EXPECT_EQ(fixed_body.residual_bandwidth(), 1.0);
+  fixed.deadline_residual_bandwidth = 0.5;
+  EXPECT_EQ(BodyModel(fixed).residual_bandwidth(), 0.5);
+  EXPECT_NE(BodyModel(fixed).Fingerprint(), BodyModel().Fingerprint());
+  fixed.deadline_residual_bandwidth = 0;
+  EXPECT_THROW(BodyModel{fixed}, std::invalid_argument);
+}
+
 TEST(BodyModelDeadline, ResidualsRoundTripAndBadOnesAreRejected) {
   std::mt19937_64 rng(23);
   BodyModel body;

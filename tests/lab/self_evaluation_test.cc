@@ -79,13 +79,16 @@ TEST(ReachPlanner, ReportsSuccessOnCalibratedDrawsAndComparesOnTheModels) {
   EXPECT_NEAR(calibrated, 0.5, 0.1);
   std::mt19937_64 c(2);
   const ReachPlan plan = planner.Plan(start, 1, 0.6, true, c);
-  // The planner aims past goal 2 so that the short half still lands nearer it than goal 1; the
+  // The planner aims past goal 2 (its model's draws say the short half then lands nearer it); the
   // success it reports is the calibrated estimate of that command.
   EXPECT_GT(plan.command.x(), 0.115);
   std::mt19937_64 d(3);
   EXPECT_NEAR(plan.success, planner.EstimateCalibratedSuccess(start, plan.command, plan.movement_time_s, 0.6, 1, 4000, d),
               0.08);
-  EXPECT_GT(plan.success, calibrated);
+  // In this world the touch is the command ± 4.5 cm: aimed under 1 cm past goal 2, the short half
+  // still lands nearer goal 1 (short of 8 cm), so the truth stays 0.5, and so does the report.
+  EXPECT_LT(plan.command.x(), 0.12);
+  EXPECT_NEAR(plan.success, 0.5, 0.1);
 }
 
 TEST(SelfEvaluation, SaysWhatItHasNotFoundAndMultipliesThePairs) {

@@ -402,6 +402,10 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "strategies", "--budget-ms", "5", "--budget", "10"},
       {"experiment", "calibration", "--residual-prior", "-1"},
       {"experiment", "calibration", "--residual-prior", "nan"},
+      {"experiment", "calibration", "--residual-half-life", "-0.5"},
+      {"experiment", "calibration", "--residual-half-life", "nan"},
+      {"experiment", "calibration", "--residual-bandwidth", "0"},
+      {"experiment", "calibration", "--residual-bandwidth", "wide"},
       {"experiment", "imitation", "--residual-prior", "1", "2"},
       {"experiment", "calibration", "--rehearsal", "1.5"},
       {"experiment", "calibration", "--rehearsal", "-0.1"},
@@ -425,6 +429,8 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "strategies", "--sound-scale", "data"},
       {"experiment", "progress", "--weights", "equal"},
       {"experiment", "strategies", "--landing-novelty", "maybe"},
+      {"experiment", "strategies", "--search-share", "0"},
+      {"experiment", "strategies", "--search-share", "1.5"},
       {"experiment", "calibration", "--self-starts", "practice"},
       {"experiment", "strategies", "--self-starts", "rehearsed"},  // not an option of strategies
   };

@@ -125,6 +125,25 @@ struct BodyModelOptions {
   /// are as wrong as the model was on them (bias and heavy tails included); elsewhere the GMM
   /// speaks. Default 2. 0 or less: the GMM conditional alone.
   double deadline_residual_prior_count = 2;
+  /// Recency of those residuals (beyond the paper; issue 13, sixth round). A residual is the error
+  /// of the model as it was when that reach came, and a model that has learnt since errs less
+  /// (prequential residuals shrink along practice). With h > 0 a residual's kernel weight is also
+  /// multiplied by 2^(−age / (h · N)), age the number of deadline samples learnt after it and N
+  /// how many there are: the last h·N reaches count at least half, older ones less. 0 (default):
+  /// every residual counts alike (0.25 with the cross-validated kernel was better on the dev
+  /// worlds and not on a fresh test set: README, issue 13's sixth round).
+  double deadline_residual_half_life = 0;
+  /// The kernel's bandwidths over the command are this times the deadline GMM's initial scales
+  /// (beyond the paper; issue 13, sixth round) when not cross-validated. 1: the scales themselves.
+  double deadline_residual_bandwidth = 1;
+  /// If true, that multiple is chosen from the residuals themselves (ResidualKernel::
+  /// CrossValidatedBandwidth) instead of taken from deadline_residual_bandwidth, refitted as
+  /// the residuals grow by a quarter. At the GMM's scales (the default: false, multiple 1)
+  /// reaches of 0.4 s that overran by 2 cm count for a plan of 0.6 s that rests within 3 mm, and
+  /// on one traced dev pair the draws scattered 16 mm where the touches lay within 3; the
+  /// cross-validated kernel (0.35 there) fixed that pair and the dev set's pooled scores, not a
+  /// fresh test set's (README, issue 13's sixth round). Off by default.
+  bool deadline_residual_cross_validate = false;
 };
 
 /// Result of CorrectGoal, with what the iteration did.
@@ -146,6 +165,37 @@ struct DeadlineResidual {
   double deadline_s = 0;                            ///< τ
   /// ΔX^τ − E[ΔX^τ | xⁱ, xᵍ, T, τ], the expectation as the model had it before this reach.
   Eigen::Vector2d error = Eigen::Vector2d::Zero();
+};
+
+/// The kernel the calibrated draws pick residuals with (BodyModelOptions::
+/// deadline_residual_prior_count): a residual's weight for a query command [xⁱ, xᵍ, T, τ] is
+/// 2^(−age / (h · N)) (with a half-life share h > 0; 1 otherwise) times
+/// exp(−½ Σ_d ((c_d − q_d) / (m · s_d))²), s the deadline GMM's initial scales of the command, m a
+/// bandwidth multiple.
+struct ResidualKernel {
+  Eigen::Matrix<double, 6, 1> scales = Eigen::Matrix<double, 6, 1>::Ones();  ///< s (all > 0).
+  double half_life = 0;  ///< h, a share of N; 0: no recency.
+  double prior_count = 2;  ///< n₀, the weight of the draws that do not come from a residual.
+
+  /// The weights of residuals[0, n) for `query` with multiple m; `skip` (if < n) gets 0.
+  void Weights(const std::vector<DeadlineResidual>& residuals, std::size_t n, const Eigen::Matrix<double, 6, 1>& query,
+               double m, std::size_t skip, std::vector<double>& weights) const;
+  /// The multiple m of `grid` whose leave-one-out predictions of residuals[0, n) score best:
+  /// for up to 100 residuals j spread over [0, n), the others' residuals weighted for j's command
+  /// (the prior count spread evenly over them, standing for the draws of the model itself) are a
+  /// forecast of r_j, scored by the energy score E‖Y − r_j‖ − ½ E‖Y − Y′‖ (a proper score for a
+  /// vector, lower is better; Gneiting & Raftery 2007). The lowest mean wins, the first of a tie.
+  /// Returns 1 for n < 8 (too few residuals to tell). Throws std::invalid_argument on an empty
+  /// grid, a non-positive multiple or n beyond the residuals.
+  double CrossValidatedBandwidth(const std::vector<DeadlineResidual>& residuals, std::size_t n,
+                                 const std::vector<double>& grid) const;
+  /// The mean leave-one-out energy score of multiple m (what CrossValidatedBandwidth minimises).
+  double LeaveOneOutScore(const std::vector<DeadlineResidual>& residuals, std::size_t n, double m) const;
+  /// The grid the body model chooses from: 0.25, 0.35, 0.5, 0.7, 1, 1.4.
+  static const std::vector<double>& DefaultGrid();
+  /// The residual counts at which a cross-validating body model refits: 8, then each ⌈1.25×⌉ of
+  /// the one before. The largest of them ≤ n (0 below 8).
+  static std::size_t RefitPoint(std::size_t n);
 };
 
 /// The plain, copyable state of a BodyModel. Restoring it gives back a model that continues bit
@@ -313,6 +363,13 @@ class BodyModel {
   IncrementalGmm deadline_gmm_;
   std::optional<GaussianMixture> deadline_mixture_;  // deadline_gmm_.Mixture()
   std::vector<DeadlineResidual> residuals_;
+  // The calibrated draws' kernel and its bandwidth multiple (cross-validated, or the option's).
+  ResidualKernel kernel_;
+  double residual_bandwidth_ = 1;
+  void RefitResidualBandwidth();
+ public:
+  /// The bandwidth multiple the calibrated draws use now.
+  double residual_bandwidth() const { return residual_bandwidth_; }
 };
 
 /// The CDF of a univariate mixture at x: Σₖ wₖ Φ((x − μₖ) / σₖ), clamped to [0, 1]; exactly 0

@@ -1,0 +1,132 @@
+// The kernel of the body model's calibrated draws over practised commands, and the choice of its
+// bandwidth by leave-one-out energy score (issue 13, sixth round), and the draws it makes.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "notereach/engine/body_model.h"
+#include "internal.h"
+
+namespace notereach::engine {
+
+void ResidualKernel::Weights(const std::vector<DeadlineResidual>& residuals, std::size_t n,
+                             const Eigen::Matrix<double, 6, 1>& query, double m, std::size_t skip,
+                             std::vector<double>& weights) const {
+  if (n > residuals.size()) internal::Fail("ResidualKernel: more residuals asked for than there are");
+  if (!(m > 0) || !std::isfinite(m)) internal::Fail("ResidualKernel: the bandwidth multiple must be positive");
+  weights.resize(n);
+  const Eigen::Matrix<double, 6, 1> inverse_h = (m * scales).cwiseInverse();
+  const double count = static_cast<double>(n);
+  const double life = half_life * count;
+  for (std::size_t j = 0; j < n; ++j) {
+    if (j == skip) {
+      weights[j] = 0;
+      continue;
+    }
+    const DeadlineResidual& r = residuals[j];
+    Eigen::Matrix<double, 6, 1> c;
+    c << r.start, r.goal, r.movement_time_s, r.deadline_s;
+    const double recency = life > 0 ? std::exp2(-(count - 1 - static_cast<double>(j)) / life) : 1.0;
+    weights[j] = recency * std::exp(-0.5 * (c - query).cwiseProduct(inverse_h).squaredNorm());
+  }
+}
+
+double ResidualKernel::LeaveOneOutScore(const std::vector<DeadlineResidual>& residuals, std::size_t n,
+                                        double m) const {
+  if (n > residuals.size()) internal::Fail("ResidualKernel: more residuals asked for than there are");
+  if (n < 2) return 0;
+  Eigen::MatrixXd distance(n, n);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t k = 0; k < n; ++k) distance(i, k) = (residuals[i].error - residuals[k].error).norm();
+  }
+  constexpr std::size_t kMaxHeldOut = 100;
+  const std::size_t held = std::min(n, kMaxHeldOut);
+  std::vector<double> w;
+  Eigen::VectorXd p(n);
+  double total = 0;
+  for (std::size_t t = 0; t < held; ++t) {
+    const std::size_t j = (2 * t + 1) * n / (2 * held);
+    const DeadlineResidual& r = residuals[j];
+    Eigen::Matrix<double, 6, 1> q;
+    q << r.start, r.goal, r.movement_time_s, r.deadline_s;
+    Weights(residuals, n, q, m, j, w);
+    double sum = 0;
+    for (double v : w) sum += v;
+    const double spread = std::max(prior_count, 0.0) / static_cast<double>(n - 1);
+    const double norm = sum + std::max(prior_count, 0.0);
+    if (!(norm > 0)) continue;  // no prior count and no neighbour: nothing forecast
+    for (std::size_t i = 0; i < n; ++i) p[static_cast<Eigen::Index>(i)] = i == j ? 0.0 : (w[i] + spread) / norm;
+    total += p.dot(distance.col(static_cast<Eigen::Index>(j))) - 0.5 * p.dot(distance * p);
+  }
+  return total / static_cast<double>(held);
+}
+
+double ResidualKernel::CrossValidatedBandwidth(const std::vector<DeadlineResidual>& residuals, std::size_t n,
+                                               const std::vector<double>& grid) const {
+  if (grid.empty()) internal::Fail("ResidualKernel: empty bandwidth grid");
+  for (double m : grid) {
+    if (!(m > 0) || !std::isfinite(m)) internal::Fail("ResidualKernel: the bandwidth multiple must be positive");
+  }
+  if (n > residuals.size()) internal::Fail("ResidualKernel: more residuals asked for than there are");
+  if (n < 8) return 1;
+  double best = grid.front(), best_score = std::numeric_limits<double>::infinity();
+  for (double m : grid) {
+    const double score = LeaveOneOutScore(residuals, n, m);
+    if (score < best_score) {
+      best_score = score;
+      best = m;
+    }
+  }
+  return best;
+}
+
+const std::vector<double>& ResidualKernel::DefaultGrid() {
+  static const std::vector<double> grid = {0.25, 0.35, 0.5, 0.7, 1.0, 1.4};
+  return grid;
+}
+
+std::size_t ResidualKernel::RefitPoint(std::size_t n) {
+  std::size_t point = 0;
+  for (std::size_t next = 8; next <= n; next = (5 * next + 3) / 4) point = next;
+  return point;
+}
+
+std::vector<Eigen::Vector2d> BodyModel::SampleCalibratedPositionsAtDeadline(
+    const Eigen::Vector2d& start, const Eigen::Vector2d& goal, double movement_time_s,
+    double deadline_s, int n, std::mt19937_64& rng) const {
+  if (n < 0) internal::Fail("BodyModel::SampleCalibratedPositionsAtDeadline: n must be >= 0, got " + std::to_string(n));
+  const double n0 = options_.deadline_residual_prior_count;
+  if (n0 <= 0 || residuals_.empty()) return SamplePositionsAtDeadline(start, goal, movement_time_s, deadline_s, n, rng);
+  const GaussianMixture conditional = PositionErrorAtDeadline(start, goal, movement_time_s, deadline_s);
+  const MixtureSampler sampler(conditional);
+  std::vector<Eigen::Vector2d> out;
+  out.reserve(static_cast<std::size_t>(n));
+  // Kernel weights over the command [xⁱ, xᵍ, T, τ] (ResidualKernel).
+  Eigen::Matrix<double, 6, 1> query;
+  query << start, goal, movement_time_s, deadline_s;
+  std::vector<double> cumulative;
+  kernel_.Weights(residuals_, residuals_.size(), query, residual_bandwidth_, residuals_.size(), cumulative);
+  double total = 0;
+  for (double& w : cumulative) {
+    total += w;
+    w = total;
+  }
+  const Eigen::Vector2d mean = MixtureMean(conditional).head<2>();
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  for (int j = 0; j < n; ++j) {
+    const double u = unit(rng) * (n0 + total);
+    if (u < n0) {
+      out.emplace_back(goal + sampler.Draw(1, rng).col(0));
+      continue;
+    }
+    const auto it = std::lower_bound(cumulative.begin(), cumulative.end(), u - n0);
+    const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(it - cumulative.begin()), residuals_.size() - 1);
+    out.emplace_back(goal + mean + residuals_[k].error);
+  }
+  return out;
+}
+
+}  // namespace notereach::engine

@@ -156,17 +156,20 @@ IncrementalGmmOptions DefaultDeadlineGmmOptions() {
 }
 
 BodyModel::BodyModel(BodyModelOptions options)
-    : options_(Validated(std::move(options))), gmm_(options_.gmm), deadline_gmm_(options_.deadline_gmm) {
-  kernel_.scales = options_.deadline_gmm.initial_scale.tail<6>();
-  kernel_.half_life = options_.deadline_residual_half_life;
-  kernel_.prior_count = options_.deadline_residual_prior_count;
-  residual_bandwidth_ = options_.deadline_residual_bandwidth;
+    : options_(Validated(std::move(options))),
+      gmm_(options_.gmm),
+      deadline_gmm_(options_.deadline_gmm),
+      residual_bandwidth_(options_.deadline_residual_bandwidth) {}
+
+ResidualKernel BodyModel::residual_kernel() const {
+  return ResidualKernel{options_.deadline_gmm.initial_scale.tail<6>(), options_.deadline_residual_half_life,
+                        options_.deadline_residual_prior_count};
 }
 
 void BodyModel::RefitResidualBandwidth() {
   if (!options_.deadline_residual_cross_validate) return;
-  residual_bandwidth_ = kernel_.CrossValidatedBandwidth(residuals_, ResidualKernel::RefitPoint(residuals_.size()),
-                                                        ResidualKernel::DefaultGrid());
+  residual_bandwidth_ = residual_kernel().CrossValidatedBandwidth(
+      residuals_, ResidualKernel::RefitPoint(residuals_.size()), ResidualKernel::DefaultGrid());
 }
 
 BodyModel BodyModel::FromState(BodyModelState state) {

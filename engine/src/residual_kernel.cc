@@ -1,4 +1,4 @@
-// The kernel of the body model's calibrated draws over practised commands, and the choice of its
+// The kernel of the body model's calibrated draws over practised commands, the choice of its
 // bandwidth by leave-one-out energy score (issue 13, sixth round), and the draws it makes.
 #include <algorithm>
 #include <cmath>
@@ -11,6 +11,47 @@
 #include "internal.h"
 
 namespace notereach::engine {
+namespace {
+
+// ‖r_i − r_k‖ of every pair of residuals[0, n).
+Eigen::MatrixXd ErrorDistances(const std::vector<DeadlineResidual>& residuals, std::size_t n) {
+  Eigen::MatrixXd distance(n, n);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::size_t k = 0; k < n; ++k) distance(i, k) = (residuals[i].error - residuals[k].error).norm();
+  }
+  return distance;
+}
+
+// ResidualKernel::LeaveOneOutScore with the distances computed once (n >= 2).
+double LeaveOneOut(const ResidualKernel& kernel, const std::vector<DeadlineResidual>& residuals, std::size_t n,
+                   double m, const Eigen::MatrixXd& distance) {
+  constexpr std::size_t kMaxHeldOut = 100;
+  const std::size_t held = std::min(n, kMaxHeldOut);
+  const double prior = std::max(kernel.prior_count, 0.0);
+  const double spread = prior / static_cast<double>(n - 1);
+  std::vector<double> w;
+  Eigen::VectorXd p(n);
+  double total = 0;
+  for (std::size_t t = 0; t < held; ++t) {
+    const std::size_t j = (2 * t + 1) * n / (2 * held);
+    kernel.Weights(residuals, n, ResidualKernel::Command(residuals[j]), m, j, w);
+    double sum = 0;
+    for (double v : w) sum += v;
+    const double norm = sum + prior;
+    if (!(norm > 0)) continue;  // no prior count and no neighbour: nothing forecast
+    for (std::size_t i = 0; i < n; ++i) p[static_cast<Eigen::Index>(i)] = i == j ? 0.0 : (w[i] + spread) / norm;
+    total += p.dot(distance.col(static_cast<Eigen::Index>(j))) - 0.5 * p.dot(distance * p);
+  }
+  return total / static_cast<double>(held);
+}
+
+}  // namespace
+
+Eigen::Matrix<double, 6, 1> ResidualKernel::Command(const DeadlineResidual& r) {
+  Eigen::Matrix<double, 6, 1> c;
+  c << r.start, r.goal, r.movement_time_s, r.deadline_s;
+  return c;
+}
 
 void ResidualKernel::Weights(const std::vector<DeadlineResidual>& residuals, std::size_t n,
                              const Eigen::Matrix<double, 6, 1>& query, double m, std::size_t skip,
@@ -26,42 +67,17 @@ void ResidualKernel::Weights(const std::vector<DeadlineResidual>& residuals, std
       weights[j] = 0;
       continue;
     }
-    const DeadlineResidual& r = residuals[j];
-    Eigen::Matrix<double, 6, 1> c;
-    c << r.start, r.goal, r.movement_time_s, r.deadline_s;
     const double recency = life > 0 ? std::exp2(-(count - 1 - static_cast<double>(j)) / life) : 1.0;
-    weights[j] = recency * std::exp(-0.5 * (c - query).cwiseProduct(inverse_h).squaredNorm());
+    weights[j] = recency * std::exp(-0.5 * (Command(residuals[j]) - query).cwiseProduct(inverse_h).squaredNorm());
   }
 }
 
 double ResidualKernel::LeaveOneOutScore(const std::vector<DeadlineResidual>& residuals, std::size_t n,
                                         double m) const {
   if (n > residuals.size()) internal::Fail("ResidualKernel: more residuals asked for than there are");
+  if (!(m > 0) || !std::isfinite(m)) internal::Fail("ResidualKernel: the bandwidth multiple must be positive");
   if (n < 2) return 0;
-  Eigen::MatrixXd distance(n, n);
-  for (std::size_t i = 0; i < n; ++i) {
-    for (std::size_t k = 0; k < n; ++k) distance(i, k) = (residuals[i].error - residuals[k].error).norm();
-  }
-  constexpr std::size_t kMaxHeldOut = 100;
-  const std::size_t held = std::min(n, kMaxHeldOut);
-  std::vector<double> w;
-  Eigen::VectorXd p(n);
-  double total = 0;
-  for (std::size_t t = 0; t < held; ++t) {
-    const std::size_t j = (2 * t + 1) * n / (2 * held);
-    const DeadlineResidual& r = residuals[j];
-    Eigen::Matrix<double, 6, 1> q;
-    q << r.start, r.goal, r.movement_time_s, r.deadline_s;
-    Weights(residuals, n, q, m, j, w);
-    double sum = 0;
-    for (double v : w) sum += v;
-    const double spread = std::max(prior_count, 0.0) / static_cast<double>(n - 1);
-    const double norm = sum + std::max(prior_count, 0.0);
-    if (!(norm > 0)) continue;  // no prior count and no neighbour: nothing forecast
-    for (std::size_t i = 0; i < n; ++i) p[static_cast<Eigen::Index>(i)] = i == j ? 0.0 : (w[i] + spread) / norm;
-    total += p.dot(distance.col(static_cast<Eigen::Index>(j))) - 0.5 * p.dot(distance * p);
-  }
-  return total / static_cast<double>(held);
+  return LeaveOneOut(*this, residuals, n, m, ErrorDistances(residuals, n));
 }
 
 double ResidualKernel::CrossValidatedBandwidth(const std::vector<DeadlineResidual>& residuals, std::size_t n,
@@ -72,9 +88,10 @@ double ResidualKernel::CrossValidatedBandwidth(const std::vector<DeadlineResidua
   }
   if (n > residuals.size()) internal::Fail("ResidualKernel: more residuals asked for than there are");
   if (n < 8) return 1;
+  const Eigen::MatrixXd distance = ErrorDistances(residuals, n);
   double best = grid.front(), best_score = std::numeric_limits<double>::infinity();
   for (double m : grid) {
-    const double score = LeaveOneOutScore(residuals, n, m);
+    const double score = LeaveOneOut(*this, residuals, n, m, distance);
     if (score < best_score) {
       best_score = score;
       best = m;
@@ -108,7 +125,7 @@ std::vector<Eigen::Vector2d> BodyModel::SampleCalibratedPositionsAtDeadline(
   Eigen::Matrix<double, 6, 1> query;
   query << start, goal, movement_time_s, deadline_s;
   std::vector<double> cumulative;
-  kernel_.Weights(residuals_, residuals_.size(), query, residual_bandwidth_, residuals_.size(), cumulative);
+  residual_kernel().Weights(residuals_, residuals_.size(), query, residual_bandwidth_, residuals_.size(), cumulative);
   double total = 0;
   for (double& w : cumulative) {
     total += w;

@@ -47,19 +47,16 @@ int main(int argc, char** argv) {
     if (a.from + 1 == dump_from && a.to + 1 == dump_to) {
       dump_from = -1;
       const auto& rs = teaching.body().deadline_residuals();
-      const Eigen::Matrix<double, 6, 1> inv_h = (teaching.body().options().deadline_residual_bandwidth *
-                                                 teaching.body().options().deadline_gmm.initial_scale.tail<6>()).cwiseInverse();
       Eigen::Matrix<double, 6, 1> q;
       q << a.start_K, a.command_K, a.movement_time_s, a.time_available_s;
+      std::vector<double> weights;
+      teaching.body().residual_kernel().Weights(rs, rs.size(), q, teaching.body().residual_bandwidth(), rs.size(), weights);
       std::vector<std::pair<double, std::size_t>> w;
       double total = 0, heavy = 0;
       for (std::size_t j = 0; j < rs.size(); ++j) {
-        Eigen::Matrix<double, 6, 1> c;
-        c << rs[j].start, rs[j].goal, rs[j].movement_time_s, rs[j].deadline_s;
-        const double wj = std::exp(-0.5 * (c - q).cwiseProduct(inv_h).squaredNorm());
-        w.push_back({wj, j});
-        total += wj;
-        if (rs[j].error.norm() > 0.01) heavy += wj;
+        w.push_back({weights[j], j});
+        total += weights[j];
+        if (rs[j].error.norm() > 0.01) heavy += weights[j];
       }
       std::sort(w.rbegin(), w.rend());
       std::printf("query start %.3f,%.3f command %.3f,%.3f T %.2f tau %.2f: total weight %.2f, share over 1 cm %.2f\n",

@@ -360,6 +360,11 @@ TEST(BodyModelDeadline, ACrossValidatingModelRefitsItsBandwidthAndRestoresIt) {
   }
   const ResidualKernel kernel{o.deadline_gmm.initial_scale.tail<6>(), o.deadline_residual_half_life,
                               o.deadline_residual_prior_count};
+  EXPECT_EQ(body.residual_kernel().scales, kernel.scales);
+  EXPECT_EQ(body.residual_kernel().half_life, 0.25);
+  // Once the model has learnt both regimes its residuals are the touch noise alone, which the
+  // widest kernel pools best: a model that never refitted (multiple 1) fails here.
+  EXPECT_EQ(body.residual_bandwidth(), 1.4);
   EXPECT_EQ(body.residual_bandwidth(),
             kernel.CrossValidatedBandwidth(body.deadline_residuals(), ResidualKernel::RefitPoint(60), ResidualKernel::DefaultGrid()));
   const BodyModel restored = BodyModel::FromState(body.State());

@@ -177,6 +177,8 @@ struct ResidualKernel {
   double half_life = 0;  ///< h, a share of N; 0: no recency.
   double prior_count = 2;  ///< n₀, the weight of the draws that do not come from a residual.
 
+  /// The command [xⁱ, xᵍ, T, τ] of a residual's reach, as the kernel compares them.
+  static Eigen::Matrix<double, 6, 1> Command(const DeadlineResidual& r);
   /// The weights of residuals[0, n) for `query` with multiple m; `skip` (if < n) gets 0.
   void Weights(const std::vector<DeadlineResidual>& residuals, std::size_t n, const Eigen::Matrix<double, 6, 1>& query,
                double m, std::size_t skip, std::vector<double>& weights) const;
@@ -266,6 +268,10 @@ class BodyModel {
   int num_deadline_samples() const { return static_cast<int>(deadline_gmm_.num_samples()); }
   /// The deadline model's prequential residuals, one per deadline sample.
   const std::vector<DeadlineResidual>& deadline_residuals() const { return residuals_; }
+  /// The kernel the calibrated draws weigh them with (from the options), and the bandwidth
+  /// multiple they use now.
+  ResidualKernel residual_kernel() const;
+  double residual_bandwidth() const { return residual_bandwidth_; }
   bool empty() const { return gmm_.empty(); }
   const IncrementalGmm& model() const { return gmm_; }
   const IncrementalGmm& deadline_model() const { return deadline_gmm_; }
@@ -363,13 +369,9 @@ class BodyModel {
   IncrementalGmm deadline_gmm_;
   std::optional<GaussianMixture> deadline_mixture_;  // deadline_gmm_.Mixture()
   std::vector<DeadlineResidual> residuals_;
-  // The calibrated draws' kernel and its bandwidth multiple (cross-validated, or the option's).
-  ResidualKernel kernel_;
+  // The calibrated draws' bandwidth multiple (cross-validated, or the option's).
   double residual_bandwidth_ = 1;
   void RefitResidualBandwidth();
- public:
-  /// The bandwidth multiple the calibrated draws use now.
-  double residual_bandwidth() const { return residual_bandwidth_; }
 };
 
 /// The CDF of a univariate mixture at x: Σₖ wₖ Φ((x − μₖ) / σₖ), clamped to [0, 1]; exactly 0

@@ -506,6 +506,7 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
       f.after_rehearsal = previous_rehearsal;
       f.start_K = r.start_K;
       f.deadline_s = std::max(d->plan.deadline_s, 1e-3);
+      f.movement_time_s = r.movement_time_s;
       forecast[beat.event.index + 1] = f;
     }
     return true;

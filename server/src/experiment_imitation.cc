@@ -218,15 +218,19 @@ void WriteImitation(const lab::ImitationExperimentOptions& e, bool calibration_v
   // What the recalibration learnt from: practice's forecasts and what the robot heard.
   std::ostringstream practice_csv;
   // oracle_played_goal: the key truly made the goal's sound (oracle, for diagnosis: the robot's own
-  // verdict is heard_goal).
+  // verdict is heard_goal); then the state the robot decided in (where the hand rested, the time to
+  // the onset it planned for, the movement time it chose).
   const std::vector<sim::Sound> truth = sim::ParseSequence(e.common.goals);
-  practice_csv << "run,goal,estimated,heard_goal,rehearsal,from_previous_goal,oracle_played_goal\n";
+  practice_csv << "run,goal,estimated,heard_goal,rehearsal,from_previous_goal,oracle_played_goal,after_rehearsal,"
+                  "start_x,start_y,deadline_s,movement_time_s\n";
   std::vector<Forecast> practice;
   for (const lab::ImitationRun& r : runs) {
     for (const lab::SuccessForecast& f : r.practice_forecasts) {
       practice_csv << r.run << "," << f.goal + 1 << "," << Fmt(f.estimated, 4) << "," << f.heard_goal << ","
                    << f.rehearsal << "," << f.from_previous_goal << ","
-                   << (f.played_oracle == truth[static_cast<std::size_t>(f.goal)]) << "\n";
+                   << (f.played_oracle == truth[static_cast<std::size_t>(f.goal)]) << "," << f.after_rehearsal << ","
+                   << Fmt(f.start_K.x(), 4) << "," << Fmt(f.start_K.y(), 4) << "," << Fmt(f.deadline_s, 4) << ","
+                   << Fmt(f.movement_time_s, 3) << "\n";
       practice.push_back({f.estimated, f.heard_goal});
     }
   }

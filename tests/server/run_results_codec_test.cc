@@ -105,5 +105,44 @@ TEST(RunResultsCodec, BadFieldsAreFieldErrorsNamingThem) {
   EXPECT_THROW(DecodeRun(json::array(), run), FieldError);
 }
 
+// Shards and a session's journal share one forecast codec: the state a forecast was made in (the
+// self-evaluation replays rehearsals from it) survives a shard, bit for bit.
+TEST(RunResultsCodec, AnImitationRunKeepsItsForecastsStates) {
+  lab::ImitationRun run;
+  for (const double v : kAwkward) {
+    lab::SuccessForecast f{1, v, true, true, true};
+    f.after_rehearsal = true;
+    f.start_K = Eigen::Vector2d(v, v);
+    f.deadline_s = v;
+    f.movement_time_s = 0.4;
+    f.played_oracle = sim::Sound{"E", 1.0};
+    run.practice_forecasts.push_back(f);
+  }
+  const lab::ImitationRun back = ThroughText(run);
+  ASSERT_EQ(back.practice_forecasts.size(), kAwkward.size());
+  std::vector<double> estimated, x, y, deadline;
+  for (const lab::SuccessForecast& b : back.practice_forecasts) {
+    estimated.push_back(b.estimated);
+    x.push_back(b.start_K.x());
+    y.push_back(b.start_K.y());
+    deadline.push_back(b.deadline_s);
+    EXPECT_EQ(b.movement_time_s, 0.4);
+    EXPECT_TRUE(b.after_rehearsal && b.from_previous_goal && b.rehearsal && b.heard_goal);
+    EXPECT_EQ(b.played_oracle, (sim::Sound{"E", 1.0}));
+  }
+  ExpectSameBits(estimated, kAwkward);
+  ExpectSameBits(x, kAwkward);
+  ExpectSameBits(y, kAwkward);
+  ExpectSameBits(deadline, kAwkward);
+  json j = EncodeForecast(run.practice_forecasts[0]);
+  j["start"] = json::array({0.1});
+  try {
+    DecodeForecast(j);
+    FAIL() << "decoded a start of one coordinate";
+  } catch (const FieldError& e) {
+    EXPECT_NE(std::string(e.what()).find("start"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace notereach::server::run_results_test

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "app/session_records.h"
+#include "codec/run_results.h"
 #include "lab_demo_util.h"
 #include "lab_test_util.h"
 #include "notereach/lab/experiments.h"
@@ -44,17 +45,23 @@ TEST(SessionRecords, AForecastRoundTripsWithTheStateItWasMadeIn) {
   f.after_rehearsal = true;
   f.start_K = Eigen::Vector2d(0.1234, 0.0567);
   f.deadline_s = 0.42;
-  const lab::SuccessForecast back = records::ForecastFrom(records::ForecastJson(f));
+  f.movement_time_s = 0.6;
+  f.played_oracle = sim::Sound{"F", 0.5};
+  const lab::SuccessForecast back = DecodeForecast(EncodeForecast(f));
   EXPECT_EQ(back.goal, 2);
   EXPECT_EQ(back.estimated, 0.75);
   EXPECT_TRUE(back.heard_goal && back.rehearsal && back.from_previous_goal && back.after_rehearsal);
   EXPECT_EQ(back.start_K, f.start_K);
   EXPECT_EQ(back.deadline_s, 0.42);
+  EXPECT_EQ(back.movement_time_s, 0.6);
+  EXPECT_EQ(back.played_oracle, f.played_oracle);
   const lab::SuccessForecast old =
-      records::ForecastFrom(json{{"goal", 1}, {"estimated", 0.5}, {"heard_goal", false}, {"after_rehearsal", true}});
+      DecodeForecast(json{{"goal", 1}, {"estimated", 0.5}, {"heard_goal", false}, {"after_rehearsal", true}});
   EXPECT_EQ(old.deadline_s, 0.0);
   EXPECT_EQ(old.start_K, Eigen::Vector2d::Zero());
-  EXPECT_THROW(records::ForecastFrom(json{{"goal", 1}, {"estimated", 0.5}, {"heard_goal", false}, {"start", {0.1}}}),
+  EXPECT_EQ(old.movement_time_s, 0.0);
+  EXPECT_TRUE(old.after_rehearsal && !old.rehearsal);
+  EXPECT_THROW(DecodeForecast(json{{"goal", 1}, {"estimated", 0.5}, {"heard_goal", false}, {"start", {0.1}}}),
                std::exception);
 }
 

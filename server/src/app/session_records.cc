@@ -6,6 +6,7 @@
 
 #include "codec/json_fields.h"
 #include "codec/names.h"
+#include "codec/run_results.h"
 #include "notereach/lab/experiments.h"
 #include "notereach/server/json_codec.h"
 
@@ -144,7 +145,7 @@ json InstrumentRecordJson(const InstrumentRecord& r) {
     }
   } else {
     j["source"] = "practice";
-    if (r.forecast) j["forecast"] = ForecastJson(*r.forecast);
+    if (r.forecast) j["forecast"] = EncodeForecast(*r.forecast);
   }
   return j;
 }
@@ -165,7 +166,7 @@ InstrumentRecord InstrumentRecordFrom(const json& j) {
     r.real_mean = j.at("real_mean").get<double>();
     r.estimated_mean = j.at("estimated_mean").get<double>();
   }
-  if (const auto f = j.find("forecast"); f != j.end()) r.forecast = ForecastFrom(*f);
+  if (const auto f = j.find("forecast"); f != j.end()) r.forecast = DecodeForecast(*f);
   return r;
 }
 
@@ -237,22 +238,6 @@ json InterruptedJob(const json& record, std::int64_t instrument, std::int64_t bo
   }
 }
 
-json ForecastJson(const lab::SuccessForecast& f) {
-  return {{"goal", f.goal}, {"estimated", f.estimated}, {"heard_goal", f.heard_goal}, {"rehearsal", f.rehearsal},
-          {"from_previous_goal", f.from_previous_goal}, {"after_rehearsal", f.after_rehearsal},
-          {"start", {f.start_K.x(), f.start_K.y()}}, {"deadline_s", f.deadline_s}};
-}
-
-lab::SuccessForecast ForecastFrom(const json& j) {
-  // Stored before issue 13's rehearsal flag: not a rehearsal.
-  lab::SuccessForecast f{j.at("goal").get<int>(), j.at("estimated").get<double>(), j.at("heard_goal").get<bool>(),
-                         j.value("rehearsal", false), j.value("from_previous_goal", false)};
-  f.after_rehearsal = j.value("after_rehearsal", false);
-  // Stored before issue 13's fifth round: no state (the self-evaluation then draws one).
-  if (const auto s = j.find("start"); s != j.end()) f.start_K = Eigen::Vector2d(s->at(0).get<double>(), s->at(1).get<double>());
-  f.deadline_s = j.value("deadline_s", 0.0);
-  return f;
-}
 
 json ResidualsJson(const std::vector<engine::DeadlineResidual>& residuals) {
   json out = json::array();

@@ -111,10 +111,6 @@ nlohmann::json JobRecord(const std::string& kind, int total, const nlohmann::jso
 nlohmann::json InterruptedJob(const nlohmann::json& record, std::int64_t instrument, std::int64_t body,
                               std::int64_t trials);
 
-/// A forecast practice made and what it heard: {"goal", "estimated", "heard_goal", "rehearsal",
-/// "from_previous_goal"}.
-nlohmann::json ForecastJson(const lab::SuccessForecast& f);
-lab::SuccessForecast ForecastFrom(const nlohmann::json& j);
 /// The body model's prequential residuals: [start x, y, goal x, y, T, τ, error x, y] each.
 nlohmann::json ResidualsJson(const std::vector<engine::DeadlineResidual>& residuals);
 /// Throws std::runtime_error for a residual of another size.

@@ -261,28 +261,6 @@ lab::PairEstimate DecodePairEstimate(const json& j) {
   return p;
 }
 
-json Encode(const lab::SuccessForecast& f) {
-  return {{"goal", f.goal},
-          {"estimated", Num(f.estimated)},
-          {"heard_goal", f.heard_goal},
-          {"rehearsal", f.rehearsal},
-          {"from_previous_goal", f.from_previous_goal},
-          {"after_rehearsal", f.after_rehearsal},
-          {"played_oracle", {{"note", f.played_oracle.note}, {"duration_s", Num(f.played_oracle.duration_s)}}}};
-}
-lab::SuccessForecast DecodeForecast(const json& j) {
-  lab::SuccessForecast f;
-  f.goal = GetI(j, "goal");
-  f.estimated = GetNum(j, "estimated");
-  f.heard_goal = GetBool(j, "heard_goal");
-  f.rehearsal = GetBool(j, "rehearsal");
-  f.from_previous_goal = GetBool(j, "from_previous_goal");
-  f.after_rehearsal = GetBool(j, "after_rehearsal");
-  const json& played = At(j, "played_oracle");
-  f.played_oracle = sim::Sound{GetStr(played, "note"), GetNum(played, "duration_s")};
-  return f;
-}
-
 }  // namespace
 
 // ---- the per-run results ----
@@ -401,7 +379,7 @@ json EncodeRun(const lab::ImitationRun& r) {
             {"pairs", List(r.self.pairs, [](const lab::PairEstimate& p) { return Encode(p); })},
             {"sequence_success", Num(r.self.sequence_success)},
             {"sequence_text", r.self.sequence_text}}},
-          {"practice_forecasts", List(r.practice_forecasts, [](const lab::SuccessForecast& f) { return Encode(f); })}};
+          {"practice_forecasts", List(r.practice_forecasts, [](const lab::SuccessForecast& f) { return EncodeForecast(f); })}};
 }
 void DecodeRun(const json& j, lab::ImitationRun& r) {
   r.run = GetI(j, "run");
@@ -416,6 +394,45 @@ void DecodeRun(const json& j, lab::ImitationRun& r) {
   r.self.sequence_success = GetNum(self, "sequence_success");
   r.self.sequence_text = GetStr(self, "sequence_text");
   r.practice_forecasts = GetList<lab::SuccessForecast>(j, "practice_forecasts", DecodeForecast);
+}
+
+
+// ---- a forecast practice made (shards and a session's journal share this one definition) ----
+
+json EncodeForecast(const lab::SuccessForecast& f) {
+  return {{"goal", f.goal},
+          {"estimated", Num(f.estimated)},
+          {"heard_goal", f.heard_goal},
+          {"rehearsal", f.rehearsal},
+          {"from_previous_goal", f.from_previous_goal},
+          {"after_rehearsal", f.after_rehearsal},
+          {"start", Vec(f.start_K)},
+          {"deadline_s", Num(f.deadline_s)},
+          {"movement_time_s", Num(f.movement_time_s)},
+          {"played_oracle", {{"note", f.played_oracle.note}, {"duration_s", Num(f.played_oracle.duration_s)}}}};
+}
+
+lab::SuccessForecast DecodeForecast(const json& j) {
+  lab::SuccessForecast f;
+  f.goal = GetI(j, "goal");
+  f.estimated = GetNum(j, "estimated");
+  f.heard_goal = GetBool(j, "heard_goal");
+  // Optional, for records written before them (a session's journal keeps its old records): before
+  // issue 13's rehearsal flags, not a rehearsal; before its fifth round, no state (deadline 0: the
+  // self-evaluation then draws one); before its seventh, no movement time; no oracle in a record
+  // that never had one.
+  const auto flag = [&j](const char* key) { return j.contains(key) && GetBool(j, key); };
+  f.rehearsal = flag("rehearsal");
+  f.from_previous_goal = flag("from_previous_goal");
+  f.after_rehearsal = flag("after_rehearsal");
+  if (j.contains("start")) f.start_K = GetVec(j, "start");
+  if (j.contains("deadline_s")) f.deadline_s = GetNum(j, "deadline_s");
+  if (j.contains("movement_time_s")) f.movement_time_s = GetNum(j, "movement_time_s");
+  if (j.contains("played_oracle")) {
+    const json& played = At(j, "played_oracle");
+    f.played_oracle = sim::Sound{GetStr(played, "note"), GetNum(played, "duration_s")};
+  }
+  return f;
 }
 
 }  // namespace notereach::server

@@ -15,7 +15,7 @@
 namespace notereach::server {
 
 /// Bumped whenever an encoding below changes: merge refuses shards of another version.
-inline constexpr int kRunResultsFormat = 1;
+inline constexpr int kRunResultsFormat = 2;
 
 nlohmann::json EncodeRun(const lab::PrecisionRun& run);
 void DecodeRun(const nlohmann::json& j, lab::PrecisionRun& run);
@@ -27,5 +27,11 @@ nlohmann::json EncodeRun(const lab::BodyRun& run);
 void DecodeRun(const nlohmann::json& j, lab::BodyRun& run);
 nlohmann::json EncodeRun(const lab::ImitationRun& run);
 void DecodeRun(const nlohmann::json& j, lab::ImitationRun& run);
+
+/// One forecast practice made, for shards and for a teaching session's journal alike. The flags
+/// after `heard_goal`, the state (start, deadline, movement time) and the oracle's sound are
+/// optional when decoding (records written before them keep their defaults).
+nlohmann::json EncodeForecast(const lab::SuccessForecast& f);
+lab::SuccessForecast DecodeForecast(const nlohmann::json& j);
 
 }  // namespace notereach::server

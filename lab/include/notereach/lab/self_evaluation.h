@@ -36,6 +36,8 @@ struct SuccessForecast {
   /// (issue 13, fifth round). deadline_s 0: not recorded (a record stored before them).
   Eigen::Vector2d start_K = Eigen::Vector2d::Zero();
   double deadline_s = 0;
+  /// The reach's commanded movement time T (0: not recorded).
+  double movement_time_s = 0;
   /// Oracle, for diagnosis and scoring only (the robot never reads it): the sound the key under
   /// the touch truly made (empty note for a rest).
   sim::Sound played_oracle{"", 0};

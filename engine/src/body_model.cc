@@ -195,6 +195,7 @@ BodyModel BodyModel::FromState(BodyModelState state) {
   body.residuals_ = std::move(state.deadline_residuals);
   body.RefitResidualBandwidth();
   body.RefreshMixture();
+  body.RefreshDrawErrors();
   return body;
 }
 
@@ -277,9 +278,22 @@ void BodyModel::AddAtDeadline(const DeadlineSample& sample) {
       error - ExpectedPositionErrorAtDeadline(sample.start, sample.goal, sample.movement_time_s, sample.deadline_s);
   if (!residual.allFinite()) Fail(std::string(kWhat) + ": errors of the sample overflow");
   deadline_gmm_.Update(z);
-  residuals_.push_back(DeadlineResidual{sample.start, sample.goal, sample.movement_time_s, sample.deadline_s, residual});
+  residuals_.push_back(
+      DeadlineResidual{sample.start, sample.goal, sample.movement_time_s, sample.deadline_s, residual, error});
   if (ResidualKernel::RefitPoint(residuals_.size()) == residuals_.size()) RefitResidualBandwidth();
   RefreshMixture();
+  RefreshDrawErrors();
+}
+
+void BodyModel::RefreshDrawErrors() {
+  draw_errors_.resize(residuals_.size());
+  for (std::size_t j = 0; j < residuals_.size(); ++j) {
+    const DeadlineResidual& r = residuals_[j];
+    draw_errors_[j] = options_.deadline_residual_current && r.observed.allFinite()
+                          ? Eigen::Vector2d(r.observed - ExpectedPositionErrorAtDeadline(r.start, r.goal, r.movement_time_s,
+                                                                                         r.deadline_s))
+                          : r.error;
+  }
 }
 
 void BodyModel::RefreshMixture() {
@@ -325,6 +339,13 @@ std::uint64_t BodyModel::Fingerprint() const {
   mix_double(options_.deadline_residual_half_life);
   mix_double(options_.deadline_residual_bandwidth);
   mix(options_.deadline_residual_cross_validate ? 1u : 0u);
+  if (options_.deadline_residual_current) {  // models without the option keep their fingerprints
+    mix(1u);
+    for (const DeadlineResidual& r : residuals_) {
+      mix_double(r.observed.x());
+      mix_double(r.observed.y());
+    }
+  }
   mix_double(options_.prior_time_error_mean_s);
   mix_double(options_.prior_time_error_stddev_s);
   mix_double(options_.prior_position_error_stddev_m);

@@ -5,6 +5,10 @@
 // GoalProbability over the draws that do (the instrument model's belief where it is right) and at
 // the real touches of successful attempts. Build like exploration-aims.cc; usage:
 //   calibration-decompose SEED RUN [GOALS] [LAYOUT]
+// Environment: HALF=h, BW=m, CV=1, CUR=1 set the body model's residual options (half-life,
+// bandwidth multiple, cross-validated bandwidth, today's model's errors); DUMP=F,T prints the
+// residuals weighed most for pair F→T's first attempt (ALLRES=1: every one weighing ≥ 0.5, with its
+// observed error); ATT=F,T every attempt of that pair with its error against today's model.
 #include <cstdio>
 #include <cstdlib>
 #include <algorithm>
@@ -25,6 +29,8 @@ int main(int argc, char** argv) {
   if (const char* half = std::getenv("HALF")) e.body.deadline_residual_half_life = std::atof(half);
   if (const char* bw = std::getenv("BW")) e.body.deadline_residual_bandwidth = std::atof(bw);
   if (std::getenv("CV")) e.body.deadline_residual_cross_validate = true;
+  // CUR=1: BodyModelOptions::deadline_residual_current (issue 13, seventh round).
+  if (std::getenv("CUR")) e.body.deadline_residual_current = true;
   lab::TeachingRun teaching(lab::TeachingOptions(e, run));
   const auto notes = sim::ParseSequence(e.common.goals);
   teaching.Demonstrate(notes);
@@ -62,11 +68,34 @@ int main(int argc, char** argv) {
       std::printf("query start %.3f,%.3f command %.3f,%.3f T %.2f tau %.2f: total weight %.2f, share over 1 cm %.2f\n",
                   a.start_K.x(), a.start_K.y(), a.command_K.x(), a.command_K.y(), a.movement_time_s, a.time_available_s, total,
                   heavy / total);
+      if (std::getenv("ALLRES")) {
+        for (std::size_t j = 0; j < rs.size(); ++j) {
+          if (weights[j] < 0.5) continue;
+          std::printf("  residual #%zu start %.4f,%.4f command %.4f,%.4f T %.2f tau %.2f observed %.4f %.4f\n", j, rs[j].start.x(),
+                      rs[j].start.y(), rs[j].goal.x(), rs[j].goal.y(), rs[j].movement_time_s, rs[j].deadline_s,
+                      rs[j].observed.x(), rs[j].observed.y());
+        }
+      }
       for (int i = 0; i < 20 && i < static_cast<int>(w.size()); ++i) {
         const auto& r = rs[w[i].second];
-        std::printf("  #%3zu w %.3f start %.3f,%.3f goal %.3f,%.3f T %.2f tau %.2f |r| %.1f mm (%.1f, %.1f)\n", w[i].second, w[i].first,
-                    r.start.x(), r.start.y(), r.goal.x(), r.goal.y(), r.movement_time_s, r.deadline_s, 1e3 * r.error.norm(),
-                    1e3 * r.error.x(), 1e3 * r.error.y());
+        const Eigen::Vector2d& now = teaching.body().draw_errors()[w[i].second];
+        std::printf("  #%3zu w %.3f start %.3f,%.3f goal %.3f,%.3f T %.2f tau %.2f |r| %.1f mm (%.1f, %.1f) drawn (%.1f, %.1f)\n",
+                    w[i].second, w[i].first, r.start.x(), r.start.y(), r.goal.x(), r.goal.y(), r.movement_time_s,
+                    r.deadline_s, 1e3 * r.error.norm(), 1e3 * r.error.x(), 1e3 * r.error.y(), 1e3 * now.x(), 1e3 * now.y());
+      }
+    }
+    // ATT=F,T: every attempt of that pair, its error against today's model's expectation.
+    if (const char* at = std::getenv("ATT")) {
+      int f = -1, t = -1;
+      std::sscanf(at, "%d,%d", &f, &t);
+      if (a.from + 1 == f && a.to + 1 == t) {
+        const Eigen::Vector2d e = a.touch_K - a.command_K -
+                                  teaching.body().ExpectedPositionErrorAtDeadline(a.start_K, a.command_K, a.movement_time_s,
+                                                                                   a.time_available_s);
+        const Eigen::Vector2d o = a.touch_K - a.command_K;
+        std::printf("  attempt start %.4f,%.4f command %.4f,%.4f T %.2f tau %.2f ok %d error vs today's model (%.1f, %.1f) mm observed %.4f %.4f\n",
+                    a.start_K.x(), a.start_K.y(), a.command_K.x(), a.command_K.y(), a.movement_time_s,
+                    a.time_available_s, a.success ? 1 : 0, 1e3 * e.x(), 1e3 * e.y(), o.x(), o.y());
       }
     }
     Cell& c = cells[{a.from, a.to}];

@@ -3,19 +3,12 @@
 # Usage: python3 scripts/diag/calibration-recal.py OUT_DIR... (dirs of `experiment calibration --worlds`)
 # Offline: refit the practice recalibration as the code does, invert it on the attempts' estimates,
 # and score alternatives (per-goal map = what ran, pooled map, partial pooling, none).
-import csv,sys,math,statistics as st
+import csv,sys,math,os,statistics as st
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from calibration_linalg import solve
 
 class V(list):
     def __matmul__(s,o): return sum(a*b for a,b in zip(s,o))
-def solve(H,g):
-    n=len(g); M=[list(H[i])+[g[i]] for i in range(n)]
-    for c in range(n):
-        p=max(range(c,n),key=lambda r:abs(M[r][c])); M[c],M[p]=M[p],M[c]
-        for r in range(n):
-            if r!=c:
-                f=M[r][c]/M[c][c]
-                for k in range(c,n+1): M[r][k]-=f*M[c][k]
-    return [M[i][n]/M[i][i] for i in range(n)]
 def logit(p): q=min(max(p,1e-3),1-1e-3); return math.log(q/(1-q))
 def sig(z): return 1/(1+math.exp(-max(min(z,700),-700)))
 def fit(X,y,prior_mean,prior_prec):

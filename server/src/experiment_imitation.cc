@@ -44,18 +44,6 @@ json Calibration(const std::vector<Forecast>& forecasts, std::vector<std::vector
           {"reliability", bins}};
 }
 
-constexpr NameTable<lab::TimeFilter, 3> kTimeFilters{
-    {{lab::TimeFilter::kOff, "off"}, {lab::TimeFilter::kProduct, "product"}, {lab::TimeFilter::kRest, "rest"}}};
-constexpr NameTable<lab::RecalibrationData, 5> kRecalibrationData{{{lab::RecalibrationData::kAll, "all"},
-                                                                  {lab::RecalibrationData::kRehearsals, "rehearsals"},
-                                                                  {lab::RecalibrationData::kRehearsalsFromPrevious, "from-previous"},
-                                                                  {lab::RecalibrationData::kRehearsalsByStart, "by-start"},
-                                                                  {lab::RecalibrationData::kRehearsalsByRegime, "by-regime"}}};
-constexpr NameTable<lab::SelfEvaluationMethod, 2> kSelfEvaluationMethods{
-    {{lab::SelfEvaluationMethod::kRollout, "rollout"}, {lab::SelfEvaluationMethod::kPairs, "pairs"}}};
-constexpr NameTable<lab::SelfStarts, 2> kSelfStarts{
-    {{lab::SelfStarts::kRehearsed, "rehearsed"}, {lab::SelfStarts::kModelled, "modelled"}}};
-
 std::string Point(const Eigen::Vector2d& v) { return Fmt(v.x(), 4) + "," + Fmt(v.y(), 4); }
 
 json Config(const lab::ImitationExperimentOptions& e) {
@@ -65,6 +53,7 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"residual_prior_count", e.body.deadline_residual_prior_count},
                  {"residual_half_life", e.body.deadline_residual_half_life},
                  {"residual_bandwidth", e.body.deadline_residual_cross_validate ? json("cv") : json(e.body.deadline_residual_bandwidth)},
+                 {"residual_errors", NameOf(kResidualErrors, e.body.deadline_residual_current)},
                  {"practice_learns_instrument", e.practice_learns_instrument},
                  {"recalibrate", e.recalibrate},
                  {"sound_variants", e.imitation.sound_variants},
@@ -74,7 +63,7 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"rehearsal_share", e.imitation.rehearsal_share},
                  {"rehearsal_block", e.imitation.rehearsal_block},
                  {"time_filter", NameOf(kTimeFilters, e.imitation.time_filter)},
-                 {"think", e.imitation.think == lab::ThinkCharge::kMeasured ? "measured" : "fixed"},
+                 {"think", NameOf(kThinkCharges, e.imitation.think)},
                  {"think_s", e.imitation.think_s}};
   config["learner"] = LearnerConfig(e.common);
   return config;
@@ -87,7 +76,7 @@ void WriteImitation(const lab::ImitationExperimentOptions& e, bool calibration_v
 int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool calibration_view, const RunPlan* given) {
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
-  names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "residual-half-life", "residual-bandwidth", "recalibrate", "rehearsal",
+  names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "residual-half-life", "residual-bandwidth", "residual-errors", "recalibrate", "rehearsal",
                 "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
@@ -121,9 +110,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   }
   // Issue 13: how plans are scored (the time filter of eqs. 9–11) and what thinking costs.
   e.imitation.time_filter = Named(o, kTimeFilters, "time-filter", e.imitation.time_filter);
-  const std::string think = o.get("think", "fixed");
-  if (think != "fixed" && think != "measured") throw UsageError("--think must be fixed or measured");
-  e.imitation.think = think == "measured" ? lab::ThinkCharge::kMeasured : lab::ThinkCharge::kFixed;
+  e.imitation.think = Named(o, kThinkCharges, "think", e.imitation.think);
   // How many GMM draws the calibrated landing draws mix in (0: the GMM's own draws only).
   e.body.deadline_residual_prior_count = o.number("residual-prior", e.body.deadline_residual_prior_count);
   if (!(e.body.deadline_residual_prior_count >= 0 && e.body.deadline_residual_prior_count <= 1e6)) {
@@ -144,6 +131,8 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
       throw UsageError("--residual-bandwidth must be cv or lie in (0, 1e3]");
     }
   }
+  // Which errors the calibrated draws add: the prequential residuals, or today's model's errors.
+  e.body.deadline_residual_current = Named(o, kResidualErrors, "residual-errors", e.body.deadline_residual_current);
   const RunPlan plan = PlanFor(o, given);
   plan.SetRuns(e.common.runs);
   e.common.run_indices = plan.Indices(e.common.runs);

@@ -420,5 +420,68 @@ TEST(BodyModelDeadline, ResidualsRoundTripAndBadOnesAreRejected) {
   EXPECT_THROW(body.SampleCalibratedPositionsAtDeadline(next.start, next.goal, 0.5, 0.6, -1, a), std::invalid_argument);
 }
 
+// With deadline_residual_current the calibrated draws add today's model's errors on the practised
+// reaches (issue 13, seventh round): by definition ΔX^τ_j − E[ΔX^τ | command_j] of the model as it
+// is, so they no longer carry the errors of the model that knew less; without it, the prequential
+// residuals themselves.
+TEST(BodyModelDeadline, CurrentErrorsAreTodaysModelsErrorsOnThePractisedReaches) {
+  BodyModelOptions current;
+  current.deadline_residual_current = true;
+  BodyModel with(current), without;
+  std::mt19937_64 a(31), b(31);
+  deadline::LearnReachesToTheRight(with, 300, 0.02, 0.08, 0.05, 0.10, a);
+  deadline::LearnReachesToTheRight(without, 300, 0.02, 0.08, 0.05, 0.10, b);
+  const std::vector<DeadlineResidual>& r = with.deadline_residuals();
+  ASSERT_EQ(r.size(), 300u);
+  ASSERT_EQ(with.draw_errors().size(), 300u);
+  ASSERT_EQ(without.draw_errors().size(), 300u);
+  double prequential_early = 0, current_early = 0, current_late = 0, prequential_late = 0;
+  for (std::size_t j = 0; j < r.size(); ++j) {
+    // The same reaches learnt alike: the option changes only which errors the draws add.
+    EXPECT_EQ(without.draw_errors()[j], without.deadline_residuals()[j].error);
+    EXPECT_EQ(r[j].error, without.deadline_residuals()[j].error);
+    const Eigen::Vector2d expected =
+        r[j].observed - with.ExpectedPositionErrorAtDeadline(r[j].start, r[j].goal, r[j].movement_time_s, r[j].deadline_s);
+    EXPECT_LT((with.draw_errors()[j] - expected).norm(), 1e-12);
+    if (j < 50) {
+      prequential_early += r[j].error.norm() / 50;
+      current_early += with.draw_errors()[j].norm() / 50;
+    } else if (j >= 250) {
+      prequential_late += r[j].error.norm() / 50;
+      current_late += with.draw_errors()[j].norm() / 50;
+    }
+  }
+  std::cout << "first 50 reaches: prequential " << 1e3 * prequential_early << " mm, current " << 1e3 * current_early
+            << " mm; last 50: " << 1e3 * prequential_late << " / " << 1e3 * current_late << " mm\n";
+  // Today's model errs on the early reaches about as little as on the late ones.
+  EXPECT_LT(current_early, 0.5 * prequential_early);
+  EXPECT_LT(current_early, 2.0 * current_late + 0.001);
+  EXPECT_LT(current_late, 1.5 * prequential_late);
+  // The draws around a practised command: E + a current error, not a prequential one.
+  std::mt19937_64 d(3);
+  const std::vector<Eigen::Vector2d> draws =
+      with.SampleCalibratedPositionsAtDeadline(r[10].start, r[10].goal, r[10].movement_time_s, r[10].deadline_s, 4000, d);
+  const Eigen::Vector2d centre = r[10].goal + with.ExpectedPositionErrorAtDeadline(r[10].start, r[10].goal,
+                                                                                  r[10].movement_time_s, r[10].deadline_s);
+  double spread = 0;
+  for (const Eigen::Vector2d& x : draws) spread += (x - centre).norm() / 4000.0;
+  std::mt19937_64 e(3);
+  double prequential_spread = 0;
+  for (const Eigen::Vector2d& x :
+       without.SampleCalibratedPositionsAtDeadline(r[10].start, r[10].goal, r[10].movement_time_s, r[10].deadline_s, 4000, e)) {
+    prequential_spread += (x - centre).norm() / 4000.0;
+  }
+  EXPECT_LT(spread, prequential_spread);
+  // A state keeps the observed errors; one stored without them keeps the prequential residuals.
+  BodyModel restored = BodyModel::FromState(with.State());
+  EXPECT_EQ(restored.draw_errors(), with.draw_errors());
+  EXPECT_EQ(restored.Fingerprint(), with.Fingerprint());
+  BodyModelState old = with.State();
+  for (DeadlineResidual& x : old.deadline_residuals) x.observed = Eigen::Vector2d::Constant(kNaN);
+  const BodyModel from_old = BodyModel::FromState(old);
+  for (std::size_t j = 0; j < r.size(); ++j) EXPECT_EQ(from_old.draw_errors()[j], r[j].error);
+  EXPECT_NE(from_old.Fingerprint(), with.Fingerprint());
+}
+
 }  // namespace
 }  // namespace notereach::engine

@@ -406,6 +406,7 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "calibration", "--residual-half-life", "nan"},
       {"experiment", "calibration", "--residual-bandwidth", "0"},
       {"experiment", "calibration", "--residual-bandwidth", "wide"},
+      {"experiment", "calibration", "--residual-errors", "latest"},
       {"experiment", "imitation", "--residual-prior", "1", "2"},
       {"experiment", "calibration", "--rehearsal", "1.5"},
       {"experiment", "calibration", "--rehearsal", "-0.1"},

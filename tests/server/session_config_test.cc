@@ -65,6 +65,25 @@ TEST(SessionRecords, AForecastRoundTripsWithTheStateItWasMadeIn) {
                std::exception);
 }
 
+// A stored residual keeps the error observed (BodyModelOptions::deadline_residual_current needs
+// it); one stored before it (8 numbers) reads back with the observed error unknown.
+TEST(SessionRecords, ADeadlineResidualKeepsItsObservedErrorAndAnOldOneReadsWithout) {
+  engine::DeadlineResidual r{{0.1, 0.02}, {0.15, 0.03}, 0.4, 0.45, {0.003, -0.001}};
+  r.observed = Eigen::Vector2d(0.012, -0.004);
+  const std::vector<engine::DeadlineResidual> back = records::ResidualsFrom(records::ResidualsJson({r}));
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_EQ(back[0].observed, r.observed);
+  EXPECT_EQ(back[0].error, r.error);
+  const std::vector<engine::DeadlineResidual> old =
+      records::ResidualsFrom(json::array({json::array({0.1, 0.02, 0.15, 0.03, 0.4, 0.45, 0.003, -0.001})}));
+  ASSERT_EQ(old.size(), 1u);
+  EXPECT_FALSE(old[0].observed.allFinite());
+  engine::DeadlineResidual unknown = old[0];
+  EXPECT_EQ(records::ResidualsJson({unknown})[0].size(), 8u);  // NaN is never written as a number
+  EXPECT_THROW(records::ResidualsFrom(json::array({json::array({0.1, 0.02, 0.15, 0.03, 0.4, 0.45, 0.003, -0.001, 0.2})})),
+               std::runtime_error);
+}
+
 TEST(SessionConfig, EveryPerceptionRoundTripsThroughTheStore) {
   for (const bool inside : {true, false}) {
     for (const lab::Pooling pooling : {lab::Pooling::kHeld, lab::Pooling::kMax}) {

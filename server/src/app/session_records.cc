@@ -242,8 +242,12 @@ json InterruptedJob(const json& record, std::int64_t instrument, std::int64_t bo
 json ResidualsJson(const std::vector<engine::DeadlineResidual>& residuals) {
   json out = json::array();
   for (const engine::DeadlineResidual& r : residuals) {
-    out.push_back({r.start.x(), r.start.y(), r.goal.x(), r.goal.y(), r.movement_time_s, r.deadline_s, r.error.x(),
-                   r.error.y()});
+    json v = {r.start.x(), r.start.y(), r.goal.x(), r.goal.y(), r.movement_time_s, r.deadline_s, r.error.x(), r.error.y()};
+    if (r.observed.allFinite()) {  // unknown for a residual stored before it was kept: 8 numbers
+      v.push_back(r.observed.x());
+      v.push_back(r.observed.y());
+    }
+    out.push_back(std::move(v));
   }
   return out;
 }
@@ -252,8 +256,12 @@ std::vector<engine::DeadlineResidual> ResidualsFrom(const json& j) {
   std::vector<engine::DeadlineResidual> out;
   for (const json& r : j) {
     const std::vector<double> v = r.get<std::vector<double>>();
-    if (v.size() != 8) throw std::runtime_error("a stored deadline residual has " + std::to_string(v.size()) + " numbers, not 8");
-    out.push_back({{v[0], v[1]}, {v[2], v[3]}, v[4], v[5], {v[6], v[7]}});
+    if (v.size() != 8 && v.size() != 10) {
+      throw std::runtime_error("a stored deadline residual has " + std::to_string(v.size()) + " numbers, not 8 or 10");
+    }
+    engine::DeadlineResidual residual{{v[0], v[1]}, {v[2], v[3]}, v[4], v[5], {v[6], v[7]}};
+    if (v.size() == 10) residual.observed = {v[8], v[9]};
+    out.push_back(residual);
   }
   return out;
 }

@@ -111,7 +111,8 @@ nlohmann::json JobRecord(const std::string& kind, int total, const nlohmann::jso
 nlohmann::json InterruptedJob(const nlohmann::json& record, std::int64_t instrument, std::int64_t body,
                               std::int64_t trials);
 
-/// The body model's prequential residuals: [start x, y, goal x, y, T, τ, error x, y] each.
+/// The body model's prequential residuals: [start x, y, goal x, y, T, τ, error x, y, observed x, y]
+/// each (the last two absent where the observed error is unknown; 8 or 10 numbers read back).
 nlohmann::json ResidualsJson(const std::vector<engine::DeadlineResidual>& residuals);
 /// Throws std::runtime_error for a residual of another size.
 std::vector<engine::DeadlineResidual> ResidualsFrom(const nlohmann::json& j);

@@ -12,6 +12,7 @@
 
 #include "notereach/engine/gaussian_mixture.h"
 #include "notereach/lab/bag_of_features.h"
+#include "notereach/lab/imitation.h"
 #include "notereach/lab/instrument.h"
 
 namespace notereach::server {
@@ -60,5 +61,23 @@ constexpr NameTable<lab::PrecisionEstimate, 4> kPrecisionEstimates{{{lab::Precis
 constexpr NameTable<engine::WeightMapping, 3> kWeightMappings{{{engine::WeightMapping::kClampedRange, "clamped"},
                                                                {engine::WeightMapping::kCompressedRange, "compressed"},
                                                                {engine::WeightMapping::kPosterior, "posterior"}}};
+
+/// Issue 13's imitation and self-evaluation options (the CLI's `--time-filter`, `--think`,
+/// `--residual-errors`, `--recalibrate-on`, `--self-evaluation`, `--self-starts`; the same fields
+/// of an experiment request).
+constexpr NameTable<lab::TimeFilter, 3> kTimeFilters{
+    {{lab::TimeFilter::kOff, "off"}, {lab::TimeFilter::kProduct, "product"}, {lab::TimeFilter::kRest, "rest"}}};
+constexpr NameTable<lab::ThinkCharge, 2> kThinkCharges{
+    {{lab::ThinkCharge::kFixed, "fixed"}, {lab::ThinkCharge::kMeasured, "measured"}}};
+constexpr NameTable<bool, 2> kResidualErrors{{{false, "prequential"}, {true, "current"}}};
+constexpr NameTable<lab::RecalibrationData, 5> kRecalibrationData{{{lab::RecalibrationData::kAll, "all"},
+                                                                  {lab::RecalibrationData::kRehearsals, "rehearsals"},
+                                                                  {lab::RecalibrationData::kRehearsalsFromPrevious, "from-previous"},
+                                                                  {lab::RecalibrationData::kRehearsalsByStart, "by-start"},
+                                                                  {lab::RecalibrationData::kRehearsalsByRegime, "by-regime"}}};
+constexpr NameTable<lab::SelfEvaluationMethod, 2> kSelfEvaluationMethods{
+    {{lab::SelfEvaluationMethod::kRollout, "rollout"}, {lab::SelfEvaluationMethod::kPairs, "pairs"}}};
+constexpr NameTable<lab::SelfStarts, 2> kSelfStarts{
+    {{lab::SelfStarts::kRehearsed, "rehearsed"}, {lab::SelfStarts::kModelled, "modelled"}}};
 
 }  // namespace notereach::server

@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <optional>
 #include <random>
 #include <vector>
@@ -144,6 +145,14 @@ struct BodyModelOptions {
   /// cross-validated kernel (0.35 there) fixed that pair and the dev set's pooled scores, not a
   /// fresh test set's (README, issue 13's sixth round). Off by default.
   bool deadline_residual_cross_validate = false;
+  /// Which errors the calibrated draws add (beyond the paper; issue 13, seventh round). false
+  /// (default): the prequential residuals, each the error of the model as it was before that
+  /// reach. true: the errors today's model makes on the same practised reaches, ΔX^τ_j −
+  /// E[ΔX^τ | command_j] with the expectation of the model as it is now (in sample: the model
+  /// has learnt them), recomputed after each deadline sample. The kernel that picks them is the
+  /// same. A reach whose observed error is unknown (a state stored before it) keeps its
+  /// prequential residual.
+  bool deadline_residual_current = false;
 };
 
 /// Result of CorrectGoal, with what the iteration did.
@@ -165,6 +174,9 @@ struct DeadlineResidual {
   double deadline_s = 0;                            ///< τ
   /// ΔX^τ − E[ΔX^τ | xⁱ, xᵍ, T, τ], the expectation as the model had it before this reach.
   Eigen::Vector2d error = Eigen::Vector2d::Zero();
+  /// ΔX^τ itself (the touch at the deadline minus xᵍ); NaN where unknown (a state stored before
+  /// it was kept).
+  Eigen::Vector2d observed = Eigen::Vector2d::Constant(std::numeric_limits<double>::quiet_NaN());
 };
 
 /// The kernel the calibrated draws pick residuals with (BodyModelOptions::
@@ -272,6 +284,9 @@ class BodyModel {
   /// multiple they use now.
   ResidualKernel residual_kernel() const;
   double residual_bandwidth() const { return residual_bandwidth_; }
+  /// The errors the calibrated draws add, one per deadline sample: the prequential residuals, or
+  /// with deadline_residual_current today's model's errors on those reaches.
+  const std::vector<Eigen::Vector2d>& draw_errors() const { return draw_errors_; }
   bool empty() const { return gmm_.empty(); }
   const IncrementalGmm& model() const { return gmm_; }
   const IncrementalGmm& deadline_model() const { return deadline_gmm_; }
@@ -371,7 +386,9 @@ class BodyModel {
   std::vector<DeadlineResidual> residuals_;
   // The calibrated draws' bandwidth multiple (cross-validated, or the option's).
   double residual_bandwidth_ = 1;
+  std::vector<Eigen::Vector2d> draw_errors_;  // draw_errors()
   void RefitResidualBandwidth();
+  void RefreshDrawErrors();
 };
 
 /// The CDF of a univariate mixture at x: Σₖ wₖ Φ((x − μₖ) / σₖ), clamped to [0, 1]; exactly 0

@@ -241,6 +241,56 @@ TEST(ParseExperimentRequest, MapsEachExperimentsOwnOptions) {
             "unimodal");
 }
 
+// Issue 13's ablations over REST, as the CLI's flags: passed on only when asked for (a request
+// without them runs the defaults), checked by the same name tables, refused for other experiments.
+TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
+  const ExperimentSpec none = ParseExperimentRequest({{"name", "calibration"}});
+  for (const char* flag : {"--time-filter", "--think", "--residual-errors", "--recalibrate-on", "--self-evaluation",
+                           "--self-starts", "--recalibrate", "--variants", "--practice-learns"}) {
+    EXPECT_EQ(ArgAfter(none.args, flag), "<absent>") << flag;
+  }
+  const ExperimentSpec s = ParseExperimentRequest({{"name", "calibration"},
+                                                   {"time_filter", "off"},
+                                                   {"think", "measured"},
+                                                   {"residual_errors", "current"},
+                                                   {"recalibrate_on", "by-start"},
+                                                   {"self_evaluation", "rollout"},
+                                                   {"self_starts", "modelled"},
+                                                   {"recalibrate", false},
+                                                   {"variants", false},
+                                                   {"practice_learns", true}});
+  EXPECT_EQ(ArgAfter(s.args, "--time-filter"), "off");
+  EXPECT_EQ(ArgAfter(s.args, "--think"), "measured");
+  EXPECT_EQ(ArgAfter(s.args, "--residual-errors"), "current");
+  EXPECT_EQ(ArgAfter(s.args, "--recalibrate-on"), "by-start");
+  EXPECT_EQ(ArgAfter(s.args, "--self-evaluation"), "rollout");
+  EXPECT_EQ(ArgAfter(s.args, "--self-starts"), "modelled");
+  EXPECT_EQ(ArgAfter(s.args, "--recalibrate"), "0");
+  EXPECT_EQ(ArgAfter(s.args, "--variants"), "off");
+  EXPECT_EQ(ArgAfter(s.args, "--practice-learns"), "1");
+  EXPECT_EQ(s.options["time_filter"], "off");
+  EXPECT_EQ(s.options["recalibrate"], false);
+  EXPECT_EQ(ArgAfter(ParseExperimentRequest({{"name", "imitation"}, {"time_filter", "rest"}}).args, "--time-filter"),
+            "rest");
+  const std::vector<std::pair<json, std::string>> bad = {
+      {{{"name", "calibration"}, {"time_filter", "sometimes"}}, "time_filter"},
+      {{{"name", "calibration"}, {"think", 0.05}}, "think"},
+      {{{"name", "calibration"}, {"recalibrate", 1}}, "recalibrate"},
+      {{{"name", "calibration"}, {"recalibrate_on", "everything"}}, "recalibrate_on"},
+      {{{"name", "imitation"}, {"variants", "on"}}, "variants"},
+      {{{"name", "strategies"}, {"time_filter", "off"}}, "time_filter"},
+      {{{"name", "body"}, {"recalibrate", true}}, "recalibrate"},
+  };
+  for (const auto& [body, field] : bad) {
+    try {
+      ParseExperimentRequest(body);
+      ADD_FAILURE() << "accepted " << body.dump();
+    } catch (const std::invalid_argument& e) {
+      EXPECT_EQ(std::string(e.what()).rfind(field + ":", 0), 0u) << e.what();
+    }
+  }
+}
+
 TEST(ParseExperimentRequest, ResultsFilePerExperiment) {
   EXPECT_EQ(ResultsFileName("strategies"), "runs.csv");
   EXPECT_EQ(ResultsFileName("snapshots"), "precision.csv");

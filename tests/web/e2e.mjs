@@ -16,6 +16,7 @@ import net from 'node:net';
 import { fileURLToPath } from 'node:url';
 import { createRequire } from 'node:module';
 import * as issue15 from './e2e-issue15.mjs';
+import * as issue13 from './e2e-issue13.mjs';
 
 const here = path.dirname(fileURLToPath(import.meta.url));
 const repo = path.resolve(here, '../..');
@@ -372,6 +373,7 @@ try {
 
   const experimentId = await issue15.experiments(t);
   await issue15.compare(t, experimentId);
+  await issue13.ablations(t);
   await issue15.darkTheme(t);
 
   await step('no console errors and no request to another host', async () => {

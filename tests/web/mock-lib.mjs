@@ -7,7 +7,13 @@ export function limitsOf(layouts) {
   return {
   sequence: { max_notes: 1000, max_duration_s: 10 },
   sessions: { max_sessions: 64, demonstration: { max_notes: 32, max_seconds: 30 }, explore: { max_samples: 5000, max_candidates: 100000, max_budget_ms: 10000 }, body: { max_reaches: 2000 }, imitate: { max_repetitions: 200 } },
-  experiments: { max_runs: 1000, max_samples: 5000, max_jobs: 8, max_budget: 1000000, max_budget_ms: 10000, max_reaches: 10000, max_attempts: 10000, max_goals_chars: 4096 },
+  experiments: { max_runs: 1000, max_samples: 5000, max_jobs: 8, max_budget: 1000000, max_budget_ms: 10000, max_reaches: 10000, max_attempts: 10000, max_goals_chars: 4096,
+    // as server/src/jobs/experiment_request.cc publishes them
+    ablations: {
+      time_filter: { values: ['off', 'product', 'rest'], default: 'off' },
+      recalibrate_on: { values: ['all', 'rehearsals', 'from-previous', 'by-start', 'by-regime'], default: 'by-regime' },
+      variants: { values: [true, false], default: true },
+    } },
   layouts: { unimodal: { playable: distinct(layouts.unimodal) }, multimodal: { playable: distinct(layouts.multimodal) } },
   };
 }

@@ -43,7 +43,42 @@ function options() {
   if (decide === 'auto') o.budget_ms = 'auto';
   else if (decide === 'ms') o.budget_ms = num('budget');
   else o.budget = num('budget');
+  if (imitationLike(name)) {
+    o.attempts = num('attempts');
+    o.body_reaches = num('body_reaches');
+    // An ablation left at "default" is not sent: the server runs its default.
+    for (const sel of $('ablations').querySelectorAll('select')) {
+      if (sel.value === '') continue;
+      o[sel.name] = sel.value === 'true' ? true : sel.value === 'false' ? false : sel.value;
+    }
+  }
   return o;
+}
+
+const imitationLike = (name) => name === 'imitation' || name === 'calibration';
+
+// One select per ablation the server publishes (GET /limits: experiments.ablations, its values
+// and default), first "default"; an older server publishes none and the fields stay out.
+function buildAblations(ablations = {}) {
+  const shown = (v) => (v === true ? 'on' : v === false ? 'off' : String(v));
+  $('ablations').replaceChildren(...Object.entries(ablations).map(([field, a]) => {
+    const label = document.createElement('label');
+    label.append(`${field.replaceAll('_', ' ')} `);
+    const sel = document.createElement('select');
+    sel.id = `ab-${field}`;
+    sel.name = field;
+    const def = document.createElement('option');
+    def.value = '';
+    def.textContent = `default (${shown(a.default)})`;
+    sel.append(def, ...(a.values ?? []).map((v) => {
+      const opt = document.createElement('option');
+      opt.value = String(v);
+      opt.textContent = shown(v);
+      return opt;
+    }));
+    label.append(sel);
+    return label;
+  }));
 }
 
 // The fields as the server checks them (server/src/jobs/experiment_request.cc), first error shown.
@@ -58,6 +93,8 @@ function checkFields() {
     () => ('budget' in o ? checkInteger('budget', o.budget, 1, hi(x.max_budget)) : null),
     () => (typeof o.budget_ms === 'number' || o.budget_ms === null ? checkNumber('budget_ms', o.budget_ms, 0, hi(x.max_budget_ms), true) : null),
     () => checkInteger('jobs', o.jobs, 1, hi(x.max_jobs)),
+    () => ('attempts' in o ? checkInteger('attempts', o.attempts, 1, hi(x.max_attempts)) : null),
+    () => ('body_reaches' in o ? checkInteger('body_reaches', o.body_reaches, 0, hi(x.max_reaches)) : null),
   ];
   let err = null;
   for (const c of checks) if (!err) err = c();
@@ -65,6 +102,7 @@ function checkFields() {
   $('form-msg').classList.toggle('bad', Boolean(err));
   $('samples').disabled = o.name === 'snapshots';
   $('budget').disabled = $('decide').value === 'auto';
+  $('imitation-fields').hidden = !imitationLike(o.name);
   return !err;
 }
 
@@ -86,7 +124,8 @@ async function post(body) {
 }
 
 function settingsText(o = {}) {
-  return ['runs', 'samples', 'layout', 'timbre', 'budget', 'budget_ms', 'jobs'].filter((k) => o[k] !== undefined).map((k) => `${k} ${o[k]}`).join(', ') + (o.goals ? `, goals ${o.goals}` : '');
+  const keys = ['runs', 'samples', 'layout', 'timbre', 'budget', 'budget_ms', 'jobs', 'attempts', 'body_reaches', ...Object.keys(limits?.experiments?.ablations ?? {})];
+  return keys.filter((k) => o[k] !== undefined).map((k) => `${k} ${o[k]}`).join(', ') + (o.goals ? `, goals ${o.goals}` : '');
 }
 
 function show(e) {
@@ -223,7 +262,8 @@ async function loadLimits() {
     limits = await api('GET', '/api/v1/limits');
     for (const [name, l] of Object.entries(limits.layouts ?? {})) playable[name] = playableOf(l.playable);
     const x = limits.experiments ?? {};
-    for (const [id, v] of [['runs', x.max_runs], ['samples', x.max_samples], ['jobs', x.max_jobs]]) if (Number.isFinite(v)) $(id).max = String(v);
+    for (const [id, v] of [['runs', x.max_runs], ['samples', x.max_samples], ['jobs', x.max_jobs], ['attempts', x.max_attempts], ['body_reaches', x.max_reaches]]) if (Number.isFinite(v)) $(id).max = String(v);
+    buildAblations(x.ablations);
   } catch (e) {
     if (!(e instanceof ApiError && e.status === 404)) throw e;
     // an older server: the layouts' keys from GET /layouts, no upper bounds
@@ -237,7 +277,7 @@ async function loadLimits() {
 $('exp-form').addEventListener('submit', start);
 $('goals').addEventListener('input', checkGoalsField);
 $('layout').addEventListener('change', checkGoalsField);
-for (const id of ['name', 'runs', 'samples', 'seed', 'budget', 'decide', 'jobs']) $(id).addEventListener('input', checkFields);
+for (const id of ['name', 'runs', 'samples', 'seed', 'budget', 'decide', 'jobs', 'attempts', 'body_reaches']) $(id).addEventListener('input', checkFields);
 $('cancel').addEventListener('click', cancel);
 $('rerun').addEventListener('click', () => {
   if (!current?.options) return;

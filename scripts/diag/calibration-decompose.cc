@@ -8,7 +8,8 @@
 // Environment: HALF=h, BW=m, CV=1, CUR=1 set the body model's residual options (half-life,
 // bandwidth multiple, cross-validated bandwidth, today's model's errors); DUMP=F,T prints the
 // residuals weighed most for pair F→T's first attempt (ALLRES=1: every one weighing ≥ 0.5, with its
-// observed error); ATT=F,T every attempt of that pair with its error against today's model.
+// observed error); ATT=F,T every attempt of that pair with its error against today's model and the rest model's
+// expected time error E[Δt] for it.
 #include <cstdio>
 #include <cstdlib>
 #include <algorithm>
@@ -93,6 +94,12 @@ int main(int argc, char** argv) {
                                   teaching.body().ExpectedPositionErrorAtDeadline(a.start_K, a.command_K, a.movement_time_s,
                                                                                    a.time_available_s);
         const Eigen::Vector2d o = a.touch_K - a.command_K;
+        // The rest model's time error for this reach (what the pairwise self-evaluation draws the
+        // arm's lateness from): its mean.
+        const engine::GaussianMixture dt = teaching.body().TimeError(a.start_K, a.command_K, a.movement_time_s);
+        double dt_mean = 0;
+        for (int k = 0; k < dt.size(); ++k) dt_mean += dt.weights[static_cast<std::size_t>(k)] * dt.components[static_cast<std::size_t>(k)].mean(0);
+        std::printf("  E[dt] %.2f s\n", dt_mean);
         std::printf("  attempt start %.4f,%.4f command %.4f,%.4f T %.2f tau %.2f ok %d error vs today's model (%.1f, %.1f) mm observed %.4f %.4f\n",
                     a.start_K.x(), a.start_K.y(), a.command_K.x(), a.command_K.y(), a.movement_time_s,
                     a.time_available_s, a.success ? 1 : 0, 1e3 * e.x(), 1e3 * e.y(), o.x(), o.y());

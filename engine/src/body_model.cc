@@ -195,7 +195,7 @@ BodyModel BodyModel::FromState(BodyModelState state) {
   body.residuals_ = std::move(state.deadline_residuals);
   body.RefitResidualBandwidth();
   body.RefreshMixture();
-  body.RefreshDrawErrors();
+  body.RefreshCurrentErrors();
   return body;
 }
 
@@ -282,17 +282,18 @@ void BodyModel::AddAtDeadline(const DeadlineSample& sample) {
       DeadlineResidual{sample.start, sample.goal, sample.movement_time_s, sample.deadline_s, residual, error});
   if (ResidualKernel::RefitPoint(residuals_.size()) == residuals_.size()) RefitResidualBandwidth();
   RefreshMixture();
-  RefreshDrawErrors();
+  RefreshCurrentErrors();
 }
 
-void BodyModel::RefreshDrawErrors() {
-  draw_errors_.resize(residuals_.size());
+void BodyModel::RefreshCurrentErrors() {
+  if (!options_.deadline_residual_current) return;  // the prequential residuals are drawn as they are
+  current_errors_.resize(residuals_.size());
   for (std::size_t j = 0; j < residuals_.size(); ++j) {
     const DeadlineResidual& r = residuals_[j];
-    draw_errors_[j] = options_.deadline_residual_current && r.observed.allFinite()
-                          ? Eigen::Vector2d(r.observed - ExpectedPositionErrorAtDeadline(r.start, r.goal, r.movement_time_s,
-                                                                                         r.deadline_s))
-                          : r.error;
+    current_errors_[j] =
+        r.observed.allFinite()
+            ? Eigen::Vector2d(r.observed - ExpectedPositionErrorAtDeadline(r.start, r.goal, r.movement_time_s, r.deadline_s))
+            : r.error;
   }
 }
 

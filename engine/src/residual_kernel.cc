@@ -141,7 +141,7 @@ std::vector<Eigen::Vector2d> BodyModel::SampleCalibratedPositionsAtDeadline(
     }
     const auto it = std::lower_bound(cumulative.begin(), cumulative.end(), u - n0);
     const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(it - cumulative.begin()), residuals_.size() - 1);
-    out.emplace_back(goal + mean + draw_errors_[k]);
+    out.emplace_back(goal + mean + draw_error(k));
   }
   return out;
 }

@@ -79,7 +79,7 @@ int main(int argc, char** argv) {
       }
       for (int i = 0; i < 20 && i < static_cast<int>(w.size()); ++i) {
         const auto& r = rs[w[i].second];
-        const Eigen::Vector2d& now = teaching.body().draw_errors()[w[i].second];
+        const Eigen::Vector2d now = teaching.body().draw_error(w[i].second);
         std::printf("  #%3zu w %.3f start %.3f,%.3f goal %.3f,%.3f T %.2f tau %.2f |r| %.1f mm (%.1f, %.1f) drawn (%.1f, %.1f)\n",
                     w[i].second, w[i].first, r.start.x(), r.start.y(), r.goal.x(), r.goal.y(), r.movement_time_s,
                     r.deadline_s, 1e3 * r.error.norm(), 1e3 * r.error.x(), 1e3 * r.error.y(), 1e3 * now.x(), 1e3 * now.y());

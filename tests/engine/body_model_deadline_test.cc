@@ -433,22 +433,20 @@ TEST(BodyModelDeadline, CurrentErrorsAreTodaysModelsErrorsOnThePractisedReaches)
   deadline::LearnReachesToTheRight(without, 300, 0.02, 0.08, 0.05, 0.10, b);
   const std::vector<DeadlineResidual>& r = with.deadline_residuals();
   ASSERT_EQ(r.size(), 300u);
-  ASSERT_EQ(with.draw_errors().size(), 300u);
-  ASSERT_EQ(without.draw_errors().size(), 300u);
   double prequential_early = 0, current_early = 0, current_late = 0, prequential_late = 0;
   for (std::size_t j = 0; j < r.size(); ++j) {
     // The same reaches learnt alike: the option changes only which errors the draws add.
-    EXPECT_EQ(without.draw_errors()[j], without.deadline_residuals()[j].error);
+    EXPECT_EQ(without.draw_error(j), without.deadline_residuals()[j].error);
     EXPECT_EQ(r[j].error, without.deadline_residuals()[j].error);
     const Eigen::Vector2d expected =
         r[j].observed - with.ExpectedPositionErrorAtDeadline(r[j].start, r[j].goal, r[j].movement_time_s, r[j].deadline_s);
-    EXPECT_LT((with.draw_errors()[j] - expected).norm(), 1e-12);
+    EXPECT_LT((with.draw_error(j) - expected).norm(), 1e-12);
     if (j < 50) {
       prequential_early += r[j].error.norm() / 50;
-      current_early += with.draw_errors()[j].norm() / 50;
+      current_early += with.draw_error(j).norm() / 50;
     } else if (j >= 250) {
       prequential_late += r[j].error.norm() / 50;
-      current_late += with.draw_errors()[j].norm() / 50;
+      current_late += with.draw_error(j).norm() / 50;
     }
   }
   std::cout << "first 50 reaches: prequential " << 1e3 * prequential_early << " mm, current " << 1e3 * current_early
@@ -474,12 +472,12 @@ TEST(BodyModelDeadline, CurrentErrorsAreTodaysModelsErrorsOnThePractisedReaches)
   EXPECT_LT(spread, prequential_spread);
   // A state keeps the observed errors; one stored without them keeps the prequential residuals.
   BodyModel restored = BodyModel::FromState(with.State());
-  EXPECT_EQ(restored.draw_errors(), with.draw_errors());
+  for (std::size_t j = 0; j < r.size(); ++j) EXPECT_EQ(restored.draw_error(j), with.draw_error(j));
   EXPECT_EQ(restored.Fingerprint(), with.Fingerprint());
   BodyModelState old = with.State();
   for (DeadlineResidual& x : old.deadline_residuals) x.observed = Eigen::Vector2d::Constant(kNaN);
   const BodyModel from_old = BodyModel::FromState(old);
-  for (std::size_t j = 0; j < r.size(); ++j) EXPECT_EQ(from_old.draw_errors()[j], r[j].error);
+  for (std::size_t j = 0; j < r.size(); ++j) EXPECT_EQ(from_old.draw_error(j), r[j].error);
   EXPECT_NE(from_old.Fingerprint(), with.Fingerprint());
 }
 

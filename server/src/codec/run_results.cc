@@ -396,7 +396,6 @@ void DecodeRun(const json& j, lab::ImitationRun& r) {
   r.practice_forecasts = GetList<lab::SuccessForecast>(j, "practice_forecasts", DecodeForecast);
 }
 
-
 // ---- a forecast practice made (shards and a session's journal share this one definition) ----
 
 json EncodeForecast(const lab::SuccessForecast& f) {

@@ -38,12 +38,48 @@ const std::map<std::string, std::set<std::string>> kOwnFields = {
     {"imitation", {"body_reaches", "attempts", "candidates", "self_draws"}},
     {"calibration", {"body_reaches", "attempts", "candidates", "self_draws"}},
 };
-// Issue 13's ablations, as the CLI's flags of the same names (underscores for dashes): how plans
-// are scored and what thinking costs, the calibrated draws' errors, what the recalibration learns
-// from, how the self-evaluation forecasts a pair and where its pairs start; on/off ones are booleans.
-const std::set<std::string> kImitationAblations = {"time_filter",     "think",       "residual_errors",
-                                                   "recalibrate_on",  "self_evaluation", "self_starts",
-                                                   "recalibrate",     "variants",    "practice_learns"};
+// Issue 13's ablations of imitation and calibration, as the CLI's flags of the same names
+// (underscores for dashes): how plans are scored and what thinking costs, the calibrated draws'
+// errors, what the recalibration learns from, how the self-evaluation forecasts a pair and where
+// its pairs start (named values), and three switches (JSON booleans, spelt as the CLI spells them).
+// One table for the request's keys, its checks, the arguments and GET /limits.
+struct Ablation {
+  std::string field;
+  std::vector<std::string> names;  // a choice's values; empty for a switch
+  std::string fallback;            // a choice's default
+  bool on = false;                 // a switch's default
+  const char* on_word = "1";       // a switch's CLI spelling
+  const char* off_word = "0";
+};
+
+template <typename E, std::size_t N>
+Ablation Choice(const std::string& field, const NameTable<E, N>& table, E fallback) {
+  return {field, NamesOf(table), NameOf(table, fallback)};
+}
+
+const std::vector<Ablation>& ImitationAblations() {
+  static const std::vector<Ablation> table = [] {
+    const lab::ImitationExperimentOptions e;
+    return std::vector<Ablation>{
+        Choice("time_filter", kTimeFilters, e.imitation.time_filter),
+        Choice("think", kThinkCharges, e.imitation.think),
+        Choice("residual_errors", kResidualErrors, e.body.deadline_residual_current),
+        Choice("recalibrate_on", kRecalibrationData, e.imitation.recalibrate_on),
+        Choice("self_evaluation", kSelfEvaluationMethods, e.imitation.self_evaluation),
+        Choice("self_starts", kSelfStarts, e.imitation.self_starts),
+        {"recalibrate", {}, "", e.recalibrate},
+        {"variants", {}, "", e.imitation.sound_variants, "on", "off"},
+        {"practice_learns", {}, "", e.practice_learns_instrument},
+    };
+  }();
+  return table;
+}
+
+bool IsImitationAblation(const std::string& key) {
+  for (const Ablation& a : ImitationAblations())
+    if (a.field == key) return true;
+  return false;
+}
 
 [[noreturn]] void Fail(const std::string& message) { throw FieldError(message); }
 
@@ -59,7 +95,9 @@ void CheckKeys(const JsonFields& f, const json& body, const std::string& name) {
   }
   std::set<std::string> known = kCommonFields;
   known.insert(kOwnFields.at(name).begin(), kOwnFields.at(name).end());
-  if (name == "imitation" || name == "calibration") known.insert(kImitationAblations.begin(), kImitationAblations.end());
+  if (name == "imitation" || name == "calibration") {
+    for (const Ablation& a : ImitationAblations()) known.insert(a.field);
+  }
   for (const auto& [key, value] : body.items()) {
     if (known.count(key)) continue;
     for (const auto& [other, fields] : kOwnFields) {
@@ -67,7 +105,7 @@ void CheckKeys(const JsonFields& f, const json& body, const std::string& name) {
         Fail(key + ": does not apply to experiment " + name + " (it is an option of " + other +
              ")");
     }
-    if (kImitationAblations.count(key)) {
+    if (IsImitationAblation(key)) {
       Fail(key + ": does not apply to experiment " + name + " (it is an option of imitation and calibration)");
     }
   }
@@ -77,26 +115,17 @@ void CheckKeys(const JsonFields& f, const json& body, const std::string& name) {
 }  // namespace
 
 json ExperimentLimits() {
-  const lab::ImitationExperimentOptions e;
+  // Imitation's and calibration's ablations: each field's values and its default.
+  json ablations = json::object();
+  for (const Ablation& a : ImitationAblations()) {
+    ablations[a.field] = a.names.empty() ? json{{"values", {true, false}}, {"default", a.on}}
+                                         : json{{"values", a.names}, {"default", a.fallback}};
+  }
   return {{"max_runs", kMaxRuns},           {"max_samples", kMaxSamples},   {"max_jobs", kMaxJobs},
           {"max_budget", cli::kMaxBudgetCandidates}, {"max_budget_ms", cli::kMaxBudgetMs}, {"max_reaches", kMaxReaches},
           {"max_attempts", kMaxAttempts},   {"max_goals_chars", kMaxGoalsChars},
           {"max_candidates", cli::kMaxImitationCandidates}, {"max_self_draws", kMaxSelfDraws},
-          // Imitation's and calibration's ablations: each field's values and its default.
-          {"ablations",
-           {{"time_filter", {{"values", NamesOf(kTimeFilters)}, {"default", NameOf(kTimeFilters, e.imitation.time_filter)}}},
-            {"think", {{"values", NamesOf(kThinkCharges)}, {"default", NameOf(kThinkCharges, e.imitation.think)}}},
-            {"residual_errors",
-             {{"values", NamesOf(kResidualErrors)}, {"default", NameOf(kResidualErrors, e.body.deadline_residual_current)}}},
-            {"recalibrate_on",
-             {{"values", NamesOf(kRecalibrationData)}, {"default", NameOf(kRecalibrationData, e.imitation.recalibrate_on)}}},
-            {"self_evaluation",
-             {{"values", NamesOf(kSelfEvaluationMethods)},
-              {"default", NameOf(kSelfEvaluationMethods, e.imitation.self_evaluation)}}},
-            {"self_starts", {{"values", NamesOf(kSelfStarts)}, {"default", NameOf(kSelfStarts, e.imitation.self_starts)}}},
-            {"recalibrate", {{"values", {true, false}}, {"default", e.recalibrate}}},
-            {"variants", {{"values", {true, false}}, {"default", e.imitation.sound_variants}}},
-            {"practice_learns", {{"values", {true, false}}, {"default", e.practice_learns_instrument}}}}}};
+          {"ablations", std::move(ablations)}};
 }
 
 std::string ResultsFileName(const std::string& experiment) {
@@ -297,34 +326,19 @@ ExperimentSpec ParseExperimentRequest(const json& body) {
     o["self_draws"] = self_draws;
     arg("self-draws", std::to_string(self_draws));
     // The ablations: passed on only when asked for, so a request without them runs the defaults.
-    const auto named = [&](const std::string& field, const std::vector<std::string>& names, const std::string& fallback) {
-      if (!f.has(field)) return;
-      const std::string value = f.Choice(field, fallback, names, field.c_str());
-      o[field] = value;
-      std::string flag = field;
+    for (const Ablation& a : ImitationAblations()) {
+      if (!f.has(a.field)) continue;
+      std::string flag = a.field;
       std::replace(flag.begin(), flag.end(), '_', '-');
-      arg(flag, value);
-    };
-    named("time_filter", NamesOf(kTimeFilters), NameOf(kTimeFilters, e.imitation.time_filter));
-    named("think", NamesOf(kThinkCharges), NameOf(kThinkCharges, e.imitation.think));
-    named("residual_errors", NamesOf(kResidualErrors), NameOf(kResidualErrors, e.body.deadline_residual_current));
-    named("recalibrate_on", NamesOf(kRecalibrationData), NameOf(kRecalibrationData, e.imitation.recalibrate_on));
-    named("self_evaluation", NamesOf(kSelfEvaluationMethods), NameOf(kSelfEvaluationMethods, e.imitation.self_evaluation));
-    named("self_starts", NamesOf(kSelfStarts), NameOf(kSelfStarts, e.imitation.self_starts));
-    if (f.has("recalibrate")) {
-      const bool on = f.Boolean("recalibrate", e.recalibrate);
-      o["recalibrate"] = on;
-      arg("recalibrate", on ? "1" : "0");
-    }
-    if (f.has("practice_learns")) {
-      const bool on = f.Boolean("practice_learns", e.practice_learns_instrument);
-      o["practice_learns"] = on;
-      arg("practice-learns", on ? "1" : "0");
-    }
-    if (f.has("variants")) {
-      const bool on = f.Boolean("variants", e.imitation.sound_variants);
-      o["variants"] = on;
-      arg("variants", on ? "on" : "off");
+      if (a.names.empty()) {
+        const bool on = f.Boolean(a.field, a.on);
+        o[a.field] = on;
+        arg(flag, on ? a.on_word : a.off_word);
+      } else {
+        const std::string value = f.Choice(a.field, a.fallback, a.names, a.field.c_str());
+        o[a.field] = value;
+        arg(flag, value);
+      }
     }
   }
   return spec;

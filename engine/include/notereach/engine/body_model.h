@@ -284,9 +284,11 @@ class BodyModel {
   /// multiple they use now.
   ResidualKernel residual_kernel() const;
   double residual_bandwidth() const { return residual_bandwidth_; }
-  /// The errors the calibrated draws add, one per deadline sample: the prequential residuals, or
-  /// with deadline_residual_current today's model's errors on those reaches.
-  const std::vector<Eigen::Vector2d>& draw_errors() const { return draw_errors_; }
+  /// The error the calibrated draws add for deadline sample j (< num_deadline_samples()): its
+  /// prequential residual, or with deadline_residual_current today's model's error on that reach.
+  Eigen::Vector2d draw_error(std::size_t j) const {
+    return options_.deadline_residual_current ? current_errors_[j] : residuals_[j].error;
+  }
   bool empty() const { return gmm_.empty(); }
   const IncrementalGmm& model() const { return gmm_; }
   const IncrementalGmm& deadline_model() const { return deadline_gmm_; }
@@ -386,9 +388,11 @@ class BodyModel {
   std::vector<DeadlineResidual> residuals_;
   // The calibrated draws' bandwidth multiple (cross-validated, or the option's).
   double residual_bandwidth_ = 1;
-  std::vector<Eigen::Vector2d> draw_errors_;  // draw_errors()
+  // With deadline_residual_current: today's model's error on each practised reach (or its
+  // prequential residual where the observed error is unknown). Empty otherwise.
+  std::vector<Eigen::Vector2d> current_errors_;
   void RefitResidualBandwidth();
-  void RefreshDrawErrors();
+  void RefreshCurrentErrors();
 };
 
 /// The CDF of a univariate mixture at x: Σₖ wₖ Φ((x − μₖ) / σₖ), clamped to [0, 1]; exactly 0

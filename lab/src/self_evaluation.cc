@@ -166,13 +166,19 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
     int draws = 0, planned = 0;
     // The time the reach has and the time it takes, over the planned draws: Σ, Σ², and the
     // time-error model's own variance (law of total variance).
-    double tau_sum = 0, take_sum = 0, take_sq = 0, take_var = 0;
+    double tau_sum = 0, take_sum = 0, take_var = 0, take_sq = 0;
+    // The pair as a step of the sequence (BusyArrivals): a busy arrival there is a failure.
+    // seq_draws 0: the same as the pair's own figures.
+    double seq_success = 0;
+    int seq_draws = 0, busy = 0;
   };
+  // Accounts one plan and returns the success it added.
   const auto account = [&](PairDraws& p, const Eigen::Vector2d& start, const ReachPlan& plan, double tau, int b) {
-    p.success += imitation.use_body_model
-                     ? plan.success
-                     : planner.EstimateCalibratedSuccess(start, plan.command, plan.movement_time_s, tau, b,
-                                                         imitation.estimate_samples, rng);
+    const double success = imitation.use_body_model
+                               ? plan.success
+                               : planner.EstimateCalibratedSuccess(start, plan.command, plan.movement_time_s, tau, b,
+                                                                   imitation.estimate_samples, rng);
+    p.success += success;
     p.on_time += body.ProbabilityOnTime(start, plan.command, plan.movement_time_s, tau - plan.movement_time_s);
     const engine::GaussianMixture dt_plan = body.TimeError(start, plan.command, plan.movement_time_s);
     double mean = 0, second = 0;
@@ -188,6 +194,7 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
     p.take_sq += take * take;
     p.take_var += std::max(0.0, second - mean * mean);
     ++p.planned;
+    return success;
   };
   const auto draw_time_error = [&](const Eigen::Vector2d& start, const ReachPlan& plan) {
     const engine::GaussianMixture dt = body.TimeError(start, plan.command, plan.movement_time_s);
@@ -227,22 +234,52 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
       }
       return;
     }
-    for (int d = 0; d < draws; ++d) {
-      ++p.draws;
-      // The reach into a, from where the robot stood on a's predecessor.
-      Eigen::Vector2d start = Eigen::Vector2d::Zero();
-      double lateness = 0;
+    // The reach into a, from where the robot stood on a's predecessor, planned for `tau_into`:
+    // where the arm comes to rest (redrawn up to 4 times until it sounds like a) and how late
+    // after a's onset it is free.
+    const auto arrive = [&](double tau_into) {
+      std::pair<Eigen::Vector2d, double> arrival{Eigen::Vector2d::Zero(), 0.0};
       for (int attempt = 0; attempt < 5; ++attempt) {
         const Eigen::Vector2d origin = planner.Position(prev, rng);
-        const double tau_prev = after_think(prev);
-        const ReachPlan into = planner.Plan(origin, a, tau_prev, imitation.use_body_model, rng);
-        start = body.SampleEndPositions(origin, into.command, into.movement_time_s, 1, rng)[0];
-        lateness = into.movement_time_s + draw_time_error(origin, into) - tau_prev;
-        if (planner.SoundsLike(start, a)) break;
+        const ReachPlan into = planner.Plan(origin, a, tau_into, imitation.use_body_model, rng);
+        arrival.first = body.SampleEndPositions(origin, into.command, into.movement_time_s, 1, rng)[0];
+        arrival.second = into.movement_time_s + draw_time_error(origin, into) - tau_into;
+        if (planner.SoundsLike(arrival.first, a)) break;
       }
-      const double tau = after_think(a) - std::max(0.0, lateness - imitation.think_s);
-      if (tau <= kBusyUntilS) continue;  // still busy after a's note
-      account(p, start, planner.Plan(start, b, tau, imitation.use_body_model, rng), tau, b);
+      return arrival;
+    };
+    // An arrival at leisure: the reach into a planned with a comfortable time, the arm at rest on
+    // a when its note begins (BusyArrivals).
+    const auto at_leisure = [&]() {
+      const Eigen::Vector2d start = arrive(controller.comfortable_movement_time_s).first;
+      const double tau = after_think(a);
+      if (tau > kBusyUntilS) account(p, start, planner.Plan(start, b, tau, imitation.use_body_model, rng), tau, b);
+      ++p.draws;
+    };
+    const BusyArrivals busy = imitation.busy_arrivals;
+    const double note_a = std::max(goal_durations_s[static_cast<std::size_t>(a)], t_min);
+    for (int d = 0; d < draws; ++d) {
+      const auto [start, lateness] = arrive(after_think(prev));
+      double tau = after_think(a) - std::max(0.0, lateness - imitation.think_s);
+      ++p.seq_draws;
+      const bool in_turn = tau > 0;  // free before a's note ends: the pair follows in turn
+      if (!in_turn && busy != BusyArrivals::kFailure) {  // still moving at a's end: no attempt
+        ++p.busy;
+        if (busy == BusyArrivals::kAtLeisure) at_leisure();
+        if (busy != BusyArrivals::kNextNote) continue;
+        // At rest on a, whose key sounds again: the first repeated note the arm is free in.
+        for (double late = lateness; tau <= 0;) {
+          late -= note_a;
+          tau = after_think(a) - std::max(0.0, late - imitation.think_s);
+        }
+      }
+      ++p.draws;
+      if (tau <= kBusyUntilS) continue;  // an attempt with no time left fails
+      const double success = account(p, start, planner.Plan(start, b, tau, imitation.use_body_model, rng), tau, b);
+      if (in_turn) p.seq_success += success;
+    }
+    if (p.draws == 0) {  // never free in a's note: the attempts imitation makes come at leisure
+      for (int d = 0; d < draws; ++d) at_leisure();
     }
   };
   if (imitation.self_evaluation == SelfEvaluationMethod::kRollout) {
@@ -292,6 +329,8 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
   } else {
     for (int a = 0; a < n; ++a) per_pair(a);
   }
+  // The sequence: a repetition begins with an attempt from goal 1 (its pair as announced), and
+  // every later pair must follow in turn, where a busy arrival is a failure.
   out.sequence_success = 1;
   for (int a = 0; a < n; ++a) {
     const int b = (a + 1) % n;
@@ -299,6 +338,7 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
     PairEstimate e{a, b, 0, -1, -1, -1, -1, ""};
     e.target_precision = out.estimated_precision[static_cast<std::size_t>(b)];
     e.success = p.draws > 0 ? p.success / p.draws : 0.0;
+    const double in_turn = a > 0 && p.seq_draws > 0 ? p.seq_success / p.seq_draws : e.success;
     if (p.planned > 0) {
       e.time_available_s = p.tau_sum / p.planned;
       e.reach_time_s = p.take_sum / p.planned;
@@ -307,7 +347,11 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
     }
     e.text = PairReason(e, found[static_cast<std::size_t>(a)], found[static_cast<std::size_t>(b)], p.planned,
                         std::max(p.draws, 1), p.on_time);
-    out.sequence_success *= e.success;
+    if (p.busy > 0) {
+      e.text += "; in " + Format("%.0f", 100.0 * p.busy / std::max(p.seq_draws, 1)) + " % of my reaches into goal " +
+                std::to_string(a + 1) + " the arm is still moving when it ends, and I make no attempt then";
+    }
+    out.sequence_success *= in_turn;
     out.pairs.push_back(std::move(e));
   }
   out.sequence_text = DescribeLikelihood(out.sequence_success);

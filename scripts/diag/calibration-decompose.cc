@@ -36,8 +36,20 @@ int main(int argc, char** argv) {
   const auto notes = sim::ParseSequence(e.common.goals);
   teaching.Demonstrate(notes);
   teaching.Explore(e.common.samples, lab::ExploreSettings{}, false);
-  teaching.Practise(e.body_reaches);
-  const std::vector<lab::PairAttempt> attempts = teaching.Imitate(e.imitation.attempts, true);
+  // The practice reaches the rest model learnt (REST=1 prints, for each ATT attempt, the nearest).
+  std::vector<engine::BodySample> practised;
+  teaching.Practise(e.body_reaches, [&](const lab::PractisedReach& r) {
+    practised.push_back(r.rest);
+    return true;
+  });
+  // NOTES=1: every note imitation plays, with when the arm is free (clock seconds).
+  const bool notes_out = std::getenv("NOTES") != nullptr;
+  const std::vector<lab::PairAttempt> attempts = teaching.Imitate(e.imitation.attempts, true, nullptr, [&](const lab::Beat& b) {
+    if (notes_out) {
+      std::printf("note %.3f-%.3f %s:%g arm free %.3f touch %.3f,%.3f\n", b.event.start_s, b.event.end_s, b.event.sound.note.c_str(),
+                  b.event.sound.duration_s, teaching.world().arm_free_s(), b.touch_K.x(), b.touch_K.y());
+    }
+  });
   const auto& oracle = teaching.world().oracle();
   lab::ReachPlanner planner(teaching.instrument(), teaching.body(), teaching.world().controller_options().min_movement_time_s,
                             e.imitation);
@@ -100,6 +112,24 @@ int main(int argc, char** argv) {
         double dt_mean = 0;
         for (int k = 0; k < dt.size(); ++k) dt_mean += dt.weights[static_cast<std::size_t>(k)] * dt.components[static_cast<std::size_t>(k)].mean(0);
         std::printf("  E[dt] %.2f s\n", dt_mean);
+        if (std::getenv("REST")) {
+          // The practised reaches nearest this one: goal within 3 cm, T within 0.1 s; by distance
+          // of the goal. Their real time error, start and length.
+          std::vector<std::pair<double, const engine::BodySample*>> near;
+          for (const engine::BodySample& s : practised) {
+            const double dg = (s.goal - a.command_K).norm();
+            if (dg < 0.03 && std::abs(s.movement_time_s - a.movement_time_s) < 0.1) near.push_back({dg, &s});
+          }
+          std::sort(near.begin(), near.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+          for (std::size_t i = 0; i < near.size() && i < 8; ++i) {
+            const engine::BodySample& s = *near[i].second;
+            std::printf("    practised goal %.1f mm off, start %.3f,%.3f length %.1f cm T %.2f rest %.3f,%.3f dt %.2f (model %.2f)\n",
+                        1e3 * near[i].first, s.start.x(), s.start.y(), 1e2 * (s.goal - s.start).norm(), s.movement_time_s,
+                        s.reached.x(), s.reached.y(), s.time_error_s(),
+                        teaching.body().ExpectedTimeError(s.start, s.goal, s.movement_time_s));
+          }
+          std::printf("    this reach: length %.1f cm\n", 1e2 * (a.command_K - a.start_K).norm());
+        }
         std::printf("  attempt start %.4f,%.4f command %.4f,%.4f T %.2f tau %.2f ok %d error vs today's model (%.1f, %.1f) mm observed %.4f %.4f\n",
                     a.start_K.x(), a.start_K.y(), a.command_K.x(), a.command_K.y(), a.movement_time_s,
                     a.time_available_s, a.success ? 1 : 0, 1e3 * e.x(), 1e3 * e.y(), o.x(), o.y());

@@ -60,6 +60,7 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"recalibrate_on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)},
                  {"self_evaluation", NameOf(kSelfEvaluationMethods, e.imitation.self_evaluation)},
                  {"self_starts", NameOf(kSelfStarts, e.imitation.self_starts)},
+                 {"busy_arrivals", NameOf(kBusyArrivals, e.imitation.busy_arrivals)},
                  {"rehearsal_share", e.imitation.rehearsal_share},
                  {"rehearsal_block", e.imitation.rehearsal_block},
                  {"time_filter", NameOf(kTimeFilters, e.imitation.time_filter)},
@@ -77,7 +78,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "residual-half-life", "residual-bandwidth", "residual-errors", "recalibrate", "rehearsal",
-                "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts"});
+                "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts", "busy-arrivals"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
@@ -100,6 +101,8 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   e.imitation.self_evaluation = Named(o, kSelfEvaluationMethods, "self-evaluation", e.imitation.self_evaluation);
   // Where its pairs start: practice's states after a rehearsal, or drawn from the models.
   e.imitation.self_starts = Named(o, kSelfStarts, "self-starts", e.imitation.self_starts);
+  // What a pair's draw counts as when the arm is still busy after the pair's first note.
+  e.imitation.busy_arrivals = Named(o, kBusyArrivals, "busy-arrivals", e.imitation.busy_arrivals);
   // The share of practice reaches planned as imitation plans them.
   e.imitation.rehearsal_share = o.number("rehearsal", e.imitation.rehearsal_share);
   // How many consecutive practice reaches share one choice of rehearsal or perturbed reach.

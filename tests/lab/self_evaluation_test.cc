@@ -170,6 +170,64 @@ TEST(SelfEvaluation, PairsStartWherePracticeStoodOnTheFirstGoal) {
   EXPECT_GT(from_states, 0.1);
 }
 
+// A body model whose every reach is done 0.8 s after its movement time, with millimetre errors:
+// a reach into goal 1 planned in a 0.5 s note is still moving when goal 1's note ends. Imitation
+// makes no attempt then, and the experiments score a pair against the attempts it made (issue
+// 13, eighth round). BusyArrivals::kFailure announces 1→2 near 0; kNoAttempt and kAtLeisure
+// estimate the attempts made at rest on goal 1 with the note's time, kNextNote those made in
+// the repeated note of goal 1 with what it leaves (0.45 s less the 0.2 s the arm is still busy
+// in it), from the same models; the sequence still fails (its second pair must follow the
+// first in turn and cannot). With notes long enough for the arm to be free, all are the same
+// evaluation, bit for bit.
+TEST(SelfEvaluation, ABusyArrivalIsNoAttemptOfThePair) {
+  const InstrumentLearner instrument = HandMadeInstrument();
+  engine::BodyModel body(LabBodyModelOptions());
+  std::mt19937_64 noise(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> mm(0.0, 0.001);
+  const std::vector<double> times = ImitationOptions{}.movement_times;
+  for (int i = 0; i < 400; ++i) {
+    engine::BodySample s;
+    s.start = Eigen::Vector2d(0.02 + 0.12 * u(noise), 0.01 + 0.03 * u(noise));
+    s.goal = Eigen::Vector2d(0.02 + 0.12 * u(noise), 0.01 + 0.03 * u(noise));
+    s.movement_time_s = times[static_cast<std::size_t>(i) % times.size()];
+    s.reached = s.goal + Eigen::Vector2d(mm(noise), mm(noise));
+    s.time_s = s.movement_time_s + 0.8 + 0.02 * mm(noise) / 0.001;
+    body.Add(s);
+  }
+  const auto evaluate = [&](BusyArrivals busy, const std::vector<double>& durations) {
+    ImitationOptions o;
+    o.busy_arrivals = busy;
+    std::mt19937_64 rng(11);
+    return EvaluateSelf(instrument, body, durations, sim::ControllerOptions{}, rng, 40, o);
+  };
+  const std::vector<double> short_notes = {0.5, 0.5, 0.5};
+  const SelfEvaluation failure = evaluate(BusyArrivals::kFailure, short_notes);
+  EXPECT_LT(failure.pairs[0].success, 0.05) << failure.pairs[0].text;
+  for (BusyArrivals busy : {BusyArrivals::kNoAttempt, BusyArrivals::kAtLeisure, BusyArrivals::kNextNote}) {
+    const SelfEvaluation e = evaluate(busy, short_notes);
+    EXPECT_GT(e.pairs[0].success, 0.5) << e.pairs[0].text;
+    if (busy == BusyArrivals::kNextNote) {
+      EXPECT_NEAR(e.pairs[0].time_available_s, 0.25, 0.06) << e.pairs[0].text;
+    } else {
+      EXPECT_NEAR(e.pairs[0].time_available_s, 0.45, 1e-9) << e.pairs[0].text;
+    }
+    EXPECT_NE(e.pairs[0].text.find("still moving"), std::string::npos) << e.pairs[0].text;
+    EXPECT_LT(e.sequence_success, 0.05);
+  }
+  const std::vector<double> long_notes = {3, 3, 3};
+  const SelfEvaluation base = evaluate(BusyArrivals::kFailure, long_notes);
+  for (BusyArrivals busy : {BusyArrivals::kNoAttempt, BusyArrivals::kAtLeisure, BusyArrivals::kNextNote}) {
+    const SelfEvaluation e = evaluate(busy, long_notes);
+    for (std::size_t i = 0; i < 3; ++i) {
+      EXPECT_EQ(e.pairs[i].success, base.pairs[i].success);
+      EXPECT_EQ(e.pairs[i].text, base.pairs[i].text);
+    }
+    EXPECT_EQ(e.sequence_success, base.sequence_success);
+  }
+  EXPECT_GT(base.pairs[0].success, 0.5);
+}
+
 // The rollout plays the sequence in the robot's models. Goal 3 was never heard: a walk that
 // reaches for it is lost and goes back to goal 1 (so 2→3 is attempted and unlikely), and the robot
 // never believes it stands on goal 3, so 3→1 is never attempted in the walks and is estimated

@@ -63,7 +63,7 @@ constexpr NameTable<engine::WeightMapping, 3> kWeightMappings{{{engine::WeightMa
                                                                {engine::WeightMapping::kPosterior, "posterior"}}};
 
 /// Issue 13's imitation and self-evaluation options (the CLI's `--time-filter`, `--think`,
-/// `--residual-errors`, `--recalibrate-on`, `--self-evaluation`, `--self-starts`; the same fields
+/// `--residual-errors`, `--recalibrate-on`, `--self-evaluation`, `--self-starts`, `--busy-arrivals`; the same fields
 /// of an experiment request).
 constexpr NameTable<lab::TimeFilter, 3> kTimeFilters{
     {{lab::TimeFilter::kOff, "off"}, {lab::TimeFilter::kProduct, "product"}, {lab::TimeFilter::kRest, "rest"}}};
@@ -79,5 +79,9 @@ constexpr NameTable<lab::SelfEvaluationMethod, 2> kSelfEvaluationMethods{
     {{lab::SelfEvaluationMethod::kRollout, "rollout"}, {lab::SelfEvaluationMethod::kPairs, "pairs"}}};
 constexpr NameTable<lab::SelfStarts, 2> kSelfStarts{
     {{lab::SelfStarts::kRehearsed, "rehearsed"}, {lab::SelfStarts::kModelled, "modelled"}}};
+constexpr NameTable<lab::BusyArrivals, 4> kBusyArrivals{{{lab::BusyArrivals::kFailure, "failure"},
+                                                         {lab::BusyArrivals::kNoAttempt, "no-attempt"},
+                                                         {lab::BusyArrivals::kAtLeisure, "at-leisure"},
+                                                         {lab::BusyArrivals::kNextNote, "next-note"}}};
 
 }  // namespace notereach::server

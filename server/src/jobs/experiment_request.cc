@@ -67,6 +67,7 @@ const std::vector<Ablation>& ImitationAblations() {
         Choice("recalibrate_on", kRecalibrationData, e.imitation.recalibrate_on),
         Choice("self_evaluation", kSelfEvaluationMethods, e.imitation.self_evaluation),
         Choice("self_starts", kSelfStarts, e.imitation.self_starts),
+        Choice("busy_arrivals", kBusyArrivals, e.imitation.busy_arrivals),
         {"recalibrate", {}, "", e.recalibrate},
         {"variants", {}, "", e.imitation.sound_variants, "on", "off"},
         {"practice_learns", {}, "", e.practice_learns_instrument},

@@ -37,6 +37,29 @@ enum class SelfStarts {
   kModelled,
 };
 
+/// What the pairwise self-evaluation (kPairs, modelled starts) does with a draw whose reach into
+/// the pair's first goal a is still moving when a's note ends (issue 13, eighth round).
+enum class BusyArrivals {
+  /// It counts as a failed attempt of a→b (before the eighth round; an option). But imitation makes no
+  /// attempt in a note it is still moving through, and the experiments score a pair's
+  /// announcement against the attempts made: a pair whose reaches into a are mostly busy was
+  /// announced near 0 where the attempts the robot did make (from a at rest) mostly succeeded.
+  kFailure,
+  /// No attempt: the pair's estimate is that of the draws where the arm was free in a's note
+  /// (the attempts imitation makes), and where none was, of arrivals at leisure (a reach into a
+  /// planned with a comfortable time, as when the robot goes back to a goal). The sequence still
+  /// counts a busy arrival as a failure: every pair after the first must follow in turn.
+  kNoAttempt,
+  /// As kNoAttempt, but each busy draw is replaced by one arrival at leisure (a mixture: the
+  /// robot that was too slow reaches a again later, at rest). The default.
+  kAtLeisure,
+  /// What imitation does then: the arm comes to rest where it was drawn to (on a: the draw is
+  /// redrawn until it sounds like a), so the next note is a's sound again, and the attempt of
+  /// a→b is made in the first such note the arm is free in, with the time that note leaves. The
+  /// sequence still counts it as a failure (a repeated note is not the next pair in turn).
+  kNextNote,
+};
+
 /// How ReachPlanner::Plan scores a (candidate, movement time) with the body model.
 enum class TimeFilter {
   /// Where the deadline model's draws put the touch at the next onset, P(x^τ ∈ X(g)), alone
@@ -130,6 +153,10 @@ struct ImitationOptions {
   SelfEvaluationMethod self_evaluation = SelfEvaluationMethod::kPairs;
   /// Where the pairwise self-evaluation starts a pair's draws (see EvaluateSelf).
   SelfStarts self_starts = SelfStarts::kModelled;
+  /// What a pair's draw whose arm is still busy after its first goal's note counts as (see
+  /// BusyArrivals). kAtLeisure, chosen on the dev worlds by pooled ECE among the three ways that
+  /// make it no failed attempt (README, issue 13's eighth round).
+  BusyArrivals busy_arrivals = BusyArrivals::kAtLeisure;
 };
 
 /// Measured thinking: charges the wall time since `wall_start` to the world's clock and returns it

@@ -121,13 +121,15 @@ struct SelfEvaluation {
 /// lateness drawn from the body model; a pair a→b's estimate is the mean estimated success of the
 /// plans made while the robot believed it stood on a. With kPairs (the default), each pair alone, `draws` times:
 /// the reach into a planned from a position of X(a−1), its rest position and lateness drawn (redrawn
-/// up to 4 times until it sounds like a), then a→b planned with the time left (draws where the arm
-/// is still busy after a's note count as failures). With ImitationOptions::self_starts =
+/// up to 4 times until it sounds like a), then a→b planned with the time left; a draw where the
+/// arm is still busy after a's note is what ImitationOptions::busy_arrivals says (by default an
+/// arrival at leisure replaces it: imitation makes no attempt in a note it is moving through). With ImitationOptions::self_starts =
 /// kRehearsed (an option) and `experience` (practice's forecasts), a pair with at least
 /// kMinRehearsedStates of them starts its draws instead from the states practice was in when it
 /// had heard a after a reach into a planned as imitation plans (SuccessForecast::after_rehearsal
-/// and from_previous_goal): where the hand rested and the time to b's onset. The sequence estimate is the product over the
-/// pairs. Throws std::invalid_argument if the instrument model is empty, the durations do not
+/// and from_previous_goal): where the hand rested and the time to b's onset. The sequence estimate is the first pair's
+/// estimate times, for every later pair, its success in turn (a busy arrival there fails: the
+/// pair must follow the one before); with BusyArrivals::kFailure, the product over the pairs. Throws std::invalid_argument if the instrument model is empty, the durations do not
 /// match the goals, or draws < 1.
 SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::BodyModel& body,
                             const std::vector<double>& goal_durations_s, const sim::ControllerOptions& controller,

@@ -48,14 +48,11 @@ const kLimits = limitsOf(layouts);
 // ---- persistence ----
 let db = { sessions: {}, experiments: [] };
 try { db = JSON.parse(fs.readFileSync(opts.db, 'utf8')); } catch { /* new db */ }
-let saveTimer = null;
+// Written before the reply, as the real server commits before it acknowledges: a debounced write
+// lost the experiment a test had just started when it killed the mock at once.
 function save() {
-  if (saveTimer) return;
-  saveTimer = setTimeout(() => {
-    saveTimer = null;
-    fs.writeFileSync(`${opts.db}.tmp`, JSON.stringify(db));
-    fs.renameSync(`${opts.db}.tmp`, opts.db);
-  }, 50);
+  fs.writeFileSync(`${opts.db}.tmp`, JSON.stringify(db));
+  fs.renameSync(`${opts.db}.tmp`, opts.db);
 }
 // Jobs do not survive a restart (the real server resumes models, not running jobs).
 for (const s of Object.values(db.sessions)) {
@@ -576,6 +573,6 @@ server.on('upgrade', (req, socket, head) => {
 server.listen(Number(opts.port), opts.bind, () => {
   process.stderr.write(`mock notereach serve: http://${opts.bind}:${server.address().port}/ (instance ${instance})\n`);
 });
-const shutdown = () => { for (const set of clients.values()) for (const ws of set) ws.close(1001, 'going away'); if (saveTimer) { clearTimeout(saveTimer); fs.writeFileSync(opts.db, JSON.stringify(db)); } process.exit(0); };
+const shutdown = () => { for (const set of clients.values()) for (const ws of set) ws.close(1001, 'going away'); process.exit(0); };
 process.on('SIGTERM', shutdown);
 process.on('SIGINT', shutdown);

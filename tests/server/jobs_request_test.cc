@@ -246,7 +246,7 @@ TEST(ParseExperimentRequest, MapsEachExperimentsOwnOptions) {
 TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
   const ExperimentSpec none = ParseExperimentRequest({{"name", "calibration"}});
   for (const char* flag : {"--time-filter", "--think", "--residual-errors", "--recalibrate-on", "--self-evaluation",
-                           "--self-starts", "--recalibrate", "--variants", "--practice-learns"}) {
+                           "--self-starts", "--busy-arrivals", "--recalibrate", "--variants", "--practice-learns"}) {
     EXPECT_EQ(ArgAfter(none.args, flag), "<absent>") << flag;
   }
   const ExperimentSpec s = ParseExperimentRequest({{"name", "calibration"},
@@ -256,6 +256,7 @@ TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
                                                    {"recalibrate_on", "by-start"},
                                                    {"self_evaluation", "rollout"},
                                                    {"self_starts", "modelled"},
+                                                   {"busy_arrivals", "next-note"},
                                                    {"recalibrate", false},
                                                    {"variants", false},
                                                    {"practice_learns", true}});
@@ -265,6 +266,7 @@ TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
   EXPECT_EQ(ArgAfter(s.args, "--recalibrate-on"), "by-start");
   EXPECT_EQ(ArgAfter(s.args, "--self-evaluation"), "rollout");
   EXPECT_EQ(ArgAfter(s.args, "--self-starts"), "modelled");
+  EXPECT_EQ(ArgAfter(s.args, "--busy-arrivals"), "next-note");
   EXPECT_EQ(ArgAfter(s.args, "--recalibrate"), "0");
   EXPECT_EQ(ArgAfter(s.args, "--variants"), "off");
   EXPECT_EQ(ArgAfter(s.args, "--practice-learns"), "1");
@@ -277,6 +279,7 @@ TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
       {{{"name", "calibration"}, {"think", 0.05}}, "think"},
       {{{"name", "calibration"}, {"recalibrate", 1}}, "recalibrate"},
       {{{"name", "calibration"}, {"recalibrate_on", "everything"}}, "recalibrate_on"},
+      {{{"name", "calibration"}, {"busy_arrivals", "sometimes"}}, "busy_arrivals"},
       {{{"name", "imitation"}, {"variants", "on"}}, "variants"},
       {{{"name", "strategies"}, {"time_filter", "off"}}, "time_filter"},
       {{{"name", "body"}, {"recalibrate", true}}, "recalibrate"},

@@ -166,7 +166,7 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
     int draws = 0, planned = 0;
     // The time the reach has and the time it takes, over the planned draws: Σ, Σ², and the
     // time-error model's own variance (law of total variance).
-    double tau_sum = 0, take_sum = 0, take_var = 0, take_sq = 0;
+    double tau_sum = 0, take_sum = 0, take_sq = 0, take_var = 0;
     // The pair as a step of the sequence (BusyArrivals): a busy arrival there is a failure.
     // seq_draws 0: the same as the pair's own figures.
     double seq_success = 0;
@@ -201,7 +201,7 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
     return engine::MixtureSampler(dt).Draw(1, rng)(0, 0);
   };
   std::vector<PairDraws> pair_draws(static_cast<std::size_t>(n));
-  // A pair whose reach would have this little time or less fails: the arm is still busy.
+  // An attempt with this little time or less left fails (the arm was free only at the note's end).
   constexpr double kBusyUntilS = 0.05;
   // SelfStarts::kRehearsed: the states practice was in when it had heard goal g − 1 after a
   // reach into it planned as imitation plans, and decided its reach towards g — the robot's own
@@ -263,11 +263,14 @@ SelfEvaluation EvaluateSelf(const InstrumentLearner& instrument, const engine::B
       double tau = after_think(a) - std::max(0.0, lateness - imitation.think_s);
       ++p.seq_draws;
       const bool in_turn = tau > 0;  // free before a's note ends: the pair follows in turn
-      if (!in_turn && busy != BusyArrivals::kFailure) {  // still moving at a's end: no attempt
+      if (!in_turn && busy != BusyArrivals::kFailure) {  // still moving at a's end: no attempt there
         ++p.busy;
-        if (busy == BusyArrivals::kAtLeisure) at_leisure();
-        if (busy != BusyArrivals::kNextNote) continue;
-        // At rest on a, whose key sounds again: the first repeated note the arm is free in.
+        if (busy == BusyArrivals::kNoAttempt) continue;
+        if (busy == BusyArrivals::kAtLeisure) {
+          at_leisure();
+          continue;
+        }
+        // kNextNote: at rest on a, whose key sounds again; the first repeated note the arm is free in.
         for (double late = lateness; tau <= 0;) {
           late -= note_a;
           tau = after_think(a) - std::max(0.0, late - imitation.think_s);

@@ -9,7 +9,8 @@
 // bandwidth multiple, cross-validated bandwidth, today's model's errors); DUMP=F,T prints the
 // residuals weighed most for pair F→T's first attempt (ALLRES=1: every one weighing ≥ 0.5, with its
 // observed error); ATT=F,T every attempt of that pair with its error against today's model and the rest model's
-// expected time error E[Δt] for it.
+// expected time error E[Δt] for it (REST=1: and the practised reaches nearest it, where they came to rest and
+// their real time error); NOTES=1 every note imitation plays, with when the arm is free.
 #include <cstdio>
 #include <cstdlib>
 #include <algorithm>

@@ -210,6 +210,10 @@ double ReachPlanner::EstimateCalibratedSuccess(const Eigen::Vector2d& start, con
   return recalibration_ ? recalibration_->Apply(goal, p) : p;
 }
 
+Eigen::Vector2d ReachPlanner::OnKeyboard(const Eigen::Vector2d& command) const {
+  return instrument_.workspace().Clamp(command);
+}
+
 ReachPlan ReachPlanner::Plan(const Eigen::Vector2d& start, int goal, double deadline_s, bool use_body_model,
                              std::mt19937_64& rng) {
   const double tau = std::max(deadline_s, 0.05);
@@ -223,6 +227,10 @@ ReachPlan ReachPlanner::Plan(const Eigen::Vector2d& start, int goal, double dead
   if (!use_body_model) return plan;
   double best = -1;
   const TimeFilter filter = options_.time_filter;
+  const PlanCommands commands = options_.plan_commands;
+  const auto scored = [&](const Eigen::Vector2d& c) -> Eigen::Vector2d {
+    return commands == PlanCommands::kPlayed ? OnKeyboard(c) : c;
+  };
   for (const Eigen::Vector2d& x : positions) {
     for (double T : options_.movement_times) {
       if (T < t_min_ || (T > tau && T != options_.movement_times.front())) continue;
@@ -231,12 +239,12 @@ ReachPlan ReachPlanner::Plan(const Eigen::Vector2d& start, int goal, double dead
       if (filter == TimeFilter::kRest) {
         // §IV-C, eqs. (8)–(11): the command whose rest position is expected on x, its landing at
         // rest, and the chance that it is at rest by the next onset.
-        c = body_.CorrectGoal(start, x, T).command;
+        c = scored(body_.CorrectGoal(start, x, T).command);
         p = MeanGoalProbability(body_.SampleEndPositions(start, c, T, options_.end_samples, rng), goal) *
             body_.ProbabilityOnTime(start, c, T, tau - T);
       } else {
         // Fig. 13 for the deadline: the command whose touch at the next onset is expected on x.
-        c = body_.CorrectGoalAtDeadline(start, x, T, tau).command;
+        c = scored(body_.CorrectGoalAtDeadline(start, x, T, tau).command);
         p = EstimateSuccess(start, c, T, tau, goal, options_.end_samples, rng);
         if (filter == TimeFilter::kProduct) p *= body_.ProbabilityOnTime(start, c, T, tau - T);
       }
@@ -254,9 +262,10 @@ ReachPlan ReachPlanner::Plan(const Eigen::Vector2d& start, int goal, double dead
   // what is played does not depend on how success is estimated: estimators are compared on the
   // same attempts.
   std::mt19937_64 estimate_rng(rng());
-  plan.success = EstimateCalibratedSuccess(start, plan.command, plan.movement_time_s, tau, goal,
+  const Eigen::Vector2d estimated = commands == PlanCommands::kAsCorrected ? plan.command : OnKeyboard(plan.command);
+  plan.success = EstimateCalibratedSuccess(start, estimated, plan.movement_time_s, tau, goal,
                                            options_.estimate_samples, estimate_rng);
-  plan.on_time = body_.ProbabilityOnTime(start, plan.command, plan.movement_time_s, tau - plan.movement_time_s);
+  plan.on_time = body_.ProbabilityOnTime(start, estimated, plan.movement_time_s, tau - plan.movement_time_s);
   return plan;
 }
 

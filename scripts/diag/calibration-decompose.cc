@@ -8,13 +8,17 @@
 // Environment: HALF=h, BW=m, CV=1, CUR=1 set the body model's residual options (half-life,
 // bandwidth multiple, cross-validated bandwidth, today's model's errors); DUMP=F,T prints the
 // residuals weighed most for pair F→T's first attempt (ALLRES=1: every one weighing ≥ 0.5, with its
-// observed error); ATT=F,T every attempt of that pair with its error against today's model and the rest model's
+// observed error); ATT=F,T every attempt of that pair with its plan's estimate, the estimate recomputed
+// for the command as played (raw and recalibrated), its error against today's model and the rest model's
 // expected time error E[Δt] for it (REST=1: and the practised reaches nearest it, where they came to rest and
-// their real time error); NOTES=1 every note imitation plays, with when the arm is free.
+// their real time error); NOTES=1 every note imitation plays, with when the arm is free; FC=g practice's
+// forecasts for goal g and the recalibration's map; PLAN=as-corrected|estimate-played|played the
+// planner's ImitationOptions::plan_commands.
 #include <cstdio>
 #include <cstdlib>
 #include <algorithm>
 #include <map>
+#include <string>
 #include <random>
 #include "notereach/lab/imitation.h"
 #include "notereach/lab/teaching_run.h"
@@ -33,6 +37,12 @@ int main(int argc, char** argv) {
   if (std::getenv("CV")) e.body.deadline_residual_cross_validate = true;
   // CUR=1: BodyModelOptions::deadline_residual_current (issue 13, seventh round).
   if (std::getenv("CUR")) e.body.deadline_residual_current = true;
+  if (const char* plan = std::getenv("PLAN")) {
+    const std::string p = plan;
+    e.imitation.plan_commands = p == "as-corrected"      ? lab::PlanCommands::kAsCorrected
+                                : p == "estimate-played" ? lab::PlanCommands::kEstimatePlayed
+                                                         : lab::PlanCommands::kPlayed;
+  }
   lab::TeachingRun teaching(lab::TeachingOptions(e, run));
   const auto notes = sim::ParseSequence(e.common.goals);
   teaching.Demonstrate(notes);
@@ -43,6 +53,20 @@ int main(int argc, char** argv) {
     practised.push_back(r.rest);
     return true;
   });
+  // FC=g (1-based goal): practice's forecasts for goal g (what the recalibration learns from) and
+  // the map it fitted.
+  if (const char* fc = std::getenv("FC")) {
+    const int g = std::atoi(fc) - 1;
+    for (const lab::SuccessForecast& f : teaching.forecasts()) {
+      if (f.goal != g) continue;
+      std::printf("forecast goal %d est %.3f heard %d rehearsal %d from_prev %d after_reh %d start %.3f,%.3f deadline %.2f T %.2f played %s:%g\n",
+                  g + 1, f.estimated, f.heard_goal ? 1 : 0, f.rehearsal ? 1 : 0, f.from_previous_goal ? 1 : 0,
+                  f.after_rehearsal ? 1 : 0, f.start_K.x(), f.start_K.y(), f.deadline_s, f.movement_time_s,
+                  f.played_oracle.note.c_str(), f.played_oracle.duration_s);
+    }
+    const auto [ma, mb] = teaching.recalibration().Map(g);
+    std::printf("map goal %d: a %.3f b %.3f\n", g + 1, ma, mb);
+  }
   // NOTES=1: every note imitation plays, with when the arm is free (clock seconds).
   const bool notes_out = std::getenv("NOTES") != nullptr;
   const std::vector<lab::PairAttempt> attempts = teaching.Imitate(e.imitation.attempts, true, nullptr, [&](const lab::Beat& b) {
@@ -113,6 +137,14 @@ int main(int argc, char** argv) {
         double dt_mean = 0;
         for (int k = 0; k < dt.size(); ++k) dt_mean += dt.weights[static_cast<std::size_t>(k)] * dt.components[static_cast<std::size_t>(k)].mean(0);
         std::printf("  E[dt] %.2f s\n", dt_mean);
+        {
+          std::mt19937_64 r1(11), r2(11);
+          const double raw1 = planner.EstimateCalibratedSuccess(a.start_K, a.command_K, a.movement_time_s, a.time_available_s, a.to, 200, r1);
+          planner.set_recalibration(&teaching.recalibration());
+          const double cal1 = planner.EstimateCalibratedSuccess(a.start_K, a.command_K, a.movement_time_s, a.time_available_s, a.to, 200, r2);
+          planner.set_recalibration(nullptr);
+          std::printf("  recomputed raw %.2f recalibrated %.2f\n", raw1, cal1);
+        }
         if (std::getenv("REST")) {
           // The practised reaches nearest this one: goal within 3 cm, T within 0.1 s; by distance
           // of the goal. Their real time error, start and length.
@@ -131,9 +163,9 @@ int main(int argc, char** argv) {
           }
           std::printf("    this reach: length %.1f cm\n", 1e2 * (a.command_K - a.start_K).norm());
         }
-        std::printf("  attempt start %.4f,%.4f command %.4f,%.4f T %.2f tau %.2f ok %d error vs today's model (%.1f, %.1f) mm observed %.4f %.4f\n",
+        std::printf("  attempt start %.4f,%.4f command %.4f,%.4f T %.2f tau %.2f ok %d est %.2f error vs today's model (%.1f, %.1f) mm observed %.4f %.4f\n",
                     a.start_K.x(), a.start_K.y(), a.command_K.x(), a.command_K.y(), a.movement_time_s,
-                    a.time_available_s, a.success ? 1 : 0, 1e3 * e.x(), 1e3 * e.y(), o.x(), o.y());
+                    a.time_available_s, a.success ? 1 : 0, a.estimated, 1e3 * e.x(), 1e3 * e.y(), o.x(), o.y());
       }
     }
     Cell& c = cells[{a.from, a.to}];

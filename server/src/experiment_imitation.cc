@@ -57,6 +57,7 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"practice_learns_instrument", e.practice_learns_instrument},
                  {"recalibrate", e.recalibrate},
                  {"sound_variants", e.imitation.sound_variants},
+                 {"plan_commands", NameOf(kPlanCommands, e.imitation.plan_commands)},
                  {"recalibrate_on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)},
                  {"self_evaluation", NameOf(kSelfEvaluationMethods, e.imitation.self_evaluation)},
                  {"self_starts", NameOf(kSelfStarts, e.imitation.self_starts)},
@@ -78,7 +79,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "residual-half-life", "residual-bandwidth", "residual-errors", "recalibrate", "rehearsal",
-                "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts", "busy-arrivals"});
+                "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts", "busy-arrivals", "plan-commands"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
@@ -108,6 +109,8 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   // How many consecutive practice reaches share one choice of rehearsal or perturbed reach.
   e.imitation.rehearsal_block = static_cast<int>(o.integer("rehearsal-block", e.imitation.rehearsal_block, 1, 1000));
   e.imitation.sound_variants = OnOff(o, "variants", "on");
+  // Which command a plan is scored and estimated on: as corrected, or as played (on the keyboard).
+  e.imitation.plan_commands = Named(o, kPlanCommands, "plan-commands", e.imitation.plan_commands);
   if (!(e.imitation.rehearsal_share >= 0 && e.imitation.rehearsal_share <= 1)) {
     throw UsageError("--rehearsal must lie in [0, 1]");
   }

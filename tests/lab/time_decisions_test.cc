@@ -1,13 +1,17 @@
 // Issue 13, item 3: the paper's decisions in time. Imitation's time filter (eqs. 9–11), measured
-// thinking, and Algorithm 1's budget from the time left in the note.
+// thinking, Algorithm 1's budget from the time left in the note, and plans scored on the command
+// the world plays.
 #include "notereach/lab/imitation.h"
 
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <functional>
 #include <iostream>
 #include <random>
 #include <thread>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "notereach/lab/instrument.h"
@@ -35,12 +39,16 @@ InstrumentLearner TwoKeyInstrument(std::mt19937_64& rng) {
 // A body whose fast reaches land within a millimetre but a second late, and whose slow reaches are
 // on time but scatter by 1.5 cm: the deadline draws (no deadline sample yet: eq. 7's landing)
 // prefer the fast reach, which cannot be done before a note due 1.2 s after the command.
-engine::BodyModel LateFastBody(const Eigen::Vector2d& start, std::mt19937_64& rng) {
+// 400 practised reaches from about `start`, alternately fast and slow, to goals uniform over
+// [x0, x1] × [0.03, 0.09] m; `rest(fast, noise, time_noise)` says how far from its goal each came
+// to rest and how late, from standard normal draws. The body model's error scale is `scale`.
+engine::BodyModel TwoSpeedBody(const Eigen::Vector2d& start, double x0, double x1, double scale, std::mt19937_64& rng,
+                               const std::function<std::pair<Eigen::Vector2d, double>(bool, const Eigen::Vector2d&, double)>& rest) {
   engine::BodyModelOptions o;
-  o.gmm.initial_scale(engine::BodyModel::kPositionError) = 0.015;
-  o.gmm.initial_scale(engine::BodyModel::kPositionError + 1) = 0.015;
+  o.gmm.initial_scale(engine::BodyModel::kPositionError) = scale;
+  o.gmm.initial_scale(engine::BodyModel::kPositionError + 1) = scale;
   engine::BodyModel body(o);
-  std::uniform_real_distribution<double> gx(0.16, 0.24), gy(0.03, 0.09);
+  std::uniform_real_distribution<double> gx(x0, x1), gy(0.03, 0.09);
   std::normal_distribution<double> unit(0.0, 1.0);
   for (int i = 0; i < 400; ++i) {
     engine::BodySample s;
@@ -48,23 +56,35 @@ engine::BodyModel LateFastBody(const Eigen::Vector2d& start, std::mt19937_64& rn
     s.goal = Eigen::Vector2d(gx(rng), gy(rng));
     const bool fast = i % 2 == 0;
     s.movement_time_s = fast ? kFastS : kSlowS;
-    s.reached = s.goal + (fast ? 0.001 : 0.015) * Eigen::Vector2d(unit(rng), unit(rng));
-    s.time_s = s.movement_time_s + (fast ? 1.0 : 0.0) + 0.03 * unit(rng);
+    const Eigen::Vector2d noise(unit(rng), unit(rng));
+    const auto [miss, late] = rest(fast, noise, unit(rng));
+    s.reached = s.goal + miss;
+    s.time_s = s.movement_time_s + late;
     body.Add(s);
   }
   return body;
 }
 
-ReachPlan PlanWith(TimeFilter filter, const InstrumentLearner& instrument, const engine::BodyModel& body,
-                   const Eigen::Vector2d& start, double deadline_s) {
-  ImitationOptions o;
+engine::BodyModel LateFastBody(const Eigen::Vector2d& start, std::mt19937_64& rng) {
+  return TwoSpeedBody(start, 0.16, 0.24, 0.015, rng, [](bool fast, const Eigen::Vector2d& noise, double time_noise) {
+    return std::pair<Eigen::Vector2d, double>((fast ? 0.001 : 0.015) * noise, (fast ? 1.0 : 0.0) + 0.03 * time_noise);
+  });
+}
+
+// A plan towards goal 1 with the two speeds only.
+ReachPlan PlanTwoSpeeds(ImitationOptions o, const InstrumentLearner& instrument, const engine::BodyModel& body,
+                        const Eigen::Vector2d& start, double deadline_s) {
   o.movement_times = {kFastS, kSlowS};
   o.candidates = 8;
   o.end_samples = 64;
-  o.time_filter = filter;
   ReachPlanner planner(instrument, body, kFastS, o);
   std::mt19937_64 rng(7);
   return planner.Plan(start, /*goal=*/1, deadline_s, /*use_body_model=*/true, rng);
+}
+
+ReachPlan PlanWith(TimeFilter filter, const InstrumentLearner& instrument, const engine::BodyModel& body,
+                   const Eigen::Vector2d& start, double deadline_s) {
+  return PlanTwoSpeeds(ImitationOptions{.time_filter = filter}, instrument, body, start, deadline_s);
 }
 
 TEST(TimeFilter, RefusesAReachThatCannotBeOnTimeWhereTheLandingAlonePickedIt) {
@@ -93,6 +113,58 @@ TEST(TimeFilter, RefusesAReachThatCannotBeOnTimeWhereTheLandingAlonePickedIt) {
   for (const TimeFilter filter : {TimeFilter::kOff, TimeFilter::kProduct, TimeFilter::kRest}) {
     EXPECT_EQ(PlanWith(filter, instrument, body, start, 2.5).movement_time_s, kFastS) << static_cast<int>(filter);
   }
+}
+
+// Issue 13, ninth round: a plan is scored on the command the world plays. g1 sounds in the last
+// 2 cm of the keyboard (x ∈ [0.26, 0.28]); fast reaches stop 3 cm short of their command, within
+// a millimetre, and slow ones scatter 2 cm around it. To touch the strip at speed, the correction
+// asks for a command 3 cm past the keyboard's edge, which the world clamps onto the edge: the
+// touch then lands 3 cm short of the strip, on g0.
+TEST(PlanCommands, AreScoredAsTheWorldPlaysThem) {
+  std::mt19937_64 rng(2);
+  const sim::Layout layout = sim::Unimodal();
+  InstrumentLearner instrument({Eigen::Vector2d(0, 0), Eigen::Vector2d(1, 0)}, layout);
+  std::uniform_real_distribution<double> ux(0.0, layout.width_m), uy(0.0, layout.height_m), strip(0.26, 0.28);
+  std::normal_distribution<double> unit(0.0, 1.0);
+  for (int i = 0; i < 600; ++i) {
+    const Eigen::Vector2d x(i % 3 == 0 ? strip(rng) : ux(rng), uy(rng));
+    instrument.AddSample(x, Eigen::Vector2d((x.x() >= 0.26 ? 1.0 : 0.0) + 0.01 * unit(rng), 0.01 * unit(rng)));
+  }
+  const Eigen::Vector2d start(0.05, 0.06);
+  const engine::BodyModel body =
+      TwoSpeedBody(start, 0.18, 0.28, 0.01, rng, [](bool fast, const Eigen::Vector2d& noise, double time_noise) {
+        const Eigen::Vector2d miss = fast ? Eigen::Vector2d(Eigen::Vector2d(-0.03, 0.0) + 0.001 * noise)
+                                          : Eigen::Vector2d(0.02 * noise);
+        return std::pair<Eigen::Vector2d, double>(miss, 0.02 * std::abs(time_noise));
+      });
+  ReachPlanner judge(instrument, body, kFastS, ImitationOptions{});
+  auto plan = [&](PlanCommands commands) {
+    const ReachPlan p = PlanTwoSpeeds(ImitationOptions{.plan_commands = commands}, instrument, body, start, 1.5);
+    // What the world plays: the command clamped onto the keyboard, and its estimated success.
+    const Eigen::Vector2d played = instrument.workspace().Clamp(p.command);
+    std::mt19937_64 e(3);
+    const double truth = judge.EstimateCalibratedSuccess(start, played, p.movement_time_s, 1.5, 1, 4000, e);
+    return std::tuple(p, played, truth);
+  };
+  const auto [before, played_before, truth_before] = plan(PlanCommands::kAsCorrected);
+  std::cout << "off the keyboard: T " << before.movement_time_s << ", command x " << before.command.x() << ", estimate "
+            << before.success << ", played " << truth_before << "\n";
+  EXPECT_EQ(before.movement_time_s, kFastS) << "the precise fast reach, commanded past the edge";
+  EXPECT_GT(before.command.x(), layout.width_m);
+  EXPECT_GT(before.success, 0.8);
+  EXPECT_LT(truth_before, 0.2) << "clamped onto the edge, it lands 3 cm short of the strip";
+  const auto [after, played_after, truth_after] = plan(PlanCommands::kPlayed);
+  std::cout << "on the keyboard: T " << after.movement_time_s << ", command x " << after.command.x() << ", estimate "
+            << after.success << ", played " << truth_after << "\n";
+  EXPECT_EQ(after.command, played_after) << "the command is the one played";
+  EXPECT_EQ(after.movement_time_s, kSlowS) << "the slow reach, which lands on the strip from the keyboard";
+  EXPECT_GT(truth_after, truth_before + 0.3);
+  EXPECT_NEAR(after.success, truth_after, 0.1) << "the estimate is that of the command played";
+  // Chosen as before, estimated as played: the same command, its true chance reported.
+  const auto [same, played_same, truth_same] = plan(PlanCommands::kEstimatePlayed);
+  EXPECT_EQ(same.command, before.command);
+  EXPECT_EQ(same.movement_time_s, before.movement_time_s);
+  EXPECT_NEAR(same.success, truth_before, 0.1);
 }
 
 TEST(MeasuredThinking, AdvancesTheClockByTheElapsedWallTime) {

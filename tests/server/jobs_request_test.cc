@@ -246,7 +246,7 @@ TEST(ParseExperimentRequest, MapsEachExperimentsOwnOptions) {
 TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
   const ExperimentSpec none = ParseExperimentRequest({{"name", "calibration"}});
   for (const char* flag : {"--time-filter", "--think", "--residual-errors", "--recalibrate-on", "--self-evaluation",
-                           "--self-starts", "--busy-arrivals", "--recalibrate", "--variants", "--practice-learns"}) {
+                           "--self-starts", "--busy-arrivals", "--recalibrate", "--variants", "--plan-commands", "--practice-learns"}) {
     EXPECT_EQ(ArgAfter(none.args, flag), "<absent>") << flag;
   }
   const ExperimentSpec s = ParseExperimentRequest({{"name", "calibration"},
@@ -259,6 +259,7 @@ TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
                                                    {"busy_arrivals", "next-note"},
                                                    {"recalibrate", false},
                                                    {"variants", false},
+                                                   {"plan_commands", "estimate-played"},
                                                    {"practice_learns", true}});
   EXPECT_EQ(ArgAfter(s.args, "--time-filter"), "off");
   EXPECT_EQ(ArgAfter(s.args, "--think"), "measured");
@@ -269,6 +270,7 @@ TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
   EXPECT_EQ(ArgAfter(s.args, "--busy-arrivals"), "next-note");
   EXPECT_EQ(ArgAfter(s.args, "--recalibrate"), "0");
   EXPECT_EQ(ArgAfter(s.args, "--variants"), "off");
+  EXPECT_EQ(ArgAfter(s.args, "--plan-commands"), "estimate-played");
   EXPECT_EQ(ArgAfter(s.args, "--practice-learns"), "1");
   EXPECT_EQ(s.options["time_filter"], "off");
   EXPECT_EQ(s.options["recalibrate"], false);
@@ -281,6 +283,7 @@ TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
       {{{"name", "calibration"}, {"recalibrate_on", "everything"}}, "recalibrate_on"},
       {{{"name", "calibration"}, {"busy_arrivals", "sometimes"}}, "busy_arrivals"},
       {{{"name", "imitation"}, {"variants", "on"}}, "variants"},
+      {{{"name", "calibration"}, {"plan_commands", "on"}}, "plan_commands"},
       {{{"name", "strategies"}, {"time_filter", "off"}}, "time_filter"},
       {{{"name", "body"}, {"recalibrate", true}}, "recalibrate"},
   };

@@ -63,7 +63,7 @@ constexpr NameTable<engine::WeightMapping, 3> kWeightMappings{{{engine::WeightMa
                                                                {engine::WeightMapping::kPosterior, "posterior"}}};
 
 /// Issue 13's imitation and self-evaluation options (the CLI's `--time-filter`, `--think`,
-/// `--residual-errors`, `--recalibrate-on`, `--self-evaluation`, `--self-starts`, `--busy-arrivals`; the same fields
+/// `--residual-errors`, `--recalibrate-on`, `--self-evaluation`, `--self-starts`, `--busy-arrivals`, `--plan-commands`; the same fields
 /// of an experiment request).
 constexpr NameTable<lab::TimeFilter, 3> kTimeFilters{
     {{lab::TimeFilter::kOff, "off"}, {lab::TimeFilter::kProduct, "product"}, {lab::TimeFilter::kRest, "rest"}}};
@@ -83,5 +83,8 @@ constexpr NameTable<lab::BusyArrivals, 4> kBusyArrivals{{{lab::BusyArrivals::kFa
                                                          {lab::BusyArrivals::kNoAttempt, "no-attempt"},
                                                          {lab::BusyArrivals::kAtLeisure, "at-leisure"},
                                                          {lab::BusyArrivals::kNextNote, "next-note"}}};
+constexpr NameTable<lab::PlanCommands, 3> kPlanCommands{{{lab::PlanCommands::kAsCorrected, "as-corrected"},
+                                                         {lab::PlanCommands::kEstimatePlayed, "estimate-played"},
+                                                         {lab::PlanCommands::kPlayed, "played"}}};
 
 }  // namespace notereach::server

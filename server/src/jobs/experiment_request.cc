@@ -68,6 +68,7 @@ const std::vector<Ablation>& ImitationAblations() {
         Choice("self_evaluation", kSelfEvaluationMethods, e.imitation.self_evaluation),
         Choice("self_starts", kSelfStarts, e.imitation.self_starts),
         Choice("busy_arrivals", kBusyArrivals, e.imitation.busy_arrivals),
+        Choice("plan_commands", kPlanCommands, e.imitation.plan_commands),
         {"recalibrate", {}, "", e.recalibrate},
         {"variants", {}, "", e.imitation.sound_variants, "on", "off"},
         {"practice_learns", {}, "", e.practice_learns_instrument},

@@ -77,6 +77,22 @@ enum class TimeFilter {
   kRest,
 };
 
+/// Which command ReachPlanner::Plan scores (to choose) and estimates (to report). The world plays a
+/// command clamped onto the keyboard (SimWorld::ReachTo, WorldOptions::command_margin_m 0 in every
+/// world imitation and practice run in). Where the arm falls short of an edge key, the body model's
+/// correction asks for a command past the edge: scored there, the plan looked sure, the clamped
+/// command was played and fell short (issue 13, ninth round: one traced pair announced 0.94
+/// succeeded 11 % of the time; on the seen test sets edge commands' plans were 0.07–0.24 too
+/// hopeful).
+enum class PlanCommands {
+  /// The corrected command as computed, even off the keyboard, for both (the default).
+  kAsCorrected,
+  /// Chosen as kAsCorrected (the same attempts are played), estimated for the command played.
+  kEstimatePlayed,
+  /// Both on the command played: a plan whose clamped command falls short is not chosen.
+  kPlayed,
+};
+
 /// What a decision's thinking costs on the simulated clock.
 enum class ThinkCharge {
   /// ImitationOptions::think_s whatever the planning took: bit for bit reproducible (default).
@@ -118,6 +134,11 @@ struct ImitationOptions {
   TimeFilter time_filter = TimeFilter::kOff;
   /// Candidates closer than this to the keyboard's edge are not considered (m).
   double edge_margin_m = 0.004;
+  /// Which command Plan scores and estimates (see PlanCommands). Default kAsCorrected: kPlayed
+  /// made the edge attempts' plans honest on every seen set and lowered the summed pooled ECE over
+  /// the dev set and test sets 7–10 (0.695 → 0.665), but one world fewer met every bar (10 of 30
+  /// against 11), so the rule fixed beforehand kept the default (README, issue 13's ninth round).
+  PlanCommands plan_commands = PlanCommands::kAsCorrected;
   /// GoalProbability counts each component by the probability that its sound, S ~ p(S | x, c_m),
   /// lies within ε of the goal (normal approximation of ‖S − g‖²), not only its mean: a region
   /// heard once, whose component is still broad, is less sure than one heard many times. Off by
@@ -232,6 +253,8 @@ class ReachPlanner {
 
  private:
   double MeanGoalProbability(const std::vector<Eigen::Vector2d>& touches, int goal) const;
+  /// The command as the world will play it: clamped onto the keyboard.
+  Eigen::Vector2d OnKeyboard(const Eigen::Vector2d& command) const;
   /// Each component's log Bayes weight at x, log πₖ + log 𝒩(x; μ_X, Σ_XX) up to a constant, into
   /// `log_w`; returns the most responsible component's index (0 if there is none).
   std::size_t LogWeightsAt(const Eigen::Vector2d& x, std::vector<double>& log_w) const;

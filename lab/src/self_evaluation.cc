@@ -39,8 +39,12 @@ double Logit(double p) {
 }  // namespace
 
 SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast>& forecasts, int goals,
-                                               RecalibrationData data) {
+                                               RecalibrationData data, double prior_sd) {
   if (goals < 0) throw std::invalid_argument("SuccessRecalibration: goals must be >= 0");
+  if (!(prior_sd > 0) || !std::isfinite(prior_sd)) {
+    throw std::invalid_argument("SuccessRecalibration: prior_sd must be positive and finite");
+  }
+  const double prior_precision = 1 / (prior_sd * prior_sd);
   SuccessRecalibration out;
   out.maps_.assign(static_cast<std::size_t>(goals), {0.0, 1.0});
   for (const SuccessForecast& f : forecasts) {
@@ -63,13 +67,13 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
   for (const SuccessForecast& f : forecasts) count[static_cast<std::size_t>(f.goal)] += chosen(f);
   for (int g = 0; g < goals; ++g) {
     const bool only_chosen = count[static_cast<std::size_t>(g)] >= kMinRehearsalForecasts;
-    // Minimise −Σ log-likelihood + ½a² + ½(b − 1)² + ½c² + ½d²: convex, Newton from the identity.
+    // Minimise −Σ log-likelihood + (a² + (b − 1)² + c² + d²) / 2σ²: convex, Newton from the identity.
     // A covariate a mode does not use has input 0, so its coefficient stays 0.
     Eigen::Vector4d theta(0.0, 1.0, 0.0, 0.0);
     const Eigen::Vector4d prior_mean(0.0, 1.0, 0.0, 0.0);
     for (int iteration = 0; iteration < 50; ++iteration) {
-      Eigen::Vector4d gradient = theta - prior_mean;
-      Eigen::Matrix4d hessian = Eigen::Matrix4d::Identity();
+      Eigen::Vector4d gradient = prior_precision * (theta - prior_mean);
+      Eigen::Matrix4d hessian = prior_precision * Eigen::Matrix4d::Identity();
       for (const SuccessForecast& f : forecasts) {
         if (f.goal != g || (only_chosen && !chosen(f))) continue;
         const double from = by_start && f.from_previous_goal ? 1.0 : 0.0;

@@ -105,7 +105,8 @@ void TeachingRun::RestoreEstimatedPrecision(double mean) { plateau_.Add(mean); }
 void TeachingRun::Refit() {
   recalibration_ = options_.recalibrate && learner_
                        ? SuccessRecalibration::Fit(forecasts_, static_cast<int>(learner_->goals().size()),
-                                                   options_.imitation.recalibrate_on)
+                                                   options_.imitation.recalibrate_on,
+                                                   options_.imitation.recalibration_prior_sd)
                        : SuccessRecalibration{};
 }
 

@@ -59,6 +59,7 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"sound_variants", e.imitation.sound_variants},
                  {"plan_commands", NameOf(kPlanCommands, e.imitation.plan_commands)},
                  {"recalibrate_on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)},
+                 {"recalibration_prior_sd", e.imitation.recalibration_prior_sd},
                  {"self_evaluation", NameOf(kSelfEvaluationMethods, e.imitation.self_evaluation)},
                  {"self_starts", NameOf(kSelfStarts, e.imitation.self_starts)},
                  {"busy_arrivals", NameOf(kBusyArrivals, e.imitation.busy_arrivals)},
@@ -79,7 +80,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "residual-half-life", "residual-bandwidth", "residual-errors", "recalibrate", "rehearsal",
-                "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts", "busy-arrivals", "plan-commands"});
+                "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts", "busy-arrivals", "plan-commands", "recalibration-prior-sd"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
@@ -98,6 +99,11 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   e.recalibrate = o.integer("recalibrate", 1, 0, 1) == 1;
   // What the recalibration learns from: every practice forecast, or those of rehearsals.
   e.imitation.recalibrate_on = Named(o, kRecalibrationData, "recalibrate-on", e.imitation.recalibrate_on);
+  // How far the recalibration's coefficients may move from the identity map (its prior's σ).
+  e.imitation.recalibration_prior_sd = o.number("recalibration-prior-sd", e.imitation.recalibration_prior_sd);
+  if (!(e.imitation.recalibration_prior_sd >= 0.01 && e.imitation.recalibration_prior_sd <= 100)) {
+    throw UsageError("--recalibration-prior-sd must lie in [0.01, 100]");
+  }
   // How the self-evaluation forecasts a pair: imitation played in its models, or each pair alone.
   e.imitation.self_evaluation = Named(o, kSelfEvaluationMethods, "self-evaluation", e.imitation.self_evaluation);
   // Where its pairs start: practice's states after a rehearsal, or drawn from the models.

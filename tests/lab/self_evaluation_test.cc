@@ -411,7 +411,8 @@ TEST(SuccessRecalibration, TheRegimeCovariateSeparatesRehearsalsAfterRehearsals)
 }
 
 // Few forecasts of both kinds: the fit is the minimum of the penalised likelihood with the start
-// covariate (a ~ N(0, 1), b ~ N(1, 1), c ~ N(0, 1)), checked against perturbations of it.
+// covariate (a ~ N(0, σ²), b ~ N(1, σ²), c ~ N(0, σ²)), checked against perturbations of it, for the
+// default σ = 1 and a wider prior.
 TEST(SuccessRecalibration, TheStartCovariateFitIsTheMinimumOfThePenalisedLikelihood) {
   std::mt19937_64 rng(8);
   std::vector<SuccessForecast> f = Forecasts(0, 0.7, 0.8, 30, rng);
@@ -419,11 +420,12 @@ TEST(SuccessRecalibration, TheStartCovariateFitIsTheMinimumOfThePenalisedLikelih
     f[i].rehearsal = true;
     f[i].from_previous_goal = i % 3 != 0;
   }
-  const SuccessRecalibration r = SuccessRecalibration::Fit(f, 1, RecalibrationData::kRehearsalsByStart);
+  for (const double sd : {1.0, 2.5}) {
+  const SuccessRecalibration r = SuccessRecalibration::Fit(f, 1, RecalibrationData::kRehearsalsByStart, sd);
   // Recover (a, b, c) from the map of f = 1 (a + c, b) and of f = 0: Apply at two forecasts.
   const auto [ac, b] = r.Map(0);
   const auto objective = [&](double a, double slope, double c) {
-    double v = 0.5 * a * a + 0.5 * (slope - 1) * (slope - 1) + 0.5 * c * c;
+    double v = (0.5 * a * a + 0.5 * (slope - 1) * (slope - 1) + 0.5 * c * c) / (sd * sd);
     for (const SuccessForecast& x : f) {
       const double q = Sigmoid(a + slope * std::log(x.estimated / (1 - x.estimated)) + (x.from_previous_goal ? c : 0.0));
       v -= x.heard_goal ? std::log(q) : std::log(1 - q);
@@ -439,9 +441,10 @@ TEST(SuccessRecalibration, TheStartCovariateFitIsTheMinimumOfThePenalisedLikelih
   }
   const double a = ac - best_c;
   for (const double h : {1e-3, -1e-3}) {
-    EXPECT_GE(objective(a + h, b, best_c), best - 1e-9);
-    EXPECT_GE(objective(a, b + h, best_c), best - 1e-9);
-    EXPECT_GE(objective(a, b, best_c + h), best - 1e-9);
+    EXPECT_GE(objective(a + h, b, best_c), best - 1e-9) << sd;
+    EXPECT_GE(objective(a, b + h, best_c), best - 1e-9) << sd;
+    EXPECT_GE(objective(a, b, best_c + h), best - 1e-9) << sd;
+  }
   }
 }
 
@@ -451,6 +454,8 @@ TEST(SuccessRecalibration, RejectsBadForecasts) {
   EXPECT_THROW(SuccessRecalibration::Fit({{0, 1.5, true}}, 3), std::invalid_argument);
   EXPECT_THROW(SuccessRecalibration::Fit({{0, std::nan(""), false}}, 3), std::invalid_argument);
   EXPECT_THROW(SuccessRecalibration::Fit({}, -1), std::invalid_argument);
+  EXPECT_THROW(SuccessRecalibration::Fit({}, 1, RecalibrationData::kAll, 0), std::invalid_argument);
+  EXPECT_THROW(SuccessRecalibration::Fit({}, 1, RecalibrationData::kAll, std::nan("")), std::invalid_argument);
 }
 
 using testing::Bof;

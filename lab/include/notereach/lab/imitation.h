@@ -170,6 +170,10 @@ struct ImitationOptions {
   /// started and whether the reach before was a rehearsal too as covariates (kRehearsalsByRegime,
   /// chosen on the dev worlds by pooled ECE: README, "Calibration on worlds nobody tuned for").
   RecalibrationData recalibrate_on = RecalibrationData::kRehearsalsByRegime;
+  /// The recalibration's prior scale σ (SuccessRecalibration::Fit): its coefficients are drawn
+  /// towards the identity map with this standard deviation. Default 1: σ = 2 lowered the dev set's
+  /// pooled ECE but not that of the dev set and test sets 7–10 (README, issue 13's ninth round).
+  double recalibration_prior_sd = 1;
   /// How the self-evaluation forecasts a pair (see SelfEvaluationMethod).
   SelfEvaluationMethod self_evaluation = SelfEvaluationMethod::kPairs;
   /// Where the pairwise self-evaluation starts a pair's draws (see EvaluateSelf).

@@ -64,8 +64,8 @@ inline constexpr int kMinRehearsalForecasts = 10;
 
 /// What the robot learns about its own forecasts from practice: per goal, a logistic map
 /// p' = σ(a + b · logit p) fitted to the forecasts it made for its practice reaches and what it
-/// then heard (maximum a posteriori, a ~ 𝒩(0, 1), b ~ 𝒩(1, 1), c ~ 𝒩(0, 1) for the start
-/// covariate of kRehearsalsByStart, Newton's method). Forecasts that
+/// then heard (maximum a posteriori, a ~ 𝒩(0, σ²), b ~ 𝒩(1, σ²), c ~ 𝒩(0, σ²) for the start
+/// covariate of kRehearsalsByStart, σ = `prior_sd`, 1 by default; Newton's method). Forecasts that
 /// were too sure where the models are wrong in this world (a key that does not sound as the
 /// instrument model says, reaches that overshoot at this speed) are tempered by what happened,
 /// and too timid ones sharpened. The identity map until fitted, and for a goal with no forecasts.
@@ -75,8 +75,9 @@ class SuccessRecalibration {
   /// Throws std::invalid_argument for a goal outside [0, goals) or a forecast outside [0, 1].
   /// With `data` other than kAll, a goal with at least kMinRehearsalForecasts forecasts of that
   /// kind is fitted to those alone.
+  /// Throws std::invalid_argument unless prior_sd is positive and finite.
   static SuccessRecalibration Fit(const std::vector<SuccessForecast>& forecasts, int goals,
-                                  RecalibrationData data = RecalibrationData::kAll);
+                                  RecalibrationData data = RecalibrationData::kAll, double prior_sd = 1);
   /// The recalibrated forecast for `goal` (p itself for a goal it has no map for), for a reach
   /// that starts on the previous goal (kRehearsalsByStart: f = 1).
   double Apply(int goal, double p) const;

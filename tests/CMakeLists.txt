@@ -10,6 +10,14 @@ find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 include(GoogleTest)
 
+# A hang, not a slow test, should fail: the sanitizer builds run several times slower (their job
+# waits are longer by net::testing::kPatience), so their tests get longer too.
+if(CMAKE_CXX_FLAGS MATCHES "-fsanitize=(address|thread)")
+  set(NOTEREACH_TEST_TIMEOUT 1800)
+else()
+  set(NOTEREACH_TEST_TIMEOUT 600)
+endif()
+
 # One test binary per area; every *_test.cc in the folder belongs to it.
 function(notereach_test_binary name dir)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cc)
@@ -24,7 +32,7 @@ function(notereach_test_binary name dir)
     NOTEREACH_BINARY="$<TARGET_FILE:notereach>")
   notereach_target_options(${name})
   notereach_precompile(${name} <gtest/gtest.h> <Eigen/Dense> <filesystem> <iostream> <algorithm> <functional> <map> <memory> <optional> <random> <sstream> <string> <vector>)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT ${NOTEREACH_TEST_TIMEOUT})
 endfunction()
 
 notereach_test_binary(engine_tests engine engine)

@@ -79,7 +79,7 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
 
   const HttpResult demo = Demonstrate(c, id, token, kSequence);
   ASSERT_EQ(demo.status, 200) << demo.body;
-  const auto heard = Follow(ws, JobFinished, 60s);  // the demonstrate job's messages
+  const auto heard = Follow(ws, JobFinished, Patient(60s));  // the demonstrate job's messages
   ASSERT_FALSE(heard.empty());
   EXPECT_EQ(heard.back()["job"], "demonstrate");
   EXPECT_EQ(heard.back()["phase"], "demonstrated");
@@ -97,7 +97,7 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
   // arrives after it is stored.
   ASSERT_EQ(c.Request("POST", base + "/explore", json{{"strategy", "prior"}, {"samples", 60}, {"candidates", 60}}.dump(),
                       Auth(token)).status, 202);
-  auto messages = Follow(ws, JobFinished, 120s);
+  auto messages = Follow(ws, JobFinished, Patient(120s));
   std::set<std::string> types;
   std::vector<std::int64_t> seqs;
   for (const json& m : messages) {
@@ -148,7 +148,7 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
 
   // Body learning, 20 reaches.
   ASSERT_EQ(c.Request("POST", base + "/body", json{{"reaches", 20}}.dump(), Auth(token)).status, 202);
-  messages = Follow(ws, JobFinished, 120s);
+  messages = Follow(ws, JobFinished, Patient(120s));
   int body_samples = 0;
   for (const json& m : messages) body_samples += m["type"] == "sample" && m["kind"] == "body";
   EXPECT_EQ(body_samples, 20);
@@ -159,7 +159,7 @@ TEST_F(LabServerTest, FullTeachingFlowOverRestAndWebSocket) {
 
   // Imitation, 2 repetitions of the 4 pairs.
   ASSERT_EQ(c.Request("POST", base + "/imitate", json{{"repetitions", 2}, {"use_body_model", true}}.dump(), Auth(token)).status, 202);
-  messages = Follow(ws, JobFinished, 120s);
+  messages = Follow(ws, JobFinished, Patient(120s));
   int trials = 0;
   for (const json& m : messages) trials += m["type"] == "sample" && m["kind"] == "trial";
   EXPECT_EQ(trials, 8);

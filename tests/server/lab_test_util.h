@@ -30,6 +30,7 @@ using json = nlohmann::json;
 using net::testing::Headers;
 using net::testing::HttpClient;
 using net::testing::HttpResult;
+using net::testing::Patient;
 using net::testing::WsClient;
 
 /// The demonstration the lab server's tests play (four notes).
@@ -281,10 +282,10 @@ inline json CreateSession(HttpClient& c, const json& body) {
   return Body(r);
 }
 
-/// Waits until the session's job has finished (phase idle) or the timeout passes.
+/// Waits until the session's job has finished (phase idle) or the timeout (times kPatience) passes.
 inline json WaitIdle(HttpClient& c, const std::string& id, const std::string& token,
                      std::chrono::seconds timeout = std::chrono::seconds(120)) {
-  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  const auto deadline = std::chrono::steady_clock::now() + net::testing::Patient(timeout);
   json s;
   while (std::chrono::steady_clock::now() < deadline) {
     s = Body(c.Request("GET", "/api/v1/sessions/" + id, "", Auth(token, false)));

@@ -26,6 +26,19 @@ inline constexpr std::chrono::milliseconds kClientTimeout{5'000};
 /// HTTP client waits this long by default.
 inline constexpr std::chrono::milliseconds kHttpTimeout{30'000};
 
+/// Under the sanitizers the lab runs several times slower, and slower still on a loaded machine
+/// (CI's sanitizer stage shares two cores with its own builds): a wait for a job to finish, an
+/// upper bound that only catches a hang, is this many times longer there.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+inline constexpr int kPatience = 4;
+#else
+inline constexpr int kPatience = 1;
+#endif
+template <class Rep, class Period>
+constexpr std::chrono::duration<Rep, Period> Patient(std::chrono::duration<Rep, Period> wait) {
+  return wait * kPatience;
+}
+
 std::string Lower(std::string_view s);
 
 struct HttpResult {

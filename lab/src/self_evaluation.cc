@@ -39,7 +39,7 @@ double Logit(double p) {
 }  // namespace
 
 SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast>& forecasts, int goals,
-                                               RecalibrationData data, double prior_sd) {
+                                               RecalibrationData data, double prior_sd, bool progress) {
   if (goals < 0) throw std::invalid_argument("SuccessRecalibration: goals must be >= 0");
   if (!(prior_sd > 0) || !std::isfinite(prior_sd)) {
     throw std::invalid_argument("SuccessRecalibration: prior_sd must be positive and finite");
@@ -65,28 +65,35 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
   const bool by_start = data == RecalibrationData::kRehearsalsByStart || by_regime;
   std::vector<int> count(static_cast<std::size_t>(goals), 0);
   for (const SuccessForecast& f : forecasts) count[static_cast<std::size_t>(f.goal)] += chosen(f);
+  using Vector5d = Eigen::Matrix<double, 5, 1>;
+  using Matrix5d = Eigen::Matrix<double, 5, 5>;
+  const double n = static_cast<double>(forecasts.size());
   for (int g = 0; g < goals; ++g) {
     const bool only_chosen = count[static_cast<std::size_t>(g)] >= kMinRehearsalForecasts;
-    // Minimise −Σ log-likelihood + (a² + (b − 1)² + c² + d²) / 2σ²: convex, Newton from the identity.
-    // A covariate a mode does not use has input 0, so its coefficient stays 0.
-    Eigen::Vector4d theta(0.0, 1.0, 0.0, 0.0);
-    const Eigen::Vector4d prior_mean(0.0, 1.0, 0.0, 0.0);
+    // Minimise −Σ log-likelihood + (a² + (b − 1)² + c² + d² + e²) / 2σ²: convex, Newton from the
+    // identity. A covariate a mode does not use has input 0, so its coefficient stays 0.
+    Vector5d theta(0.0, 1.0, 0.0, 0.0, 0.0);
+    const Vector5d prior_mean(0.0, 1.0, 0.0, 0.0, 0.0);
     for (int iteration = 0; iteration < 50; ++iteration) {
-      Eigen::Vector4d gradient = prior_precision * (theta - prior_mean);
-      Eigen::Matrix4d hessian = prior_precision * Eigen::Matrix4d::Identity();
-      for (const SuccessForecast& f : forecasts) {
+      Vector5d gradient = prior_precision * (theta - prior_mean);
+      Matrix5d hessian = prior_precision * Matrix5d::Identity();
+      for (std::size_t i = 0; i < forecasts.size(); ++i) {
+        const SuccessForecast& f = forecasts[i];
         if (f.goal != g || (only_chosen && !chosen(f))) continue;
         const double from = by_start && f.from_previous_goal ? 1.0 : 0.0;
-        const Eigen::Vector4d x(1.0, Logit(f.estimated), from, by_regime && f.after_rehearsal ? from : 0.0);
+        // How far practice had come when the forecast was made: −1 at its start, 0 at its last reach.
+        const double when = progress ? static_cast<double>(i + 1) / n - 1 : 0.0;
+        const Vector5d x(1.0, Logit(f.estimated), from, by_regime && f.after_rehearsal ? from : 0.0, when);
         const double q = 1 / (1 + std::exp(-theta.dot(x)));
         gradient += (q - (f.heard_goal ? 1.0 : 0.0)) * x;
         hessian += q * (1 - q) * x * x.transpose();
       }
-      const Eigen::Vector4d step = hessian.ldlt().solve(gradient);
+      const Vector5d step = hessian.ldlt().solve(gradient);
       theta -= step;
       if (step.norm() < 1e-10) break;
     }
-    // The map of a reach that starts on the previous goal (after a rehearsal), as a pair's attempt does.
+    // The map of a reach that starts on the previous goal (after a rehearsal), as a pair's attempt
+    // does, at the end of practice (the progress covariate's 0).
     out.maps_[static_cast<std::size_t>(g)] = {theta[0] + theta[2] + theta[3], theta[1]};
   }
   return out;

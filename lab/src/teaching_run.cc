@@ -106,7 +106,8 @@ void TeachingRun::Refit() {
   recalibration_ = options_.recalibrate && learner_
                        ? SuccessRecalibration::Fit(forecasts_, static_cast<int>(learner_->goals().size()),
                                                    options_.imitation.recalibrate_on,
-                                                   options_.imitation.recalibration_prior_sd)
+                                                   options_.imitation.recalibration_prior_sd,
+                                                   options_.imitation.recalibration_progress)
                        : SuccessRecalibration{};
 }
 

@@ -5,7 +5,10 @@
 # Usage: python3 scripts/diag/calibration-sequences.py OUT [OUT …]  (OUT: an `experiment calibration
 # --worlds` directory). Repetitions are rebuilt from attempts.csv: one starts at each attempt from
 # goal 1 and succeeds when every pair in turn, back to goal 1, succeeds.
-import collections, csv, glob, json, math, sys
+import collections, csv, glob, json, math, os, sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from calibration_repetitions import repetitions  # noqa: E402
 
 
 def attempts_by_run(path):
@@ -14,29 +17,6 @@ def attempts_by_run(path):
         if r['body_model'] == '1':
             runs[r['run']].append((int(r['from']), int(r['to']), int(r['success']), float(r['self_estimate'])))
     return runs
-
-
-def repetitions(attempts):
-    out, at = [], None  # at: the goal the repetition under way must continue from
-    for a, b, ok, _ in attempts:
-        if a == 1:
-            if at is not None:
-                out.append(0)
-            at = 1
-        elif at is None or a != at:
-            if at is not None:
-                out.append(0)
-            at = None
-            continue
-        if not ok:
-            out.append(0)
-            at = None
-        elif b == 1:
-            out.append(1)
-            at = None
-        else:
-            at = b
-    return out
 
 
 for d in sys.argv[1:]:
@@ -49,7 +29,7 @@ for d in sys.argv[1:]:
                 cell = [(ok, e) for a, b, ok, e in attempts if a == k and b == k % n + 1]
                 rates.append(sum(ok for ok, _ in cell) / len(cell) if cell else math.nan)
                 announced.append(cell[0][1] if cell else math.nan)
-            reps = repetitions(attempts)
+            reps = repetitions([(a, b, ok) for a, b, ok, _ in attempts])
             if reps and not math.isnan(math.prod(rates)):
                 rows.append((len(reps), sum(reps) / len(reps), math.prod(rates), math.prod(announced)))
     w = sum(r[0] for r in rows)

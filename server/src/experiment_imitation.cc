@@ -60,6 +60,7 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"plan_commands", NameOf(kPlanCommands, e.imitation.plan_commands)},
                  {"recalibrate_on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)},
                  {"recalibration_prior_sd", e.imitation.recalibration_prior_sd},
+                 {"recalibration_progress", e.imitation.recalibration_progress},
                  {"self_evaluation", NameOf(kSelfEvaluationMethods, e.imitation.self_evaluation)},
                  {"self_starts", NameOf(kSelfStarts, e.imitation.self_starts)},
                  {"busy_arrivals", NameOf(kBusyArrivals, e.imitation.busy_arrivals)},
@@ -80,7 +81,8 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   const std::string name = calibration_view ? "calibration" : "imitation";
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "residual-half-life", "residual-bandwidth", "residual-errors", "recalibrate", "rehearsal",
-                "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts", "busy-arrivals", "plan-commands", "recalibration-prior-sd"});
+                "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts", "busy-arrivals", "plan-commands", "recalibration-prior-sd",
+                "recalibration-progress"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
@@ -104,6 +106,9 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   if (!(e.imitation.recalibration_prior_sd >= 0.01 && e.imitation.recalibration_prior_sd <= 100)) {
     throw UsageError("--recalibration-prior-sd must lie in [0.01, 100]");
   }
+  // Whether it also learns the trend of its forecasts' errors through practice.
+  e.imitation.recalibration_progress =
+      OnOff(o, "recalibration-progress", e.imitation.recalibration_progress ? "on" : "off");
   // How the self-evaluation forecasts a pair: imitation played in its models, or each pair alone.
   e.imitation.self_evaluation = Named(o, kSelfEvaluationMethods, "self-evaluation", e.imitation.self_evaluation);
   // Where its pairs start: practice's states after a rehearsal, or drawn from the models.

@@ -448,6 +448,63 @@ TEST(SuccessRecalibration, TheStartCovariateFitIsTheMinimumOfThePenalisedLikelih
   }
 }
 
+// A robot whose reaches got better through practice than its forecasts did: every forecast says
+// 0.5, and the outcomes follow logit q = α + β t, t = (i + 1)/N − 1 (−1 at the start of practice, 0
+// at its end), α = logit 0.9, β = 3 (0.31 at the start). In the limit of many forecasts the
+// progress covariate's MAP recovers α, so the map applied at the end of practice gives 0.9; without
+// it the map gives practice's mean rate.
+TEST(SuccessRecalibration, TheProgressCovariateAppliesTheMapAtTheEndOfPractice) {
+  const int n = 6000, block = 100;
+  const double alpha = std::log(0.9 / 0.1), beta = 3;
+  std::vector<SuccessForecast> f;
+  double heard = 0;
+  for (int k = 0; k < n / block; ++k) {
+    const double t = (k * block + block / 2.0) / n - 1;
+    const int successes = static_cast<int>(std::lround(block * Sigmoid(alpha + beta * t)));
+    for (int j = 0; j < block; ++j) f.push_back({0, 0.5, j < successes, false});
+    heard += successes;
+  }
+  const SuccessRecalibration progress = SuccessRecalibration::Fit(f, 1, RecalibrationData::kAll, 1, true);
+  const SuccessRecalibration plain = SuccessRecalibration::Fit(f, 1, RecalibrationData::kAll, 1, false);
+  EXPECT_NEAR(progress.Apply(0, 0.5), 0.9, 0.01);
+  EXPECT_NEAR(plain.Apply(0, 0.5), heard / n, 0.005);
+  EXPECT_LT(plain.Apply(0, 0.5), 0.75);
+  // No trend: the covariate learns none and the map is practice's rate either way.
+  std::vector<SuccessForecast> flat;
+  for (int i = 0; i < n; ++i) flat.push_back({0, 0.5, i % 4 != 0, false});
+  EXPECT_NEAR(SuccessRecalibration::Fit(flat, 1, RecalibrationData::kAll, 1, true).Apply(0, 0.5), 0.75, 0.005);
+}
+
+// Few forecasts: with the progress covariate the fit is still the minimum of the penalised
+// likelihood (a ~ N(0, σ²), b ~ N(1, σ²), e ~ N(0, σ²)), checked against perturbations of it.
+TEST(SuccessRecalibration, TheProgressFitIsTheMinimumOfThePenalisedLikelihood) {
+  std::mt19937_64 rng(9);
+  std::vector<SuccessForecast> f = Forecasts(0, 0.4, 0.9, 40, rng);
+  for (std::size_t i = f.size() / 2; i < f.size(); ++i) f[i].heard_goal = f[i].heard_goal || i % 2 == 0;
+  const double n = static_cast<double>(f.size());
+  const auto [a, b] = SuccessRecalibration::Fit(f, 1, RecalibrationData::kAll, 1, true).Map(0);
+  const auto objective = [&](double a0, double slope, double e) {
+    double v = 0.5 * a0 * a0 + 0.5 * (slope - 1) * (slope - 1) + 0.5 * e * e;
+    for (std::size_t i = 0; i < f.size(); ++i) {
+      const double t = static_cast<double>(i + 1) / n - 1;
+      const double q = Sigmoid(a0 + slope * std::log(f[i].estimated / (1 - f[i].estimated)) + e * t);
+      v -= f[i].heard_goal ? std::log(q) : std::log(1 - q);
+    }
+    return v;
+  };
+  double best_e = 0, best = std::numeric_limits<double>::infinity();
+  for (double e = -4; e <= 4; e += 0.0005) {
+    const double v = objective(a, b, e);
+    if (v < best) std::tie(best, best_e) = std::pair{v, e};
+  }
+  EXPECT_GT(best_e, 0.1);  // the later half succeeds more: a rising trend
+  for (const double h : {1e-3, -1e-3}) {
+    EXPECT_GE(objective(a + h, b, best_e), best - 1e-9);
+    EXPECT_GE(objective(a, b + h, best_e), best - 1e-9);
+    EXPECT_GE(objective(a, b, best_e + h), best - 1e-9);
+  }
+}
+
 TEST(SuccessRecalibration, RejectsBadForecasts) {
   EXPECT_THROW(SuccessRecalibration::Fit({{3, 0.5, true}}, 3), std::invalid_argument);
   EXPECT_THROW(SuccessRecalibration::Fit({{-1, 0.5, true}}, 3), std::invalid_argument);

@@ -426,6 +426,7 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "calibration", "--plan-commands", "clamped"},
       {"experiment", "calibration", "--recalibration-prior-sd", "0"},
       {"experiment", "calibration", "--recalibration-prior-sd", "nan"},
+      {"experiment", "calibration", "--recalibration-progress", "maybe"},
       {"experiment", "progress", "--near-components", "near"},
       {"experiment", "body", "--event-frames", "centered"},
       {"experiment", "calibration", "--pooling", "mean"},

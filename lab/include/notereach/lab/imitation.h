@@ -174,6 +174,10 @@ struct ImitationOptions {
   /// towards the identity map with this standard deviation. Default 1: σ = 2 lowered the dev set's
   /// pooled ECE but not that of the dev set and test sets 7–10 (README, issue 13's ninth round).
   double recalibration_prior_sd = 1;
+  /// The recalibration learns how far practice had come as a covariate and applies its map at the
+  /// end of practice (SuccessRecalibration::Fit's `progress`). On by default since issue 13's tenth
+  /// round: it met the rule fixed beforehand on the dev set and test sets 7–10 (README).
+  bool recalibration_progress = true;
   /// How the self-evaluation forecasts a pair (see SelfEvaluationMethod).
   SelfEvaluationMethod self_evaluation = SelfEvaluationMethod::kPairs;
   /// Where the pairwise self-evaluation starts a pair's draws (see EvaluateSelf).

@@ -69,6 +69,10 @@ inline constexpr int kMinRehearsalForecasts = 10;
 /// were too sure where the models are wrong in this world (a key that does not sound as the
 /// instrument model says, reaches that overshoot at this speed) are tempered by what happened,
 /// and too timid ones sharpened. The identity map until fitted, and for a goal with no forecasts.
+/// With `progress` (beyond the paper; issue 13's tenth round), a covariate e · t, t = (i + 1)/N − 1
+/// for the i-th of the N forecasts (−1 at the start of practice, 0 at its last reach), e ~ 𝒩(0, σ²):
+/// a robot whose reaches got better (or worse) through practice than its forecasts did learns the
+/// trend, and the map applied is the one at the end of practice.
 class SuccessRecalibration {
  public:
   SuccessRecalibration() = default;
@@ -77,7 +81,8 @@ class SuccessRecalibration {
   /// kind is fitted to those alone.
   /// Throws std::invalid_argument unless prior_sd is positive and finite.
   static SuccessRecalibration Fit(const std::vector<SuccessForecast>& forecasts, int goals,
-                                  RecalibrationData data = RecalibrationData::kAll, double prior_sd = 1);
+                                  RecalibrationData data = RecalibrationData::kAll, double prior_sd = 1,
+                                  bool progress = false);
   /// The recalibrated forecast for `goal` (p itself for a goal it has no map for), for a reach
   /// that starts on the previous goal (kRehearsalsByStart: f = 1).
   double Apply(int goal, double p) const;

@@ -17,8 +17,8 @@
 #            of its pair announcements).
 # The experiment's own sequence estimate also counts arrivals too late for the next note, so where
 # many repetitions are cut short (a pair rarely attempted) "ours" here is only approximate; where
-# none are, the product's Brier is within 0.001–0.005 of the experiment's (dev set, world 1: 0.153
-# against 0.152).
+# none are, the two are close (dev set: the product's Brier within 0.001 of the experiment's in
+# five worlds, 0.125 against 0.118 in world 4).
 # The expected number of worlds passing is a less noisy figure than the count in one draw of
 # outcomes; "perfect" is the ceiling the outcome noise leaves (a world observed at 1.00 cannot be
 # beaten by any forecast under 1). The body-model bar is left out (it is not a forecast).

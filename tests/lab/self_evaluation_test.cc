@@ -421,30 +421,30 @@ TEST(SuccessRecalibration, TheStartCovariateFitIsTheMinimumOfThePenalisedLikelih
     f[i].from_previous_goal = i % 3 != 0;
   }
   for (const double sd : {1.0, 2.5}) {
-  const SuccessRecalibration r = SuccessRecalibration::Fit(f, 1, RecalibrationData::kRehearsalsByStart, sd);
-  // Recover (a, b, c) from the map of f = 1 (a + c, b) and of f = 0: Apply at two forecasts.
-  const auto [ac, b] = r.Map(0);
-  const auto objective = [&](double a, double slope, double c) {
-    double v = (0.5 * a * a + 0.5 * (slope - 1) * (slope - 1) + 0.5 * c * c) / (sd * sd);
-    for (const SuccessForecast& x : f) {
-      const double q = Sigmoid(a + slope * std::log(x.estimated / (1 - x.estimated)) + (x.from_previous_goal ? c : 0.0));
-      v -= x.heard_goal ? std::log(q) : std::log(1 - q);
+    const SuccessRecalibration r = SuccessRecalibration::Fit(f, 1, RecalibrationData::kRehearsalsByStart, sd);
+    // Recover (a, b, c) from the map of f = 1 (a + c, b) and of f = 0: Apply at two forecasts.
+    const auto [ac, b] = r.Map(0);
+    const auto objective = [&](double a, double slope, double c) {
+      double v = (0.5 * a * a + 0.5 * (slope - 1) * (slope - 1) + 0.5 * c * c) / (sd * sd);
+      for (const SuccessForecast& x : f) {
+        const double q = Sigmoid(a + slope * std::log(x.estimated / (1 - x.estimated)) + (x.from_previous_goal ? c : 0.0));
+        v -= x.heard_goal ? std::log(q) : std::log(1 - q);
+      }
+      return v;
+    };
+    // Minimise over c along the line a = ac − c (the fit's own a + c), then check no step of any
+    // parameter lowers the objective.
+    double best_c = 0, best = std::numeric_limits<double>::infinity();
+    for (double c = -3; c <= 3; c += 0.0005) {
+      const double v = objective(ac - c, b, c);
+      if (v < best) std::tie(best, best_c) = std::pair{v, c};
     }
-    return v;
-  };
-  // Minimise over c along the line a = ac − c (the fit's own a + c), then check no step of any
-  // parameter lowers the objective.
-  double best_c = 0, best = std::numeric_limits<double>::infinity();
-  for (double c = -3; c <= 3; c += 0.0005) {
-    const double v = objective(ac - c, b, c);
-    if (v < best) std::tie(best, best_c) = std::pair{v, c};
-  }
-  const double a = ac - best_c;
-  for (const double h : {1e-3, -1e-3}) {
-    EXPECT_GE(objective(a + h, b, best_c), best - 1e-9) << sd;
-    EXPECT_GE(objective(a, b + h, best_c), best - 1e-9) << sd;
-    EXPECT_GE(objective(a, b, best_c + h), best - 1e-9) << sd;
-  }
+    const double a = ac - best_c;
+    for (const double h : {1e-3, -1e-3}) {
+      EXPECT_GE(objective(a + h, b, best_c), best - 1e-9) << sd;
+      EXPECT_GE(objective(a, b + h, best_c), best - 1e-9) << sd;
+      EXPECT_GE(objective(a, b, best_c + h), best - 1e-9) << sd;
+    }
   }
 }
 

@@ -48,6 +48,9 @@ if ((${#missing[@]})); then
   export DEBIAN_FRONTEND=noninteractive
   apt-get update
   apt-get install -y --no-install-recommends "${missing[@]}"
+  # The downloaded archives are not needed once installed (1.5 GB for the whole list): a CI run
+  # at b04c912 ran out of disk while compiling.
+  apt-get clean
 else
   echo "install-deps: all Debian packages present" >&2
 fi

@@ -167,6 +167,7 @@ ResidualKernel BodyModel::residual_kernel() const {
 }
 
 void BodyModel::RefitResidualBandwidth() {
+  if (options_.deadline_residual_trend) residual_trend_slope_ = ResidualKernel::TrendSlope(residuals_, residuals_.size());
   if (!options_.deadline_residual_cross_validate) return;
   residual_bandwidth_ = residual_kernel().CrossValidatedBandwidth(
       residuals_, ResidualKernel::RefitPoint(residuals_.size()), ResidualKernel::DefaultGrid());
@@ -280,7 +281,11 @@ void BodyModel::AddAtDeadline(const DeadlineSample& sample) {
   deadline_gmm_.Update(z);
   residuals_.push_back(
       DeadlineResidual{sample.start, sample.goal, sample.movement_time_s, sample.deadline_s, residual, error});
-  if (ResidualKernel::RefitPoint(residuals_.size()) == residuals_.size()) RefitResidualBandwidth();
+  if (ResidualKernel::RefitPoint(residuals_.size()) == residuals_.size()) {
+    RefitResidualBandwidth();
+  } else if (options_.deadline_residual_trend) {
+    residual_trend_slope_ = ResidualKernel::TrendSlope(residuals_, residuals_.size());
+  }
   RefreshMixture();
   RefreshCurrentErrors();
 }
@@ -340,6 +345,8 @@ std::uint64_t BodyModel::Fingerprint() const {
   mix_double(options_.deadline_residual_half_life);
   mix_double(options_.deadline_residual_bandwidth);
   mix(options_.deadline_residual_cross_validate ? 1u : 0u);
+  if (options_.deadline_residual_trend) mix(2u);
+  if (options_.deadline_residual_centred) mix(3u);  // models without the option keep their fingerprints
   if (options_.deadline_residual_current) {  // models without the option keep their fingerprints
     mix(1u);
     for (const DeadlineResidual& r : residuals_) {

@@ -111,6 +111,32 @@ std::size_t ResidualKernel::RefitPoint(std::size_t n) {
   return point;
 }
 
+double ResidualKernel::TrendSlope(const std::vector<DeadlineResidual>& residuals, std::size_t n) {
+  if (n > residuals.size()) internal::Fail("ResidualKernel: more residuals asked for than there are");
+  if (n < 8) return 0;
+  constexpr double kFloor = 1e-8;  // (0.1 mm)²: an exact hit would weigh as −∞ in the log
+  const double count = static_cast<double>(n);
+  double mean_t = 0, mean_y = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    mean_t += ((static_cast<double>(j) + 1) / count - 1) / count;
+    mean_y += std::log(std::max(residuals[j].error.squaredNorm(), kFloor)) / count;
+  }
+  double stt = 0, sty = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    const double t = (static_cast<double>(j) + 1) / count - 1 - mean_t;
+    stt += t * t;
+    sty += t * (std::log(std::max(residuals[j].error.squaredNorm(), kFloor)) - mean_y);
+  }
+  return sty / stt;
+}
+
+Eigen::Vector2d BodyModel::draw_error(std::size_t j) const {
+  const Eigen::Vector2d e = options_.deadline_residual_current ? current_errors_[j] : residuals_[j].error;
+  if (residual_trend_slope_ == 0) return e;
+  const double t = (static_cast<double>(j) + 1) / static_cast<double>(residuals_.size()) - 1;
+  return e * std::exp(-0.5 * residual_trend_slope_ * t);
+}
+
 std::vector<Eigen::Vector2d> BodyModel::SampleCalibratedPositionsAtDeadline(
     const Eigen::Vector2d& start, const Eigen::Vector2d& goal, double movement_time_s,
     double deadline_s, int n, std::mt19937_64& rng) const {
@@ -126,12 +152,16 @@ std::vector<Eigen::Vector2d> BodyModel::SampleCalibratedPositionsAtDeadline(
   query << start, goal, movement_time_s, deadline_s;
   std::vector<double> cumulative;
   residual_kernel().Weights(residuals_, residuals_.size(), query, residual_bandwidth_, residuals_.size(), cumulative);
+  // With deadline_residual_centred, the residuals' weighted mean for this query (their shared bias).
+  Eigen::Vector2d bias = Eigen::Vector2d::Zero();
   double total = 0;
-  for (double& w : cumulative) {
-    total += w;
-    w = total;
+  for (std::size_t j = 0; j < cumulative.size(); ++j) {
+    if (options_.deadline_residual_centred) bias += cumulative[j] * draw_error(j);
+    total += cumulative[j];
+    cumulative[j] = total;
   }
-  const Eigen::Vector2d mean = MixtureMean(conditional).head<2>();
+  if (total > 0) bias /= total;
+  const Eigen::Vector2d mean = MixtureMean(conditional).head<2>() - bias;
   std::uniform_real_distribution<double> unit(0.0, 1.0);
   for (int j = 0; j < n; ++j) {
     const double u = unit(rng) * (n0 + total);

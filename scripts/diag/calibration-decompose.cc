@@ -13,7 +13,10 @@
 // expected time error E[Δt] for it (REST=1: and the practised reaches nearest it, where they came to rest and
 // their real time error); NOTES=1 every note imitation plays, with when the arm is free; FC=g practice's
 // forecasts for goal g and the recalibration's map; PLAN=as-corrected|estimate-played|played the
-// planner's ImitationOptions::plan_commands.
+// planner's ImitationOptions::plan_commands; TREND=1, CENT=1 the residuals' trend and centring. Each run
+// ends with the residuals' size per sixth of practice and a `trend` line: the attempts' errors against
+// today's model beside the residuals' mean size, raw and rescaled by their trend.
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <algorithm>
@@ -37,6 +40,9 @@ int main(int argc, char** argv) {
   if (std::getenv("CV")) e.body.deadline_residual_cross_validate = true;
   // CUR=1: BodyModelOptions::deadline_residual_current (issue 13, seventh round).
   if (std::getenv("CUR")) e.body.deadline_residual_current = true;
+  // TREND=1, CENT=1: deadline_residual_trend, deadline_residual_centred (issue 13, eleventh round).
+  if (std::getenv("TREND")) e.body.deadline_residual_trend = true;
+  if (std::getenv("CENT")) e.body.deadline_residual_centred = true;
   if (const char* plan = std::getenv("PLAN")) {
     const std::string p = plan;
     e.imitation.plan_commands = p == "as-corrected"      ? lab::PlanCommands::kAsCorrected
@@ -222,4 +228,35 @@ int main(int argc, char** argv) {
     std::printf(" %.1f", sum / static_cast<double>(hi - lo));
   }
   std::printf("\n");
+  // The attempts' errors against today's model (what the draws' residuals stand for), and the
+  // least-squares trend of log |r|² over practice's progress t = (j + 1)/N − 1, extrapolated to
+  // its end (t = 0): is the size of today's error what the trend of the prequential ones says?
+  double attempt_sum = 0;
+  int attempt_n = 0;
+  for (const lab::PairAttempt& a : attempts) {
+    if (a.estimated < 0) continue;
+    attempt_sum += 1e3 * (a.touch_K - a.command_K -
+                          teaching.body().ExpectedPositionErrorAtDeadline(a.start_K, a.command_K, a.movement_time_s,
+                                                                           a.time_available_s)).norm();
+    ++attempt_n;
+  }
+  double st = 0, sy = 0, stt = 0, sty = 0, all = 0;
+  const double count = static_cast<double>(residuals.size());
+  for (std::size_t j = 0; j < residuals.size(); ++j) {
+    const double t = (static_cast<double>(j) + 1) / count - 1, y = std::log(std::max(residuals[j].error.squaredNorm(), 1e-12));
+    st += t, sy += y, stt += t * t, sty += t * y;
+    all += 1e3 * residuals[j].error.norm();
+  }
+  const double slope = (count * sty - st * sy) / (count * stt - st * st);
+  const double intercept = (sy - slope * st) / count;
+  // exp(intercept/2) is the geometric-mean size at the end; against the mean of all, the factor
+  // that rescaling each residual to t = 0 would apply on average.
+  double rescaled = 0;
+  for (std::size_t j = 0; j < residuals.size(); ++j) {
+    const double t = (static_cast<double>(j) + 1) / count - 1;
+    rescaled += 1e3 * residuals[j].error.norm() * std::exp(-0.5 * slope * t);
+  }
+  std::printf("trend attempts' |error vs today's model| %.1f mm (%d), residuals mean %.1f mm, slope of log|r|^2 %.2f, "
+              "rescaled to the end %.1f mm (intercept %.2f)\n",
+              attempt_n ? attempt_sum / attempt_n : -1.0, attempt_n, all / count, slope, rescaled / count, intercept);
 }

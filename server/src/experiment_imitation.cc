@@ -54,6 +54,8 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"residual_half_life", e.body.deadline_residual_half_life},
                  {"residual_bandwidth", e.body.deadline_residual_cross_validate ? json("cv") : json(e.body.deadline_residual_bandwidth)},
                  {"residual_errors", NameOf(kResidualErrors, e.body.deadline_residual_current)},
+                 {"residual_trend", e.body.deadline_residual_trend},
+                 {"residual_centred", e.body.deadline_residual_centred},
                  {"practice_learns_instrument", e.practice_learns_instrument},
                  {"recalibrate", e.recalibrate},
                  {"sound_variants", e.imitation.sound_variants},
@@ -82,7 +84,8 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "residual-half-life", "residual-bandwidth", "residual-errors", "recalibrate", "rehearsal",
                 "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts", "busy-arrivals", "plan-commands", "recalibration-prior-sd",
-                "recalibration-progress"});
+                "recalibration-progress", "residual-trend",
+                "residual-centred"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
@@ -150,6 +153,10 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   }
   // Which errors the calibrated draws add: the prequential residuals, or today's model's errors.
   e.body.deadline_residual_current = Named(o, kResidualErrors, "residual-errors", e.body.deadline_residual_current);
+  // Whether the draws' errors are brought to the size the trend over practice gives at its end.
+  e.body.deadline_residual_trend = OnOff(o, "residual-trend", e.body.deadline_residual_trend ? "on" : "off");
+  // Whether they are centred on their weighted mean for the query (the bias today's model learnt).
+  e.body.deadline_residual_centred = OnOff(o, "residual-centred", e.body.deadline_residual_centred ? "on" : "off");
   const RunPlan plan = PlanFor(o, given);
   plan.SetRuns(e.common.runs);
   e.common.run_indices = plan.Indices(e.common.runs);

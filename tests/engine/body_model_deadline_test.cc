@@ -23,38 +23,9 @@ using testing::SyntheticArm;
 // The deadline model: where a reach is when the next note starts.
 
 namespace deadline {
-
-// A reach that covers a share min(1, τ / (T + 0.3)) of its way to the goal by the deadline τ
-// and lands 8 mm to the right of the goal: ΔX^τ = (share − 1)(xᵍ − xⁱ) + (8 mm, 0) · share.
-DeadlineSample Reach(const Eigen::Vector2d& start, const Eigen::Vector2d& goal, double t, double tau,
-                     std::mt19937_64& rng) {
-  std::normal_distribution<double> n(0.0, 0.0005);
-  const double share = std::min(1.0, tau / (t + 0.3));
-  DeadlineSample s;
-  s.start = start;
-  s.goal = goal;
-  s.movement_time_s = t;
-  s.deadline_s = tau;
-  const double nx = n(rng);
-  const double ny = n(rng);
-  s.touch = start + share * (goal - start) + share * Eigen::Vector2d(0.008, 0) + Eigen::Vector2d(nx, ny);
-  return s;
-}
-
-// Learns n reaches to the right: starts uniform in [x0, x0 + start_width] × [0.02, 0.10],
-// distances uniform in [d0, d0 + dd], T in [0.4, 0.6], deadlines in [0.3, 1.2].
-void LearnReachesToTheRight(BodyModel& body, int n, double x0, double start_width, double d0, double dd,
-                            std::mt19937_64& rng) {
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector2d start(x0 + start_width * u(rng), 0.02 + 0.08 * u(rng));
-    const Eigen::Vector2d goal = start + Eigen::Vector2d(d0 + dd * u(rng), 0.0);
-    const double tau = 0.3 + 0.9 * u(rng);
-    const double t = 0.4 + 0.2 * u(rng);
-    body.AddAtDeadline(Reach(start, goal, t, tau, rng));
-  }
-}
-
+using testing::deadline::LearnReachesToTheRight;
+using testing::deadline::LearntWithAndWithout;
+using testing::deadline::Reach;
 }  // namespace deadline
 
 TEST(BodyModelDeadline, FallsBackOnTheRestModelBeforeAnyDeadlineSample) {
@@ -427,10 +398,7 @@ TEST(BodyModelDeadline, ResidualsRoundTripAndBadOnesAreRejected) {
 TEST(BodyModelDeadline, CurrentErrorsAreTodaysModelsErrorsOnThePractisedReaches) {
   BodyModelOptions current;
   current.deadline_residual_current = true;
-  BodyModel with(current), without;
-  std::mt19937_64 a(31), b(31);
-  deadline::LearnReachesToTheRight(with, 300, 0.02, 0.08, 0.05, 0.10, a);
-  deadline::LearnReachesToTheRight(without, 300, 0.02, 0.08, 0.05, 0.10, b);
+  auto [with, without] = deadline::LearntWithAndWithout(current, 300, 31);
   const std::vector<DeadlineResidual>& r = with.deadline_residuals();
   ASSERT_EQ(r.size(), 300u);
   double prequential_early = 0, current_early = 0, current_late = 0, prequential_late = 0;

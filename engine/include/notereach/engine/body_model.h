@@ -153,6 +153,21 @@ struct BodyModelOptions {
   /// same. A reach whose observed error is unknown (a state stored before it) keeps its
   /// prequential residual.
   bool deadline_residual_current = false;
+  /// Rescales the errors the calibrated draws add by the trend of their size over practice
+  /// (beyond the paper; issue 13, eleventh round). A prequential residual is the error of the
+  /// model as it was then; on the seen worlds the attempts after practice erred 2–5× less against
+  /// today's model than the residuals the draws add. With this on, error j (of N) is multiplied by
+  /// exp(−½ β t_j), t_j = (j + 1)/N − 1, where β is the least-squares slope of log ‖r_j‖² on t_j
+  /// (ResidualKernel::TrendSlope): each residual is brought to the size the trend gives at the end
+  /// of practice. Off by default.
+  bool deadline_residual_trend = false;
+  /// Centres the errors the calibrated draws add on their kernel-weighted mean for the query
+  /// (beyond the paper; issue 13, eleventh round). A prequential residual r_j = ΔX_j − E_{j−1}[ΔX]
+  /// holds the noise of reach j plus the bias the model had then, E_N − E_{j−1}, which today's
+  /// expectation E_N has since learnt: added to E_N, that bias counts twice. With this on, a draw
+  /// is E_N + r_k − r̄, r̄ = Σ w_j r_j / Σ w_j over the query's kernel weights: the residuals'
+  /// spread without their mean. Off by default.
+  bool deadline_residual_centred = false;
 };
 
 /// Result of CorrectGoal, with what the iteration did.
@@ -210,6 +225,9 @@ struct ResidualKernel {
   /// The residual counts at which a cross-validating body model refits: 8, then each ⌈1.25×⌉ of
   /// the one before. The largest of them ≤ n (0 below 8).
   static std::size_t RefitPoint(std::size_t n);
+  /// The least-squares slope β of log max(‖e_j‖², (0.1 mm)²) on t_j = (j + 1)/n − 1 over the
+  /// errors e of residuals[0, n) (BodyModelOptions::deadline_residual_trend); 0 for n < 8.
+  static double TrendSlope(const std::vector<DeadlineResidual>& residuals, std::size_t n);
 };
 
 /// The plain, copyable state of a BodyModel. Restoring it gives back a model that continues bit
@@ -286,9 +304,10 @@ class BodyModel {
   double residual_bandwidth() const { return residual_bandwidth_; }
   /// The error the calibrated draws add for deadline sample j (< num_deadline_samples()): its
   /// prequential residual, or with deadline_residual_current today's model's error on that reach.
-  Eigen::Vector2d draw_error(std::size_t j) const {
-    return options_.deadline_residual_current ? current_errors_[j] : residuals_[j].error;
-  }
+  /// With deadline_residual_trend, rescaled to the end of practice by the trend of their size.
+  Eigen::Vector2d draw_error(std::size_t j) const;
+  /// The slope β that deadline_residual_trend rescales with (0 when off).
+  double residual_trend_slope() const { return residual_trend_slope_; }
   bool empty() const { return gmm_.empty(); }
   const IncrementalGmm& model() const { return gmm_; }
   const IncrementalGmm& deadline_model() const { return deadline_gmm_; }
@@ -391,6 +410,8 @@ class BodyModel {
   // With deadline_residual_current: today's model's error on each practised reach (or its
   // prequential residual where the observed error is unknown). Empty otherwise.
   std::vector<Eigen::Vector2d> current_errors_;
+  // With deadline_residual_trend: ResidualKernel::TrendSlope of the residuals; 0 otherwise.
+  double residual_trend_slope_ = 0;
   void RefitResidualBandwidth();
   void RefreshCurrentErrors();
 };

@@ -25,11 +25,11 @@ start=$SECONDS
 # tests run (NOTEREACH_BINARY: experiments as child processes, the CLI tests, LabCrash).
 asan_targets=(engine_tests sim_tests lab_tests server_tests notereach)
 # Free disk where the builds go, said before each stage: a CI run at b04c912 stopped with "No
-# space left on device" in the dev build, and the five build trees need several GB
-# (README, "Development").
+# space left on device" in the dev build. A fresh clone's whole run used 4.2 GB at its peak
+# (d404501: the ASan tree 2.3 GB, TSan 1.0, fuzz 0.4, dev 0.35; README, "Development").
 free_gb() { df -Pk . | awk 'NR == 2 { printf "%.1f", $4 / 1048576 }'; }
-if awk -v f="$(free_gb)" 'BEGIN { exit !(f < 8) }'; then
-  echo "test.sh: warning: only $(free_gb) GB free here; the builds and tests need about 8" >&2
+if awk -v f="$(free_gb)" 'BEGIN { exit !(f < 5) }'; then
+  echo "test.sh: warning: only $(free_gb) GB free here; the builds and tests need about 4.5" >&2
 fi
 for preset in "${presets[@]}"; do
   echo "== $preset (at $((SECONDS - start)) s, $(free_gb) GB free)" >&2

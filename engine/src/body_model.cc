@@ -166,8 +166,11 @@ ResidualKernel BodyModel::residual_kernel() const {
                         options_.deadline_residual_prior_count};
 }
 
-void BodyModel::RefitResidualBandwidth() {
+void BodyModel::RefitResidualTrend() {
   if (options_.deadline_residual_trend) residual_trend_slope_ = ResidualKernel::TrendSlope(residuals_, residuals_.size());
+}
+
+void BodyModel::RefitResidualBandwidth() {
   if (!options_.deadline_residual_cross_validate) return;
   residual_bandwidth_ = residual_kernel().CrossValidatedBandwidth(
       residuals_, ResidualKernel::RefitPoint(residuals_.size()), ResidualKernel::DefaultGrid());
@@ -195,6 +198,7 @@ BodyModel BodyModel::FromState(BodyModelState state) {
   }
   body.residuals_ = std::move(state.deadline_residuals);
   body.RefitResidualBandwidth();
+  body.RefitResidualTrend();
   body.RefreshMixture();
   body.RefreshCurrentErrors();
   return body;
@@ -281,11 +285,8 @@ void BodyModel::AddAtDeadline(const DeadlineSample& sample) {
   deadline_gmm_.Update(z);
   residuals_.push_back(
       DeadlineResidual{sample.start, sample.goal, sample.movement_time_s, sample.deadline_s, residual, error});
-  if (ResidualKernel::RefitPoint(residuals_.size()) == residuals_.size()) {
-    RefitResidualBandwidth();
-  } else if (options_.deadline_residual_trend) {
-    residual_trend_slope_ = ResidualKernel::TrendSlope(residuals_, residuals_.size());
-  }
+  if (ResidualKernel::RefitPoint(residuals_.size()) == residuals_.size()) RefitResidualBandwidth();
+  RefitResidualTrend();
   RefreshMixture();
   RefreshCurrentErrors();
 }
@@ -345,9 +346,10 @@ std::uint64_t BodyModel::Fingerprint() const {
   mix_double(options_.deadline_residual_half_life);
   mix_double(options_.deadline_residual_bandwidth);
   mix(options_.deadline_residual_cross_validate ? 1u : 0u);
+  // Each option below is mixed only when on, so models without it keep their fingerprints.
   if (options_.deadline_residual_trend) mix(2u);
-  if (options_.deadline_residual_centred) mix(3u);  // models without the option keep their fingerprints
-  if (options_.deadline_residual_current) {  // models without the option keep their fingerprints
+  if (options_.deadline_residual_centred) mix(3u);
+  if (options_.deadline_residual_current) {
     mix(1u);
     for (const DeadlineResidual& r : residuals_) {
       mix_double(r.observed.x());

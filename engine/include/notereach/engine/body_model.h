@@ -155,7 +155,7 @@ struct BodyModelOptions {
   bool deadline_residual_current = false;
   /// Rescales the errors the calibrated draws add by the trend of their size over practice
   /// (beyond the paper; issue 13, eleventh round). A prequential residual is the error of the
-  /// model as it was then; on the seen worlds the attempts after practice erred 2–5× less against
+  /// model as it was then; on three traced seen runs the attempts after practice erred 2–6× less against
   /// today's model than the residuals the draws add. With this on, error j (of N) is multiplied by
   /// exp(−½ β t_j), t_j = (j + 1)/N − 1, where β is the least-squares slope of log ‖r_j‖² on t_j
   /// (ResidualKernel::TrendSlope): each residual is brought to the size the trend gives at the end
@@ -413,6 +413,7 @@ class BodyModel {
   // With deadline_residual_trend: ResidualKernel::TrendSlope of the residuals; 0 otherwise.
   double residual_trend_slope_ = 0;
   void RefitResidualBandwidth();
+  void RefitResidualTrend();
   void RefreshCurrentErrors();
 };
 

@@ -109,6 +109,10 @@ BodyModelOptions Validated(BodyModelOptions o) {
     Fail("BodyModelOptions: deadline_residual_bandwidth must be positive and finite, got " +
          Show(o.deadline_residual_bandwidth));
   }
+  if (!(o.deadline_residual_time_scale_s >= 0) || !std::isfinite(o.deadline_residual_time_scale_s)) {
+    Fail("BodyModelOptions: deadline_residual_time_scale_s must be >= 0 and finite, got " +
+         Show(o.deadline_residual_time_scale_s));
+  }
   if (o.inputs != BodyInputs::kStart && o.inputs != BodyInputs::kApproach) {
     Fail("BodyModelOptions: inputs is not a BodyInputs value");
   }
@@ -160,21 +164,6 @@ BodyModel::BodyModel(BodyModelOptions options)
       gmm_(options_.gmm),
       deadline_gmm_(options_.deadline_gmm),
       residual_bandwidth_(options_.deadline_residual_bandwidth) {}
-
-ResidualKernel BodyModel::residual_kernel() const {
-  return ResidualKernel{options_.deadline_gmm.initial_scale.tail<6>(), options_.deadline_residual_half_life,
-                        options_.deadline_residual_prior_count};
-}
-
-void BodyModel::RefitResidualTrend() {
-  if (options_.deadline_residual_trend) residual_trend_slope_ = ResidualKernel::TrendSlope(residuals_, residuals_.size());
-}
-
-void BodyModel::RefitResidualBandwidth() {
-  if (!options_.deadline_residual_cross_validate) return;
-  residual_bandwidth_ = residual_kernel().CrossValidatedBandwidth(
-      residuals_, ResidualKernel::RefitPoint(residuals_.size()), ResidualKernel::DefaultGrid());
-}
 
 BodyModel BodyModel::FromState(BodyModelState state) {
   if (!SameGmmOptions(state.options.gmm, state.gmm.options)) {
@@ -291,18 +280,6 @@ void BodyModel::AddAtDeadline(const DeadlineSample& sample) {
   RefreshCurrentErrors();
 }
 
-void BodyModel::RefreshCurrentErrors() {
-  if (!options_.deadline_residual_current) return;  // the prequential residuals are drawn as they are
-  current_errors_.resize(residuals_.size());
-  for (std::size_t j = 0; j < residuals_.size(); ++j) {
-    const DeadlineResidual& r = residuals_[j];
-    current_errors_[j] =
-        r.observed.allFinite()
-            ? Eigen::Vector2d(r.observed - ExpectedPositionErrorAtDeadline(r.start, r.goal, r.movement_time_s, r.deadline_s))
-            : r.error;
-  }
-}
-
 void BodyModel::RefreshMixture() {
   if (gmm_.empty()) {
     mixture_.reset();
@@ -349,6 +326,10 @@ std::uint64_t BodyModel::Fingerprint() const {
   // Each option below is mixed only when on, so models without it keep their fingerprints.
   if (options_.deadline_residual_trend) mix(2u);
   if (options_.deadline_residual_centred) mix(3u);
+  if (options_.deadline_residual_time_scale_s > 0) {
+    mix(4u);
+    mix_double(options_.deadline_residual_time_scale_s);
+  }
   if (options_.deadline_residual_current) {
     mix(1u);
     for (const DeadlineResidual& r : residuals_) {

@@ -1,5 +1,6 @@
 // The kernel of the body model's calibrated draws over practised commands, the choice of its
-// bandwidth by leave-one-out energy score (issue 13, sixth round), and the draws it makes.
+// bandwidth by leave-one-out energy score (issue 13, sixth round), the errors it picks (their
+// trend, today's model's errors) and the draws it makes.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -128,6 +129,35 @@ double ResidualKernel::TrendSlope(const std::vector<DeadlineResidual>& residuals
     sty += t * (std::log(std::max(residuals[j].error.squaredNorm(), kFloor)) - mean_y);
   }
   return sty / stt;
+}
+
+ResidualKernel BodyModel::residual_kernel() const {
+  ResidualKernel kernel{options_.deadline_gmm.initial_scale.tail<6>(), options_.deadline_residual_half_life,
+                        options_.deadline_residual_prior_count};
+  if (options_.deadline_residual_time_scale_s > 0) kernel.scales.tail<2>().setConstant(options_.deadline_residual_time_scale_s);
+  return kernel;
+}
+
+void BodyModel::RefitResidualTrend() {
+  if (options_.deadline_residual_trend) residual_trend_slope_ = ResidualKernel::TrendSlope(residuals_, residuals_.size());
+}
+
+void BodyModel::RefitResidualBandwidth() {
+  if (!options_.deadline_residual_cross_validate) return;
+  residual_bandwidth_ = residual_kernel().CrossValidatedBandwidth(
+      residuals_, ResidualKernel::RefitPoint(residuals_.size()), ResidualKernel::DefaultGrid());
+}
+
+void BodyModel::RefreshCurrentErrors() {
+  if (!options_.deadline_residual_current) return;  // the prequential residuals are drawn as they are
+  current_errors_.resize(residuals_.size());
+  for (std::size_t j = 0; j < residuals_.size(); ++j) {
+    const DeadlineResidual& r = residuals_[j];
+    current_errors_[j] =
+        r.observed.allFinite()
+            ? Eigen::Vector2d(r.observed - ExpectedPositionErrorAtDeadline(r.start, r.goal, r.movement_time_s, r.deadline_s))
+            : r.error;
+  }
 }
 
 Eigen::Vector2d BodyModel::draw_error(std::size_t j) const {

@@ -16,6 +16,7 @@ engine::BodyModelOptions LabBodyModelOptions() {
   o.inputs = engine::BodyInputs::kApproach;
   o.gmm.initial_scale.segment<2>(engine::BodyModel::kStart).setConstant(kLabApproachScale);
   o.gmm.initial_scale.segment<2>(engine::BodyModel::kGoal).setConstant(kLabGoalScaleM);
+  o.deadline_residual_time_scale_s = kLabResidualTimeScaleS;
   return o;
 }
 

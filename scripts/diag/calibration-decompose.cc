@@ -43,6 +43,8 @@ int main(int argc, char** argv) {
   // TREND=1, CENT=1: deadline_residual_trend, deadline_residual_centred (issue 13, eleventh round).
   if (std::getenv("TREND")) e.body.deadline_residual_trend = true;
   if (std::getenv("CENT")) e.body.deadline_residual_centred = true;
+  // TSCALE=S: deadline_residual_time_scale_s, the kernel's bandwidth over T and τ (twelfth round).
+  if (const char* ts = std::getenv("TSCALE")) e.body.deadline_residual_time_scale_s = std::atof(ts);
   if (const char* plan = std::getenv("PLAN")) {
     const std::string p = plan;
     e.imitation.plan_commands = p == "as-corrected"      ? lab::PlanCommands::kAsCorrected

@@ -56,6 +56,7 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"residual_errors", NameOf(kResidualErrors, e.body.deadline_residual_current)},
                  {"residual_trend", e.body.deadline_residual_trend},
                  {"residual_centred", e.body.deadline_residual_centred},
+                 {"residual_time_scale_s", e.body.deadline_residual_time_scale_s},
                  {"practice_learns_instrument", e.practice_learns_instrument},
                  {"recalibrate", e.recalibrate},
                  {"sound_variants", e.imitation.sound_variants},
@@ -84,7 +85,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "residual-half-life", "residual-bandwidth", "residual-errors", "recalibrate", "rehearsal",
                 "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts", "busy-arrivals", "plan-commands", "recalibration-prior-sd",
-                "recalibration-progress", "residual-trend",
+                "recalibration-progress", "residual-trend", "residual-time-scale",
                 "residual-centred"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
@@ -157,6 +158,11 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   e.body.deadline_residual_trend = OnOff(o, "residual-trend", e.body.deadline_residual_trend ? "on" : "off");
   // Whether they are centred on their weighted mean for the query (the bias today's model learnt).
   e.body.deadline_residual_centred = OnOff(o, "residual-centred", e.body.deadline_residual_centred ? "on" : "off");
+  // The kernel's bandwidth over T and τ in seconds (default 0.1; 0: the deadline model's scales, 0.3 s).
+  e.body.deadline_residual_time_scale_s = o.number("residual-time-scale", e.body.deadline_residual_time_scale_s);
+  if (!(e.body.deadline_residual_time_scale_s >= 0 && e.body.deadline_residual_time_scale_s <= 10)) {
+    throw UsageError("--residual-time-scale must lie in [0, 10] (seconds; 0: the deadline model's scales)");
+  }
   const RunPlan plan = PlanFor(o, given);
   plan.SetRuns(e.common.runs);
   e.common.run_indices = plan.Indices(e.common.runs);

@@ -1,11 +1,12 @@
 // The calibrated draws' treatment of the prequential residuals beyond the kernel (issue 13,
 // eleventh round): rescaled by the trend of their size over practice, or centred on their
-// weighted mean for the query.
+// weighted mean for the query; and the kernel's own bandwidth over time (twelfth round).
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
 #include <Eigen/QR>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <vector>
 
@@ -17,6 +18,7 @@ namespace {
 
 namespace deadline {
 using testing::deadline::LearntWithAndWithout;
+using testing::deadline::Reach;
 }  // namespace deadline
 
 // ResidualKernel::TrendSlope (issue 13, eleventh round) against a closed form and an independent
@@ -149,6 +151,69 @@ TEST(BodyModelDeadline, CentredResidualsKeepTheirSpreadAndDropTheirMean) {
   for (const Eigen::Vector2d& x : cd) spread += (x - cm).norm() / kDraws;
   EXPECT_NEAR(spread, spread_of_residuals, 3e-4);
   EXPECT_NE(with.Fingerprint(), without.Fingerprint());
+}
+
+// deadline_residual_time_scale_s (issue 13, twelfth round) sets the kernel's bandwidth over T and
+// τ in seconds and leaves the positions' alone. With the deadline GMM's 0.3 s, a reach still in
+// flight at its deadline counts for a plan that lands long before its own; a narrower time scale
+// leaves the draws of such a plan the errors of reaches that had landed, as the real touches have.
+TEST(BodyModelDeadline, ATimeScaleKeepsTheErrorsOfReachesInFlightOutOfPlansThatLand) {
+  BodyModelOptions narrow;
+  narrow.deadline_residual_time_scale_s = 0.05;
+  const auto [with, without] = deadline::LearntWithAndWithout(narrow, 300, 17);
+  const Eigen::Matrix<double, 6, 1> base = without.residual_kernel().scales;
+  const Eigen::Matrix<double, 6, 1> scales = with.residual_kernel().scales;
+  EXPECT_EQ(base.tail<2>(), Eigen::Vector2d::Constant(0.3));
+  EXPECT_EQ(scales.head<4>(), base.head<4>());
+  EXPECT_EQ(scales.tail<2>(), Eigen::Vector2d::Constant(0.05));
+  // The weights' closed form: a residual 0.05 s from the query in τ alone weighs exp(−½).
+  std::vector<DeadlineResidual> one(1);
+  one[0].start = Eigen::Vector2d(0.05, 0.05);
+  one[0].goal = Eigen::Vector2d(0.15, 0.05);
+  one[0].movement_time_s = 0.5;
+  one[0].deadline_s = 0.75;
+  Eigen::Matrix<double, 6, 1> query = ResidualKernel::Command(one[0]);
+  query(5) = 0.8;
+  std::vector<double> w;
+  with.residual_kernel().Weights(one, 1, query, 1.0, 1, w);
+  EXPECT_NEAR(w[0], std::exp(-0.5), 1e-12);
+  without.residual_kernel().Weights(one, 1, query, 1.0, 1, w);
+  EXPECT_NEAR(w[0], std::exp(-0.5 * (0.05 / 0.3) * (0.05 / 0.3)), 1e-12);
+  // A plan that has landed by its deadline (τ ≥ T + 0.3 in the synthetic arm): its real touches
+  // scatter by the arm's 0.5 mm noise. The draws' scatter about the real touches' mean comes
+  // nearer to the real touches' own with the narrow scale.
+  const Eigen::Vector2d start(0.06, 0.06), goal(0.16, 0.06);
+  constexpr double kT = 0.5, kTau = 1.1;
+  std::mt19937_64 arm(4);
+  std::vector<Eigen::Vector2d> touches;
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  for (int i = 0; i < 2000; ++i) {
+    touches.push_back(deadline::Reach(start, goal, kT, kTau, arm).touch);
+    mean += touches.back() / 2000.0;
+  }
+  double real = 0;
+  for (const Eigen::Vector2d& x : touches) real += (x - mean).norm() / 2000.0;
+  const auto scatter = [&](const BodyModel& body) {
+    std::mt19937_64 rng(8);
+    double d = 0;
+    for (const Eigen::Vector2d& x : body.SampleCalibratedPositionsAtDeadline(start, goal, kT, kTau, 4000, rng))
+      d += (x - mean).norm() / 4000.0;
+    return d;
+  };
+  const double narrow_scatter = scatter(with), wide_scatter = scatter(without);
+  EXPECT_LT(std::abs(narrow_scatter - real), std::abs(wide_scatter - real));
+  EXPECT_LT(narrow_scatter, wide_scatter);
+  // Learnt alike; the option is part of the fingerprint and survives a state.
+  for (std::size_t j = 0; j < with.deadline_residuals().size(); ++j)
+    EXPECT_EQ(with.deadline_residuals()[j].error, without.deadline_residuals()[j].error);
+  EXPECT_NE(with.Fingerprint(), without.Fingerprint());
+  EXPECT_EQ(BodyModel::FromState(with.State()).Fingerprint(), with.Fingerprint());
+  // A negative or non-finite scale is refused.
+  BodyModelOptions bad;
+  bad.deadline_residual_time_scale_s = -0.1;
+  EXPECT_THROW(BodyModel{bad}, std::invalid_argument);
+  bad.deadline_residual_time_scale_s = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(BodyModel{bad}, std::invalid_argument);
 }
 
 }  // namespace

@@ -168,6 +168,13 @@ struct BodyModelOptions {
   /// is E_N + r_k − r̄, r̄ = Σ w_j r_j / Σ w_j over the query's kernel weights: the residuals'
   /// spread without their mean. Off by default.
   bool deadline_residual_centred = false;
+  /// The kernel's bandwidth over the movement time T and the deadline τ, in seconds (beyond the
+  /// paper; issue 13, twelfth round). 0 (default): the deadline GMM's initial scales of T and τ
+  /// (0.3 s) times the bandwidth multiple, as for the positions. That is wider than the whole
+  /// range of practice's deadlines after a short note (0.22–0.45 s on the dev worlds), so the
+  /// errors of reaches still in flight at their deadline widen the draws of a plan that has time
+  /// to land, and the other way round. > 0: this, times the multiple, for T and τ.
+  double deadline_residual_time_scale_s = 0;
 };
 
 /// Result of CorrectGoal, with what the iteration did.

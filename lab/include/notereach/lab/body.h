@@ -31,11 +31,17 @@ void LearnBody(SimWorld& world, engine::BodyModel& body, int reaches, double min
 inline constexpr double kLabGoalScaleM = 0.02;
 inline constexpr double kLabApproachScale = 1.0;
 inline constexpr double kLabStartScaleM = 0.03;
+/// The residual kernel's bandwidth over T and τ (s; engine::BodyModelOptions::
+/// deadline_residual_time_scale_s). Adopted in issue 13's twelfth round by a rule fixed before
+/// its runs, on 18 seen worlds: summed pooled ECE 0.395 → 0.335, worlds meeting every bar 5 → 7
+/// (0.05 was screened too; README "Calibration on worlds nobody tuned for").
+inline constexpr double kLabResidualTimeScaleS = 0.1;
 /// The body model options of the lab: DefaultBodyGmmOptions() with the rest model's inputs
 /// [approach, xᵍ, T] (BodyInputs::kApproach) at the scales above; the deadline model as the
 /// engine's (announced successes on the residual draws, deadline_residual_prior_count 2: issue
 /// 13's fourth round tried the GMM's own draws, prior count 0, and on the dev worlds' very same
-/// attempts it did no better, README "Calibration on worlds nobody tuned for").
+/// attempts it did no better, README "Calibration on worlds nobody tuned for"), its residual
+/// kernel over time at kLabResidualTimeScaleS.
 engine::BodyModelOptions LabBodyModelOptions();
 
 /// How far outside the keyboard the lab commands reaches in body learning and corrections

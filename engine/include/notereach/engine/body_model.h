@@ -170,8 +170,8 @@ struct BodyModelOptions {
   bool deadline_residual_centred = false;
   /// The kernel's bandwidth over the movement time T and the deadline τ, in seconds (beyond the
   /// paper; issue 13, twelfth round). 0 (default): the deadline GMM's initial scales of T and τ
-  /// (0.3 s) times the bandwidth multiple, as for the positions. That is wider than the whole
-  /// range of practice's deadlines after a short note (0.22–0.45 s on the dev worlds), so the
+  /// (0.3 s) times the bandwidth multiple, as for the positions. That is as wide as the whole
+  /// range of practice's deadlines after a short note (0.12–0.45 s, 5–95 %, in dev world 1), so the
   /// errors of reaches still in flight at their deadline widen the draws of a plan that has time
   /// to land, and the other way round. > 0: this, times the multiple, for T and τ.
   double deadline_residual_time_scale_s = 0;

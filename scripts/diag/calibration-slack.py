@@ -8,19 +8,8 @@
 # Usage: python3 scripts/diag/calibration-slack.py OUT_DIR [OUT_DIR …]
 import csv, glob, math, os, sys
 
-
-def solve(a, b):
-    n = len(b)
-    m = [row[:] + [b[i]] for i, row in enumerate(a)]
-    for i in range(n):
-        pivot = max(range(i, n), key=lambda r: abs(m[r][i]))
-        m[i], m[pivot] = m[pivot], m[i]
-        for r in range(n):
-            if r != i:
-                f = m[r][i] / m[i][i]
-                for c in range(i, n + 1):
-                    m[r][c] -= f * m[i][c]
-    return [m[i][n] / m[i][i] for i in range(n)]
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from calibration_linalg import solve  # noqa: E402
 
 
 def logistic(xs, ys, iterations=30, penalty=1e-3):

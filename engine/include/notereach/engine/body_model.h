@@ -173,7 +173,8 @@ struct BodyModelOptions {
   /// (0.3 s) times the bandwidth multiple, as for the positions. That is as wide as the whole
   /// range of practice's deadlines after a short note (0.12–0.45 s, 5–95 %, in dev world 1), so the
   /// errors of reaches still in flight at their deadline widen the draws of a plan that has time
-  /// to land, and the other way round. > 0: this, times the multiple, for T and τ.
+  /// to land, and the other way round. > 0: this, times the multiple, for T and τ. The lab's
+  /// options set 0.1 s (lab::kLabResidualTimeScaleS).
   double deadline_residual_time_scale_s = 0;
 };
 

@@ -38,15 +38,24 @@ double Logit(double p) {
 
 }  // namespace
 
+double RecalibrationSlackCovariate(RecalibrationSlack slack, double movement_time_s, double deadline_s) {
+  if (slack == RecalibrationSlack::kOff || !(movement_time_s > 0) || !(deadline_s > 0)) return 0;
+  constexpr double kUnitS = 0.1, kBoundS = 0.3;
+  if (slack == RecalibrationSlack::kLateness) return std::clamp(movement_time_s - deadline_s, 0.0, kBoundS) / kUnitS;
+  return std::clamp(deadline_s - movement_time_s, -kBoundS, kBoundS) / kUnitS;
+}
+
 SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast>& forecasts, int goals,
-                                               RecalibrationData data, double prior_sd, bool progress) {
+                                               RecalibrationData data, double prior_sd, bool progress,
+                                               RecalibrationSlack slack) {
   if (goals < 0) throw std::invalid_argument("SuccessRecalibration: goals must be >= 0");
   if (!(prior_sd > 0) || !std::isfinite(prior_sd)) {
     throw std::invalid_argument("SuccessRecalibration: prior_sd must be positive and finite");
   }
   const double prior_precision = 1 / (prior_sd * prior_sd);
   SuccessRecalibration out;
-  out.maps_.assign(static_cast<std::size_t>(goals), {0.0, 1.0});
+  out.maps_.assign(static_cast<std::size_t>(goals), GoalMap{});
+  out.slack_ = slack;
   for (const SuccessForecast& f : forecasts) {
     if (f.goal < 0 || f.goal >= goals) throw std::invalid_argument("SuccessRecalibration: goal out of range");
     if (!(f.estimated >= 0 && f.estimated <= 1)) throw std::invalid_argument("SuccessRecalibration: forecast outside [0, 1]");
@@ -65,49 +74,57 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
   const bool by_start = data == RecalibrationData::kRehearsalsByStart || by_regime;
   std::vector<int> count(static_cast<std::size_t>(goals), 0);
   for (const SuccessForecast& f : forecasts) count[static_cast<std::size_t>(f.goal)] += chosen(f);
-  using Vector5d = Eigen::Matrix<double, 5, 1>;
-  using Matrix5d = Eigen::Matrix<double, 5, 5>;
+  using Vector6d = Eigen::Matrix<double, 6, 1>;
+  using Matrix6d = Eigen::Matrix<double, 6, 6>;
   const double n = static_cast<double>(forecasts.size());
   for (int g = 0; g < goals; ++g) {
     const bool only_chosen = count[static_cast<std::size_t>(g)] >= kMinRehearsalForecasts;
-    // Minimise −Σ log-likelihood + (a² + (b − 1)² + c² + d² + e²) / 2σ²: convex, Newton from the
-    // identity. A covariate a mode does not use has input 0, so its coefficient stays 0.
-    Vector5d theta(0.0, 1.0, 0.0, 0.0, 0.0);
-    const Vector5d prior_mean(0.0, 1.0, 0.0, 0.0, 0.0);
+    // Minimise −Σ log-likelihood + (a² + (b − 1)² + c² + d² + e² + s²) / 2σ²: convex, Newton from
+    // the identity. A covariate a mode does not use has input 0, so its coefficient stays 0.
+    Vector6d theta{{0.0, 1.0, 0.0, 0.0, 0.0, 0.0}};
+    const Vector6d prior_mean = theta;
     for (int iteration = 0; iteration < 50; ++iteration) {
-      Vector5d gradient = prior_precision * (theta - prior_mean);
-      Matrix5d hessian = prior_precision * Matrix5d::Identity();
+      Vector6d gradient = prior_precision * (theta - prior_mean);
+      Matrix6d hessian = prior_precision * Matrix6d::Identity();
       for (std::size_t i = 0; i < forecasts.size(); ++i) {
         const SuccessForecast& f = forecasts[i];
         if (f.goal != g || (only_chosen && !chosen(f))) continue;
         const double from = by_start && f.from_previous_goal ? 1.0 : 0.0;
         // How far practice had come when the forecast was made: −1 at its start, 0 at its last reach.
         const double when = progress ? static_cast<double>(i + 1) / n - 1 : 0.0;
-        const Vector5d x(1.0, Logit(f.estimated), from, by_regime && f.after_rehearsal ? from : 0.0, when);
+        const Vector6d x{{1.0, Logit(f.estimated), from, by_regime && f.after_rehearsal ? from : 0.0, when,
+                          RecalibrationSlackCovariate(slack, f.movement_time_s, f.deadline_s)}};
         const double q = 1 / (1 + std::exp(-theta.dot(x)));
         gradient += (q - (f.heard_goal ? 1.0 : 0.0)) * x;
         hessian += q * (1 - q) * x * x.transpose();
       }
-      const Vector5d step = hessian.ldlt().solve(gradient);
+      const Vector6d step = hessian.ldlt().solve(gradient);
       theta -= step;
       if (step.norm() < 1e-10) break;
     }
     // The map of a reach that starts on the previous goal (after a rehearsal), as a pair's attempt
     // does, at the end of practice (the progress covariate's 0).
-    out.maps_[static_cast<std::size_t>(g)] = {theta[0] + theta[2] + theta[3], theta[1]};
+    out.maps_[static_cast<std::size_t>(g)] = {theta[0] + theta[2] + theta[3], theta[1], theta[5]};
   }
   return out;
 }
 
-double SuccessRecalibration::Apply(int goal, double p) const {
+double SuccessRecalibration::Apply(int goal, double p, double movement_time_s, double deadline_s) const {
   if (goal < 0 || goal >= static_cast<int>(maps_.size())) return p;
-  const auto [a, b] = maps_[static_cast<std::size_t>(goal)];
-  return 1 / (1 + std::exp(-(a + b * Logit(p))));
+  const GoalMap& m = maps_[static_cast<std::size_t>(goal)];
+  const double h = RecalibrationSlackCovariate(slack_, movement_time_s, deadline_s);
+  return 1 / (1 + std::exp(-(m.intercept + m.slope * Logit(p) + m.slack * h)));
 }
 
 std::pair<double, double> SuccessRecalibration::Map(int goal) const {
   if (goal < 0 || goal >= static_cast<int>(maps_.size())) return {0.0, 1.0};
-  return maps_[static_cast<std::size_t>(goal)];
+  const GoalMap& m = maps_[static_cast<std::size_t>(goal)];
+  return {m.intercept, m.slope};
+}
+
+double SuccessRecalibration::SlackCoefficient(int goal) const {
+  if (goal < 0 || goal >= static_cast<int>(maps_.size())) return 0;
+  return maps_[static_cast<std::size_t>(goal)].slack;
 }
 
 namespace {

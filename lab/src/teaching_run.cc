@@ -107,7 +107,8 @@ void TeachingRun::Refit() {
                        ? SuccessRecalibration::Fit(forecasts_, static_cast<int>(learner_->goals().size()),
                                                    options_.imitation.recalibrate_on,
                                                    options_.imitation.recalibration_prior_sd,
-                                                   options_.imitation.recalibration_progress)
+                                                   options_.imitation.recalibration_progress,
+                                                   options_.imitation.recalibration_slack)
                        : SuccessRecalibration{};
 }
 

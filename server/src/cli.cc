@@ -61,7 +61,7 @@ Experiments (paper §IV; progress on stderr; CSV, summary.json, report.html, tim
                 [--command-margin-mm 30] [--practice corrected|target] [--edge-mm 2]
                 reaching errors without and with the body model (Fig. 9)
   experiment imitation [common options] [--body-reaches 300] [--attempts 120] [--candidates 16]
-                [--self-draws 40] [--practice-learns 1] [--residual-prior 2] [--residual-half-life 0] [--residual-bandwidth 1|cv] [--residual-errors prequential|current] [--residual-trend off|on] [--residual-centred off|on] [--residual-time-scale 0.1] [--recalibrate 1] [--recalibrate-on by-regime|by-start|rehearsals|from-previous|all] [--recalibration-prior-sd 1] [--recalibration-progress on|off] [--self-evaluation pairs|rollout] [--self-starts rehearsed|modelled] [--busy-arrivals failure|no-attempt|at-leisure|next-note]
+                [--self-draws 40] [--practice-learns 1] [--residual-prior 2] [--residual-half-life 0] [--residual-bandwidth 1|cv] [--residual-errors prequential|current] [--residual-trend off|on] [--residual-centred off|on] [--residual-time-scale 0.1] [--recalibrate 1] [--recalibrate-on by-regime|by-start|rehearsals|from-previous|all] [--recalibration-prior-sd 1] [--recalibration-progress on|off] [--recalibration-slack off|lateness|slack] [--self-evaluation pairs|rollout] [--self-starts rehearsed|modelled] [--busy-arrivals failure|no-attempt|at-leisure|next-note]
                 [--rehearsal 0.5] [--rehearsal-block 1] [--time-filter off|product|rest] [--think fixed|measured] [--variants on|off] [--plan-commands played|estimate-played|as-corrected]
                 success per pairwise goal without and with the body model (Fig. 15; multimodal)
   experiment calibration [same options] [--worlds FILE]

@@ -64,6 +64,7 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"recalibrate_on", NameOf(kRecalibrationData, e.imitation.recalibrate_on)},
                  {"recalibration_prior_sd", e.imitation.recalibration_prior_sd},
                  {"recalibration_progress", e.imitation.recalibration_progress},
+                 {"recalibration_slack", NameOf(kRecalibrationSlack, e.imitation.recalibration_slack)},
                  {"self_evaluation", NameOf(kSelfEvaluationMethods, e.imitation.self_evaluation)},
                  {"self_starts", NameOf(kSelfStarts, e.imitation.self_starts)},
                  {"busy_arrivals", NameOf(kBusyArrivals, e.imitation.busy_arrivals)},
@@ -85,7 +86,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "residual-half-life", "residual-bandwidth", "residual-errors", "recalibrate", "rehearsal",
                 "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts", "busy-arrivals", "plan-commands", "recalibration-prior-sd",
-                "recalibration-progress", "residual-trend", "residual-time-scale",
+                "recalibration-progress", "recalibration-slack", "residual-trend", "residual-time-scale",
                 "residual-centred"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
@@ -113,6 +114,8 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   // Whether it also learns the trend of its forecasts' errors through practice.
   e.imitation.recalibration_progress =
       OnOff(o, "recalibration-progress", e.imitation.recalibration_progress ? "on" : "off");
+  // Whether it also learns how its forecasts err with the time a plan had against the time it takes.
+  e.imitation.recalibration_slack = Named(o, kRecalibrationSlack, "recalibration-slack", e.imitation.recalibration_slack);
   // How the self-evaluation forecasts a pair: imitation played in its models, or each pair alone.
   e.imitation.self_evaluation = Named(o, kSelfEvaluationMethods, "self-evaluation", e.imitation.self_evaluation);
   // Where its pairs start: practice's states after a rehearsal, or drawn from the models.

@@ -448,6 +448,53 @@ TEST(SuccessRecalibration, TheStartCovariateFitIsTheMinimumOfThePenalisedLikelih
   }
 }
 
+// The slack covariate's closed forms: lateness is how far T overruns τ, in 0.1 s, bounded at
+// 0.3 s; slack is τ − T both ways; either is 0 when T or τ was not recorded, and off is 0.
+TEST(SuccessRecalibration, TheSlackCovariateIsTheTimeAPlanOverrunsItsDeadline) {
+  using S = RecalibrationSlack;
+  EXPECT_DOUBLE_EQ(RecalibrationSlackCovariate(S::kLateness, 0.4, 0.25), 1.5);
+  EXPECT_DOUBLE_EQ(RecalibrationSlackCovariate(S::kLateness, 0.4, 0.45), 0.0);
+  EXPECT_DOUBLE_EQ(RecalibrationSlackCovariate(S::kLateness, 0.6, 0.1), 3.0);
+  EXPECT_NEAR(RecalibrationSlackCovariate(S::kSlack, 0.4, 0.25), -1.5, 1e-12);
+  EXPECT_NEAR(RecalibrationSlackCovariate(S::kSlack, 0.3, 0.42), 1.2, 1e-12);
+  EXPECT_DOUBLE_EQ(RecalibrationSlackCovariate(S::kSlack, 0.2, 0.9), 3.0);
+  EXPECT_DOUBLE_EQ(RecalibrationSlackCovariate(S::kOff, 0.6, 0.1), 0.0);
+  EXPECT_DOUBLE_EQ(RecalibrationSlackCovariate(S::kLateness, 0.6, 0.0), 0.0);
+  EXPECT_DOUBLE_EQ(RecalibrationSlackCovariate(S::kSlack, 0.0, 0.3), 0.0);
+}
+
+// Reaches that land in time succeed 90 % at a forecast of 0.5, those 0.2 s late at the onset
+// 20 %. With every forecast at 0.5 (logit 0) the MAP has a closed form in the limit of many
+// forecasts: a → logit 0.9 at lateness 0 and a + 2 s → logit 0.2 at lateness 2 (0.2 s), so Apply
+// gives each regime its own rate at the plan's own T and τ, while the plain map gives the pooled
+// rate to both. A forecast stored without T and τ counts as in time.
+TEST(SuccessRecalibration, TheLatenessCovariateSeparatesReachesInFlightAtTheOnset) {
+  std::vector<SuccessForecast> f;
+  for (int i = 0; i < 4000; ++i) {
+    SuccessForecast x{0, 0.5, false, false};
+    const bool late = i % 2 == 0;
+    x.movement_time_s = 0.4;
+    x.deadline_s = late ? 0.2 : 0.45;
+    x.heard_goal = late ? (i / 2) % 5 == 0 : (i / 2) % 10 != 0;
+    f.push_back(x);
+  }
+  const SuccessRecalibration lateness =
+      SuccessRecalibration::Fit(f, 1, RecalibrationData::kAll, 1, false, RecalibrationSlack::kLateness);
+  const SuccessRecalibration plain = SuccessRecalibration::Fit(f, 1);
+  EXPECT_NEAR(lateness.Apply(0, 0.5, 0.4, 0.45), 0.9, 0.005);
+  EXPECT_NEAR(lateness.Apply(0, 0.5, 0.4, 0.2), 0.2, 0.005);
+  EXPECT_NEAR(lateness.Apply(0, 0.5), 0.9, 0.005);
+  EXPECT_NEAR(lateness.SlackCoefficient(0), (std::log(0.2 / 0.8) - std::log(0.9 / 0.1)) / 2, 0.02);
+  EXPECT_NEAR(plain.Apply(0, 0.5, 0.4, 0.2), 0.55, 0.005);
+  EXPECT_NEAR(plain.Apply(0, 0.5, 0.4, 0.45), 0.55, 0.005);
+  EXPECT_EQ(plain.SlackCoefficient(0), 0.0);
+  // The two-sided slack sees the same split: h = +0.5 in time, −2 late.
+  const SuccessRecalibration slack =
+      SuccessRecalibration::Fit(f, 1, RecalibrationData::kAll, 1, false, RecalibrationSlack::kSlack);
+  EXPECT_NEAR(slack.Apply(0, 0.5, 0.4, 0.45), 0.9, 0.005);
+  EXPECT_NEAR(slack.Apply(0, 0.5, 0.4, 0.2), 0.2, 0.005);
+}
+
 // A robot whose reaches got better through practice than its forecasts did: every forecast says
 // 0.5, and the outcomes follow logit q = α + β t, t = (i + 1)/N − 1 (−1 at the start of practice, 0
 // at its end), α = logit 0.9, β = 3 (0.31 at the start). In the limit of many forecasts the

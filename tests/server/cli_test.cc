@@ -427,6 +427,8 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "calibration", "--recalibration-prior-sd", "0"},
       {"experiment", "calibration", "--recalibration-prior-sd", "nan"},
       {"experiment", "calibration", "--recalibration-progress", "maybe"},
+      {"experiment", "calibration", "--recalibration-slack", "late"},
+      {"experiment", "calibration", "--recalibration-slack", ""},
       {"experiment", "calibration", "--residual-trend", "1"},
       {"experiment", "calibration", "--residual-centred", "yes"},
       {"experiment", "calibration", "--residual-time-scale", "-0.05"},

@@ -245,8 +245,8 @@ TEST(ParseExperimentRequest, MapsEachExperimentsOwnOptions) {
 // without them runs the defaults), checked by the same name tables, refused for other experiments.
 TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
   const ExperimentSpec none = ParseExperimentRequest({{"name", "calibration"}});
-  for (const char* flag : {"--time-filter", "--think", "--residual-errors", "--recalibrate-on", "--self-evaluation",
-                           "--self-starts", "--busy-arrivals", "--recalibrate", "--variants", "--plan-commands", "--practice-learns"}) {
+  for (const char* flag : {"--time-filter", "--think", "--residual-errors", "--recalibrate-on", "--recalibration-slack",
+                           "--self-evaluation", "--self-starts", "--busy-arrivals", "--recalibrate", "--variants", "--plan-commands", "--practice-learns"}) {
     EXPECT_EQ(ArgAfter(none.args, flag), "<absent>") << flag;
   }
   const ExperimentSpec s = ParseExperimentRequest({{"name", "calibration"},
@@ -254,6 +254,7 @@ TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
                                                    {"think", "measured"},
                                                    {"residual_errors", "current"},
                                                    {"recalibrate_on", "by-start"},
+                                                   {"recalibration_slack", "lateness"},
                                                    {"self_evaluation", "rollout"},
                                                    {"self_starts", "modelled"},
                                                    {"busy_arrivals", "next-note"},
@@ -265,6 +266,7 @@ TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
   EXPECT_EQ(ArgAfter(s.args, "--think"), "measured");
   EXPECT_EQ(ArgAfter(s.args, "--residual-errors"), "current");
   EXPECT_EQ(ArgAfter(s.args, "--recalibrate-on"), "by-start");
+  EXPECT_EQ(ArgAfter(s.args, "--recalibration-slack"), "lateness");
   EXPECT_EQ(ArgAfter(s.args, "--self-evaluation"), "rollout");
   EXPECT_EQ(ArgAfter(s.args, "--self-starts"), "modelled");
   EXPECT_EQ(ArgAfter(s.args, "--busy-arrivals"), "next-note");
@@ -282,6 +284,7 @@ TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
       {{{"name", "calibration"}, {"recalibrate", 1}}, "recalibrate"},
       {{{"name", "calibration"}, {"recalibrate_on", "everything"}}, "recalibrate_on"},
       {{{"name", "calibration"}, {"busy_arrivals", "sometimes"}}, "busy_arrivals"},
+      {{{"name", "calibration"}, {"recalibration_slack", true}}, "recalibration_slack"},
       {{{"name", "imitation"}, {"variants", "on"}}, "variants"},
       {{{"name", "calibration"}, {"plan_commands", "on"}}, "plan_commands"},
       {{{"name", "strategies"}, {"time_filter", "off"}}, "time_filter"},

@@ -178,6 +178,9 @@ struct ImitationOptions {
   /// end of practice (SuccessRecalibration::Fit's `progress`). On by default since issue 13's tenth
   /// round: it met the rule fixed beforehand on the dev set and test sets 7–10 (README).
   bool recalibration_progress = true;
+  /// The recalibration's covariate from a plan's movement time against its deadline
+  /// (SuccessRecalibration::Fit's `slack`; issue 13's thirteenth round).
+  RecalibrationSlack recalibration_slack = RecalibrationSlack::kOff;
   /// How the self-evaluation forecasts a pair (see SelfEvaluationMethod).
   SelfEvaluationMethod self_evaluation = SelfEvaluationMethod::kPairs;
   /// Where the pairwise self-evaluation starts a pair's draws (see EvaluateSelf).

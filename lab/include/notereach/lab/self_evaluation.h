@@ -59,6 +59,22 @@ enum class RecalibrationData {
   kRehearsalsByRegime,
 };
 
+/// A covariate of the recalibration from the plan a forecast scored (beyond the paper; issue 13's
+/// thirteenth round): its movement time T against the time τ it had to the next onset.
+enum class RecalibrationSlack {
+  kOff,
+  /// h = clamp(T − τ, 0, 0.3 s) / 0.1 s: how late the reach is at the onset (0 when it lands in
+  /// time). Practice's reaches still in flight at the onset succeed far less often than their
+  /// forecasts say, and those that land in time more often.
+  kLateness,
+  /// h = clamp(τ − T, −0.3 s, 0.3 s) / 0.1 s: the slack, both ways.
+  kSlack,
+};
+
+/// The covariate h of `slack` for a plan of movement time `movement_time_s` with `deadline_s` to
+/// the next onset; 0 for kOff or when either is not recorded (≤ 0).
+double RecalibrationSlackCovariate(RecalibrationSlack slack, double movement_time_s, double deadline_s);
+
 /// Fewer such forecasts of a goal than this and its recalibration learns from all of them.
 inline constexpr int kMinRehearsalForecasts = 10;
 
@@ -72,7 +88,9 @@ inline constexpr int kMinRehearsalForecasts = 10;
 /// With `progress` (beyond the paper; issue 13's tenth round), a covariate e · t, t = (i + 1)/N − 1
 /// for the i-th of the N forecasts (−1 at the start of practice, 0 at its last reach), e ~ 𝒩(0, σ²):
 /// a robot whose reaches got better (or worse) through practice than its forecasts did learns the
-/// trend, and the map applied is the one at the end of practice.
+/// trend, and the map applied is the one at the end of practice. With `slack` other than kOff, a
+/// covariate s · h (RecalibrationSlackCovariate of the forecast's T and τ), s ~ 𝒩(0, σ²), applied
+/// at the h of the plan being scored.
 class SuccessRecalibration {
  public:
   SuccessRecalibration() = default;
@@ -82,16 +100,23 @@ class SuccessRecalibration {
   /// Throws std::invalid_argument unless prior_sd is positive and finite.
   static SuccessRecalibration Fit(const std::vector<SuccessForecast>& forecasts, int goals,
                                   RecalibrationData data = RecalibrationData::kAll, double prior_sd = 1,
-                                  bool progress = false);
+                                  bool progress = false, RecalibrationSlack slack = RecalibrationSlack::kOff);
   /// The recalibrated forecast for `goal` (p itself for a goal it has no map for), for a reach
-  /// that starts on the previous goal (kRehearsalsByStart: f = 1).
-  double Apply(int goal, double p) const;
-  /// Intercept and slope of goal `goal`'s map as Apply uses it ((a + c, b) with the start
+  /// that starts on the previous goal (kRehearsalsByStart: f = 1), of movement time
+  /// `movement_time_s` with `deadline_s` to the next onset (used by the slack covariate only).
+  double Apply(int goal, double p, double movement_time_s = 0, double deadline_s = 0) const;
+  /// Intercept and slope of goal `goal`'s map as Apply uses it at h = 0 ((a + c, b) with the start
   /// covariate; (0, 1) for the identity).
   std::pair<double, double> Map(int goal) const;
+  /// The slack covariate's coefficient s of goal `goal`'s map (0 without it).
+  double SlackCoefficient(int goal) const;
 
  private:
-  std::vector<std::pair<double, double>> maps_;  // per goal (a, b)
+  struct GoalMap {
+    double intercept = 0, slope = 1, slack = 0;
+  };
+  std::vector<GoalMap> maps_;  // per goal
+  RecalibrationSlack slack_ = RecalibrationSlack::kOff;
 };
 
 /// The robot's estimate for one pairwise goal.

@@ -57,6 +57,7 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"residual_trend", e.body.deadline_residual_trend},
                  {"residual_centred", e.body.deadline_residual_centred},
                  {"residual_time_scale_s", e.body.deadline_residual_time_scale_s},
+                 {"deadline_time_scale_s", e.body.deadline_gmm.initial_scale.tail<2>().maxCoeff()},
                  {"practice_learns_instrument", e.practice_learns_instrument},
                  {"recalibrate", e.recalibrate},
                  {"sound_variants", e.imitation.sound_variants},
@@ -87,7 +88,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "residual-half-life", "residual-bandwidth", "residual-errors", "recalibrate", "rehearsal",
                 "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts", "busy-arrivals", "plan-commands", "recalibration-prior-sd",
                 "recalibration-progress", "recalibration-slack", "residual-trend", "residual-time-scale",
-                "residual-centred"});
+                "residual-centred", "deadline-time-scale"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
   e.common = CommonOptions(o, io);
@@ -165,6 +166,12 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   e.body.deadline_residual_time_scale_s = o.number("residual-time-scale", e.body.deadline_residual_time_scale_s);
   if (!(e.body.deadline_residual_time_scale_s >= 0 && e.body.deadline_residual_time_scale_s <= 10)) {
     throw UsageError("--residual-time-scale must lie in [0, 10] (seconds; 0: the deadline model's scales)");
+  }
+  // The deadline model's own initial scale over T and τ in seconds (its novelty region; default 0.3).
+  if (o.has("deadline-time-scale")) {
+    const double scale = o.number("deadline-time-scale", 0.3);
+    if (!(scale >= 0.02 && scale <= 10)) throw UsageError("--deadline-time-scale must lie in [0.02, 10] (seconds)");
+    e.body.deadline_gmm.initial_scale.tail<2>().setConstant(scale);
   }
   const RunPlan plan = PlanFor(o, given);
   plan.SetRuns(e.common.runs);

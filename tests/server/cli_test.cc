@@ -434,6 +434,8 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "calibration", "--residual-time-scale", "-0.05"},
       {"experiment", "calibration", "--residual-time-scale", "11"},
       {"experiment", "calibration", "--residual-time-scale", "fast"},
+      {"experiment", "calibration", "--deadline-time-scale", "0.01"},
+      {"experiment", "calibration", "--deadline-time-scale", "inf"},
       {"experiment", "progress", "--near-components", "near"},
       {"experiment", "body", "--event-frames", "centered"},
       {"experiment", "calibration", "--pooling", "mean"},

@@ -79,28 +79,57 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
   const double n = static_cast<double>(forecasts.size());
   for (int g = 0; g < goals; ++g) {
     const bool only_chosen = count[static_cast<std::size_t>(g)] >= kMinRehearsalForecasts;
-    // Minimise −Σ log-likelihood + (a² + (b − 1)² + c² + d² + e² + s²) / 2σ²: convex, Newton from
-    // the identity. A covariate a mode does not use has input 0, so its coefficient stays 0.
+    // The goal's design: one row per forecast it learns from, and what was heard.
+    std::vector<Vector6d> rows;
+    std::vector<double> heard;
+    for (std::size_t i = 0; i < forecasts.size(); ++i) {
+      const SuccessForecast& f = forecasts[i];
+      if (f.goal != g || (only_chosen && !chosen(f))) continue;
+      const double from = by_start && f.from_previous_goal ? 1.0 : 0.0;
+      // How far practice had come when the forecast was made: −1 at its start, 0 at its last reach.
+      const double when = progress ? static_cast<double>(i + 1) / n - 1 : 0.0;
+      rows.push_back(Vector6d{{1.0, Logit(f.estimated), from, by_regime && f.after_rehearsal ? from : 0.0, when,
+                               RecalibrationSlackCovariate(slack, f.movement_time_s, f.deadline_s)}});
+      heard.push_back(f.heard_goal ? 1.0 : 0.0);
+    }
+    // Minimise −Σ log-likelihood + (a² + (b − 1)² + c² + d² + e² + s²) / 2σ²: strictly convex, so
+    // its minimum is the MAP. Newton from the identity, each step halved until the objective does
+    // not rise: a full step can overshoot where the forecasts are near 0 or 1 (|logit| up to 6.9),
+    // and undamped iterates then run off to a step-function map (issue 13's thirteenth round).
+    // A covariate a mode does not use has input 0, so its coefficient stays 0.
     Vector6d theta{{0.0, 1.0, 0.0, 0.0, 0.0, 0.0}};
     const Vector6d prior_mean = theta;
-    for (int iteration = 0; iteration < 50; ++iteration) {
+    const auto objective = [&](const Vector6d& t) {
+      double v = 0.5 * prior_precision * (t - prior_mean).squaredNorm();
+      for (std::size_t k = 0; k < rows.size(); ++k) {
+        // −log σ(z) for a success, −log(1 − σ(z)) for a failure: softplus(∓z), computed stably.
+        const double z = heard[k] > 0 ? -t.dot(rows[k]) : t.dot(rows[k]);
+        v += z > 0 ? z + std::log1p(std::exp(-z)) : std::log1p(std::exp(z));
+      }
+      return v;
+    };
+    double value = objective(theta);
+    for (int iteration = 0; iteration < 100; ++iteration) {
       Vector6d gradient = prior_precision * (theta - prior_mean);
       Matrix6d hessian = prior_precision * Matrix6d::Identity();
-      for (std::size_t i = 0; i < forecasts.size(); ++i) {
-        const SuccessForecast& f = forecasts[i];
-        if (f.goal != g || (only_chosen && !chosen(f))) continue;
-        const double from = by_start && f.from_previous_goal ? 1.0 : 0.0;
-        // How far practice had come when the forecast was made: −1 at its start, 0 at its last reach.
-        const double when = progress ? static_cast<double>(i + 1) / n - 1 : 0.0;
-        const Vector6d x{{1.0, Logit(f.estimated), from, by_regime && f.after_rehearsal ? from : 0.0, when,
-                          RecalibrationSlackCovariate(slack, f.movement_time_s, f.deadline_s)}};
-        const double q = 1 / (1 + std::exp(-theta.dot(x)));
-        gradient += (q - (f.heard_goal ? 1.0 : 0.0)) * x;
-        hessian += q * (1 - q) * x * x.transpose();
+      for (std::size_t k = 0; k < rows.size(); ++k) {
+        const double q = 1 / (1 + std::exp(-theta.dot(rows[k])));
+        gradient += (q - heard[k]) * rows[k];
+        hessian += q * (1 - q) * rows[k] * rows[k].transpose();
       }
       const Vector6d step = hessian.ldlt().solve(gradient);
-      theta -= step;
-      if (step.norm() < 1e-10) break;
+      double length = 1;
+      Vector6d next = theta - step;
+      double next_value = objective(next);
+      while (next_value > value && length > 1e-8) {
+        length /= 2;
+        next = theta - length * step;
+        next_value = objective(next);
+      }
+      if (next_value > value) break;  // no descent left: at the minimum to rounding
+      theta = next;
+      value = next_value;
+      if (length * step.norm() < 1e-10) break;
     }
     // The map of a reach that starts on the previous goal (after a rehearsal), as a pair's attempt
     // does, at the end of practice (the progress covariate's 0).

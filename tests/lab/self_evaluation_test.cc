@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <iostream>
 #include <limits>
@@ -493,6 +495,78 @@ TEST(SuccessRecalibration, TheLatenessCovariateSeparatesReachesInFlightAtTheOnse
       SuccessRecalibration::Fit(f, 1, RecalibrationData::kAll, 1, false, RecalibrationSlack::kSlack);
   EXPECT_NEAR(slack.Apply(0, 0.5, 0.4, 0.45), 0.9, 0.005);
   EXPECT_NEAR(slack.Apply(0, 0.5, 0.4, 0.2), 0.2, 0.005);
+}
+
+// A goal whose rehearsals were forecast near 0 or 1 (dev world 2, run 3, goal 2 of the default
+// method: 45 of the run's 299 forecasts, estimates as practice_forecasts.csv prints them). An
+// undamped Newton step from the identity overshoots there, and before issue 13's thirteenth round
+// the iterates ran off to a step-function map (a + c + d = 79.8, b = 211.8: every forecast above
+// 0.31 announced as 1). The fit is the MAP: gradient descent on the same penalised objective,
+// run to convergence, finds the same coefficients.
+TEST(SuccessRecalibration, ForecastsNearZeroOrOneFitTheMapNotAStepFunction) {
+  struct Row {
+    int index;
+    double estimated;
+    bool heard, from_previous, after_rehearsal;
+  };
+  const std::vector<Row> goal_rows = {
+      {54, 0.9776, false, false, false}, {62, 0.9798, true, true, true}, {78, 0.9724, true, true, false},
+      {80, 0.02131, false, true, false}, {85, 0.9863, true, true, true}, {90, 0.997, true, true, false},
+      {94, 0.996, true, true, true}, {104, 0.9999, true, true, true}, {108, 0.9996, true, true, true},
+      {112, 0.999, true, true, true}, {122, 0.1904, true, true, true}, {125, 0.9816, true, true, false},
+      {130, 0.999, true, true, true}, {137, 0.9998, true, true, true}, {141, 0.9985, true, true, true},
+      {146, 0.01409, false, true, false}, {151, 0.9901, true, true, true}, {154, 0.3364, false, false, false},
+      {158, 0.999, true, true, true}, {161, 0.9996, true, true, true}, {169, 0.999, true, true, false},
+      {174, 0.9997, true, true, true}, {180, 0.995, true, true, true}, {184, 0.9993, true, true, true},
+      {193, 0.9977, true, true, true}, {196, 0.7077, true, true, false}, {200, 0.9996, false, true, false},
+      {210, 0.9744, true, true, true}, {213, 0.9988, true, true, true}, {215, 6.896e-05, false, true, false},
+      {220, 0.998, true, true, false}, {222, 6.674e-05, false, true, false}, {230, 0.9957, false, true, false},
+      {236, 0.9979, true, true, true}, {240, 0.9992, true, true, false}, {242, 0.3695, true, true, false},
+      {246, 0.9996, true, true, true}, {250, 0.06247, false, false, false}, {258, 0.6114, true, true, false},
+      {262, 0.9918, true, true, true}, {268, 0.9959, true, true, false}, {281, 0.9994, true, true, true},
+      {285, 0.9998, true, true, false}, {289, 0.9906, true, true, false}, {292, 0.5917, true, true, false}};
+  const int n = 299;
+  std::vector<SuccessForecast> f;
+  std::size_t next = 0;
+  for (int i = 0; i < n; ++i) {
+    SuccessForecast x{0, 0.5, i % 2 == 0, true};  // another goal, calibrated at 0.5
+    if (next < goal_rows.size() && goal_rows[next].index == i) {
+      const Row& r = goal_rows[next++];
+      x = SuccessForecast{1, r.estimated, r.heard, true};
+      x.from_previous_goal = r.from_previous;
+      x.after_rehearsal = r.after_rehearsal;
+    }
+    f.push_back(x);
+  }
+  const SuccessRecalibration r = SuccessRecalibration::Fit(f, 2, RecalibrationData::kRehearsalsByRegime, 1, true);
+  const auto [map_a, map_b] = r.Map(1);
+  ASSERT_TRUE(std::isfinite(map_a) && std::isfinite(map_b));
+  EXPECT_LT(std::abs(map_b), 3.0);
+  EXPECT_GT(r.Apply(1, 0.5), 0.05);
+  EXPECT_LT(r.Apply(1, 0.5), 0.95);
+  // The objective in (a, b, c, d, e), as Fit defines it, and its minimum by gradient descent.
+  std::vector<std::array<double, 5>> x;
+  std::vector<double> y;
+  for (int i = 0; i < n; ++i) {
+    if (f[i].goal != 1) continue;
+    const double p = std::clamp(f[i].estimated, 1e-3, 1 - 1e-3);
+    const double from = f[i].from_previous_goal ? 1.0 : 0.0;
+    x.push_back({1.0, std::log(p / (1 - p)), from, f[i].after_rehearsal ? from : 0.0, (i + 1.0) / n - 1});
+    y.push_back(f[i].heard_goal ? 1.0 : 0.0);
+  }
+  std::array<double, 5> t{0, 1, 0, 0, 0};
+  for (int iteration = 0; iteration < 400000; ++iteration) {
+    std::array<double, 5> g{t[0], t[1] - 1, t[2], t[3], t[4]};
+    for (std::size_t k = 0; k < x.size(); ++k) {
+      double z = 0;
+      for (int j = 0; j < 5; ++j) z += t[j] * x[k][j];
+      const double q = Sigmoid(z);
+      for (int j = 0; j < 5; ++j) g[j] += (q - y[k]) * x[k][j];
+    }
+    for (int j = 0; j < 5; ++j) t[j] -= 1e-3 * g[j];
+  }
+  EXPECT_NEAR(map_a, t[0] + t[2] + t[3], 1e-4);
+  EXPECT_NEAR(map_b, t[1], 1e-4);
 }
 
 // A robot whose reaches got better through practice than its forecasts did: every forecast says

@@ -84,7 +84,8 @@ inline constexpr int kMinRehearsalForecasts = 10;
 /// covariate of kRehearsalsByStart, σ = `prior_sd`, 1 by default; Newton's method, each step
 /// halved until the objective does not rise). Forecasts that were too sure where the models are
 /// wrong in this world (a key that does not sound as the instrument model says, reaches that
-/// overshoot at this speed) are tempered by what happened, and too timid ones sharpened. The identity map until fitted, and for a goal with no forecasts.
+/// overshoot at this speed) are tempered by what happened, and too timid ones sharpened. The
+/// identity map until fitted, and for a goal with no forecasts.
 /// With `progress` (beyond the paper; issue 13's tenth round), a covariate e · t, t = (i + 1)/N − 1
 /// for the i-th of the N forecasts (−1 at the start of practice, 0 at its last reach), e ~ 𝒩(0, σ²):
 /// a robot whose reaches got better (or worse) through practice than its forecasts did learns the

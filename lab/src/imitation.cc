@@ -516,6 +516,8 @@ void Practice(SimWorld& world, const InstrumentLearner& instrument, InstrumentLe
       f.start_K = r.start_K;
       f.deadline_s = std::max(d->plan.deadline_s, 1e-3);
       f.movement_time_s = r.movement_time_s;
+      f.command_K = r.goal_K;
+      f.target_K = d->plan.target;
       forecast[beat.event.index + 1] = f;
     }
     return true;

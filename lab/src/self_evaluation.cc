@@ -47,7 +47,7 @@ double RecalibrationSlackCovariate(RecalibrationSlack slack, double movement_tim
 
 SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast>& forecasts, int goals,
                                                RecalibrationData data, double prior_sd, bool progress,
-                                               RecalibrationSlack slack) {
+                                               RecalibrationSlack slack, const std::vector<double>* weights) {
   if (goals < 0) throw std::invalid_argument("SuccessRecalibration: goals must be >= 0");
   if (!(prior_sd > 0) || !std::isfinite(prior_sd)) {
     throw std::invalid_argument("SuccessRecalibration: prior_sd must be positive and finite");
@@ -59,6 +59,12 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
   for (const SuccessForecast& f : forecasts) {
     if (f.goal < 0 || f.goal >= goals) throw std::invalid_argument("SuccessRecalibration: goal out of range");
     if (!(f.estimated >= 0 && f.estimated <= 1)) throw std::invalid_argument("SuccessRecalibration: forecast outside [0, 1]");
+  }
+  if (weights != nullptr) {
+    if (weights->size() != forecasts.size()) throw std::invalid_argument("SuccessRecalibration: one weight per forecast");
+    for (double w : *weights) {
+      if (!(w >= 0) || !std::isfinite(w)) throw std::invalid_argument("SuccessRecalibration: a weight must be finite and >= 0");
+    }
   }
   const auto chosen = [data](const SuccessForecast& f) {
     switch (data) {
@@ -73,7 +79,11 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
   const bool by_regime = data == RecalibrationData::kRehearsalsByRegime;
   const bool by_start = data == RecalibrationData::kRehearsalsByStart || by_regime;
   std::vector<int> count(static_cast<std::size_t>(goals), 0);
-  for (const SuccessForecast& f : forecasts) count[static_cast<std::size_t>(f.goal)] += chosen(f);
+  // A forecast of weight 0 is left out, so it does not count towards a goal's rehearsals either.
+  for (std::size_t i = 0; i < forecasts.size(); ++i) {
+    const SuccessForecast& f = forecasts[i];
+    count[static_cast<std::size_t>(f.goal)] += chosen(f) && (weights == nullptr || (*weights)[i] > 0);
+  }
   using Vector6d = Eigen::Matrix<double, 6, 1>;
   using Matrix6d = Eigen::Matrix<double, 6, 6>;
   const double n = static_cast<double>(forecasts.size());
@@ -81,7 +91,7 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
     const bool only_chosen = count[static_cast<std::size_t>(g)] >= kMinRehearsalForecasts;
     // The goal's design: one row per forecast it learns from, and what was heard.
     std::vector<Vector6d> rows;
-    std::vector<double> heard;
+    std::vector<double> heard, weight;
     for (std::size_t i = 0; i < forecasts.size(); ++i) {
       const SuccessForecast& f = forecasts[i];
       if (f.goal != g || (only_chosen && !chosen(f))) continue;
@@ -91,6 +101,7 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
       rows.push_back(Vector6d{{1.0, Logit(f.estimated), from, by_regime && f.after_rehearsal ? from : 0.0, when,
                                RecalibrationSlackCovariate(slack, f.movement_time_s, f.deadline_s)}});
       heard.push_back(f.heard_goal ? 1.0 : 0.0);
+      weight.push_back(weights != nullptr ? (*weights)[i] : 1.0);
     }
     // Minimise −Σ log-likelihood + (a² + (b − 1)² + c² + d² + e² + s²) / 2σ²: strictly convex, so
     // its minimum is the MAP. Newton from the identity, each step halved until the objective does
@@ -104,7 +115,7 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
       for (std::size_t k = 0; k < rows.size(); ++k) {
         // −log σ(z) for a success, −log(1 − σ(z)) for a failure: softplus(∓z), computed stably.
         const double z = heard[k] > 0 ? -t.dot(rows[k]) : t.dot(rows[k]);
-        v += z > 0 ? z + std::log1p(std::exp(-z)) : std::log1p(std::exp(z));
+        v += weight[k] * (z > 0 ? z + std::log1p(std::exp(-z)) : std::log1p(std::exp(z)));
       }
       return v;
     };
@@ -114,8 +125,8 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
       Matrix6d hessian = prior_precision * Matrix6d::Identity();
       for (std::size_t k = 0; k < rows.size(); ++k) {
         const double q = 1 / (1 + std::exp(-theta.dot(rows[k])));
-        gradient += (q - heard[k]) * rows[k];
-        hessian += q * (1 - q) * rows[k] * rows[k].transpose();
+        gradient += weight[k] * (q - heard[k]) * rows[k];
+        hessian += weight[k] * q * (1 - q) * rows[k] * rows[k].transpose();
       }
       const Vector6d step = hessian.ldlt().solve(gradient);
       double length = 1;
@@ -136,6 +147,15 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
     out.maps_[static_cast<std::size_t>(g)] = {theta[0] + theta[2] + theta[3], theta[1], theta[5]};
   }
   return out;
+}
+
+std::vector<double> BelievedRelevance(const std::vector<SuccessForecast>& forecasts, ReachPlanner& planner) {
+  std::vector<double> weights;
+  weights.reserve(forecasts.size());
+  for (const SuccessForecast& f : forecasts) {
+    weights.push_back(f.target_K.isZero() || planner.SoundsLike(f.target_K, f.goal) ? 1.0 : 0.0);
+  }
+  return weights;
 }
 
 double SuccessRecalibration::Apply(int goal, double p, double movement_time_s, double deadline_s) const {

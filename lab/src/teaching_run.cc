@@ -103,13 +103,22 @@ void TeachingRun::AddBodySample(const engine::BodySample& rest, const std::optio
 void TeachingRun::RestoreEstimatedPrecision(double mean) { plateau_.Add(mean); }
 
 void TeachingRun::Refit() {
-  recalibration_ = options_.recalibrate && learner_
-                       ? SuccessRecalibration::Fit(forecasts_, static_cast<int>(learner_->goals().size()),
-                                                   options_.imitation.recalibrate_on,
-                                                   options_.imitation.recalibration_prior_sd,
-                                                   options_.imitation.recalibration_progress,
-                                                   options_.imitation.recalibration_slack)
-                       : SuccessRecalibration{};
+  if (!options_.recalibrate || !learner_) {
+    recalibration_ = SuccessRecalibration{};
+    return;
+  }
+  const ImitationOptions& o = options_.imitation;
+  std::vector<double> weights;
+  if (o.recalibration_relevance == RecalibrationRelevance::kBelieved && !learner_->model().empty()) {
+    // A forecast speaks for imitation's plans only where the robot would still aim for its goal.
+    // SoundsLike reads the instrument model alone, so the planner needs no world (restoring a run
+    // builds none) and the movement-time bound given is not used.
+    ReachPlanner planner(*learner_, body_, sim::ControllerOptions{}.min_movement_time_s, o);
+    weights = BelievedRelevance(forecasts_, planner);
+  }
+  recalibration_ = SuccessRecalibration::Fit(forecasts_, static_cast<int>(learner_->goals().size()), o.recalibrate_on,
+                                             o.recalibration_prior_sd, o.recalibration_progress,
+                                             o.recalibration_slack, weights.empty() ? nullptr : &weights);
 }
 
 int TeachingRun::Explore(int samples, const ExploreSettings& settings, bool stop_on_plateau,
@@ -131,7 +140,7 @@ int TeachingRun::Explore(int samples, const ExploreSettings& settings, bool stop
   const int real_draws = options_.real_draws;
   const int estimated_draws =
       options_.estimated_draws > 0 ? options_.estimated_draws : stop_on_plateau ? o.plateau_draws : 0;
-  return lab::Explore(w, *learner_, samples, [&](const ExplorationStep& step) {
+  const int done = lab::Explore(w, *learner_, samples, [&](const ExplorationStep& step) {
     ExploredSample s{step, {}, {}, -1, -1, false};
     double real = 0, est = 0;
     // Per goal, real then estimated from one stream (the order the experiments always drew in).
@@ -154,6 +163,10 @@ int TeachingRun::Explore(int samples, const ExploreSettings& settings, bool stop
     if (on_sample && !on_sample(s)) return false;
     return !(stop_on_plateau && s.plateau);
   });
+  // Which forecasts the recalibration believes in depends on the instrument model: refitted on the
+  // model exploration leaves, as a run restored from its journal refits it.
+  if (options_.imitation.recalibration_relevance == RecalibrationRelevance::kBelieved && !forecasts_.empty()) Refit();
+  return done;
 }
 
 int TeachingRun::Practise(int reaches, const std::function<bool(const PractisedReach&)>& on_reach,

@@ -66,6 +66,7 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"recalibration_prior_sd", e.imitation.recalibration_prior_sd},
                  {"recalibration_progress", e.imitation.recalibration_progress},
                  {"recalibration_slack", NameOf(kRecalibrationSlack, e.imitation.recalibration_slack)},
+                 {"recalibration_relevance", NameOf(kRecalibrationRelevance, e.imitation.recalibration_relevance)},
                  {"self_evaluation", NameOf(kSelfEvaluationMethods, e.imitation.self_evaluation)},
                  {"self_starts", NameOf(kSelfStarts, e.imitation.self_starts)},
                  {"busy_arrivals", NameOf(kBusyArrivals, e.imitation.busy_arrivals)},
@@ -87,7 +88,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "residual-half-life", "residual-bandwidth", "residual-errors", "recalibrate", "rehearsal",
                 "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts", "busy-arrivals", "plan-commands", "recalibration-prior-sd",
-                "recalibration-progress", "recalibration-slack", "residual-trend", "residual-time-scale",
+                "recalibration-progress", "recalibration-slack", "recalibration-relevance", "residual-trend", "residual-time-scale",
                 "residual-centred", "deadline-time-scale"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
@@ -117,6 +118,8 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
       OnOff(o, "recalibration-progress", e.imitation.recalibration_progress ? "on" : "off");
   // Whether it also learns how its forecasts err with the time a plan had against the time it takes.
   e.imitation.recalibration_slack = Named(o, kRecalibrationSlack, "recalibration-slack", e.imitation.recalibration_slack);
+  e.imitation.recalibration_relevance =
+      Named(o, kRecalibrationRelevance, "recalibration-relevance", e.imitation.recalibration_relevance);
   // How the self-evaluation forecasts a pair: imitation played in its models, or each pair alone.
   e.imitation.self_evaluation = Named(o, kSelfEvaluationMethods, "self-evaluation", e.imitation.self_evaluation);
   // Where its pairs start: practice's states after a rehearsal, or drawn from the models.
@@ -248,10 +251,12 @@ void WriteImitation(const lab::ImitationExperimentOptions& e, bool calibration_v
   std::ostringstream practice_csv;
   // oracle_played_goal: the key truly made the goal's sound (oracle, for diagnosis: the robot's own
   // verdict is heard_goal); then the state the robot decided in (where the hand rested, the time to
-  // the onset it planned for, the movement time it chose).
+  // the onset it planned for, the movement time it chose), the target it aimed at, the command it was sent to and the sound
+  // the key truly made (oracle; "-" for a rest).
   const std::vector<sim::Sound> truth = sim::ParseSequence(e.common.goals);
   practice_csv << "run,goal,estimated,heard_goal,rehearsal,from_previous_goal,oracle_played_goal,after_rehearsal,"
-                  "start_x,start_y,deadline_s,movement_time_s\n";
+                  "start_x,start_y,deadline_s,movement_time_s,target_x,target_y,command_x,command_y,oracle_note,"
+                  "oracle_duration_s\n";
   std::vector<Forecast> practice;
   for (const lab::ImitationRun& r : runs) {
     for (const lab::SuccessForecast& f : r.practice_forecasts) {
@@ -259,7 +264,10 @@ void WriteImitation(const lab::ImitationExperimentOptions& e, bool calibration_v
                    << f.rehearsal << "," << f.from_previous_goal << ","
                    << (f.played_oracle == truth[static_cast<std::size_t>(f.goal)]) << "," << f.after_rehearsal << ","
                    << Fmt(f.start_K.x(), 4) << "," << Fmt(f.start_K.y(), 4) << "," << Fmt(f.deadline_s, 4) << ","
-                   << Fmt(f.movement_time_s, 3) << "\n";
+                   << Fmt(f.movement_time_s, 3) << "," << Fmt(f.target_K.x(), 4) << "," << Fmt(f.target_K.y(), 4)
+                   << "," << Fmt(f.command_K.x(), 4) << "," << Fmt(f.command_K.y(), 4)
+                   << "," << (f.played_oracle.note.empty() ? "-" : f.played_oracle.note) << ","
+                   << Fmt(f.played_oracle.duration_s, 3) << "\n";
       practice.push_back({f.estimated, f.heard_goal});
     }
   }

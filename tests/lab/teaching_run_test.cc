@@ -97,6 +97,20 @@ TEST(TeachingRun, ItsStepsReportEnoughToRebuildItExactly) {
   bool any_map_differs = false;
   for (int g = 0; g < 3; ++g) any_map_differs |= forgetful.recalibration().Map(g) != run.recalibration().Map(g);
   EXPECT_TRUE(any_map_differs);
+
+  // Exploring after practice moves what the instrument model believes, and with it which forecasts
+  // the recalibration learns from (RecalibrationRelevance::kBelieved): the live run refits as the
+  // restored one does.
+  ASSERT_EQ(run.options().imitation.recalibration_relevance, RecalibrationRelevance::kBelieved);
+  run.Explore(20, ExploreSettings{engine::Strategy::kPrior, 40, 0.05}, false, [&](const ExploredSample& s) {
+    j.instrument.emplace_back(s.step.x_K, s.step.sound);
+    return true;
+  });
+  TeachingRun later(SmallRun(4242));
+  later.RestoreDemonstration(j.notes, j.goals);
+  for (const auto& [x, s] : j.instrument) later.AddInstrumentSample(x, s);
+  later.RestoreForecasts(j.forecasts);
+  for (int g = 0; g < 3; ++g) EXPECT_EQ(later.recalibration().Map(g), run.recalibration().Map(g)) << g;
 }
 
 TEST(TeachingRun, SameOptionsSameRunAndANewDemonstrationKeepsTheModelButNotTheForecasts) {

@@ -429,6 +429,8 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "calibration", "--recalibration-progress", "maybe"},
       {"experiment", "calibration", "--recalibration-slack", "late"},
       {"experiment", "calibration", "--recalibration-slack", ""},
+      {"experiment", "calibration", "--recalibration-relevance", "believe"},
+      {"experiment", "calibration", "--recalibration-relevance", ""},
       {"experiment", "calibration", "--residual-trend", "1"},
       {"experiment", "calibration", "--residual-centred", "yes"},
       {"experiment", "calibration", "--residual-time-scale", "-0.05"},

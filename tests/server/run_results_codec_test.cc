@@ -115,14 +115,20 @@ TEST(RunResultsCodec, AnImitationRunKeepsItsForecastsStates) {
     f.start_K = Eigen::Vector2d(v, v);
     f.deadline_s = v;
     f.movement_time_s = 0.4;
+    f.target_K = Eigen::Vector2d(v, 0.02);
+    f.command_K = Eigen::Vector2d(0.03, v);
     f.played_oracle = sim::Sound{"E", 1.0};
     run.practice_forecasts.push_back(f);
   }
   const lab::ImitationRun back = ThroughText(run);
   ASSERT_EQ(back.practice_forecasts.size(), kAwkward.size());
-  std::vector<double> estimated, x, y, deadline;
+  std::vector<double> estimated, x, y, deadline, target, command;
   for (const lab::SuccessForecast& b : back.practice_forecasts) {
     estimated.push_back(b.estimated);
+    target.push_back(b.target_K.x());
+    command.push_back(b.command_K.y());
+    EXPECT_EQ(b.target_K.y(), 0.02);
+    EXPECT_EQ(b.command_K.x(), 0.03);
     x.push_back(b.start_K.x());
     y.push_back(b.start_K.y());
     deadline.push_back(b.deadline_s);
@@ -134,13 +140,24 @@ TEST(RunResultsCodec, AnImitationRunKeepsItsForecastsStates) {
   ExpectSameBits(x, kAwkward);
   ExpectSameBits(y, kAwkward);
   ExpectSameBits(deadline, kAwkward);
+  ExpectSameBits(target, kAwkward);
+  ExpectSameBits(command, kAwkward);
+  // A record written before the target and command were kept reads as not recorded (zero).
+  json old = EncodeForecast(run.practice_forecasts[0]);
+  old.erase("target");
+  old.erase("command");
+  EXPECT_TRUE(DecodeForecast(old).target_K.isZero());
+  EXPECT_TRUE(DecodeForecast(old).command_K.isZero());
   json j = EncodeForecast(run.practice_forecasts[0]);
-  j["start"] = json::array({0.1});
-  try {
-    DecodeForecast(j);
-    FAIL() << "decoded a start of one coordinate";
-  } catch (const FieldError& e) {
-    EXPECT_NE(std::string(e.what()).find("start"), std::string::npos) << e.what();
+  for (const char* key : {"start", "target", "command"}) {
+    json bad = j;
+    bad[key] = json::array({0.1});
+    try {
+      DecodeForecast(bad);
+      FAIL() << "decoded a " << key << " of one coordinate";
+    } catch (const FieldError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
   }
 }
 

@@ -63,7 +63,7 @@ constexpr NameTable<engine::WeightMapping, 3> kWeightMappings{{{engine::WeightMa
                                                                {engine::WeightMapping::kPosterior, "posterior"}}};
 
 /// Issue 13's imitation and self-evaluation options (the CLI's `--time-filter`, `--think`,
-/// `--residual-errors`, `--recalibrate-on`, `--recalibration-slack`, `--self-evaluation`, `--self-starts`, `--busy-arrivals`, `--plan-commands`; the same fields
+/// `--residual-errors`, `--recalibrate-on`, `--recalibration-slack`, `--recalibration-relevance`, `--self-evaluation`, `--self-starts`, `--busy-arrivals`, `--plan-commands`; the same fields
 /// of an experiment request).
 constexpr NameTable<lab::TimeFilter, 3> kTimeFilters{
     {{lab::TimeFilter::kOff, "off"}, {lab::TimeFilter::kProduct, "product"}, {lab::TimeFilter::kRest, "rest"}}};
@@ -78,6 +78,8 @@ constexpr NameTable<lab::RecalibrationData, 5> kRecalibrationData{{{lab::Recalib
 constexpr NameTable<lab::RecalibrationSlack, 3> kRecalibrationSlack{{{lab::RecalibrationSlack::kOff, "off"},
                                                                     {lab::RecalibrationSlack::kLateness, "lateness"},
                                                                     {lab::RecalibrationSlack::kSlack, "slack"}}};
+constexpr NameTable<lab::RecalibrationRelevance, 2> kRecalibrationRelevance{
+    {{lab::RecalibrationRelevance::kAll, "all"}, {lab::RecalibrationRelevance::kBelieved, "believed"}}};
 constexpr NameTable<lab::SelfEvaluationMethod, 2> kSelfEvaluationMethods{
     {{lab::SelfEvaluationMethod::kRollout, "rollout"}, {lab::SelfEvaluationMethod::kPairs, "pairs"}}};
 constexpr NameTable<lab::SelfStarts, 2> kSelfStarts{

@@ -408,6 +408,8 @@ json EncodeForecast(const lab::SuccessForecast& f) {
           {"start", Vec(f.start_K)},
           {"deadline_s", Num(f.deadline_s)},
           {"movement_time_s", Num(f.movement_time_s)},
+          {"command", Vec(f.command_K)},
+          {"target", Vec(f.target_K)},
           {"played_oracle", {{"note", f.played_oracle.note}, {"duration_s", Num(f.played_oracle.duration_s)}}}};
 }
 
@@ -418,7 +420,7 @@ lab::SuccessForecast DecodeForecast(const json& j) {
   f.heard_goal = GetBool(j, "heard_goal");
   // Optional, for records written before them (a session's journal keeps its old records): before
   // issue 13's rehearsal flags, not a rehearsal; before its fifth round, no state (deadline 0: the
-  // self-evaluation then draws one); before its seventh, no movement time; no oracle in a record
+  // self-evaluation then draws one); before its seventh, no movement time; before its fourteenth, no command or target; no oracle in a record
   // that never had one.
   const auto flag = [&j](const char* key) { return j.contains(key) && GetBool(j, key); };
   f.rehearsal = flag("rehearsal");
@@ -427,6 +429,8 @@ lab::SuccessForecast DecodeForecast(const json& j) {
   if (j.contains("start")) f.start_K = GetVec(j, "start");
   if (j.contains("deadline_s")) f.deadline_s = GetNum(j, "deadline_s");
   if (j.contains("movement_time_s")) f.movement_time_s = GetNum(j, "movement_time_s");
+  if (j.contains("command")) f.command_K = GetVec(j, "command");
+  if (j.contains("target")) f.target_K = GetVec(j, "target");
   if (j.contains("played_oracle")) {
     const json& played = At(j, "played_oracle");
     f.played_oracle = sim::Sound{GetStr(played, "note"), GetNum(played, "duration_s")};

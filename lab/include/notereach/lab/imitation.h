@@ -181,6 +181,10 @@ struct ImitationOptions {
   /// The recalibration's covariate from a plan's movement time against its deadline
   /// (SuccessRecalibration::Fit's `slack`; issue 13's thirteenth round).
   RecalibrationSlack recalibration_slack = RecalibrationSlack::kOff;
+  /// Which forecasts the recalibration learns from by where they aimed (see
+  /// RecalibrationRelevance). kBelieved since issue 13's fourteenth round: it met the rule fixed
+  /// beforehand on the dev set and test sets 7, 8 and 12 (README).
+  RecalibrationRelevance recalibration_relevance = RecalibrationRelevance::kBelieved;
   /// How the self-evaluation forecasts a pair (see SelfEvaluationMethod).
   SelfEvaluationMethod self_evaluation = SelfEvaluationMethod::kPairs;
   /// Where the pairwise self-evaluation starts a pair's draws (see EvaluateSelf).

@@ -17,6 +17,7 @@
 namespace notereach::lab {
 
 struct ImitationOptions;
+class ReachPlanner;
 
 /// A success the robot forecast for one of its own reaches, and whether it heard the goal.
 struct SuccessForecast {
@@ -38,6 +39,14 @@ struct SuccessForecast {
   double deadline_s = 0;
   /// The reach's commanded movement time T (0: not recorded).
   double movement_time_s = 0;
+  /// The command the reach was sent to (what the planner chose for the goal then; zero: not
+  /// recorded). For diagnosis: practice learns the instrument model as it goes, so a rehearsal's
+  /// aim may lie elsewhere than imitation's later aim for the same goal.
+  Eigen::Vector2d command_K = Eigen::Vector2d::Zero();
+  /// The position of X(goal) the plan aimed at (before the body model's correction; zero: not
+  /// recorded). RecalibrationRelevance::kBelieved asks whether the robot still believes it sounds
+  /// like the goal.
+  Eigen::Vector2d target_K = Eigen::Vector2d::Zero();
   /// Oracle, for diagnosis and scoring only (the robot never reads it): the sound the key under
   /// the touch truly made (empty note for a rest).
   sim::Sound played_oracle{"", 0};
@@ -71,6 +80,18 @@ enum class RecalibrationSlack {
   kSlack,
 };
 
+/// Which of the chosen forecasts still speak for the plans the recalibration will score (beyond
+/// the paper; issue 13's fourteenth round).
+enum class RecalibrationRelevance {
+  kAll,  ///< Every one.
+  /// Those whose plan aimed where the instrument model, as it is when the map is fitted, still
+  /// believes the goal sounds (ReachPlanner::SoundsLike of SuccessForecast::target_K): practice
+  /// learns the instrument model as it goes, and a goal's early aims (where a key of the same
+  /// note and another length turned out to sound) say nothing of where imitation now aims.
+  /// Forecasts recorded without a target count.
+  kBelieved,
+};
+
 /// The covariate h of `slack` for a plan of movement time `movement_time_s` with `deadline_s` to
 /// the next onset; 0 for kOff or when either is not recorded (≤ 0).
 double RecalibrationSlackCovariate(RecalibrationSlack slack, double movement_time_s, double deadline_s);
@@ -91,17 +112,20 @@ inline constexpr int kMinRehearsalForecasts = 10;
 /// a robot whose reaches got better (or worse) through practice than its forecasts did learns the
 /// trend, and the map applied is the one at the end of practice. With `slack` other than kOff, a
 /// covariate s · h (RecalibrationSlackCovariate of the forecast's T and τ), s ~ 𝒩(0, σ²), applied
-/// at the h of the plan being scored.
+/// at the h of the plan being scored. With `weights` (one per forecast, ≥ 0), each forecast's
+/// log-likelihood counts that many times (0 leaves it out; RecalibrationRelevance's weights).
 class SuccessRecalibration {
  public:
   SuccessRecalibration() = default;
   /// Throws std::invalid_argument for a goal outside [0, goals) or a forecast outside [0, 1].
   /// With `data` other than kAll, a goal with at least kMinRehearsalForecasts forecasts of that
   /// kind is fitted to those alone.
-  /// Throws std::invalid_argument unless prior_sd is positive and finite.
+  /// Throws std::invalid_argument unless prior_sd is positive and finite, or if `weights` is
+  /// given with another size than `forecasts` or a weight that is negative or not finite.
   static SuccessRecalibration Fit(const std::vector<SuccessForecast>& forecasts, int goals,
                                   RecalibrationData data = RecalibrationData::kAll, double prior_sd = 1,
-                                  bool progress = false, RecalibrationSlack slack = RecalibrationSlack::kOff);
+                                  bool progress = false, RecalibrationSlack slack = RecalibrationSlack::kOff,
+                                  const std::vector<double>* weights = nullptr);
   /// The recalibrated forecast for `goal` (p itself for a goal it has no map for), for a reach
   /// that starts on the previous goal (kRehearsalsByStart: f = 1), of movement time
   /// `movement_time_s` with `deadline_s` to the next onset (used by the slack covariate only).
@@ -119,6 +143,11 @@ class SuccessRecalibration {
   std::vector<GoalMap> maps_;  // per goal
   RecalibrationSlack slack_ = RecalibrationSlack::kOff;
 };
+
+/// RecalibrationRelevance::kBelieved's weights, one per forecast: 1 where `planner` (on the
+/// instrument model as it is now) believes the forecast's target sounds like its goal or the
+/// target was not recorded, else 0.
+std::vector<double> BelievedRelevance(const std::vector<SuccessForecast>& forecasts, ReachPlanner& planner);
 
 /// The robot's estimate for one pairwise goal.
 struct PairEstimate {

@@ -207,7 +207,7 @@ double ReachPlanner::EstimateCalibratedSuccess(const Eigen::Vector2d& start, con
                                                std::mt19937_64& rng) {
   const double p = MeanGoalProbability(
       body_.SampleCalibratedPositionsAtDeadline(start, command, movement_time_s, deadline_s, n, rng), goal);
-  return recalibration_ ? recalibration_->Apply(goal, p, movement_time_s, deadline_s) : p;
+  return recalibration_ ? recalibration_->Apply(goal, p, movement_time_s, deadline_s, &command) : p;
 }
 
 Eigen::Vector2d ReachPlanner::OnKeyboard(const Eigen::Vector2d& command) const {

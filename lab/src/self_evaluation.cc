@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <map>
+#include <memory>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -45,17 +46,77 @@ double RecalibrationSlackCovariate(RecalibrationSlack slack, double movement_tim
   return std::clamp(deadline_s - movement_time_s, -kBoundS, kBoundS) / kUnitS;
 }
 
+namespace {
+
+using Vector6d = SuccessRecalibration::Row;
+using Matrix6d = Eigen::Matrix<double, 6, 6>;
+
+// The MAP of one goal's map over its rows (each forecast's covariates), what was heard and each
+// row's weight.
+Vector6d FitRows(const std::vector<Vector6d>& rows, const std::vector<double>& heard, const std::vector<double>& weight,
+                 double prior_precision) {
+  // Minimise −Σ log-likelihood + (a² + (b − 1)² + c² + d² + e² + s²) / 2σ²: strictly convex, so
+  // its minimum is the MAP. Newton from the identity, each step halved until the objective does
+  // not rise: a full step can overshoot where the forecasts are near 0 or 1 (|logit| up to 6.9),
+  // and undamped iterates then run off to a step-function map (issue 13's thirteenth round).
+  // A covariate a mode does not use has input 0, so its coefficient stays 0.
+  Vector6d theta{{0.0, 1.0, 0.0, 0.0, 0.0, 0.0}};
+  const Vector6d prior_mean = theta;
+  const auto objective = [&](const Vector6d& t) {
+    double v = 0.5 * prior_precision * (t - prior_mean).squaredNorm();
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      // −log σ(z) for a success, −log(1 − σ(z)) for a failure: softplus(∓z), computed stably.
+      const double z = heard[k] > 0 ? -t.dot(rows[k]) : t.dot(rows[k]);
+      v += weight[k] * (z > 0 ? z + std::log1p(std::exp(-z)) : std::log1p(std::exp(z)));
+    }
+    return v;
+  };
+  double value = objective(theta);
+  for (int iteration = 0; iteration < 100; ++iteration) {
+    Vector6d gradient = prior_precision * (theta - prior_mean);
+    Matrix6d hessian = prior_precision * Matrix6d::Identity();
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      const double q = 1 / (1 + std::exp(-theta.dot(rows[k])));
+      gradient += weight[k] * (q - heard[k]) * rows[k];
+      hessian += weight[k] * q * (1 - q) * rows[k] * rows[k].transpose();
+    }
+    const Vector6d step = hessian.ldlt().solve(gradient);
+    double length = 1;
+    Vector6d next = theta - step;
+    double next_value = objective(next);
+    while (next_value > value && length > 1e-8) {
+      length /= 2;
+      next = theta - length * step;
+      next_value = objective(next);
+    }
+    if (next_value > value) break;  // no descent left: at the minimum to rounding
+    theta = next;
+    value = next_value;
+    if (length * step.norm() < 1e-10) break;
+  }
+  return theta;
+}
+
+}  // namespace
+
 SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast>& forecasts, int goals,
                                                RecalibrationData data, double prior_sd, bool progress,
-                                               RecalibrationSlack slack, const std::vector<double>* weights) {
+                                               RecalibrationSlack slack, const std::vector<double>* weights,
+                                               double near_m) {
   if (goals < 0) throw std::invalid_argument("SuccessRecalibration: goals must be >= 0");
   if (!(prior_sd > 0) || !std::isfinite(prior_sd)) {
     throw std::invalid_argument("SuccessRecalibration: prior_sd must be positive and finite");
+  }
+  if (!(near_m >= 0) || !std::isfinite(near_m)) {
+    throw std::invalid_argument("SuccessRecalibration: near_m must be finite and >= 0");
   }
   const double prior_precision = 1 / (prior_sd * prior_sd);
   SuccessRecalibration out;
   out.maps_.assign(static_cast<std::size_t>(goals), GoalMap{});
   out.slack_ = slack;
+  out.near_m_ = near_m;
+  out.prior_precision_ = prior_precision;
+  auto kept = std::make_shared<std::vector<GoalRows>>(static_cast<std::size_t>(goals));
   for (const SuccessForecast& f : forecasts) {
     if (f.goal < 0 || f.goal >= goals) throw std::invalid_argument("SuccessRecalibration: goal out of range");
     if (!(f.estimated >= 0 && f.estimated <= 1)) throw std::invalid_argument("SuccessRecalibration: forecast outside [0, 1]");
@@ -84,14 +145,13 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
     const SuccessForecast& f = forecasts[i];
     count[static_cast<std::size_t>(f.goal)] += chosen(f) && (weights == nullptr || (*weights)[i] > 0);
   }
-  using Vector6d = Eigen::Matrix<double, 6, 1>;
-  using Matrix6d = Eigen::Matrix<double, 6, 6>;
   const double n = static_cast<double>(forecasts.size());
   for (int g = 0; g < goals; ++g) {
     const bool only_chosen = count[static_cast<std::size_t>(g)] >= kMinRehearsalForecasts;
     // The goal's design: one row per forecast it learns from, and what was heard.
     std::vector<Vector6d> rows;
     std::vector<double> heard, weight;
+    std::vector<Eigen::Vector2d> commands;
     for (std::size_t i = 0; i < forecasts.size(); ++i) {
       const SuccessForecast& f = forecasts[i];
       if (f.goal != g || (only_chosen && !chosen(f))) continue;
@@ -102,50 +162,15 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
                                RecalibrationSlackCovariate(slack, f.movement_time_s, f.deadline_s)}});
       heard.push_back(f.heard_goal ? 1.0 : 0.0);
       weight.push_back(weights != nullptr ? (*weights)[i] : 1.0);
+      commands.push_back(f.command_K);
     }
-    // Minimise −Σ log-likelihood + (a² + (b − 1)² + c² + d² + e² + s²) / 2σ²: strictly convex, so
-    // its minimum is the MAP. Newton from the identity, each step halved until the objective does
-    // not rise: a full step can overshoot where the forecasts are near 0 or 1 (|logit| up to 6.9),
-    // and undamped iterates then run off to a step-function map (issue 13's thirteenth round).
-    // A covariate a mode does not use has input 0, so its coefficient stays 0.
-    Vector6d theta{{0.0, 1.0, 0.0, 0.0, 0.0, 0.0}};
-    const Vector6d prior_mean = theta;
-    const auto objective = [&](const Vector6d& t) {
-      double v = 0.5 * prior_precision * (t - prior_mean).squaredNorm();
-      for (std::size_t k = 0; k < rows.size(); ++k) {
-        // −log σ(z) for a success, −log(1 − σ(z)) for a failure: softplus(∓z), computed stably.
-        const double z = heard[k] > 0 ? -t.dot(rows[k]) : t.dot(rows[k]);
-        v += weight[k] * (z > 0 ? z + std::log1p(std::exp(-z)) : std::log1p(std::exp(z)));
-      }
-      return v;
-    };
-    double value = objective(theta);
-    for (int iteration = 0; iteration < 100; ++iteration) {
-      Vector6d gradient = prior_precision * (theta - prior_mean);
-      Matrix6d hessian = prior_precision * Matrix6d::Identity();
-      for (std::size_t k = 0; k < rows.size(); ++k) {
-        const double q = 1 / (1 + std::exp(-theta.dot(rows[k])));
-        gradient += weight[k] * (q - heard[k]) * rows[k];
-        hessian += weight[k] * q * (1 - q) * rows[k] * rows[k].transpose();
-      }
-      const Vector6d step = hessian.ldlt().solve(gradient);
-      double length = 1;
-      Vector6d next = theta - step;
-      double next_value = objective(next);
-      while (next_value > value && length > 1e-8) {
-        length /= 2;
-        next = theta - length * step;
-        next_value = objective(next);
-      }
-      if (next_value > value) break;  // no descent left: at the minimum to rounding
-      theta = next;
-      value = next_value;
-      if (length * step.norm() < 1e-10) break;
-    }
+    const SuccessRecalibration::Row theta = FitRows(rows, heard, weight, prior_precision);
     // The map of a reach that starts on the previous goal (after a rehearsal), as a pair's attempt
     // does, at the end of practice (the progress covariate's 0).
     out.maps_[static_cast<std::size_t>(g)] = {theta[0] + theta[2] + theta[3], theta[1], theta[5]};
+    if (near_m > 0) (*kept)[static_cast<std::size_t>(g)] = {std::move(rows), std::move(heard), std::move(weight), std::move(commands)};
   }
+  if (near_m > 0) out.rows_ = std::move(kept);
   return out;
 }
 
@@ -158,9 +183,22 @@ std::vector<double> BelievedRelevance(const std::vector<SuccessForecast>& foreca
   return weights;
 }
 
-double SuccessRecalibration::Apply(int goal, double p, double movement_time_s, double deadline_s) const {
+double SuccessRecalibration::Apply(int goal, double p, double movement_time_s, double deadline_s,
+                                   const Eigen::Vector2d* command) const {
   if (goal < 0 || goal >= static_cast<int>(maps_.size())) return p;
-  const GoalMap& m = maps_[static_cast<std::size_t>(goal)];
+  GoalMap m = maps_[static_cast<std::size_t>(goal)];
+  if (rows_ && command != nullptr) {
+    // The map of the forecasts sent near this plan's command (a forecast recorded without one
+    // keeps its weight): the experience of the reaches this plan repeats.
+    const GoalRows& r = (*rows_)[static_cast<std::size_t>(goal)];
+    std::vector<double> weight = r.weight;
+    const double inv = 1 / (near_m_ * near_m_);
+    for (std::size_t k = 0; k < weight.size(); ++k) {
+      if (!r.commands[k].isZero()) weight[k] *= std::exp(-0.5 * (r.commands[k] - *command).squaredNorm() * inv);
+    }
+    const Row theta = FitRows(r.rows, r.heard, weight, prior_precision_);
+    m = {theta[0] + theta[2] + theta[3], theta[1], theta[5]};
+  }
   const double h = RecalibrationSlackCovariate(slack_, movement_time_s, deadline_s);
   return 1 / (1 + std::exp(-(m.intercept + m.slope * Logit(p) + m.slack * h)));
 }

@@ -105,5 +105,59 @@ TEST(BelievedRelevance, AGoalsOldAimsDoNotLowerTheMapOfItsNewOnes) {
   EXPECT_GT(believed.Apply(0, 0.6), 0.75);   // 11 of 12 heard
 }
 
+// Two places the robot aimed goal 1 at: at (5, 2) cm the reaches were heard 1 time in 6, at
+// (11, 2) cm 11 times in 12, at the same forecasts.
+std::vector<SuccessForecast> TwoPlaces() {
+  std::vector<SuccessForecast> f;
+  for (int i = 0; i < 24; ++i) {
+    const bool near_first = i % 2 == 0;
+    SuccessForecast x = Aimed(0, 0.6, near_first ? i % 12 == 0 : i != 23, {0, 0});
+    x.command_K = near_first ? Eigen::Vector2d(0.05, 0.02) : Eigen::Vector2d(0.11, 0.02);
+    f.push_back(x);
+  }
+  return f;
+}
+
+TEST(SuccessRecalibration, NearAPlansCommandIsTheFitWeightedByTheKernelAroundIt) {
+  const std::vector<SuccessForecast> f = TwoPlaces();
+  const double near = 0.01;
+  const auto fit = SuccessRecalibration::Fit(f, 1, RecalibrationData::kAll, 1, false, RecalibrationSlack::kOff, nullptr, near);
+  // Without a command, and with near_m 0, the map is the one over every forecast.
+  const auto plain = SuccessRecalibration::Fit(f, 1);
+  EXPECT_EQ(fit.Apply(0, 0.6), plain.Apply(0, 0.6));
+  EXPECT_EQ(fit.Map(0), plain.Map(0));
+  const Eigen::Vector2d command(0.06, 0.025);
+  EXPECT_EQ(plain.Apply(0, 0.6, 0, 0, &command), plain.Apply(0, 0.6));
+  // With a command: the fit whose weights are the kernel's, computed here.
+  std::vector<double> w;
+  for (const SuccessForecast& x : f) w.push_back(std::exp(-0.5 * (x.command_K - command).squaredNorm() / (near * near)));
+  const auto weighted = SuccessRecalibration::Fit(f, 1, RecalibrationData::kAll, 1, false, RecalibrationSlack::kOff, &w);
+  EXPECT_NEAR(fit.Apply(0, 0.6, 0, 0, &command), weighted.Apply(0, 0.6), 1e-12);
+  // Each place gets (about) its own rate; the map over both, the pooled one.
+  const Eigen::Vector2d first(0.05, 0.02), second(0.11, 0.02);
+  EXPECT_LT(fit.Apply(0, 0.6, 0, 0, &first), 0.35);
+  EXPECT_GT(fit.Apply(0, 0.6, 0, 0, &second), 0.8);
+  EXPECT_GT(plain.Apply(0, 0.6), 0.4);
+  EXPECT_LT(plain.Apply(0, 0.6), 0.65);
+  // Far from every forecast's command, the prior: the identity.
+  const Eigen::Vector2d far(0.25, 0.1);
+  EXPECT_NEAR(fit.Apply(0, 0.6, 0, 0, &far), 0.6, 1e-6);
+  // A forecast recorded without a command keeps its weight wherever the plan goes.
+  std::vector<SuccessForecast> unrecorded = f;
+  for (SuccessForecast& x : unrecorded) x.command_K.setZero();
+  const auto everywhere =
+      SuccessRecalibration::Fit(unrecorded, 1, RecalibrationData::kAll, 1, false, RecalibrationSlack::kOff, nullptr, near);
+  EXPECT_NEAR(everywhere.Apply(0, 0.6, 0, 0, &far), plain.Apply(0, 0.6), 1e-12);
+}
+
+TEST(SuccessRecalibration, RefusesABadKernelScale) {
+  const std::vector<SuccessForecast> f = TwoPlaces();
+  for (double near : {-0.01, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    EXPECT_THROW(SuccessRecalibration::Fit(f, 1, RecalibrationData::kAll, 1, false, RecalibrationSlack::kOff, nullptr, near),
+                 std::invalid_argument)
+        << near;
+  }
+}
+
 }  // namespace
 }  // namespace notereach::lab

@@ -185,6 +185,10 @@ struct ImitationOptions {
   /// RecalibrationRelevance). kBelieved since issue 13's fourteenth round: it met the rule fixed
   /// beforehand on the dev set and test sets 7, 8 and 12 (README).
   RecalibrationRelevance recalibration_relevance = RecalibrationRelevance::kBelieved;
+  /// The recalibration's kernel over the commands (SuccessRecalibration::Fit's `near_m`, m; 0:
+  /// off). 0.01 since issue 13's fourteenth round: it met the rule fixed beforehand on the dev set
+  /// and test sets 7, 8 and 12 (README).
+  double recalibration_near_m = 0.01;
   /// How the self-evaluation forecasts a pair (see SelfEvaluationMethod).
   SelfEvaluationMethod self_evaluation = SelfEvaluationMethod::kPairs;
   /// Where the pairwise self-evaluation starts a pair's draws (see EvaluateSelf).

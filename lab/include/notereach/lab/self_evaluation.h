@@ -4,6 +4,7 @@
 // robot believes it can find each goal, how likely it believes each pairwise goal and a whole
 // repetition of the sequence are to succeed, and a sentence an instructor can read.
 
+#include <memory>
 #include <random>
 #include <utility>
 #include <string>
@@ -114,8 +115,12 @@ inline constexpr int kMinRehearsalForecasts = 10;
 /// covariate s · h (RecalibrationSlackCovariate of the forecast's T and τ), s ~ 𝒩(0, σ²), applied
 /// at the h of the plan being scored. With `weights` (one per forecast, ≥ 0), each forecast's
 /// log-likelihood counts that many times (0 leaves it out; RecalibrationRelevance's weights).
+/// With `near_m` > 0 (beyond the paper; issue 13's fourteenth round, an option), Apply given a
+/// plan's command refits the goal's map with each forecast's weight also multiplied by
+/// exp(−½ ‖c − command‖² / near_m²), c the command the forecast's reach was sent to.
 class SuccessRecalibration {
  public:
+  using Row = Eigen::Matrix<double, 6, 1>;  ///< One forecast's covariates.
   SuccessRecalibration() = default;
   /// Throws std::invalid_argument for a goal outside [0, goals) or a forecast outside [0, 1].
   /// With `data` other than kAll, a goal with at least kMinRehearsalForecasts forecasts of that
@@ -125,11 +130,13 @@ class SuccessRecalibration {
   static SuccessRecalibration Fit(const std::vector<SuccessForecast>& forecasts, int goals,
                                   RecalibrationData data = RecalibrationData::kAll, double prior_sd = 1,
                                   bool progress = false, RecalibrationSlack slack = RecalibrationSlack::kOff,
-                                  const std::vector<double>* weights = nullptr);
+                                  const std::vector<double>* weights = nullptr, double near_m = 0);
   /// The recalibrated forecast for `goal` (p itself for a goal it has no map for), for a reach
   /// that starts on the previous goal (kRehearsalsByStart: f = 1), of movement time
-  /// `movement_time_s` with `deadline_s` to the next onset (used by the slack covariate only).
-  double Apply(int goal, double p, double movement_time_s = 0, double deadline_s = 0) const;
+  /// `movement_time_s` with `deadline_s` to the next onset (used by the slack covariate only),
+  /// sent to `command` (used with near_m only).
+  double Apply(int goal, double p, double movement_time_s = 0, double deadline_s = 0,
+               const Eigen::Vector2d* command = nullptr) const;
   /// Intercept and slope of goal `goal`'s map as Apply uses it at h = 0 ((a + c, b) with the start
   /// covariate; (0, 1) for the identity).
   std::pair<double, double> Map(int goal) const;
@@ -142,6 +149,14 @@ class SuccessRecalibration {
   };
   std::vector<GoalMap> maps_;  // per goal
   RecalibrationSlack slack_ = RecalibrationSlack::kOff;
+  // With near_m: per goal, the rows Fit learnt from, to refit near a plan's command.
+  struct GoalRows {
+    std::vector<Row> rows;
+    std::vector<double> heard, weight;
+    std::vector<Eigen::Vector2d> commands;
+  };
+  std::shared_ptr<const std::vector<GoalRows>> rows_;
+  double near_m_ = 0, prior_precision_ = 1;
 };
 
 /// RecalibrationRelevance::kBelieved's weights, one per forecast: 1 where `planner` (on the

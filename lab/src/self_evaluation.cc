@@ -116,7 +116,8 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
   out.slack_ = slack;
   out.near_m_ = near_m;
   out.prior_precision_ = prior_precision;
-  auto kept = std::make_shared<std::vector<GoalRows>>(static_cast<std::size_t>(goals));
+  // With near_m, each goal's rows are kept for Apply's refit near a plan's command.
+  auto kept = near_m > 0 ? std::make_shared<std::vector<GoalRows>>(static_cast<std::size_t>(goals)) : nullptr;
   for (const SuccessForecast& f : forecasts) {
     if (f.goal < 0 || f.goal >= goals) throw std::invalid_argument("SuccessRecalibration: goal out of range");
     if (!(f.estimated >= 0 && f.estimated <= 1)) throw std::invalid_argument("SuccessRecalibration: forecast outside [0, 1]");
@@ -168,9 +169,9 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
     // The map of a reach that starts on the previous goal (after a rehearsal), as a pair's attempt
     // does, at the end of practice (the progress covariate's 0).
     out.maps_[static_cast<std::size_t>(g)] = {theta[0] + theta[2] + theta[3], theta[1], theta[5]};
-    if (near_m > 0) (*kept)[static_cast<std::size_t>(g)] = {std::move(rows), std::move(heard), std::move(weight), std::move(commands)};
+    if (kept) (*kept)[static_cast<std::size_t>(g)] = {std::move(rows), std::move(heard), std::move(weight), std::move(commands)};
   }
-  if (near_m > 0) out.rows_ = std::move(kept);
+  out.rows_ = std::move(kept);
   return out;
 }
 

@@ -52,16 +52,16 @@ using Vector6d = SuccessRecalibration::Row;
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
 
 // The MAP of one goal's map over its rows (each forecast's covariates), what was heard and each
-// row's weight.
+// row's weight, under the prior 𝒩(prior_mean, σ²) on each coefficient (prior_precision = 1/σ²).
 Vector6d FitRows(const std::vector<Vector6d>& rows, const std::vector<double>& heard, const std::vector<double>& weight,
-                 double prior_precision) {
-  // Minimise −Σ log-likelihood + (a² + (b − 1)² + c² + d² + e² + s²) / 2σ²: strictly convex, so
-  // its minimum is the MAP. Newton from the identity, each step halved until the objective does
+                 double prior_precision, const Vector6d& prior_mean) {
+  // Minimise −Σ log-likelihood + ‖θ − prior_mean‖² / 2σ²: strictly convex, so
+  // its minimum is the MAP. Newton from the prior mean, each step halved until the objective does
   // not rise: a full step can overshoot where the forecasts are near 0 or 1 (|logit| up to 6.9),
   // and undamped iterates then run off to a step-function map (issue 13's thirteenth round).
-  // A covariate a mode does not use has input 0, so its coefficient stays 0.
-  Vector6d theta{{0.0, 1.0, 0.0, 0.0, 0.0, 0.0}};
-  const Vector6d prior_mean = theta;
+  // A covariate a mode does not use has input 0, so its coefficient stays at its prior mean's (0).
+  // Newton starts at the prior mean: the identity for Fit's maps, the goal's map for Apply's refit.
+  Vector6d theta = prior_mean;
   const auto objective = [&](const Vector6d& t) {
     double v = 0.5 * prior_precision * (t - prior_mean).squaredNorm();
     for (std::size_t k = 0; k < rows.size(); ++k) {
@@ -102,7 +102,7 @@ Vector6d FitRows(const std::vector<Vector6d>& rows, const std::vector<double>& h
 SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast>& forecasts, int goals,
                                                RecalibrationData data, double prior_sd, bool progress,
                                                RecalibrationSlack slack, const std::vector<double>* weights,
-                                               double near_m) {
+                                               double near_m, RecalibrationNearPrior near_prior) {
   if (goals < 0) throw std::invalid_argument("SuccessRecalibration: goals must be >= 0");
   if (!(prior_sd > 0) || !std::isfinite(prior_sd)) {
     throw std::invalid_argument("SuccessRecalibration: prior_sd must be positive and finite");
@@ -165,11 +165,15 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
       weight.push_back(weights != nullptr ? (*weights)[i] : 1.0);
       commands.push_back(f.command_K);
     }
-    const SuccessRecalibration::Row theta = FitRows(rows, heard, weight, prior_precision);
+    const Vector6d identity{{0.0, 1.0, 0.0, 0.0, 0.0, 0.0}};
+    const SuccessRecalibration::Row theta = FitRows(rows, heard, weight, prior_precision, identity);
     // The map of a reach that starts on the previous goal (after a rehearsal), as a pair's attempt
     // does, at the end of practice (the progress covariate's 0).
     out.maps_[static_cast<std::size_t>(g)] = {theta[0] + theta[2] + theta[3], theta[1], theta[5]};
-    if (kept) (*kept)[static_cast<std::size_t>(g)] = {std::move(rows), std::move(heard), std::move(weight), std::move(commands)};
+    if (kept) {
+      (*kept)[static_cast<std::size_t>(g)] = {std::move(rows), std::move(heard), std::move(weight), std::move(commands),
+                                              near_prior == RecalibrationNearPrior::kGoal ? theta : identity};
+    }
   }
   out.rows_ = std::move(kept);
   return out;
@@ -197,7 +201,7 @@ double SuccessRecalibration::Apply(int goal, double p, double movement_time_s, d
     for (std::size_t k = 0; k < weight.size(); ++k) {
       if (!r.commands[k].isZero()) weight[k] *= std::exp(-0.5 * (r.commands[k] - *command).squaredNorm() * inv);
     }
-    const Row theta = FitRows(r.rows, r.heard, weight, prior_precision_);
+    const Row theta = FitRows(r.rows, r.heard, weight, prior_precision_, r.prior_mean);
     m = {theta[0] + theta[2] + theta[3], theta[1], theta[5]};
   }
   const double h = RecalibrationSlackCovariate(slack_, movement_time_s, deadline_s);

@@ -119,7 +119,7 @@ void TeachingRun::Refit() {
   recalibration_ = SuccessRecalibration::Fit(forecasts_, static_cast<int>(learner_->goals().size()), o.recalibrate_on,
                                              o.recalibration_prior_sd, o.recalibration_progress,
                                              o.recalibration_slack, weights.empty() ? nullptr : &weights,
-                                             o.recalibration_near_m);
+                                             o.recalibration_near_m, o.recalibration_near_prior);
 }
 
 int TeachingRun::Explore(int samples, const ExploreSettings& settings, bool stop_on_plateau,

@@ -68,6 +68,7 @@ json Config(const lab::ImitationExperimentOptions& e) {
                  {"recalibration_slack", NameOf(kRecalibrationSlack, e.imitation.recalibration_slack)},
                  {"recalibration_relevance", NameOf(kRecalibrationRelevance, e.imitation.recalibration_relevance)},
                  {"recalibration_near_m", e.imitation.recalibration_near_m},
+                 {"recalibration_near_prior", NameOf(kRecalibrationNearPrior, e.imitation.recalibration_near_prior)},
                  {"self_evaluation", NameOf(kSelfEvaluationMethods, e.imitation.self_evaluation)},
                  {"self_starts", NameOf(kSelfStarts, e.imitation.self_starts)},
                  {"busy_arrivals", NameOf(kBusyArrivals, e.imitation.busy_arrivals)},
@@ -89,7 +90,7 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   std::set<std::string> names = CommonOptionNames();
   names.insert({"body-reaches", "attempts", "candidates", "self-draws", "practice-learns", "residual-prior", "residual-half-life", "residual-bandwidth", "residual-errors", "recalibrate", "rehearsal",
                 "time-filter", "think", "recalibrate-on", "variants", "self-evaluation", "rehearsal-block", "self-starts", "busy-arrivals", "plan-commands", "recalibration-prior-sd",
-                "recalibration-progress", "recalibration-slack", "recalibration-relevance", "recalibration-near", "residual-trend", "residual-time-scale",
+                "recalibration-progress", "recalibration-slack", "recalibration-relevance", "recalibration-near", "recalibration-near-prior", "residual-trend", "residual-time-scale",
                 "residual-centred", "deadline-time-scale"});
   const Options o(args, 2, names);
   lab::ImitationExperimentOptions e;
@@ -125,6 +126,9 @@ int Run(const std::vector<std::string>& args, Io& io, std::ostream& err, bool ca
   if (!(e.imitation.recalibration_near_m >= 0 && e.imitation.recalibration_near_m <= 1)) {
     throw UsageError("--recalibration-near must be in [0, 1] m");
   }
+  // What that refit near a plan's command draws towards: the identity or the goal's own map.
+  e.imitation.recalibration_near_prior =
+      Named(o, kRecalibrationNearPrior, "recalibration-near-prior", e.imitation.recalibration_near_prior);
   // How the self-evaluation forecasts a pair: imitation played in its models, or each pair alone.
   e.imitation.self_evaluation = Named(o, kSelfEvaluationMethods, "self-evaluation", e.imitation.self_evaluation);
   // Where its pairs start: practice's states after a rehearsal, or drawn from the models.

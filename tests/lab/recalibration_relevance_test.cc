@@ -150,6 +150,43 @@ TEST(SuccessRecalibration, NearAPlansCommandIsTheFitWeightedByTheKernelAroundIt)
   EXPECT_NEAR(everywhere.Apply(0, 0.6, 0, 0, &far), plain.Apply(0, 0.6), 1e-12);
 }
 
+TEST(SuccessRecalibration, NearAPlansCommandTheGoalPriorDrawsTowardsTheGoalsOwnMap) {
+  const std::vector<SuccessForecast> f = TwoPlaces();
+  const double near = 0.01;
+  const auto goal = SuccessRecalibration::Fit(f, 1, RecalibrationData::kAll, 1, false, RecalibrationSlack::kOff, nullptr,
+                                              near, RecalibrationNearPrior::kGoal);
+  const auto identity = SuccessRecalibration::Fit(f, 1, RecalibrationData::kAll, 1, false, RecalibrationSlack::kOff,
+                                                  nullptr, near, RecalibrationNearPrior::kIdentity);
+  const auto plain = SuccessRecalibration::Fit(f, 1);
+  // Fit's own maps do not depend on the refit's prior.
+  EXPECT_EQ(goal.Map(0), plain.Map(0));
+  // Far from every forecast's command, the goal's map, where the identity prior gives the identity.
+  const Eigen::Vector2d far(0.25, 0.1);
+  EXPECT_NEAR(goal.Apply(0, 0.6, 0, 0, &far), plain.Apply(0, 0.6), 1e-12);
+  EXPECT_NEAR(goal.Apply(0, 0.3, 0, 0, &far), plain.Apply(0, 0.3), 1e-12);
+  EXPECT_NEAR(identity.Apply(0, 0.6, 0, 0, &far), 0.6, 1e-12);
+  // Near a place, the MAP under 𝒩((a_g, b_g), 1): the gradient of the log-posterior vanishes. The
+  // map (a, b) is read back from Apply at two forecasts (logit p' = a + b · logit p).
+  const auto logit = [](double p) { return std::log(p / (1 - p)); };
+  for (const Eigen::Vector2d& command : {Eigen::Vector2d(0.05, 0.02), Eigen::Vector2d(0.11, 0.02), Eigen::Vector2d(0.08, 0.02)}) {
+    const double l1 = logit(0.6), l2 = logit(0.3);
+    const double b = (logit(goal.Apply(0, 0.6, 0, 0, &command)) - logit(goal.Apply(0, 0.3, 0, 0, &command))) / (l1 - l2);
+    const double a = logit(goal.Apply(0, 0.6, 0, 0, &command)) - b * l1;
+    const auto [a_g, b_g] = plain.Map(0);
+    Eigen::Vector2d gradient(a - a_g, b - b_g);
+    for (const SuccessForecast& x : f) {
+      const double w = std::exp(-0.5 * (x.command_K - command).squaredNorm() / (near * near));
+      const double l = logit(x.estimated);
+      gradient += w * (1 / (1 + std::exp(-(a + b * l))) - (x.heard_goal ? 1.0 : 0.0)) * Eigen::Vector2d(1, l);
+    }
+    EXPECT_LT(gradient.norm(), 1e-8) << command.transpose();
+  }
+  // Each place still gets (about) its own rate.
+  const Eigen::Vector2d first(0.05, 0.02), second(0.11, 0.02);
+  EXPECT_LT(goal.Apply(0, 0.6, 0, 0, &first), 0.35);
+  EXPECT_GT(goal.Apply(0, 0.6, 0, 0, &second), 0.8);
+}
+
 TEST(SuccessRecalibration, RefusesABadKernelScale) {
   const std::vector<SuccessForecast> f = TwoPlaces();
   for (double near : {-0.01, std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {

@@ -434,6 +434,8 @@ TEST_F(ExperimentCliTest, BadOptionsGiveOneClearErrorLine) {
       {"experiment", "calibration", "--recalibration-near", "-0.01"},
       {"experiment", "calibration", "--recalibration-near", "nan"},
       {"experiment", "calibration", "--recalibration-near", "2"},
+      {"experiment", "calibration", "--recalibration-near-prior", "goals"},
+      {"experiment", "calibration", "--recalibration-near-prior", ""},
       {"experiment", "calibration", "--residual-trend", "1"},
       {"experiment", "calibration", "--residual-centred", "yes"},
       {"experiment", "calibration", "--residual-time-scale", "-0.05"},

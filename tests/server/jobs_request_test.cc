@@ -246,7 +246,7 @@ TEST(ParseExperimentRequest, MapsEachExperimentsOwnOptions) {
 TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
   const ExperimentSpec none = ParseExperimentRequest({{"name", "calibration"}});
   for (const char* flag : {"--time-filter", "--think", "--residual-errors", "--recalibrate-on", "--recalibration-slack",
-                           "--recalibration-relevance", "--self-evaluation", "--self-starts", "--busy-arrivals", "--recalibrate", "--variants", "--plan-commands", "--practice-learns"}) {
+                           "--recalibration-relevance", "--recalibration-near-prior", "--self-evaluation", "--self-starts", "--busy-arrivals", "--recalibrate", "--variants", "--plan-commands", "--practice-learns"}) {
     EXPECT_EQ(ArgAfter(none.args, flag), "<absent>") << flag;
   }
   const ExperimentSpec s = ParseExperimentRequest({{"name", "calibration"},
@@ -256,6 +256,7 @@ TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
                                                    {"recalibrate_on", "by-start"},
                                                    {"recalibration_slack", "lateness"},
                                                    {"recalibration_relevance", "believed"},
+                                                   {"recalibration_near_prior", "goal"},
                                                    {"self_evaluation", "rollout"},
                                                    {"self_starts", "modelled"},
                                                    {"busy_arrivals", "next-note"},
@@ -269,6 +270,7 @@ TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
   EXPECT_EQ(ArgAfter(s.args, "--recalibrate-on"), "by-start");
   EXPECT_EQ(ArgAfter(s.args, "--recalibration-slack"), "lateness");
   EXPECT_EQ(ArgAfter(s.args, "--recalibration-relevance"), "believed");
+  EXPECT_EQ(ArgAfter(s.args, "--recalibration-near-prior"), "goal");
   EXPECT_EQ(ArgAfter(s.args, "--self-evaluation"), "rollout");
   EXPECT_EQ(ArgAfter(s.args, "--self-starts"), "modelled");
   EXPECT_EQ(ArgAfter(s.args, "--busy-arrivals"), "next-note");
@@ -288,6 +290,7 @@ TEST(ParseExperimentRequest, ImitationAblationsAreTheCliFlagsOfTheSameNames) {
       {{{"name", "calibration"}, {"busy_arrivals", "sometimes"}}, "busy_arrivals"},
       {{{"name", "calibration"}, {"recalibration_slack", true}}, "recalibration_slack"},
       {{{"name", "calibration"}, {"recalibration_relevance", "some"}}, "recalibration_relevance"},
+      {{{"name", "calibration"}, {"recalibration_near_prior", "prior"}}, "recalibration_near_prior"},
       {{{"name", "imitation"}, {"variants", "on"}}, "variants"},
       {{{"name", "calibration"}, {"plan_commands", "on"}}, "plan_commands"},
       {{{"name", "strategies"}, {"time_filter", "off"}}, "time_filter"},

@@ -80,6 +80,8 @@ constexpr NameTable<lab::RecalibrationSlack, 3> kRecalibrationSlack{{{lab::Recal
                                                                     {lab::RecalibrationSlack::kSlack, "slack"}}};
 constexpr NameTable<lab::RecalibrationRelevance, 2> kRecalibrationRelevance{
     {{lab::RecalibrationRelevance::kAll, "all"}, {lab::RecalibrationRelevance::kBelieved, "believed"}}};
+constexpr NameTable<lab::RecalibrationNearPrior, 2> kRecalibrationNearPrior{
+    {{lab::RecalibrationNearPrior::kIdentity, "identity"}, {lab::RecalibrationNearPrior::kGoal, "goal"}}};
 constexpr NameTable<lab::SelfEvaluationMethod, 2> kSelfEvaluationMethods{
     {{lab::SelfEvaluationMethod::kRollout, "rollout"}, {lab::SelfEvaluationMethod::kPairs, "pairs"}}};
 constexpr NameTable<lab::SelfStarts, 2> kSelfStarts{

@@ -67,6 +67,7 @@ const std::vector<Ablation>& ImitationAblations() {
         Choice("recalibrate_on", kRecalibrationData, e.imitation.recalibrate_on),
         Choice("recalibration_slack", kRecalibrationSlack, e.imitation.recalibration_slack),
         Choice("recalibration_relevance", kRecalibrationRelevance, e.imitation.recalibration_relevance),
+        Choice("recalibration_near_prior", kRecalibrationNearPrior, e.imitation.recalibration_near_prior),
         Choice("self_evaluation", kSelfEvaluationMethods, e.imitation.self_evaluation),
         Choice("self_starts", kSelfStarts, e.imitation.self_starts),
         Choice("busy_arrivals", kBusyArrivals, e.imitation.busy_arrivals),

@@ -189,6 +189,8 @@ struct ImitationOptions {
   /// off). 0.01 since issue 13's fourteenth round: it met the rule fixed beforehand on the dev set
   /// and test sets 7, 8 and 12 (README).
   double recalibration_near_m = 0.01;
+  /// What that refit draws its coefficients towards (see RecalibrationNearPrior).
+  RecalibrationNearPrior recalibration_near_prior = RecalibrationNearPrior::kIdentity;
   /// How the self-evaluation forecasts a pair (see SelfEvaluationMethod).
   SelfEvaluationMethod self_evaluation = SelfEvaluationMethod::kPairs;
   /// Where the pairwise self-evaluation starts a pair's draws (see EvaluateSelf).

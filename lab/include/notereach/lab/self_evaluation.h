@@ -93,6 +93,15 @@ enum class RecalibrationRelevance {
   kBelieved,
 };
 
+/// What Apply's refit near a plan's command (SuccessRecalibration::Fit's `near_m`) draws its
+/// coefficients towards (beyond the paper; issue 13's fifteenth round).
+enum class RecalibrationNearPrior {
+  kIdentity,  ///< The identity map, as Fit's maps: far from every forecast, the raw forecast.
+  /// The goal's own map (Fit's over all its forecasts), with the same σ: a hierarchical prior, so
+  /// far from every forecast a plan gets the goal's map and near many, their own.
+  kGoal,
+};
+
 /// The covariate h of `slack` for a plan of movement time `movement_time_s` with `deadline_s` to
 /// the next onset; 0 for kOff or when either is not recorded (≤ 0).
 double RecalibrationSlackCovariate(RecalibrationSlack slack, double movement_time_s, double deadline_s);
@@ -117,7 +126,8 @@ inline constexpr int kMinRehearsalForecasts = 10;
 /// log-likelihood counts that many times (0 leaves it out; RecalibrationRelevance's weights).
 /// With `near_m` > 0 (beyond the paper; issue 13's fourteenth round, an option), Apply given a
 /// plan's command refits the goal's map with each forecast's weight also multiplied by
-/// exp(−½ ‖c − command‖² / near_m²), c the command the forecast's reach was sent to.
+/// exp(−½ ‖c − command‖² / near_m²), c the command the forecast's reach was sent to, drawn
+/// towards `near_prior`'s map.
 class SuccessRecalibration {
  public:
   using Row = Eigen::Matrix<double, 6, 1>;  ///< One forecast's covariates.
@@ -130,7 +140,8 @@ class SuccessRecalibration {
   static SuccessRecalibration Fit(const std::vector<SuccessForecast>& forecasts, int goals,
                                   RecalibrationData data = RecalibrationData::kAll, double prior_sd = 1,
                                   bool progress = false, RecalibrationSlack slack = RecalibrationSlack::kOff,
-                                  const std::vector<double>* weights = nullptr, double near_m = 0);
+                                  const std::vector<double>* weights = nullptr, double near_m = 0,
+                                  RecalibrationNearPrior near_prior = RecalibrationNearPrior::kIdentity);
   /// The recalibrated forecast for `goal` (p itself for a goal it has no map for), for a reach
   /// that starts on the previous goal (kRehearsalsByStart: f = 1), of movement time
   /// `movement_time_s` with `deadline_s` to the next onset (used by the slack covariate only),
@@ -154,6 +165,7 @@ class SuccessRecalibration {
     std::vector<Row> rows;
     std::vector<double> heard, weight;
     std::vector<Eigen::Vector2d> commands;
+    Row prior_mean;  // what the refit is drawn towards (RecalibrationNearPrior)
   };
   std::shared_ptr<const std::vector<GoalRows>> rows_;
   double near_m_ = 0, prior_precision_ = 1;

@@ -97,7 +97,16 @@ Vector6d FitRows(const std::vector<Vector6d>& rows, const std::vector<double>& h
   return theta;
 }
 
+// Fit's prior mean: the identity map p' = p.
+const Vector6d kIdentityMap{{0.0, 1.0, 0.0, 0.0, 0.0, 0.0}};
+
 }  // namespace
+
+// The map Apply uses from a fit's coefficients: a reach that starts on the previous goal (after a
+// rehearsal), as a pair's attempt does, at the end of practice (the progress covariate's 0).
+SuccessRecalibration::GoalMap SuccessRecalibration::MapOf(const Row& theta) {
+  return {theta[0] + theta[2] + theta[3], theta[1], theta[5]};
+}
 
 SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast>& forecasts, int goals,
                                                RecalibrationData data, double prior_sd, bool progress,
@@ -165,14 +174,11 @@ SuccessRecalibration SuccessRecalibration::Fit(const std::vector<SuccessForecast
       weight.push_back(weights != nullptr ? (*weights)[i] : 1.0);
       commands.push_back(f.command_K);
     }
-    const Vector6d identity{{0.0, 1.0, 0.0, 0.0, 0.0, 0.0}};
-    const SuccessRecalibration::Row theta = FitRows(rows, heard, weight, prior_precision, identity);
-    // The map of a reach that starts on the previous goal (after a rehearsal), as a pair's attempt
-    // does, at the end of practice (the progress covariate's 0).
-    out.maps_[static_cast<std::size_t>(g)] = {theta[0] + theta[2] + theta[3], theta[1], theta[5]};
+    const Row theta = FitRows(rows, heard, weight, prior_precision, kIdentityMap);
+    out.maps_[static_cast<std::size_t>(g)] = MapOf(theta);
     if (kept) {
       (*kept)[static_cast<std::size_t>(g)] = {std::move(rows), std::move(heard), std::move(weight), std::move(commands),
-                                              near_prior == RecalibrationNearPrior::kGoal ? theta : identity};
+                                              near_prior == RecalibrationNearPrior::kGoal ? theta : kIdentityMap};
     }
   }
   out.rows_ = std::move(kept);
@@ -201,8 +207,7 @@ double SuccessRecalibration::Apply(int goal, double p, double movement_time_s, d
     for (std::size_t k = 0; k < weight.size(); ++k) {
       if (!r.commands[k].isZero()) weight[k] *= std::exp(-0.5 * (r.commands[k] - *command).squaredNorm() * inv);
     }
-    const Row theta = FitRows(r.rows, r.heard, weight, prior_precision_, r.prior_mean);
-    m = {theta[0] + theta[2] + theta[3], theta[1], theta[5]};
+    m = MapOf(FitRows(r.rows, r.heard, weight, prior_precision_, r.prior_mean));
   }
   const double h = RecalibrationSlackCovariate(slack_, movement_time_s, deadline_s);
   return 1 / (1 + std::exp(-(m.intercept + m.slope * Logit(p) + m.slack * h)));

@@ -158,6 +158,7 @@ class SuccessRecalibration {
   struct GoalMap {
     double intercept = 0, slope = 1, slack = 0;
   };
+  static GoalMap MapOf(const Row& theta);
   std::vector<GoalMap> maps_;  // per goal
   RecalibrationSlack slack_ = RecalibrationSlack::kOff;
   // With near_m: per goal, the rows Fit learnt from, to refit near a plan's command.
